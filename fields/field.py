@@ -1,0 +1,374 @@
+"""The neural field controller (paper eq. 6) as Taichi kernels, for a batch of worms.
+
+State ``X[g, q, b, i, j]``: group g (0 circumferential, 1 longitudinal), population q
+(0 E, 1 Ia, 2 Ip), worm b, axial cell i (0 = head), circumferential cell j. Dimensionless
+activities; time in tau_e. One step:
+
+1. soft boundary: E *= ramp (the paper's soft zero padding, at the start of every step);
+2. pad every population along the body by the boundary mode (zero, mirror, circular), so
+   the convolution loops need no bounds tests;
+3. separable convolutions: axial then around the body (periodic). ``K_e * E`` serves the
+   E, Ia and Ip equations; one ``K_c`` convolution of Ia (and of Ip) over the body extended
+   by the offset gives ``K_a * Ia`` (read ``offset`` rows toward the tail),
+   ``K_c * Ia`` (unshifted) and the other group's cross-inhibition: 3 convolutions per
+   group instead of 6;
+4. the update (forward Euler or Heun), cell by cell;
+5. optional noise on E, from a counter-based hash (reproducible under any threading).
+
+Two schedules of the same per-cell functions:
+- ``fused``: one kernel launch for any number of steps, parallel over the worms of the
+  batch, each worm's grid serial. Small grids (the 1-D field of 150 cells needs ~40 us of
+  arithmetic per step, about one empty launch), where launches would dominate.
+- ``wide``: one launch per stage per step, each parallel over every cell of every worm.
+  Large 2-D grids, whose arithmetic is worth splitting over the cores.
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from . import kernels as K
+from .params import GROUPS, POPULATIONS, FieldParams
+
+FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
+FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
+
+
+def _np_float():
+    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
+
+
+@ti.data_oriented
+class NeuralField:
+    """E, Ia, Ip of both actuator groups on a (batch, n_axial, n_circ) grid."""
+
+    def __init__(self, params: FieldParams, batch: int = 1, schedule: str = "auto"):
+        if not isinstance(batch, int) or batch < 1:
+            raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+        if schedule not in ("auto", "fused", "wide"):
+            raise ValueError(f"schedule = {schedule!r}: must be 'auto', 'fused' or 'wide'")
+        self.params = p = params
+        self.batch = B = batch
+        N, M = p.n_axial, p.n_circ
+        if schedule == "auto":
+            schedule = "fused" if (N * M <= FUSED_MAX_CELLS or B >= FUSED_MIN_BATCH) else "wide"
+        self.schedule = schedule
+        self.N, self.M, self.B = N, M, B
+        self.Re, self.Ri, self.d, self.H = p.radius_e, p.radius_i, p.offset, p.halo
+        self.NE = N + 2 * self.d  # rows of the extended inhibitory convolutions
+        self.NP = N + 2 * self.H  # rows of the padded copies
+        self.heun = p.integrator == "heun"
+        self.noisy = p.noise_std > 0
+        self.soft = p.boundary == "soft" and p.n_ramp > 0
+        self._dtype = _np_float()
+
+        kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
+        self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
+        shape = (2, 3, B, N, M)
+        self.X = ti.field(float, shape=shape)
+        self.X0 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
+        self.D1 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
+        self.P = ti.field(float, shape=(2, 3, B, self.NP, M))
+        self.TE = ti.field(float, shape=(2, B, N, M))
+        self.TI = ti.field(float, shape=(2, 2, B, self.NE, M))
+        # around the body: a second pass, or none in 1-D (then the axial result is final)
+        self.CE = self.TE if M == 1 else ti.field(float, shape=(2, B, N, M))
+        self.CI = self.TI if M == 1 else ti.field(float, shape=(2, 2, B, self.NE, M))
+        self.U = ti.field(float, shape=(2, 2, B, N, M))
+        self.wa = ti.field(float, shape=(B, M))
+        self.wp = ti.field(float, shape=(B, M))
+        self.ke = self._const(K.gaussian(p.sigma_e, self.Re))
+        self.kc = self._const(K.gaussian(p.sigma_i, self.Ri))
+        self.kce, self.kci = self._const(kce), self._const(kci)
+        self.ramp = self._const(K.ramp(p))
+        self.src = ti.field(ti.i32, shape=self.NP)
+        self.src.from_numpy(K.source_index(np.arange(-self.H, N + self.H), N, p.boundary).astype(np.int32))
+        self.noise_scale = p.noise_std * math.sqrt(p.dt)
+        self.set_descending(1.0, 1.0)
+        self.reset()
+
+    def _const(self, a: np.ndarray):
+        f = ti.field(float, shape=len(a))
+        f.from_numpy(a.astype(self._dtype))
+        return f
+
+    # --- public interface --------------------------------------------------------------
+    def reset(self, seed: int = 0) -> None:
+        """Back to the initial pattern, in place; sensor inputs cleared; step count 0."""
+        p = self.params
+        x = np.zeros((2, 3, self.B, self.N, self.M), self._dtype)
+        s = K.initial_pattern(p)[None, :, None]
+        x[0, 0], x[1, 0] = s, p.initial_amplitude - s
+        self.X.from_numpy(x)
+        self.U.fill(0.0)
+        self.seed, self.n_steps = int(seed) & 0xFFFFFFFF, 0
+
+    def set_descending(self, w_iae, w_ipe) -> None:
+        """Descending signals: floats, or arrays of shape (batch, n_circ)."""
+        for name, v, f in (("w_iae", w_iae, self.wa), ("w_ipe", w_ipe, self.wp)):
+            a = np.asarray(v, dtype=np.float64)
+            try:
+                a = np.broadcast_to(a, (self.B, self.M))
+            except ValueError:
+                raise ValueError(f"{name} has shape {a.shape}: must be a scalar or (batch, n_circ) = "
+                                 f"({self.B}, {self.M})") from None
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} holds non-finite values")
+            f.from_numpy(np.ascontiguousarray(a, self._dtype))
+
+    def inject(self, group: str, pop: str, values) -> None:
+        """Sensor input added inside the sigmoid of ``pop`` ("Ia" or "Ip") of ``group``,
+        held until the next call; shape (batch, n_axial, n_circ) or broadcastable."""
+        g = _index(GROUPS, group, "group")
+        q = _index(("Ia", "Ip"), pop, "population (sensor input goes to Ia or Ip)")
+        a = np.broadcast_to(np.asarray(values, np.float64), (self.B, self.N, self.M))
+        self._set_input(g, q, np.ascontiguousarray(a, self._dtype))
+
+    def read(self, group: str, pop: str) -> np.ndarray:
+        """A population as an array of shape (batch, n_axial, n_circ); row 0 = head."""
+        g, q = _index(GROUPS, group, "group"), _index(POPULATIONS, pop, "population")
+        out = np.empty((self.B, self.N, self.M), self._dtype)
+        self._get_pop(g, q, out)
+        return out
+
+    def read_all(self) -> np.ndarray:
+        """The whole state, shape (2, 3, batch, n_axial, n_circ)."""
+        return self.X.to_numpy()
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` field steps of ``params.dt`` each."""
+        n = int(n)
+        if n <= 0:
+            return
+        if self.schedule == "fused":
+            self._advance_fused(n, self.n_steps, self.seed)
+        else:
+            for s in range(n):
+                self._wide_step(self.n_steps + s)
+        self.n_steps += n
+
+    @property
+    def state_bytes(self) -> int:
+        """Bytes of Taichi memory this field holds."""
+        size = np.dtype(self._dtype).itemsize
+        fields = [self.X, self.X0, self.D1, self.P, self.TE, self.TI, self.U, self.wa, self.wp]
+        if self.M > 1:
+            fields += [self.CE, self.CI]
+        return size * sum(int(np.prod(f.shape)) for f in fields)
+
+    # --- per-cell stages (shared by both schedules) ---------------------------------------
+    @ti.func
+    def S(self, x):
+        return (self.params.sig_gain / (1.0 + self.params.sig_a * ti.exp(-self.params.sig_slope * x))
+                - self.params.sig_shift)
+
+    @ti.func
+    def _ramp_cell(self, g, b, i, j):
+        self.X[g, 0, b, i, j] *= self.ramp[i]
+
+    @ti.func
+    def _save_cell(self, g, q, b, i, j):
+        self.X0[g, q, b, i, j] = self.X[g, q, b, i, j]
+
+    @ti.func
+    def _pad_cell(self, g, q, b, r, j):
+        s = self.src[r]
+        v = 0.0
+        if s >= 0:
+            v = self.X[g, q, b, s, j]
+        self.P[g, q, b, r, j] = v
+
+    @ti.func
+    def _axial_e_cell(self, g, b, i, j):
+        acc = 0.0
+        for m in range(2 * self.Re + 1):  # P row H + i - (m - Re)
+            acc += self.ke[m] * self.P[g, 0, b, self.H + i + self.Re - m, j]
+        self.TE[g, b, i, j] = acc
+
+    @ti.func
+    def _axial_i_cell(self, g, q, b, e, j):
+        acc = 0.0  # extended row e is body row x = e - d
+        for m in range(2 * self.Ri + 1):
+            acc += self.kc[m] * self.P[g, 1 + q, b, self.H + e - self.d + self.Ri - m, j]
+        self.TI[g, q, b, e, j] = acc
+
+    @ti.func
+    def _circ_e_cell(self, g, b, i, j):
+        acc = 0.0
+        for n in range(2 * self.Rce + 1):
+            acc += self.kce[n] * self.TE[g, b, i, (j - n + self.Rce + self.M) % self.M]
+        self.CE[g, b, i, j] = acc
+
+    @ti.func
+    def _circ_i_cell(self, g, q, b, e, j):
+        acc = 0.0
+        for n in range(2 * self.Rci + 1):
+            acc += self.kci[n] * self.TI[g, q, b, e, (j - n + self.Rci + self.M) % self.M]
+        self.CI[g, q, b, e, j] = acc
+
+    @ti.func
+    def _rhs(self, g, q, b, i, j):
+        """d/dt of population q of group g at one cell, from the convolutions."""
+        d = self.d
+        ce = self.CE[g, b, i, j]
+        out = 0.0
+        if q == 0:
+            h = 1 - g
+            cross = 0.5 * (self.CI[h, 0, b, i + d, j] + self.CI[h, 1, b, i + d, j])
+            drive = (self.params.w_ee * ce - self.wa[b, j] * self.CI[g, 0, b, i + 2 * d, j]
+                     - self.wp[b, j] * self.CI[g, 1, b, i, j] - self.params.w_ice * cross)
+            out = (-self.X[g, 0, b, i, j] + self.S(drive)) / self.params.tau_e
+        else:
+            drive = self.params.w_ei * ce - self.params.w_ii * self.CI[g, q - 1, b, i + d, j] + self.U[g, q - 1, b, i, j]
+            out = (-self.X[g, q, b, i, j] + self.S(drive)) / self.params.tau_i
+        return out
+
+    @ti.func
+    def _update_cell(self, stage, g, q, b, i, j):
+        """Euler: X += dt f(X). Heun stage 0: D1 = f(X0), X = X0 + dt D1; stage 1:
+        X = X0 + dt/2 (D1 + f(X))."""
+        dt = self.params.dt
+        f = self._rhs(g, q, b, i, j)
+        if ti.static(not self.heun):
+            self.X[g, q, b, i, j] += dt * f
+        else:
+            if stage == 0:
+                self.D1[g, q, b, i, j] = f
+                self.X[g, q, b, i, j] = self.X0[g, q, b, i, j] + dt * f
+            else:
+                self.X[g, q, b, i, j] = self.X0[g, q, b, i, j] + 0.5 * dt * (self.D1[g, q, b, i, j] + f)
+
+    @ti.func
+    def _noise_cell(self, step, seed, g, b, i, j):
+        cell = ti.cast(((g * self.B + b) * self.N + i) * self.M + j, ti.u32)
+        base = _hash32((ti.u32(seed) * ti.u32(0x9E3779B9) + ti.u32(step) * ti.u32(0x85EBCA6B)) ^ cell)
+        u1 = (ti.cast(_hash32(base ^ ti.u32(0x68E31DA4)), ti.f64) + 1.0) / 4294967296.0
+        u2 = ti.cast(_hash32(base ^ ti.u32(0x1B56C4E9)), ti.f64) / 4294967296.0
+        xi = ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
+        self.X[g, 0, b, i, j] += self.noise_scale * xi
+
+    # --- fused schedule: one launch, parallel over worms --------------------------------
+    @ti.func
+    def _convolve_worm(self, b):
+        for g, q, r, j in ti.ndrange(2, 3, self.NP, self.M):
+            self._pad_cell(g, q, b, r, j)
+        for g, i, j in ti.ndrange(2, self.N, self.M):
+            self._axial_e_cell(g, b, i, j)
+        for g, q, e, j in ti.ndrange(2, 2, self.NE, self.M):
+            self._axial_i_cell(g, q, b, e, j)
+        if ti.static(self.M > 1):
+            for g, i, j in ti.ndrange(2, self.N, self.M):
+                self._circ_e_cell(g, b, i, j)
+            for g, q, e, j in ti.ndrange(2, 2, self.NE, self.M):
+                self._circ_i_cell(g, q, b, e, j)
+
+    @ti.func
+    def _update_worm(self, stage, b):
+        for g, q, i, j in ti.ndrange(2, 3, self.N, self.M):
+            self._update_cell(stage, g, q, b, i, j)
+
+    @ti.kernel
+    def _advance_fused(self, n: ti.i32, step0: ti.i32, seed: ti.u32):
+        for b in range(self.B):  # the only parallel loop: worms are independent
+            for s in range(n):
+                if ti.static(self.soft):
+                    for g, i, j in ti.ndrange(2, self.N, self.M):
+                        self._ramp_cell(g, b, i, j)
+                if ti.static(self.heun):
+                    for g, q, i, j in ti.ndrange(2, 3, self.N, self.M):
+                        self._save_cell(g, q, b, i, j)
+                self._convolve_worm(b)
+                self._update_worm(0, b)
+                if ti.static(self.heun):
+                    self._convolve_worm(b)
+                    self._update_worm(1, b)
+                if ti.static(self.noisy):
+                    for g, i, j in ti.ndrange(2, self.N, self.M):
+                        self._noise_cell(step0 + s, seed, g, b, i, j)
+
+    # --- wide schedule: one launch per stage, parallel over all cells -------------------
+    @ti.kernel
+    def _k_begin(self):
+        for g, q, b, i, j in ti.ndrange(2, 3, self.B, self.N, self.M):
+            if ti.static(self.soft):
+                if q == 0:
+                    self._ramp_cell(g, b, i, j)
+            if ti.static(self.heun):
+                self._save_cell(g, q, b, i, j)
+
+    @ti.kernel
+    def _k_pad(self):
+        for g, q, b, r, j in ti.ndrange(2, 3, self.B, self.NP, self.M):
+            self._pad_cell(g, q, b, r, j)
+
+    @ti.kernel
+    def _k_axial(self):
+        for g, b, e, j in ti.ndrange(2, self.B, self.NE, self.M):
+            if e < self.N:
+                self._axial_e_cell(g, b, e, j)
+            self._axial_i_cell(g, 0, b, e, j)
+            self._axial_i_cell(g, 1, b, e, j)
+
+    @ti.kernel
+    def _k_circ(self):
+        for g, b, e, j in ti.ndrange(2, self.B, self.NE, self.M):
+            if e < self.N:
+                self._circ_e_cell(g, b, e, j)
+            self._circ_i_cell(g, 0, b, e, j)
+            self._circ_i_cell(g, 1, b, e, j)
+
+    @ti.kernel
+    def _k_update(self, stage: ti.i32):
+        for g, q, b, i, j in ti.ndrange(2, 3, self.B, self.N, self.M):
+            self._update_cell(stage, g, q, b, i, j)
+
+    @ti.kernel
+    def _k_noise(self, step: ti.i32, seed: ti.u32):
+        for g, b, i, j in ti.ndrange(2, self.B, self.N, self.M):
+            self._noise_cell(step, seed, g, b, i, j)
+
+    def _wide_convolve(self):
+        self._k_pad()
+        self._k_axial()
+        if self.M > 1:
+            self._k_circ()
+
+    def _wide_step(self, step: int):
+        self._k_begin()
+        self._wide_convolve()
+        self._k_update(0)
+        if self.heun:
+            self._wide_convolve()
+            self._k_update(1)
+        if self.noisy:
+            self._k_noise(step, self.seed)
+
+    # --- host <-> device -----------------------------------------------------------------
+    @ti.kernel
+    def _set_input(self, g: ti.i32, q: ti.i32, v: ti.types.ndarray(ndim=3)):
+        for b, i, j in ti.ndrange(self.B, self.N, self.M):
+            self.U[g, q, b, i, j] = v[b, i, j]
+
+    @ti.kernel
+    def _get_pop(self, g: ti.i32, q: ti.i32, out: ti.types.ndarray(ndim=3)):
+        for b, i, j in ti.ndrange(self.B, self.N, self.M):
+            out[b, i, j] = self.X[g, q, b, i, j]
+
+
+@ti.func
+def _hash32(x):
+    """lowbias32 integer hash on u32 (wrapping arithmetic), as ``kernels.hash32``."""
+    x ^= x >> ti.u32(16)
+    x *= ti.u32(0x7FEB352D)
+    x ^= x >> ti.u32(15)
+    x *= ti.u32(0x846CA68B)
+    x ^= x >> ti.u32(16)
+    return x
+
+
+def _index(options, value, what):
+    if value not in options:
+        raise ValueError(f"{what} = {value!r}: must be one of {', '.join(map(repr, options))}")
+    return options.index(value)
