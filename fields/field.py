@@ -180,41 +180,56 @@ class NeuralField:
             v = self.X[g, q, b, s, j]
         self.P[g, q, b, r, j] = v
 
+    # The kernels are symmetric: fold the taps, k[c] x[c] + sum_m k[c+m] (x[c-m] + x[c+m]),
+    # half the multiplies of the plain sum.
     @ti.func
     def _axial_e_cell(self, g, b, i, j):
-        acc = 0.0
-        for m in range(2 * self.Re + 1):  # P row H + i - (m - Re)
-            acc += self.ke[m] * self.P[g, 0, b, self.H + i + self.Re - m, j]
+        c = self.H + i  # padded row of body row i
+        acc = self.ke[self.Re] * self.P[g, 0, b, c, j]
+        for m in range(1, self.Re + 1):
+            acc += self.ke[self.Re + m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
         self.TE[g, b, i, j] = acc
 
     @ti.func
     def _axial_i_cell(self, g, q, b, e, j):
-        acc = 0.0  # extended row e is body row x = e - d
-        for m in range(2 * self.Ri + 1):
-            acc += self.kc[m] * self.P[g, 1 + q, b, self.H + e - self.d + self.Ri - m, j]
+        c = self.H + e - self.d  # extended row e is body row e - d
+        acc = self.kc[self.Ri] * self.P[g, 1 + q, b, c, j]
+        for m in range(1, self.Ri + 1):
+            acc += self.kc[self.Ri + m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
         self.TI[g, q, b, e, j] = acc
 
     @ti.func
+    def _wrap(self, j):
+        """j in [-M, 2M) onto [0, M): a compare is far cheaper than an integer modulo."""
+        r = j
+        if r < 0:
+            r += self.M
+        elif r >= self.M:
+            r -= self.M
+        return r
+
+    @ti.func
     def _circ_e_cell(self, g, b, i, j):
-        acc = 0.0
-        for n in range(2 * self.Rce + 1):
-            acc += self.kce[n] * self.TE[g, b, i, (j - n + self.Rce + self.M) % self.M]
+        acc = self.kce[self.Rce] * self.TE[g, b, i, j]
+        for n in range(1, self.Rce + 1):
+            acc += self.kce[self.Rce + n] * (self.TE[g, b, i, self._wrap(j - n)] + self.TE[g, b, i, self._wrap(j + n)])
         self.CE[g, b, i, j] = acc
 
     @ti.func
     def _circ_i_cell(self, g, q, b, e, j):
-        acc = 0.0
-        for n in range(2 * self.Rci + 1):
-            acc += self.kci[n] * self.TI[g, q, b, e, (j - n + self.Rci + self.M) % self.M]
+        acc = self.kci[self.Rci] * self.TI[g, q, b, e, j]
+        for n in range(1, self.Rci + 1):
+            acc += self.kci[self.Rci + n] * (self.TI[g, q, b, e, self._wrap(j - n)]
+                                             + self.TI[g, q, b, e, self._wrap(j + n)])
         self.CI[g, q, b, e, j] = acc
 
     @ti.func
-    def _rhs(self, g, q, b, i, j):
+    def _rhs(self, g, q: ti.template(), b, i, j):
         """d/dt of population q of group g at one cell, from the convolutions."""
         d = self.d
         ce = self.CE[g, b, i, j]
         out = 0.0
-        if q == 0:
+        if ti.static(q == 0):
             h = 1 - g
             cross = 0.5 * (self.CI[h, 0, b, i + d, j] + self.CI[h, 1, b, i + d, j])
             drive = (self.params.w_ee * ce - self.wa[b, j] * self.CI[g, 0, b, i + 2 * d, j]
@@ -226,7 +241,7 @@ class NeuralField:
         return out
 
     @ti.func
-    def _update_cell(self, stage, g, q, b, i, j):
+    def _update_cell(self, stage, g, q: ti.template(), b, i, j):
         """Euler: X += dt f(X). Heun stage 0: D1 = f(X0), X = X0 + dt D1; stage 1:
         X = X0 + dt/2 (D1 + f(X))."""
         dt = self.params.dt
@@ -250,84 +265,114 @@ class NeuralField:
         self.X[g, 0, b, i, j] += self.noise_scale * xi
 
     # --- fused schedule: one launch, parallel over worms --------------------------------
+    # Nested range loops, not ti.ndrange: an ndrange is flattened and each iteration pays
+    # an integer div/mod per axis, more than the work of a cheap stage.
     @ti.func
     def _convolve_worm(self, b):
-        for g, q, r, j in ti.ndrange(2, 3, self.NP, self.M):
-            self._pad_cell(g, q, b, r, j)
-        for g, i, j in ti.ndrange(2, self.N, self.M):
-            self._axial_e_cell(g, b, i, j)
-        for g, q, e, j in ti.ndrange(2, 2, self.NE, self.M):
-            self._axial_i_cell(g, q, b, e, j)
+        for g, q in ti.ndrange(2, 3):
+            for r in range(self.NP):
+                for j in range(self.M):
+                    self._pad_cell(g, q, b, r, j)
+        for g in range(2):
+            for i in range(self.N):
+                for j in range(self.M):
+                    self._axial_e_cell(g, b, i, j)
+            for q in range(2):
+                for e in range(self.NE):
+                    for j in range(self.M):
+                        self._axial_i_cell(g, q, b, e, j)
         if ti.static(self.M > 1):
-            for g, i, j in ti.ndrange(2, self.N, self.M):
-                self._circ_e_cell(g, b, i, j)
-            for g, q, e, j in ti.ndrange(2, 2, self.NE, self.M):
-                self._circ_i_cell(g, q, b, e, j)
+            for g in range(2):
+                for i in range(self.N):
+                    for j in range(self.M):
+                        self._circ_e_cell(g, b, i, j)
+                for q in range(2):
+                    for e in range(self.NE):
+                        for j in range(self.M):
+                            self._circ_i_cell(g, q, b, e, j)
 
     @ti.func
-    def _update_worm(self, stage, b):
-        for g, q, i, j in ti.ndrange(2, 3, self.N, self.M):
-            self._update_cell(stage, g, q, b, i, j)
+    def _cells_worm(self, b, stage: ti.template()):
+        """Per-cell stages of one worm: 0 ramp+save, 1 update, 2 update (Heun's 2nd)."""
+        for g in range(2):
+            for i in range(self.N):
+                for j in range(self.M):
+                    if ti.static(stage == 0):
+                        if ti.static(self.soft):
+                            self._ramp_cell(g, b, i, j)
+                        if ti.static(self.heun):
+                            for q in range(3):
+                                self._save_cell(g, q, b, i, j)
+                    else:
+                        for q in ti.static(range(3)):
+                            self._update_cell(stage - 1, g, q, b, i, j)
 
     @ti.kernel
     def _advance_fused(self, n: ti.i32, step0: ti.i32, seed: ti.u32):
+        ti.loop_config(block_dim=1)  # one worm per task: the work of one worm is large
         for b in range(self.B):  # the only parallel loop: worms are independent
             for s in range(n):
-                if ti.static(self.soft):
-                    for g, i, j in ti.ndrange(2, self.N, self.M):
-                        self._ramp_cell(g, b, i, j)
-                if ti.static(self.heun):
-                    for g, q, i, j in ti.ndrange(2, 3, self.N, self.M):
-                        self._save_cell(g, q, b, i, j)
+                self._cells_worm(b, 0)
                 self._convolve_worm(b)
-                self._update_worm(0, b)
+                self._cells_worm(b, 1)
                 if ti.static(self.heun):
                     self._convolve_worm(b)
-                    self._update_worm(1, b)
+                    self._cells_worm(b, 2)
                 if ti.static(self.noisy):
-                    for g, i, j in ti.ndrange(2, self.N, self.M):
-                        self._noise_cell(step0 + s, seed, g, b, i, j)
+                    for g in range(2):
+                        for i in range(self.N):
+                            for j in range(self.M):
+                                self._noise_cell(step0 + s, seed, g, b, i, j)
 
-    # --- wide schedule: one launch per stage, parallel over all cells -------------------
+    # --- wide schedule: one launch per stage, parallel over rows of all worms -----------
+    # Parallel over (group, worm, row), serial along the row's circumferential cells, so
+    # that the flattened index's div/mod is paid once per row.
     @ti.kernel
     def _k_begin(self):
-        for g, q, b, i, j in ti.ndrange(2, 3, self.B, self.N, self.M):
-            if ti.static(self.soft):
-                if q == 0:
+        for g, b, i in ti.ndrange(2, self.B, self.N):
+            for j in range(self.M):
+                if ti.static(self.soft):
                     self._ramp_cell(g, b, i, j)
-            if ti.static(self.heun):
-                self._save_cell(g, q, b, i, j)
+                if ti.static(self.heun):
+                    for q in ti.static(range(3)):
+                        self._save_cell(g, q, b, i, j)
 
     @ti.kernel
     def _k_pad(self):
-        for g, q, b, r, j in ti.ndrange(2, 3, self.B, self.NP, self.M):
-            self._pad_cell(g, q, b, r, j)
+        for g, q, b, r in ti.ndrange(2, 3, self.B, self.NP):
+            for j in range(self.M):
+                self._pad_cell(g, q, b, r, j)
 
     @ti.kernel
     def _k_axial(self):
-        for g, b, e, j in ti.ndrange(2, self.B, self.NE, self.M):
-            if e < self.N:
-                self._axial_e_cell(g, b, e, j)
-            self._axial_i_cell(g, 0, b, e, j)
-            self._axial_i_cell(g, 1, b, e, j)
+        for g, b, e in ti.ndrange(2, self.B, self.NE):
+            for j in range(self.M):
+                if e < self.N:
+                    self._axial_e_cell(g, b, e, j)
+                self._axial_i_cell(g, 0, b, e, j)
+                self._axial_i_cell(g, 1, b, e, j)
 
     @ti.kernel
     def _k_circ(self):
-        for g, b, e, j in ti.ndrange(2, self.B, self.NE, self.M):
-            if e < self.N:
-                self._circ_e_cell(g, b, e, j)
-            self._circ_i_cell(g, 0, b, e, j)
-            self._circ_i_cell(g, 1, b, e, j)
+        for g, b, e in ti.ndrange(2, self.B, self.NE):
+            for j in range(self.M):
+                if e < self.N:
+                    self._circ_e_cell(g, b, e, j)
+                self._circ_i_cell(g, 0, b, e, j)
+                self._circ_i_cell(g, 1, b, e, j)
 
     @ti.kernel
     def _k_update(self, stage: ti.i32):
-        for g, q, b, i, j in ti.ndrange(2, 3, self.B, self.N, self.M):
-            self._update_cell(stage, g, q, b, i, j)
+        for g, b, i in ti.ndrange(2, self.B, self.N):
+            for j in range(self.M):
+                for q in ti.static(range(3)):
+                    self._update_cell(stage, g, q, b, i, j)
 
     @ti.kernel
     def _k_noise(self, step: ti.i32, seed: ti.u32):
-        for g, b, i, j in ti.ndrange(2, self.B, self.N, self.M):
-            self._noise_cell(step, seed, g, b, i, j)
+        for g, b, i in ti.ndrange(2, self.B, self.N):
+            for j in range(self.M):
+                self._noise_cell(step, seed, g, b, i, j)
 
     def _wide_convolve(self):
         self._k_pad()
