@@ -81,3 +81,25 @@ def phase_relation(kymo_a: np.ndarray, kymo_b: np.ndarray, margin: float = 0.1) 
     k = spatial_frequency(kymo_a, margin)
     za, zb = complex_amplitude(kymo_a, k, margin), complex_amplitude(kymo_b, k, margin)
     return float(np.angle(np.sum(zb * np.conj(za))))
+
+
+def kymograph(field, frames: int, every: int = 1, group: str = "circumferential",
+              column: int = 0, worm: int = 0) -> np.ndarray:
+    """Step ``field`` (a NeuralField or ReferenceField) ``frames * every`` steps and return
+    E of ``group`` along the body, one row per frame: shape (frames, n_axial)."""
+    out = np.empty((frames, field.params.n_axial))
+    for k in range(frames):
+        field.step(every)
+        out[k] = field.read(group, "E")[worm, :, column]
+    return out
+
+
+def kymographs(field, frames: int, every: int = 1, column: int = 0, worm: int = 0):
+    """Both groups' E at once: (circumferential, longitudinal), each (frames, n_axial)."""
+    c = np.empty((frames, field.params.n_axial))
+    l = np.empty_like(c)
+    for k in range(frames):
+        field.step(every)
+        c[k] = field.read("circumferential", "E")[worm, :, column]
+        l[k] = field.read("longitudinal", "E")[worm, :, column]
+    return c, l
