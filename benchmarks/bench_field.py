@@ -1,0 +1,23 @@
+"""Neural field steps per second against the NumPy/SciPy reference, side by side.
+
+    python benchmarks/bench_field.py [--quick] [--precision f32|f64] [--json FILE]
+
+The same rows as ``wormfield perf``'s field section.
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from experiments.cli import main  # noqa: E402
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    argv = ["perf", "--precision", a.precision] + (["--quick"] if a.quick else []) + (["--json", a.json] if a.json else [])
+    raise SystemExit(main(argv))

@@ -1,0 +1,85 @@
+"""The ``wormfield`` command line.
+
+Exit codes: 0 success, 2 bad usage or input (the message names what and what is
+allowed), 1 a run that failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+
+from . import runtime
+
+
+class UsageError(Exception):
+    """Bad input from the user: reported in one line, exit code 2."""
+
+
+def _init(args) -> runtime.Runtime:
+    return runtime.init(arch=args.arch, precision=args.precision)
+
+
+def cmd_figure(args) -> int:
+    from .figures import FIGURES
+
+    _init(args)
+    out = args.out or f"{args.name}.png"
+    FIGURES[args.name](out)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_perf(args) -> int:
+    from . import perf
+
+    rt = _init(args)
+    print(f"device: {rt.device} ({platform.processor() or platform.machine()}), precision {rt.precision}",
+          flush=True)
+    machine = perf.machine_mac_rate(rt.precision) / 1e9
+    rows = perf.field_rows(quick=args.quick)
+    print(perf.format_field_rows(rows, machine))
+    print(f"\nmachine multiply-add rate (BLAS matrix product, all cores): {machine:.1f} GMAC/s")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine,
+                           field=rows), fh, indent=1)
+        print(f"wrote {args.json}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def common(p, precision="f64"):
+        p.add_argument("--arch", choices=runtime.ARCHES, default="cpu", help="where the kernels run")
+        p.add_argument("--precision", choices=runtime.PRECISIONS, default=precision)
+
+    p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
+    p.add_argument("name", choices=["fig6", "phase"])
+    p.add_argument("--out", help="PNG file to write (default NAME.png)")
+    common(p)
+    p.set_defaults(func=cmd_figure)
+
+    p = sub.add_parser("perf", help="performance table, each row against its baseline")
+    p.add_argument("--quick", action="store_true", help="shorter timings")
+    p.add_argument("--json", help="also write the table as JSON here")
+    common(p, precision="f32")
+    p.set_defaults(func=cmd_perf)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (UsageError, ValueError) as e:
+        print(f"wormfield {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,105 @@
+"""Performance table, every row measured side by side in one process:
+
+    wormfield perf [--quick] [--json FILE] [--arch cpu|gpu] [--precision f32|f64]
+    python benchmarks/bench_field.py       (the same field rows)
+
+Field rows: steps per second of ``fields.NeuralField`` against the NumPy/SciPy reference
+(``fields/reference.py``, the same arithmetic: the shared K_c convolutions, truncated
+kernels), compile time apart from steady state, and the convolution multiply-add rate
+reached, against this machine's BLAS multiply-add rate (an upper bound of what the cores
+can do, measured here with a matrix product).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from fields import FieldParams
+
+FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
+               ("2-D 150x32", dict(n_axial=150, n_circ=32)),
+               ("2-D 512x64", dict(n_axial=512, n_circ=64))]
+
+
+def convolution_macs(p: FieldParams) -> int:
+    """Multiply-adds of the convolutions of one step, as the kernels compute them (the
+    symmetric taps folded: one multiply per tap pair)."""
+    from fields import kernels as K
+
+    ne = p.n_axial + 2 * p.offset
+    axial = p.n_circ * (p.n_axial * (p.radius_e + 1) + 2 * ne * (p.radius_i + 1))
+    circ = 0
+    if p.n_circ > 1:
+        rce = len(K.circ_kernel(p.sigma_e_circ, p.n_circ, p.truncate)) // 2
+        rci = len(K.circ_kernel(p.sigma_i_circ, p.n_circ, p.truncate)) // 2
+        circ = p.n_circ * (p.n_axial * (rce + 1) + 2 * ne * (rci + 1))
+    stages = 2 if p.integrator == "heun" else 1
+    return 2 * stages * (axial + circ)  # two groups
+
+
+def machine_mac_rate(precision: str, seconds: float = 0.5) -> float:
+    """Multiply-adds per second of a BLAS matrix product on all cores."""
+    dtype = np.float64 if precision == "f64" else np.float32
+    a = np.random.default_rng(0).random((1024, 1024)).astype(dtype)
+    a @ a
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        a @ a
+        n += 1
+    return n * 1024 ** 3 / (time.perf_counter() - t0)
+
+
+def _rate(step, n_min: int, seconds: float) -> float:
+    """Steps per second of ``step(n)``, timed over at least ``seconds``."""
+    import taichi as ti
+
+    n, t0 = n_min, time.perf_counter()
+    step(n)
+    ti.sync()
+    elapsed = time.perf_counter() - t0
+    while elapsed < seconds:  # grow the count until the timing is long enough
+        n *= 2
+        t0 = time.perf_counter()
+        step(n)
+        ti.sync()
+        elapsed = time.perf_counter() - t0
+    return n / elapsed
+
+
+def field_rows(quick: bool = False) -> list[dict]:
+    import taichi as ti
+
+    from fields import NeuralField
+    from fields.reference import ReferenceField
+
+    seconds = 0.3 if quick else 1.5
+    rows = []
+    for name, case in FIELD_CASES:
+        p = FieldParams(**case)
+        t0 = time.perf_counter()
+        f = NeuralField(p)
+        f.set_descending(1.3, 0.7)
+        f.step(1)
+        ti.sync()
+        compile_s = time.perf_counter() - t0
+        taichi_rate = _rate(f.step, 8, seconds)
+        r = ReferenceField(p)
+        r.set_descending(1.3, 0.7)
+        ref_rate = _rate(r.step, 1, seconds)
+        rows.append(dict(case=name, schedule=f.schedule, compile_s=compile_s,
+                         taichi_steps_s=taichi_rate, reference_steps_s=ref_rate,
+                         ratio=taichi_rate / ref_rate,
+                         gmac_s=taichi_rate * convolution_macs(p) / 1e9))
+    return rows
+
+
+def format_field_rows(rows, machine_gmac: float) -> str:
+    out = ["| field | schedule | compile (s) | Taichi steps/s | reference steps/s | ratio | conv GMAC/s | of machine |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['case']} | {r['schedule']} | {r['compile_s']:.2f} | {r['taichi_steps_s']:,.0f} | "
+                   f"{r['reference_steps_s']:,.0f} | {r['ratio']:.1f}x | {r['gmac_s']:.2f} | "
+                   f"{100 * r['gmac_s'] / machine_gmac:.1f} % |")
+    return "\n".join(out)
