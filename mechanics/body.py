@@ -1,0 +1,343 @@
+"""The braided-mesh body as Taichi kernels, for a batch of worms.
+
+Integrator: XPBD with small substeps and one Gauss-Seidel pass per substep ("small steps",
+Macklin et al. 2019). Why: the helical fibers are nearly inextensible; an explicit
+mass-spring integrator would need a step of ~1e-5 s to keep them stiff, while XPBD keeps a
+constraint's stiffness independent of the step (compliance alpha / dt^2) and stays stable
+at a millisecond. Coulomb friction acts at the position level inside the same substep,
+so a node whose tangential slip is below mu_s times its normal correction is held exactly
+still: static friction without the creep of regularised friction laws.
+
+One substep, per worm:
+0. the actuators move toward their commands (first-order lag, ``actuator_tau``): an
+   instant change of a rest length by tens of percent would be an impulse no motor
+   gives, and a large one-step projection breaks angular momentum (PBD conserves it only
+   to first order in the motion within a step)
+1. v += g dt; x_prev = x; x += v dt                          (semi-implicit prediction)
+2. Gauss-Seidel over the springs: distance constraints; actuated rest lengths from the
+   activations; equal node masses, so each correction conserves momentum
+3. contact with the terrain: project out along the ground normal, then Coulomb friction
+4. v = (x - x_prev) / dt
+5. damping of the relative velocity along every spring (conserves momentum)
+
+Schedule: one launch advances any number of substeps, parallel over the worms of the
+batch, each worm's springs in series (Gauss-Seidel needs the order; no atomics).
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
+from .params import ContactParams
+from .terrain import Terrain, flat
+
+# With one Gauss-Seidel pass per substep the lattice's stiffest constraints (the fibers)
+# stretch by more than 1 % under full actuation beyond this step; see
+# tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
+DT_MAX = 2e-3  # s
+
+
+def _np_float():
+    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
+
+
+@ti.data_oriented
+class Body:
+    """State of ``batch`` worms of one geometry on one terrain.
+
+    Arrays on the host side: positions and velocities (batch, N, 3) m and m/s, world
+    frame; activations (batch, rings, sectors) in [0, 1]; per-node contact (batch, N)
+    and forces (batch, N, 3) N, averaged over the last ``step`` call's substeps."""
+
+    def __init__(self, geometry: BodyGeometry, contact: ContactParams = ContactParams(),
+                 terrain: Terrain | None = None, batch: int = 1, dt: float = 1e-3,
+                 gravity=(0.0, 0.0, -9.81)):
+        if not isinstance(batch, int) or batch < 1:
+            raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+        if not (isinstance(dt, (int, float)) and 0 < dt <= DT_MAX):
+            raise ValueError(f"dt = {dt!r}: must be in (0, {DT_MAX}] s (beyond it the fibers stretch "
+                             f"by more than 1 % with one constraint pass per substep)")
+        self.geometry = g = geometry
+        self.contact = contact
+        self.terrain = terrain or flat()
+        self.batch = B = batch
+        self.dt = float(dt)
+        p = g.params
+        self.N, self.S = g.n_nodes, g.n_springs
+        self.rings, self.sectors = g.grid
+        self.inv_mass = 1.0 / g.node_mass
+        self.node_mass = g.node_mass
+        self.node_radius = p.node_radius
+        self.squeeze, self.contract = p.squeeze_max, p.contract_max
+        self.fiber_passes = p.fiber_passes
+        # braid shape for the fiber bending springs: segment length, the chord a segment
+        # spans around the body, and the chord two segments span, at rest
+        self.fiber_chord = 2 * p.radius * math.sin(math.pi / (2 * p.strands))
+        self.fiber_len = math.hypot(p.ring_spacing, self.fiber_chord)
+        self.bend_chord = 2 * p.radius * math.sin(math.pi / p.strands)
+        self.n_fibers = int((g.kinds == FIBER).sum())
+        assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
+        self._dtype = _np_float()
+
+        self.x = ti.Vector.field(3, float, shape=(B, self.N))
+        self.x_prev = ti.Vector.field(3, float, shape=(B, self.N))
+        self.v = ti.Vector.field(3, float, shape=(B, self.N))
+        self.f_normal = ti.Vector.field(3, float, shape=(B, self.N))
+        self.f_friction = ti.Vector.field(3, float, shape=(B, self.N))
+        self.in_contact = ti.field(ti.i32, shape=(B, self.N))
+        self.axis = ti.Vector.field(3, float, shape=B)
+        self.corr = ti.Vector.field(3, float, shape=(B, self.S - int((g.kinds == FIBER).sum())))
+        self.jacobi_omega = p.jacobi_omega  # unit vector tail -> head, for anisotropy
+        # commanded activations, and what the actuators have reached (first-order lag)
+        self.cmd_c = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.cmd_l = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.act_c = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.act_l = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.actuator_tau = p.actuator_tau
+        self.gravity = ti.Vector.field(3, float, shape=())
+
+        self.ends = ti.Vector.field(2, ti.i32, shape=self.S)
+        self.ends.from_numpy(g.springs.astype(np.int32))
+        compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
+                               p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
+        self.compliance = self._const(compliance)
+        self.rest = self._const(g.rest_lengths)
+        self.kind = self._const_int(g.kinds)
+        self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
+        self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
+        t = self.terrain
+        self.hf = ti.field(float, shape=t.heights.shape)
+        self.hf.from_numpy(t.heights.astype(self._dtype))
+        self.hf_nx, self.hf_ny = t.heights.shape
+        self.hf_origin = (float(t.origin[0]), float(t.origin[1]))
+        self.hf_spacing = float(t.spacing)
+        self.plane = (float(t.slope_x), float(t.slope_y))
+        self.set_gravity(gravity)
+        self.reset()
+
+    def _const(self, a):
+        f = ti.field(float, shape=len(a))
+        f.from_numpy(np.asarray(a, self._dtype))
+        return f
+
+    def _const_int(self, a):
+        f = ti.field(ti.i32, shape=len(a))
+        f.from_numpy(np.asarray(a, np.int32))
+        return f
+
+    # --- host interface ----------------------------------------------------------------
+    def reset(self, positions=None) -> None:
+        """Nodes at ``positions`` ((N, 3) or (batch, N, 3), m; default the rest shape),
+        at rest; activations zero."""
+        x = self.geometry.rest_positions if positions is None else np.asarray(positions, np.float64)
+        x = np.broadcast_to(x, (self.batch, self.N, 3))
+        if not np.all(np.isfinite(x)):
+            raise ValueError("positions hold non-finite values")
+        self.x.from_numpy(np.ascontiguousarray(x, self._dtype))
+        self.x_prev.from_numpy(np.ascontiguousarray(x, self._dtype))
+        for f in (self.v, self.f_normal, self.f_friction):
+            f.fill(0.0)
+        self.in_contact.fill(0)
+        for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l):
+            f.fill(0.0)
+        self.time = 0.0
+
+    def set_gravity(self, g) -> None:
+        self.gravity[None] = [float(c) for c in g]
+
+    def set_velocities(self, v) -> None:
+        v = np.broadcast_to(np.asarray(v, np.float64), (self.batch, self.N, 3))
+        self.v.from_numpy(np.ascontiguousarray(v, self._dtype))
+
+    def set_activation(self, circumferential=None, longitudinal=None) -> None:
+        """Commanded activations in [0, 1] on the body grid, shape (batch, rings, sectors)
+        or broadcastable; None leaves a group as it is. The actuators follow with the
+        time constant ``BodyParams.actuator_tau``."""
+        for name, a, f in (("circumferential", circumferential, self.cmd_c),
+                           ("longitudinal", longitudinal, self.cmd_l)):
+            if a is None:
+                continue
+            a = np.asarray(a, np.float64)
+            try:
+                a = np.broadcast_to(a, (self.batch, self.rings, self.sectors))
+            except ValueError:
+                raise ValueError(f"{name} activation has shape {a.shape}: must broadcast to (batch, rings, "
+                                 f"sectors) = ({self.batch}, {self.rings}, {self.sectors})") from None
+            if not np.all(np.isfinite(a)) or a.min() < 0 or a.max() > 1:
+                raise ValueError(f"{name} activation: values must be in [0, 1]")
+            f.from_numpy(np.ascontiguousarray(a, self._dtype))
+
+    def step(self, n: int = 1) -> None:
+        """Advance ``n`` substeps of ``dt``."""
+        n = int(n)
+        if n > 0:
+            c = self.contact
+            self._advance(n, self.dt, c.mu_static, c.mu_kinetic, c.forward, c.backward, c.sideways)
+            self.time += n * self.dt
+
+    def positions(self) -> np.ndarray:
+        return self.x.to_numpy().astype(np.float64)
+
+    def velocities(self) -> np.ndarray:
+        return self.v.to_numpy().astype(np.float64)
+
+    def contacts(self):
+        """(in_contact (batch, N) bool, normal force (batch, N, 3) N, friction force
+        (batch, N, 3) N), averaged over the substeps of the last ``step``."""
+        return (self.in_contact.to_numpy().astype(bool), self.f_normal.to_numpy().astype(np.float64),
+                self.f_friction.to_numpy().astype(np.float64))
+
+    @property
+    def total_mass(self) -> float:
+        return self.node_mass * self.N
+
+    @property
+    def state_bytes(self) -> int:
+        size = np.dtype(self._dtype).itemsize
+        per_worm = self.N * (3 * 5 * size + 4) + 4 * self.rings * self.sectors * size + 3 * size
+        return self.batch * per_worm
+
+    # --- kernels ----------------------------------------------------------------------
+    @ti.func
+    def _ground(self, px, py):
+        """Ground height and its gradient (dh/dx, dh/dy) at (px, py)."""
+        h = self.plane[0] * px + self.plane[1] * py
+        gx, gy = self.plane[0], self.plane[1]
+        u = (px - self.hf_origin[0]) / self.hf_spacing
+        w = (py - self.hf_origin[1]) / self.hf_spacing
+        if 0.0 <= u and u <= self.hf_nx - 1 and 0.0 <= w and w <= self.hf_ny - 1:
+            i = ti.min(ti.cast(ti.floor(u), ti.i32), self.hf_nx - 2)
+            j = ti.min(ti.cast(ti.floor(w), ti.i32), self.hf_ny - 2)
+            fu, fw = u - i, w - j
+            h00, h10 = self.hf[i, j], self.hf[i + 1, j]
+            h01, h11 = self.hf[i, j + 1], self.hf[i + 1, j + 1]
+            h += (1 - fu) * (1 - fw) * h00 + fu * (1 - fw) * h10 + (1 - fu) * fw * h01 + fu * fw * h11
+            gx += ((1 - fw) * (h10 - h00) + fw * (h11 - h01)) / self.hf_spacing
+            gy += ((1 - fu) * (h01 - h00) + fu * (h11 - h10)) / self.hf_spacing
+        return h, gx, gy
+
+    @ti.func
+    def _rest_length(self, b, c):
+        """Rest length under the activations: the rings (and their bending springs) shrink
+        with the circumferential activation, the longitudinal springs with theirs, and
+        the fiber bending springs follow the braid's shape at the commanded radius."""
+        r = self.rest[c]
+        k = self.kind[c]
+        if k == RING or k == RING_BEND:
+            r *= 1.0 - self.squeeze * self.act_c[b, self.ring_of[c], self.sector_of[c]]
+        elif k == LONG:
+            r *= 1.0 - self.contract * self.act_l[b, self.ring_of[c], self.sector_of[c]]
+        elif k == FIBER_BEND:
+            rho = 1.0 - self.squeeze * self.act_c[b, self.ring_of[c], self.sector_of[c]]
+            dz = ti.sqrt(ti.max(self.fiber_len ** 2 - (rho * self.fiber_chord) ** 2, 0.0))
+            r = ti.sqrt(4.0 * dz * dz + (rho * self.bend_chord) ** 2)
+        return r
+
+    @ti.func
+    def _spring_correction(self, b, c, dt):
+        """XPBD correction of node ``ends[c][0]`` (the other end gets its negative)."""
+        i, j = self.ends[c][0], self.ends[c][1]
+        d = self.x[b, i] - self.x[b, j]
+        length = d.norm()
+        corr = ti.Vector([0.0, 0.0, 0.0])
+        if length > 1e-12:
+            alpha = self.compliance[c] / (dt * dt)
+            dlam = -(length - self._rest_length(b, c)) / (2.0 * self.inv_mass + alpha)
+            corr = (dlam * self.inv_mass / length) * d
+        return corr
+
+    @ti.func
+    def _solve_spring(self, b, c, dt):
+        corr = self._spring_correction(b, c, dt)
+        self.x[b, self.ends[c][0]] += corr
+        self.x[b, self.ends[c][1]] -= corr
+
+    @ti.func
+    def _damp_spring(self, b, c, keep):
+        i, j = self.ends[c][0], self.ends[c][1]
+        d = self.x[b, i] - self.x[b, j]
+        length = d.norm()
+        if length > 1e-12:
+            n = d / length
+            dv = 0.5 * (1.0 - keep) * (self.v[b, i] - self.v[b, j]).dot(n)
+            self.v[b, i] -= dv * n
+            self.v[b, j] += dv * n
+
+    @ti.func
+    def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
+        p = self.x[b, i]
+        h, gx, gy = self._ground(p[0], p[1])
+        n = ti.Vector([-gx, -gy, 1.0]).normalized()
+        phi = (p[2] - self.node_radius - h) * n[2]  # distance along the normal (exact on a plane)
+        touching = 0
+        if phi < 0.0:
+            touching = 1
+            dn = -phi
+            p += dn * n
+            slip = p - self.x_prev[b, i]
+            slip -= slip.dot(n) * n  # tangential motion over this substep
+            lt = slip.norm()
+            mult = 1.0
+            if lt > 1e-15:
+                along = slip.dot(self.axis[b]) / lt
+                m_ax = fwd if along > 0 else bwd
+                mult = ti.sqrt((m_ax * along) ** 2 + (side * side) * ti.max(0.0, 1.0 - along * along))
+            before = p
+            if lt <= mu_s * mult * dn:
+                p -= slip  # static: held exactly where it was (tangentially)
+            else:
+                p -= slip * ti.min(mu_k * mult * dn / lt, 1.0)
+            scale = self.node_mass / (dt * dt)
+            self.f_normal[b, i] += scale * dn * n
+            self.f_friction[b, i] += scale * (p - before)
+            self.x[b, i] = p
+        self.in_contact[b, i] = touching
+
+    @ti.kernel
+    def _advance(self, n: ti.i32, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
+        for b in range(self.batch):  # worms are independent: the parallel loop
+            head = ti.Vector([0.0, 0.0, 0.0])
+            tail = ti.Vector([0.0, 0.0, 0.0])
+            for j in range(self.sectors):
+                head += self.x[b, j]
+                tail += self.x[b, self.N - 1 - j]
+            self.axis[b] = (head - tail).normalized()
+            for i in range(self.N):
+                self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
+                self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
+            keep = ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
+            g = self.gravity[None]
+            follow = ti.min(dt / self.actuator_tau, 1.0)
+            for sub in range(n):
+                for k, j in ti.ndrange(self.rings, self.sectors):
+                    self.act_c[b, k, j] += follow * (self.cmd_c[b, k, j] - self.act_c[b, k, j])
+                    self.act_l[b, k, j] += follow * (self.cmd_l[b, k, j] - self.act_l[b, k, j])
+                for i in range(self.N):
+                    self.v[b, i] += g * dt
+                    self.x_prev[b, i] = self.x[b, i]
+                    self.x[b, i] += self.v[b, i] * dt
+                # the soft springs by Jacobi: every correction from the same positions, so
+                # their sum exerts no torque (a Gauss-Seidel sweep over these inconsistent,
+                # compliant constraints leaves a residual that spins the braid up); then
+                # the fibers by Gauss-Seidel, stiff and mutually consistent
+                nsoft = self.S - self.n_fibers
+                for c in range(nsoft):
+                    self.corr[b, c] = self._spring_correction(b, c, dt)
+                for c in range(nsoft):
+                    i, j = self.ends[c][0], self.ends[c][1]
+                    self.x[b, i] += self.jacobi_omega * self.corr[b, c]
+                    self.x[b, j] -= self.jacobi_omega * self.corr[b, c]
+                for _pass in range(self.fiber_passes):
+                    for c in range(nsoft, self.S):
+                        self._solve_spring(b, c, dt)
+                for i in range(self.N):
+                    self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
+                for i in range(self.N):
+                    self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
+                for c in range(self.S):
+                    self._damp_spring(b, c, keep)
+            for i in range(self.N):
+                self.f_normal[b, i] /= n
+                self.f_friction[b, i] /= n

@@ -1,0 +1,140 @@
+"""The braided-mesh tube as a lattice (NumPy, built once).
+
+Two families of helical fibers cross at nodes that lie on ``rings`` rings of ``strands``
+nodes each, every other ring turned by half a node spacing (a diamond lattice). Node
+``(k, j)``, ring k from the head, index j around, sits at angle
+``theta = 2 pi (j + (k mod 2) / 2) / strands``. From each node the "+" fiber runs to the
+node of the next ring at ``theta + pi / strands``, the "-" fiber to the one at
+``theta - pi / strands``. Node index ``k * strands + j``: ring by ring from the head,
+each ring in increasing angle.
+
+Springs (every one a distance constraint, see ``Spring`` kinds):
+- FIBER: segment of a helical fiber between two crossings (nearly inextensible);
+- FIBER_BEND: over two segments of one fiber (its bending stiffness: it keeps squeezed,
+  thin sections lifted while wide ones carry the weight); its rest length follows the
+  braid's shape at the commanded local radius, so it resists kinks and sagging, not the
+  squeeze itself;
+- RING: circumferential actuator between neighbours of one ring (sector j: j to j+1);
+- RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
+- LONG: longitudinal return spring / actuator between (k, j) and (k + 2, j), straight
+  along the body; its sector is j, its ring position k + 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import BodyParams
+
+FIBER, FIBER_BEND, RING, RING_BEND, LONG = range(5)
+KIND_NAMES = ("fiber", "fiber_bend", "ring", "ring_bend", "long")
+SOLVE_RANK = (4, 3, 2, 0, 1)  # position of each kind in the solve order (by kind index)
+
+
+@dataclass(frozen=True)
+class BodyGeometry:
+    """Rest state of one worm. Shapes: N nodes, S springs."""
+
+    params: BodyParams
+    rest_positions: np.ndarray  # (N, 3) m, world frame, tail ring at x = 0, axis at z = radius
+    node_mass: float  # kg, every node
+    springs: np.ndarray  # (S, 2) int node indices
+    kinds: np.ndarray  # (S,) int: FIBER, FIBER_BEND, RING, RING_BEND, LONG
+    rest_lengths: np.ndarray  # (S,) m
+    ring_of: np.ndarray  # (S,) int: the body-grid ring whose activation sets its rest length (-1: none)
+    sector_of: np.ndarray  # (S,) int: its sector around the body (-1: none)
+    triangles: np.ndarray  # (T, 3) int, for drawing the surface
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.rest_positions)
+
+    @property
+    def n_springs(self) -> int:
+        return len(self.springs)
+
+    @property
+    def grid(self) -> tuple[int, int]:
+        """The body grid (rings, sectors) on which activations and strains live."""
+        return self.params.rings, self.params.strands
+
+    def node(self, k: int, j: int) -> int:
+        n = self.params.strands
+        return k * n + (j % n)
+
+
+def ring_angles(p: BodyParams, k: int) -> np.ndarray:
+    n = p.strands
+    return 2 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
+
+
+def build(p: BodyParams) -> BodyGeometry:
+    n, R = p.strands, p.rings
+    pos = np.empty((R * n, 3))
+    for k in range(R):
+        th = ring_angles(p, k)
+        pos[k * n:(k + 1) * n, 0] = p.length - k * p.ring_spacing  # head (k = 0) at +x
+        pos[k * n:(k + 1) * n, 1] = p.radius * np.cos(th)
+        pos[k * n:(k + 1) * n, 2] = p.radius + p.node_radius + p.radius * np.sin(th)
+
+    def plus(k, j):  # the node of ring k + 1 at theta + pi/n
+        return (k + 1, j + (k % 2))
+
+    def minus(k, j):  # ... at theta - pi/n
+        return (k + 1, j - 1 + (k % 2))
+
+    node = lambda kj: kj[0] * n + kj[1] % n
+    rows = []  # (a, b, kind, ring, sector)
+    for k in range(R):
+        for j in range(n):
+            a = node((k, j))
+            if k + 1 < R:
+                rows.append((a, node(plus(k, j)), FIBER, -1, -1))
+                rows.append((a, node(minus(k, j)), FIBER, -1, -1))
+            if k + 2 < R:
+                rows.append((a, node(plus(*plus(k, j))), FIBER_BEND, k + 1, j))
+                rows.append((a, node(minus(*minus(k, j))), FIBER_BEND, k + 1, j))
+                rows.append((a, node((k + 2, j)), LONG, k + 1, j))
+            rows.append((a, node((k, j + 1)), RING, k, j))
+            rows.append((a, node((k, j + 2)), RING_BEND, k, (j + 1) % n))
+    rows = np.array(rows, dtype=np.int64)
+    # Gauss-Seidel order: the softest springs first, the fibers last, so that after every
+    # pass the nearly inextensible fibers are the constraints left satisfied.
+    rows = rows[np.argsort(np.array(SOLVE_RANK)[rows[:, 2]], kind="stable")]
+    springs = rows[:, :2]
+    rest = np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1)
+
+    tris = _strip_triangles(pos, R, n)
+    return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / len(pos),
+                        springs=springs.astype(np.int32), kinds=rows[:, 2].astype(np.int32),
+                        rest_lengths=rest, ring_of=rows[:, 3].astype(np.int32),
+                        sector_of=rows[:, 4].astype(np.int32), triangles=tris)
+
+
+def _strip_triangles(pos, R, n) -> np.ndarray:
+    """Triangles between consecutive rings: the staggered rings form a strip of triangles
+    (each node of ring k, its neighbour j+1, and the node of ring k+1 between them)."""
+    tris = []
+    for k in range(R - 1):
+        for j in range(n):
+            a, b = k * n + j, k * n + (j + 1) % n
+            # the node of ring k+1 between angles of a and b, and the one between b and the next
+            c = (k + 1) * n + (j + (k % 2)) % n
+            d = (k + 1) * n + (j + 1 + (k % 2)) % n
+            tris.append((a, b, c))
+            tris.append((b, d, c))
+    return np.array(tris, dtype=np.int32)
+
+
+def braid_length(p: BodyParams, radius: float) -> float:
+    """Body length (head ring to tail ring) of the inextensible lattice at ``radius``: the
+    discrete chord form of L^2 + (n pi D)^2 = b^2, per fiber segment
+    ``dz^2 + (2 r sin(pi / 2n))^2 = b_seg^2``."""
+    b_seg = math.hypot(p.ring_spacing, 2 * p.radius * math.sin(math.pi / (2 * p.strands)))
+    chord = 2 * radius * math.sin(math.pi / (2 * p.strands))
+    if chord >= b_seg:
+        raise ValueError(f"radius = {radius}: the fibers cannot reach (fully opened braid)")
+    return (p.rings - 1) * math.sqrt(b_seg ** 2 - chord ** 2)

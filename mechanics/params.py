@@ -1,0 +1,106 @@
+"""Parameters of the braided-mesh body and its contact, all defaults in one place.
+
+SI units: metres, kilograms, seconds, newtons. The body lies along +x with its head at
+the larger x; around the body the angle starts at +y (the left side), turns through +z
+(the top) to -y (the right side) and -z (the belly).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class BodyParams:
+    # --- geometry (the robot line of model.md: 0.6-0.75 m long, radius 0.08-0.16 m) ---
+    length: float = 0.7  # rest length of the tube, m
+    radius: float = 0.1  # rest radius, m
+    strands: int = 12  # helical strands per direction = nodes per ring = sectors around
+    rings: int = 28  # rings of fiber crossings from head to tail (braid angle 45 deg at rest)
+    mass: float = 1.2  # total mass, kg, shared equally by the nodes
+    node_radius: float = 0.005  # contact radius of a node (the mesh's thickness), m
+
+    # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
+    fiber_compliance: float = 1e-7  # helical fiber segments, m/N
+    fiber_bending_compliance: float = 2e-4  # springs over two fiber segments, m/N
+    ring_compliance: float = 1e-3  # circumferential actuators, m/N
+    ring_bending_compliance: float = 2e-3  # springs over two ring segments (roundness), m/N
+    longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
+    jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
+    fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
+    damping: float = 20.0  # relative velocity damping along every spring, 1/s
+
+    # --- actuation: activation 1 shortens the rest length by these fractions ---
+    actuator_tau: float = 0.05  # s, first-order lag of the actuators behind their commands
+    squeeze_max: float = 0.45  # circumferential actuators (ring chord)
+    contract_max: float = 0.3  # longitudinal actuators
+
+    def __post_init__(self) -> None:
+        for name in ("length", "radius", "mass", "node_radius", "fiber_compliance",
+                     "fiber_bending_compliance", "ring_compliance", "ring_bending_compliance",
+                     "longitudinal_compliance", "actuator_tau"):
+            v = getattr(self, name)
+            if not _finite(v) or v <= 0:
+                raise ValueError(f"BodyParams.{name} = {v!r}: must be a number > 0")
+        if not _finite(self.damping) or self.damping < 0:
+            raise ValueError(f"BodyParams.damping = {self.damping!r}: must be a number >= 0")
+        if not isinstance(self.strands, int) or self.strands < 6 or self.strands % 2:
+            raise ValueError(f"BodyParams.strands = {self.strands!r}: must be an even integer >= 6")
+        if not isinstance(self.rings, int) or self.rings < 8:
+            raise ValueError(f"BodyParams.rings = {self.rings!r}: must be an integer >= 8")
+        if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
+            raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
+        for name in ("squeeze_max", "contract_max"):
+            v = getattr(self, name)
+            if not _finite(v) or not 0 <= v < 0.9:
+                raise ValueError(f"BodyParams.{name} = {v!r}: must be in [0, 0.9)")
+
+    @property
+    def ring_spacing(self) -> float:
+        """Axial distance between consecutive rings at rest, m."""
+        return self.length / (self.rings - 1)
+
+    @property
+    def braid_angle_deg(self) -> float:
+        """Angle between the fibers and the body axis at rest, degrees."""
+        chord = 2 * self.radius * math.sin(math.pi / (2 * self.strands))
+        return math.degrees(math.atan2(chord, self.ring_spacing))
+
+    @classmethod
+    def from_braid_angle(cls, braid_angle_deg: float, **kw) -> "BodyParams":
+        """Parameters whose ring count gives (about) this braid angle, in (0, 90) degrees."""
+        if not _finite(braid_angle_deg) or not 0 < braid_angle_deg < 90:
+            raise ValueError(f"braid_angle_deg = {braid_angle_deg!r}: must be in (0, 90) degrees")
+        base = cls(**kw)
+        chord = 2 * base.radius * math.sin(math.pi / (2 * base.strands))
+        spacing = chord / math.tan(math.radians(braid_angle_deg))
+        return dataclasses.replace(base, rings=max(8, int(round(base.length / spacing)) + 1))
+
+    def replace(self, **changes) -> "BodyParams":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class ContactParams:
+    mu_static: float = 0.8  # Coulomb static coefficient
+    mu_kinetic: float = 0.6  # Coulomb kinetic coefficient (<= static)
+    # anisotropy in the body frame: multipliers of mu for slip forward (toward the head),
+    # backward and sideways; 1 : 1 : 1 is isotropic
+    forward: float = 1.0
+    backward: float = 1.0
+    sideways: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("mu_static", "mu_kinetic", "forward", "backward", "sideways"):
+            v = getattr(self, name)
+            if not _finite(v) or v < 0:
+                raise ValueError(f"ContactParams.{name} = {v!r}: must be a number >= 0")
+        if self.mu_kinetic > self.mu_static:
+            raise ValueError(f"ContactParams.mu_kinetic = {self.mu_kinetic}: must be <= mu_static "
+                             f"= {self.mu_static}")
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
