@@ -104,6 +104,8 @@ class Body:
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         self.compliance = self._const(compliance)
         self.rest = self._const(g.rest_lengths)
+        self.n_end = len(g.head_nodes)
+        self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
         self.kind = self._const_int(g.kinds)
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
@@ -300,14 +302,15 @@ class Body:
         for b in range(self.batch):  # worms are independent: the parallel loop
             head = ti.Vector([0.0, 0.0, 0.0])
             tail = ti.Vector([0.0, 0.0, 0.0])
-            for j in range(self.sectors):
-                head += self.x[b, j]
-                tail += self.x[b, self.N - 1 - j]
+            for j in range(self.n_end):
+                head += self.x[b, self.head_nodes[j]]
+                tail += self.x[b, self.tail_nodes[j]]
             self.axis[b] = (head - tail).normalized()
             for i in range(self.N):
                 self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
                 self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
             keep = ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
+            drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
             g = self.gravity[None]
             follow = ti.min(dt / self.actuator_tau, 1.0)
             for sub in range(n):
@@ -315,7 +318,7 @@ class Body:
                     self.act_c[b, k, j] += follow * (self.cmd_c[b, k, j] - self.act_c[b, k, j])
                     self.act_l[b, k, j] += follow * (self.cmd_l[b, k, j] - self.act_l[b, k, j])
                 for i in range(self.N):
-                    self.v[b, i] += g * dt
+                    self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                     self.x_prev[b, i] = self.x[b, i]
                     self.x[b, i] += self.v[b, i] * dt
                 # the soft springs by Jacobi: every correction from the same positions, so

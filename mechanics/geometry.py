@@ -47,6 +47,8 @@ class BodyGeometry:
     ring_of: np.ndarray  # (S,) int: the body-grid ring whose activation sets its rest length (-1: none)
     sector_of: np.ndarray  # (S,) int: its sector around the body (-1: none)
     triangles: np.ndarray  # (T, 3) int, for drawing the surface
+    head_nodes: np.ndarray  # (h,) int: the nodes whose centre is the head (the body axis's front)
+    tail_nodes: np.ndarray  # (h,) int: ... the tail
 
     @property
     def n_nodes(self) -> int:
@@ -111,7 +113,53 @@ def build(p: BodyParams) -> BodyGeometry:
     return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / len(pos),
                         springs=springs.astype(np.int32), kinds=rows[:, 2].astype(np.int32),
                         rest_lengths=rest, ring_of=rows[:, 3].astype(np.int32),
-                        sector_of=rows[:, 4].astype(np.int32), triangles=tris)
+                        sector_of=rows[:, 4].astype(np.int32), triangles=tris,
+                        head_nodes=np.arange(n, dtype=np.int32),
+                        tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32))
+
+
+def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
+    """A rigid square test body of four nodes (stiff edges, softer diagonals), lying flat,
+    head toward +x: the simple body of the friction tests. Mass ``p.mass``."""
+    h = size / 2
+    pos = np.array([[h, -h, 0], [h, h, 0], [-h, h, 0], [-h, -h, 0]], float)
+    pos[:, 2] = p.node_radius
+    springs = np.array([[0, 2], [1, 3], [0, 1], [1, 2], [2, 3], [3, 0]], np.int32)
+    kinds = np.array([RING_BEND, RING_BEND, FIBER, FIBER, FIBER, FIBER], np.int32)
+    zero = np.zeros(6, np.int32)
+    return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / 4, springs=springs, kinds=kinds,
+                        rest_lengths=np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1),
+                        ring_of=zero, sector_of=zero, triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                        head_nodes=np.array([0, 1], np.int32), tail_nodes=np.array([2, 3], np.int32))
+
+
+def placed(g: BodyGeometry, terrain, x: float = 0.0, y: float = 0.0, heading_deg: float = 0.0,
+           lift: float = 0.0) -> np.ndarray:
+    """Rest positions turned to ``heading_deg`` (about z), tilted onto the terrain's plane,
+    moved so that the tail end sits at (x, y) and the lowest node touches the ground
+    (plus ``lift``). Returns (N, 3) m."""
+    pos = g.rest_positions.copy()
+    pos[:, 0] -= pos[g.tail_nodes, 0].mean()
+    c, s = math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg))
+    pos[:, :2] = pos[:, :2] @ np.array([[c, s], [-s, c]])
+    n = np.array([-terrain.slope_x, -terrain.slope_y, 1.0])
+    n /= np.linalg.norm(n)
+    pos = pos @ _rotation_z_to(n).T
+    pos[:, 0] += x
+    pos[:, 1] += y
+    clearance = pos[:, 2] - g.params.node_radius - terrain.height(pos[:, 0], pos[:, 1])
+    pos[:, 2] -= clearance.min() - lift
+    return pos
+
+
+def _rotation_z_to(n: np.ndarray) -> np.ndarray:
+    """The rotation taking +z to the unit vector n (Rodrigues)."""
+    z = np.array([0.0, 0.0, 1.0])
+    v, c = np.cross(z, n), float(np.dot(z, n))
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
 
 
 def _strip_triangles(pos, R, n) -> np.ndarray:

@@ -24,13 +24,14 @@ class BodyParams:
 
     # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
     fiber_compliance: float = 1e-7  # helical fiber segments, m/N
-    fiber_bending_compliance: float = 2e-4  # springs over two fiber segments, m/N
+    fiber_bending_compliance: float = 5e-5  # springs over two fiber segments, m/N
     ring_compliance: float = 1e-3  # circumferential actuators, m/N
-    ring_bending_compliance: float = 2e-3  # springs over two ring segments (roundness), m/N
+    ring_bending_compliance: float = 2e-4  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
+    drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
     actuator_tau: float = 0.05  # s, first-order lag of the actuators behind their commands
@@ -44,8 +45,9 @@ class BodyParams:
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise ValueError(f"BodyParams.{name} = {v!r}: must be a number > 0")
-        if not _finite(self.damping) or self.damping < 0:
-            raise ValueError(f"BodyParams.damping = {self.damping!r}: must be a number >= 0")
+        for name in ("damping", "drag"):
+            if not _finite(getattr(self, name)) or getattr(self, name) < 0:
+                raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be a number >= 0")
         if not isinstance(self.strands, int) or self.strands < 6 or self.strands % 2:
             raise ValueError(f"BodyParams.strands = {self.strands!r}: must be an even integer >= 6")
         if not isinstance(self.rings, int) or self.rings < 8:

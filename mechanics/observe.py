@@ -1,0 +1,61 @@
+"""What the body reports, from node positions (NumPy): strains per sector on the body
+grid, centre of mass, heading and length. Positions (batch, N, 3) m, ring by ring from
+the head."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import LONG, RING, BodyGeometry
+
+
+def spring_lengths(g: BodyGeometry, x: np.ndarray) -> np.ndarray:
+    """(batch, S) current length of every spring, m."""
+    return np.linalg.norm(x[:, g.springs[:, 0]] - x[:, g.springs[:, 1]], axis=-1)
+
+
+def _on_grid(g: BodyGeometry, x, kind):
+    rings, sectors = g.grid
+    sel = g.kinds == kind
+    strain = spring_lengths(g, x)[:, sel] / g.rest_lengths[sel] - 1.0
+    out = np.full((x.shape[0], rings, sectors), np.nan)
+    out[:, g.ring_of[sel], g.sector_of[sel]] = strain
+    return out
+
+
+def circumferential_strain(g: BodyGeometry, x) -> np.ndarray:
+    """(batch, rings, sectors): ring chord / rest chord - 1 (negative when squeezed)."""
+    return _on_grid(g, x, RING)
+
+
+def axial_strain(g: BodyGeometry, x) -> np.ndarray:
+    """(batch, rings, sectors): longitudinal spring length / rest - 1. A longitudinal
+    spring spans rings k-1..k+1 and is reported at ring k; the end rings copy their
+    neighbours."""
+    e = _on_grid(g, x, LONG)
+    e[:, 0], e[:, -1] = e[:, 1], e[:, -2]
+    return e
+
+
+def centre_of_mass(x) -> np.ndarray:
+    """(batch, 3) m (equal node masses)."""
+    return x.mean(axis=1)
+
+
+def ring_centres(g: BodyGeometry, x) -> np.ndarray:
+    rings, sectors = g.grid
+    return x.reshape(x.shape[0], rings, sectors, 3).mean(axis=2)
+
+
+def heading(g: BodyGeometry, x) -> np.ndarray:
+    """(batch,) rad: direction of tail -> head in the x-y plane, 0 along +x,
+    counter-clockwise positive (seen from above)."""
+    c = ring_centres(g, x)
+    d = c[:, 0] - c[:, -1]
+    return np.arctan2(d[:, 1], d[:, 0])
+
+
+def body_length(g: BodyGeometry, x) -> np.ndarray:
+    """(batch,) m: length of the polyline through the ring centres."""
+    c = ring_centres(g, x)
+    return np.linalg.norm(np.diff(c, axis=1), axis=-1).sum(axis=1)

@@ -1,0 +1,245 @@
+"""The braided-mesh body against analytical cases and invariants (issue 3).
+CPU, f64; substep 1 ms (the default) unless a test says otherwise."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mechanics import observe, prescribed, terrain, theory
+from mechanics.body import DT_MAX, Body
+from mechanics.geometry import FIBER, RING_BEND, block, build, placed
+from mechanics.params import BodyParams, ContactParams
+
+P = BodyParams()
+G = build(P)
+ALOFT = G.rest_positions + np.array([0.0, 0.0, 1.0])  # a metre above the ground: no contact
+
+
+def settle(body, seconds):
+    body.step(int(round(seconds / body.dt)))
+
+
+def test_braid_kinematics_uniform_squeeze_keeps_fiber_length():
+    """Gravity off, full uniform squeeze: length and diameter obey the discrete
+    constant-fiber relation dz^2 + (2 r sin(pi/2n))^2 = b^2 per segment, within 2 %."""
+    b = Body(G, gravity=(0, 0, 0))
+    b.reset(ALOFT)
+    b.set_activation(circumferential=1.0)
+    settle(b, 4.0)
+    x = b.positions()
+    rings = x[0].reshape(P.rings, P.strands, 3)
+    centres = rings.mean(axis=1)
+    radius = np.linalg.norm(rings - centres[:, None], axis=2).mean(axis=1)
+    assert radius.mean() < 0.7 * P.radius  # really squeezed
+    seg = math.hypot(P.ring_spacing, 2 * P.radius * math.sin(math.pi / (2 * P.strands)))
+    r_mid = 0.5 * (radius[1:] + radius[:-1])
+    predicted = np.sqrt(seg ** 2 - (2 * r_mid * math.sin(math.pi / (2 * P.strands))) ** 2).sum()
+    length = observe.body_length(G, x)[0]
+    assert length > 1.15 * P.length  # the squeeze lengthened the body
+    assert abs(length / predicted - 1) < 0.02
+    strain = observe.spring_lengths(G, x)[0] / G.rest_lengths - 1
+    assert np.abs(strain[G.kinds == FIBER]).max() < 0.01
+
+
+def test_resting_on_flat_ground_carries_its_weight_without_drift():
+    b = Body(G)
+    settle(b, 4.0)  # the tube flattens a little under its weight first
+    start = observe.centre_of_mass(b.positions())[0]
+    settle(b, 10.0)
+    _, fn, ft = b.contacts()
+    weight = b.total_mass * 9.81
+    assert abs(fn[0, :, 2].sum() / weight - 1) < 0.01
+    # the flattened contact patch is held from spreading by static friction: the forces
+    # cancel, and each stays inside its friction cone
+    assert np.abs(ft[0].sum(axis=0)).max() < 1e-3 * weight
+    mu = ContactParams().mu_static
+    assert np.all(np.linalg.norm(ft[0], axis=1) <= mu * np.linalg.norm(fn[0], axis=1) + 1e-9)
+    drift = observe.centre_of_mass(b.positions())[0] - start
+    assert np.abs(drift[:2]).max() < 1e-3
+
+
+def test_holds_still_on_a_slope_below_the_static_friction_angle():
+    contact = ContactParams(mu_static=0.6, mu_kinetic=0.5)  # static angle 31 deg
+    ground = terrain.slope(25.0)
+    b = Body(G, contact, ground)
+    b.reset(placed(G, ground, lift=0.0))
+    settle(b, 4.0)  # the tube settles onto the slope (flattens under its weight) first
+    start = b.positions()
+    settle(b, 10.0)
+    assert np.linalg.norm(b.positions() - start, axis=-1).max() < 1e-3
+
+
+@pytest.mark.parametrize("angle", [35.0, 50.0])
+def test_rigid_block_slides_with_the_coulomb_acceleration(angle):
+    contact = ContactParams(mu_static=0.6, mu_kinetic=0.4)  # kinetic angle 21.8 deg
+    ground = terrain.slope(angle)
+    g = block(P.replace(drag=0.0))  # the analytical case has no air drag
+    b = Body(g, contact, ground)
+    b.reset(placed(g, ground))
+    b.step(50)
+    t0, x0 = b.time, b.positions()[0].mean(axis=0)
+    v0 = b.velocities()[0].mean(axis=0)
+    settle(b, 0.5)
+    t1, x1 = b.time, b.positions()[0].mean(axis=0)
+    a = math.radians(angle)
+    expected = 9.81 * (math.sin(a) - 0.4 * math.cos(a))
+    downhill = np.array([-math.cos(a), 0.0, -math.sin(a)])
+    travelled = float(np.dot(x1 - x0, downhill))
+    measured = 2 * (travelled - float(np.dot(v0, downhill)) * (t1 - t0)) / (t1 - t0) ** 2
+    assert measured == pytest.approx(expected, rel=0.05)
+
+
+def test_momentum_is_conserved_without_gravity_and_contact():
+    g = build(P.replace(drag=0.0))  # air drag is an external force: off
+    b = Body(g, gravity=(0, 0, 0))
+    b.reset(ALOFT)
+    rng = np.random.default_rng(0)
+    b.set_velocities(0.05 * rng.normal(size=(1, g.n_nodes, 3)))
+    p0 = b.velocities()[0].sum(axis=0) * g.node_mass
+    circ, long = prescribed.wave(P.rings, P.strands, 0.0, 1.0, 0.67, 1.0)
+    b.set_activation(circ, long)  # actuated, too: internal forces only
+    settle(b, 1.0)
+    p1 = b.velocities()[0].sum(axis=0) * g.node_mass
+    assert np.abs(p1 - p0).max() < 1e-10
+
+
+def elastic_energy(b, g, x):
+    """Potential energy of the springs as the integrator sees them: one XPBD projection
+    per substep acts as a spring of stiffness omega / (alpha + 2 w dt^2) (omega the
+    Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel)."""
+    stretch = observe.spring_lengths(g, x)[0] - g.rest_lengths
+    comp = np.array([P.fiber_compliance, P.fiber_bending_compliance, P.ring_compliance,
+                     P.ring_bending_compliance, P.longitudinal_compliance])[g.kinds]
+    omega = np.where(g.kinds == FIBER, 1.0, P.jacobi_omega)
+    k = omega / (comp + 2 * b.dt ** 2 / g.node_mass)
+    return float((0.5 * k * stretch ** 2).sum())
+
+
+def test_energy_never_increases_with_damping_and_no_actuation():
+    b = Body(G, gravity=(0, 0, 0))
+    b.reset(ALOFT)
+    rng = np.random.default_rng(1)  # (the default drag is on: it only dissipates)
+    b.set_velocities(0.2 * rng.normal(size=(1, G.n_nodes, 3)))
+    energies = []
+    for _ in range(200):
+        b.step(5)
+        v, x = b.velocities(), b.positions()
+        energies.append(0.5 * G.node_mass * (v ** 2).sum() + elastic_energy(b, G, x))
+    e = np.array(energies)
+    assert e[-1] < 0.2 * e[0]  # it does dissipate
+    # XPBD's energy is that of its constraints, which a single projection pass meets
+    # only approximately: allow increases of 1e-6 of the initial energy between samples
+    assert np.diff(e).max() < 1e-6 * e[0]
+
+
+def test_no_tunnelling_through_a_step():
+    """The body crawls into a step of a quarter of its diameter; no node ends up inside."""
+    step = terrain.step(height=P.radius / 2, at_x=0.75)
+    b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), step)
+    b.reset(placed(G, step, x=0.0))
+    worst = 0.0
+    for k in range(600):  # 6 s
+        circ, long = prescribed.wave(P.rings, P.strands, 0.01 * k, 1.0, 0.67, 1.0)
+        b.set_activation(circ, long)
+        b.step(10)
+        x = b.positions()[0]
+        gap = x[:, 2] - P.node_radius - step.height(x[:, 0], x[:, 1])
+        worst = min(worst, gap.min())
+    assert b.positions()[0][:, 0].max() > 0.75  # the head reached the step
+    assert worst > -2e-3  # never deeper than 2 mm inside the ground (one step's correction)
+
+
+def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, warmup=2.0):
+    """Prescribed wave toward the tail; returns speed (m/s, +x forward), the theory's
+    no-slip speed from the measured strain wave, and the normal force per ring."""
+    b = Body(G, ContactParams(mu_static=mu, mu_kinetic=0.8 * mu))
+    settle(b, 0.5)
+    strains, normal, squeeze = [], [], []
+    x_start = None
+    for k in range(int(seconds / 0.01)):
+        t = 0.01 * k
+        circ, long = prescribed.wave(P.rings, P.strands, t, amplitude, wavelength, frequency)
+        b.set_activation(circ, long)
+        b.step(10)
+        if t >= warmup:
+            x = b.positions()
+            if x_start is None:
+                x_start, t_start = observe.centre_of_mass(x)[0], b.time
+            strains.append(observe.axial_strain(G, x)[0].mean(axis=1))
+            normal.append(b.contacts()[1][0, :, 2].reshape(P.rings, P.strands).sum(axis=1))
+            squeeze.append(circ[:, 0])
+    speed = (observe.centre_of_mass(b.positions())[0][0] - x_start[0]) / (b.time - t_start)
+    V = theory.wave_speed(wavelength * P.length, frequency)
+    # the strain wave relative to the relaxed body (the wide sections that touch down)
+    predicted = theory.predicted_speed(np.array(strains)[:, 2:-2], V)
+    return speed, predicted, np.array(normal), np.array(squeeze)
+
+
+def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
+    speed, predicted, _, _ = crawl()
+    assert speed > 0  # the wave runs to the tail, the body forward
+    assert speed == pytest.approx(predicted, rel=0.15)
+
+
+def test_weight_rests_on_the_wide_sections():
+    _, _, normal, squeeze = crawl(seconds=5.0)
+    total = normal.sum()
+    assert normal[squeeze > 0.5].sum() < 0.1 * total  # squeezed, thin sections are lifted
+    assert normal[squeeze < 0.2].sum() > 0.6 * total
+
+
+def test_direction_of_travel_does_not_depend_on_the_step():
+    speeds = []
+    for dt in (5e-4, 2e-3):
+        b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), dt=dt)
+        x0 = observe.centre_of_mass(b.positions())[0]
+        n = int(round(0.01 / dt))
+        for k in range(400):
+            b.set_activation(*prescribed.wave(P.rings, P.strands, 0.01 * k, 1.0, 0.67, 1.0))
+            b.step(n)
+        speeds.append((observe.centre_of_mass(b.positions())[0][0] - x0[0]) / 4.0)
+    assert min(speeds) > 0.03  # both forward, at several cm/s
+    assert max(speeds) < 1.5 * min(speeds)
+
+
+def test_stays_finite_for_100k_substeps_of_full_actuation():
+    b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8))
+    for k in range(100):  # 100 x 1,000 substeps, the pattern changing every second
+        b.set_activation(*prescribed.wave(P.rings, P.strands, 0.37 * k, 1.0, 0.67, 1.0))
+        b.step(1000)
+    x = b.positions()
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(b.velocities()))
+    assert x[..., 2].min() > -2e-3
+
+
+@pytest.mark.parametrize("kw,name", [
+    (dict(length=0.0), "length"), (dict(radius=-1.0), "radius"), (dict(strands=4), "strands"),
+    (dict(strands=13), "strands"), (dict(rings=3), "rings"), (dict(mass=0), "mass"),
+])
+def test_bad_geometry_names_the_parameter(kw, name):
+    with pytest.raises(ValueError, match=f"BodyParams.{name} = "):
+        BodyParams(**kw)
+
+
+@pytest.mark.parametrize("angle", [0.0, 90.0, -5.0, 120.0])
+def test_braid_angle_outside_0_90_is_refused(angle):
+    with pytest.raises(ValueError, match="braid_angle_deg"):
+        BodyParams.from_braid_angle(angle)
+
+
+def test_braid_angle_sets_the_rings():
+    assert BodyParams.from_braid_angle(45.0).braid_angle_deg == pytest.approx(45.0, abs=2.0)
+
+
+def test_step_beyond_the_stable_range_names_the_bound():
+    with pytest.raises(ValueError, match=f"dt = 0.01: must be in \\(0, {DT_MAX}\\]"):
+        Body(G, dt=0.01)
+
+
+def test_bad_activation_is_refused():
+    b = Body(G)
+    with pytest.raises(ValueError, match="circumferential activation: values must be in"):
+        b.set_activation(circumferential=1.5)
+    with pytest.raises(ValueError, match="longitudinal activation has shape"):
+        b.set_activation(longitudinal=np.zeros((3, 3)))
