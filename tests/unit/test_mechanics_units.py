@@ -1,0 +1,106 @@
+"""Geometry, terrain, theory and prescribed patterns against closed forms (NumPy only),
+and the kernel's ground height against the NumPy terrain."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mechanics import prescribed, terrain, theory
+from mechanics.geometry import FIBER, LONG, RING, build, placed
+from mechanics.params import BodyParams, ContactParams
+
+
+def test_lattice_counts_and_rest_lengths():
+    p = BodyParams()
+    g = build(p)
+    n, R = p.strands, p.rings
+    assert g.n_nodes == n * R
+    assert (g.kinds == FIBER).sum() == 2 * n * (R - 1)  # two fibers from each node to the next ring
+    assert (g.kinds == RING).sum() == n * R and (g.kinds == LONG).sum() == n * (R - 2)
+    seg = math.hypot(p.ring_spacing, 2 * p.radius * math.sin(math.pi / (2 * n)))
+    assert np.allclose(g.rest_lengths[g.kinds == FIBER], seg)
+    # every node has exactly four fiber ends except on the end rings (two)
+    ends = np.bincount(g.springs[g.kinds == FIBER].ravel(), minlength=g.n_nodes)
+    assert set(ends[n:-n]) == {4} and set(ends[:n]) == {2}
+    assert g.triangles.max() < g.n_nodes
+
+
+def test_braid_angle_of_the_default_body():
+    assert BodyParams().braid_angle_deg == pytest.approx(45.0, abs=1.0)
+
+
+def test_bilinear_heightfield_and_plane():
+    t = terrain.heightfield(np.array([[0.0, 1.0], [2.0, 3.0]]), origin=(0, 0), spacing=1.0)
+    assert t.height(0.5, 0.5) == pytest.approx(1.5)
+    assert t.height(1.0, 0.0) == pytest.approx(2.0)
+    assert t.height(5.0, 5.0) == 0.0  # outside the grid
+    s = terrain.slope(30.0, direction_deg=90.0)
+    assert s.height(0.0, 1.0) == pytest.approx(math.tan(math.radians(30)))
+    assert s.height(1.0, 0.0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_generators_have_the_asked_shape():
+    st = terrain.step(height=0.05, at_x=1.0)
+    assert st.height(0.9, 0.0) == 0.0 and st.height(1.1, 0.0) == pytest.approx(0.05)
+    r = terrain.rough(rms=0.01, seed=3)
+    assert r.heights.std() == pytest.approx(0.01, rel=1e-6)
+    c = terrain.channel(width=0.4, wall=0.15)
+    assert c.height(1.0, 0.0) == 0.0 and c.height(1.0, 0.5) == pytest.approx(0.15)
+    with pytest.raises(ValueError, match="slope angle_deg = 85"):
+        terrain.slope(85.0)
+
+
+def test_placed_body_touches_the_slope():
+    p = BodyParams()
+    g = build(p)
+    s = terrain.slope(20.0)
+    x = placed(g, s, x=0.3)
+    gap = x[:, 2] - p.node_radius - s.height(x[:, 0], x[:, 1])
+    assert gap.min() == pytest.approx(0.0, abs=1e-12)
+    axis = x[g.head_nodes].mean(0) - x[g.tail_nodes].mean(0)
+    assert math.degrees(math.atan2(axis[2], axis[0])) == pytest.approx(20.0, abs=1e-6)
+
+
+def test_theory_for_a_constant_strain_wave():
+    eps0, V = 0.1, 0.3
+    eps = lambda s: np.full_like(np.asarray(s, float), eps0)
+    t = np.array([0.0, 1.0, 2.5])
+    assert np.allclose(theory.head_displacement(eps, V, t), eps0 * V * t)
+    assert np.allclose(theory.head_velocity(eps, V, t), eps0 * V)
+    assert np.allclose(theory.ground_reaction(eps, 2.0, V, t), 2.0 * V ** 2 * eps0)
+
+
+def test_theory_for_a_sine_wave():
+    lam, V, a = 0.5, 0.2, 0.1
+    k = 2 * math.pi / lam
+    eps = lambda s: a * (1 - np.cos(k * s))
+    deps = lambda s: a * k * np.sin(k * s)
+    t = np.linspace(0, 5, 11)
+    # P = a (tV - sin(k tV) / k)
+    assert np.allclose(theory.head_displacement(eps, V, t), a * (t * V - np.sin(k * t * V) / k), atol=1e-9)
+    assert np.allclose(theory.head_acceleration(deps, V, t), -V ** 2 * a * k * np.sin(-k * t * V))
+    assert theory.predicted_speed(eps(np.linspace(0, lam, 10001)[:-1]), V) == pytest.approx(a * V, rel=1e-6)
+    assert theory.slip(0.8, 1.0) == pytest.approx(0.2)
+
+
+def test_prescribed_patterns():
+    c, l = prescribed.uniform(10, 12, 0.7)
+    assert np.all(c == 0.7) and np.all(l == 0)
+    c0, _ = prescribed.wave(28, 12, 0.0, 1.0, 0.5, 1.0)
+    c1, _ = prescribed.wave(28, 12, 0.1, 1.0, 0.5, 1.0)
+    assert c0.min() >= 0 and c0.max() <= 1
+    # the pattern moves toward the tail: at t = 0.1 s ring s has what s - f t lambda had at 0
+    s = np.arange(28) / 27
+    assert np.allclose(c1[:, 0], 0.5 * (1 - np.cos(2 * np.pi * (s - 0.1 * 1.0 * 0.5) / 0.5)))
+    ct, _ = prescribed.turn(28, 12, 0.0, 1.0, 0.5, 1.0, bias=1.0)
+    ang = prescribed.sector_angles(12)
+    left, right = np.cos(ang) > 0.5, np.cos(ang) < -0.5
+    assert ct[:, left].sum() < ct[:, right].sum()  # a left turn squeezes the right side more
+    with pytest.raises(ValueError, match="amplitude = 1.5"):
+        prescribed.wave(28, 12, 0.0, 1.5, 0.5, 1.0)
+
+
+def test_contact_parameters_validated():
+    with pytest.raises(ValueError, match="mu_kinetic = 0.9: must be <= mu_static"):
+        ContactParams(mu_static=0.5, mu_kinetic=0.9)
