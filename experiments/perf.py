@@ -103,3 +103,42 @@ def format_field_rows(rows, machine_gmac: float) -> str:
                    f"{r['reference_steps_s']:,.0f} | {r['ratio']:.1f}x | {r['gmac_s']:.2f} | "
                    f"{100 * r['gmac_s'] / machine_gmac:.1f} % |")
     return "\n".join(out)
+
+
+BODY_CASES = [("default 12 x 28", dict()), ("4x finer 24 x 56", dict(strands=24, rings=56))]
+
+
+def body_rows(quick: bool = False) -> list[dict]:
+    """Substeps per second of the braided-mesh body crawling under a prescribed wave on
+    flat ground, and simulated seconds per wall second at its default substep."""
+    import taichi as ti
+
+    from mechanics import prescribed
+    from mechanics.body import Body
+    from mechanics.geometry import build
+    from mechanics.params import BodyParams
+
+    seconds = 0.5 if quick else 2.0
+    rows = []
+    for name, case in BODY_CASES:
+        p = BodyParams(**case)
+        t0 = time.perf_counter()
+        body = Body(build(p))
+        body.set_activation(*prescribed.wave(p.rings, p.strands, 0.0, 1.0, 0.67, 0.5))
+        body.step(1)
+        ti.sync()
+        compile_s = time.perf_counter() - t0
+        rate = _rate(body.step, 10, seconds)
+        rows.append(dict(case=name, nodes=p.rings * p.strands, springs=body.S, dt=body.dt,
+                         compile_s=compile_s, substeps_s=rate, realtime=rate * body.dt,
+                         state_bytes=body.state_bytes))
+    return rows
+
+
+def format_body_rows(rows) -> str:
+    out = ["| body | nodes | springs | compile (s) | substeps/s | dt (ms) | simulated s / wall s |",
+           "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['case']} | {r['nodes']} | {r['springs']} | {r['compile_s']:.2f} | "
+                   f"{r['substeps_s']:,.0f} | {1000 * r['dt']:.1f} | {r['realtime']:.1f} |")
+    return "\n".join(out)

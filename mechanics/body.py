@@ -251,6 +251,17 @@ class Body:
         return corr
 
     @ti.func
+    def _solve_fiber(self, b, c, gain):
+        """A fiber segment: fixed rest length, one compliance; ``gain`` = w / (2 w + alpha~)."""
+        i, j = self.ends[c][0], self.ends[c][1]
+        d = self.x[b, i] - self.x[b, j]
+        length = d.norm()
+        if length > 1e-12:
+            corr = (gain * (self.rest[c] - length) / length) * d
+            self.x[b, i] += corr
+            self.x[b, j] -= corr
+
+    @ti.func
     def _solve_spring(self, b, c, dt):
         corr = self._spring_correction(b, c, dt)
         self.x[b, self.ends[c][0]] += corr
@@ -313,6 +324,7 @@ class Body:
             drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
             g = self.gravity[None]
             follow = ti.min(dt / self.actuator_tau, 1.0)
+            fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
             for sub in range(n):
                 for k, j in ti.ndrange(self.rings, self.sectors):
                     self.act_c[b, k, j] += follow * (self.cmd_c[b, k, j] - self.act_c[b, k, j])
@@ -334,7 +346,7 @@ class Body:
                     self.x[b, j] -= self.jacobi_omega * self.corr[b, c]
                 for _pass in range(self.fiber_passes):
                     for c in range(nsoft, self.S):
-                        self._solve_spring(b, c, dt)
+                        self._solve_fiber(b, c, fiber_gain)
                 for i in range(self.N):
                     self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
                 for i in range(self.N):
