@@ -52,6 +52,35 @@ def cmd_perf(args) -> int:
     return 0
 
 
+def _load_config(args):
+    from . import config
+
+    overrides = list(args.set or [])
+    if getattr(args, "arch_override", None):
+        overrides.append(f"simulation.arch={args.arch_override}")
+    if getattr(args, "duration", None) is not None:
+        overrides.append(f"simulation.duration={args.duration}")
+    try:
+        return config.load(args.config, overrides)
+    except config.ConfigError as e:
+        raise UsageError(str(e)) from None
+
+
+def cmd_check(args) -> int:
+    from . import config
+
+    cfg = _load_config(args)
+    print(config.to_toml(cfg), end="")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .run import run
+
+    cfg = _load_config(args)
+    return run(cfg, out=args.out, quiet=args.quiet)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -59,6 +88,21 @@ def build_parser() -> argparse.ArgumentParser:
     def common(p, precision="f64"):
         p.add_argument("--arch", choices=runtime.ARCHES, default="cpu", help="where the kernels run")
         p.add_argument("--precision", choices=runtime.PRECISIONS, default=precision)
+
+    p = sub.add_parser("run", help="run a simulation (the embedded default: forward crawling on flat ground)")
+    p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. "
+                   "--set descending.turn=0.5 (repeatable)")
+    p.add_argument("--out", help="MCAP file to write (default runs/<time>.mcap)")
+    p.add_argument("--arch", dest="arch_override", choices=runtime.ARCHES, help="override simulation.arch")
+    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("check", help="validate a config and print it resolved")
+    p.add_argument("config", help="TOML config")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
     p.add_argument("name", choices=["fig6", "phase"])

@@ -83,6 +83,8 @@ class Body:
 
         self.x = ti.Vector.field(3, float, shape=(B, self.N))
         self.x_prev = ti.Vector.field(3, float, shape=(B, self.N))
+        self.x_save = ti.Vector.field(3, float, shape=(B, self.N))  # the fibers' two mirrored sweeps
+        self.x_alt = ti.Vector.field(3, float, shape=(B, self.N))
         self.v = ti.Vector.field(3, float, shape=(B, self.N))
         self.f_normal = ti.Vector.field(3, float, shape=(B, self.N))
         self.f_friction = ti.Vector.field(3, float, shape=(B, self.N))
@@ -106,6 +108,7 @@ class Body:
         self.rest = self._const(g.rest_lengths)
         self.n_end = len(g.head_nodes)
         self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
+        self.fiber_mirror = self._const_int(g.fiber_mirror)
         self.kind = self._const_int(g.kinds)
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
@@ -344,9 +347,23 @@ class Body:
                     i, j = self.ends[c][0], self.ends[c][1]
                     self.x[b, i] += self.jacobi_omega * self.corr[b, c]
                     self.x[b, j] -= self.jacobi_omega * self.corr[b, c]
+                # Gauss-Seidel has an order, and an order has a handedness: the residual of
+                # one sweep twists the braid and rolls the tube. Sweep in the fiber order
+                # and in its mirror image (y -> -y) from the same start, and average: the
+                # two residual torques cancel, and momentum is kept by both.
+                for i in range(self.N):
+                    self.x_save[b, i] = self.x[b, i]
                 for _pass in range(self.fiber_passes):
-                    for c in range(nsoft, self.S):
-                        self._solve_fiber(b, c, fiber_gain)
+                    for c in range(self.n_fibers):
+                        self._solve_fiber(b, nsoft + c, fiber_gain)
+                for i in range(self.N):
+                    self.x_alt[b, i] = self.x[b, i]
+                    self.x[b, i] = self.x_save[b, i]
+                for _pass in range(self.fiber_passes):
+                    for c in range(self.n_fibers):
+                        self._solve_fiber(b, nsoft + self.fiber_mirror[c], fiber_gain)
+                for i in range(self.N):
+                    self.x[b, i] = 0.5 * (self.x[b, i] + self.x_alt[b, i])
                 for i in range(self.N):
                     self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
                 for i in range(self.N):

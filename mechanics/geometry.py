@@ -47,6 +47,7 @@ class BodyGeometry:
     ring_of: np.ndarray  # (S,) int: the body-grid ring whose activation sets its rest length (-1: none)
     sector_of: np.ndarray  # (S,) int: its sector around the body (-1: none)
     triangles: np.ndarray  # (T, 3) int, for drawing the surface
+    fiber_mirror: np.ndarray  # (F,) int: for the k-th fiber of the solve order, the position of its mirror image (y -> -y)
     head_nodes: np.ndarray  # (h,) int: the nodes whose centre is the head (the body axis's front)
     tail_nodes: np.ndarray  # (h,) int: ... the tail
 
@@ -114,8 +115,20 @@ def build(p: BodyParams) -> BodyGeometry:
                         springs=springs.astype(np.int32), kinds=rows[:, 2].astype(np.int32),
                         rest_lengths=rest, ring_of=rows[:, 3].astype(np.int32),
                         sector_of=rows[:, 4].astype(np.int32), triangles=tris,
+                        fiber_mirror=_fiber_mirror(springs, rows[:, 2], n),
                         head_nodes=np.arange(n, dtype=np.int32),
                         tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32))
+
+
+def _fiber_mirror(springs: np.ndarray, kinds: np.ndarray, n: int) -> np.ndarray:
+    """The mirror y -> -y (theta -> -theta) maps node (k, j) to (k, -j - k mod 2) and each
+    fiber onto one of the other family; returns, for the fibers in solve order, the
+    position of each one's image among them."""
+    fibers = springs[kinds == FIBER]
+    k, j = fibers // n, fibers % n
+    mirrored = k * n + (-j - (k % 2)) % n
+    index = {tuple(sorted(f)): m for m, f in enumerate(fibers.tolist())}
+    return np.array([index[tuple(sorted(f))] for f in mirrored.tolist()], dtype=np.int32)
 
 
 def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
@@ -130,6 +143,7 @@ def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
     return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / 4, springs=springs, kinds=kinds,
                         rest_lengths=np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1),
                         ring_of=zero, sector_of=zero, triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                        fiber_mirror=np.array([2, 1, 0, 3], np.int32),  # (y -> -y swaps edges 0-1.. as listed)
                         head_nodes=np.array([0, 1], np.int32), tail_nodes=np.array([2, 3], np.int32))
 
 

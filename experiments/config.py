@@ -1,0 +1,338 @@
+"""Run configuration: TOML into strict, frozen sections.
+
+Every key is known and typed; an unknown key, a wrong type or a value out of range is a
+``ConfigError`` naming the key, the value and what is allowed. ``DEFAULT_TOML`` (the
+embedded default) describes forward crawling on flat ground.
+
+Sections: simulation, control, descending, fields, body, contact, terrain, world,
+sensors, log. ``fields``, ``body`` and ``contact`` take any field of ``FieldParams``,
+``BodyParams`` and ``ContactParams``; the defaults there apply to keys left out.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from fields.params import FieldParams
+from mechanics.params import BodyParams, ContactParams
+from sensors.params import SensorParams
+
+from .runtime import ARCHES, PRECISIONS
+
+DEFAULT_TOML = """\
+# wormfield default: forward crawling on flat ground, neural field over the body surface
+[simulation]
+duration = 20.0      # s
+control_dt = 0.01    # s, one control step: field steps, body substeps, sensors
+substep = 0.001      # s, body substep
+tau_e = 0.0125       # s, one field time unit (4 field steps per control step)
+arch = "cpu"
+precision = "f64"
+seed = 0
+
+[control]
+mode = "neural"
+
+[descending]
+w_iae = 1.25         # anterior > posterior inhibition: waves run to the tail, the body forward
+w_ipe = 0.55
+turn = 0.0
+pitch = 0.0
+
+[fields]
+n_axial = 150
+n_circ = 8
+
+[terrain]
+kind = "flat"
+
+[sensors]
+feedback = false
+
+[log]
+every = 10
+"""
+
+
+class ConfigError(ValueError):
+    """A bad key or value; the message names it and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Simulation:
+    duration: float = 20.0
+    control_dt: float = 0.01
+    substep: float = 0.001
+    tau_e: float = 0.0125
+    arch: str = "cpu"
+    precision: str = "f64"
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Control:
+    mode: str = "neural"  # "neural" or "prescribed"
+    pattern: str = "wave"  # prescribed: "uniform", "wave" or "turn"
+    amplitude: float = 1.0  # 0 to 1
+    wavelength: float = 0.67  # body lengths
+    frequency: float = 0.5  # Hz, positive: waves to the tail (forward)
+    bias: float = 0.0  # prescribed "turn": -1 (right) to 1 (left)
+    longitudinal: float = 0.0  # prescribed: longitudinal group's share of the amplitude
+
+
+@dataclass(frozen=True)
+class Descending:
+    w_iae: float = 1.25
+    w_ipe: float = 0.55
+    turn: float = 0.0  # -1 (right) to 1 (left)
+    pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
+    turn_gain: float = 0.3  # how far a full turn or pitch command scales one side's inhibition
+    schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
+    interpolation: str = "step"  # "step" (piecewise constant) or "linear"
+
+
+@dataclass(frozen=True)
+class Terrain:
+    kind: str = "flat"  # flat, slope, bumps, step, rough, channel
+    slope_deg: float = 0.0  # "slope": the ground rises toward +x (direction_deg = 0)
+    direction_deg: float = 0.0
+    height: float = 0.05  # m: "bumps" peak to peak, "step" height, "channel" wall height
+    wavelength: float = 0.25  # m, "bumps"
+    rms: float = 0.01  # m, "rough"
+    correlation: float = 0.05  # m, "rough"
+    at_x: float = 1.0  # m, "step" position
+    width: float = 0.4  # m, "channel" width
+    seed: int = 0  # "rough"
+
+
+@dataclass(frozen=True)
+class World:
+    gravity: float = 9.81  # m/s^2, along -z
+
+
+@dataclass(frozen=True)
+class Log:
+    every: int = 10  # control steps between records
+    out: str = ""  # MCAP path; empty: runs/<time>.mcap
+
+
+@dataclass(frozen=True)
+class Config:
+    simulation: Simulation = field(default_factory=Simulation)
+    control: Control = field(default_factory=Control)
+    descending: Descending = field(default_factory=Descending)
+    fields: FieldParams = field(default_factory=FieldParams)
+    body: BodyParams = field(default_factory=BodyParams)
+    contact: ContactParams = field(default_factory=ContactParams)
+    terrain: Terrain = field(default_factory=Terrain)
+    world: World = field(default_factory=World)
+    sensors: SensorParams = field(default_factory=SensorParams)
+    log: Log = field(default_factory=Log)
+
+    def to_dict(self) -> dict:
+        return {f.name: _section_dict(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+
+SECTIONS = {f.name: f.default_factory for f in dataclasses.fields(Config)}
+
+# (lo, hi, lo_open) per key; strings listed with their choices
+RANGES = {
+    "simulation.duration": (0, 1e6, True), "simulation.control_dt": (0, 1.0, True),
+    "simulation.substep": (0, 1.0, True), "simulation.tau_e": (0, 100.0, True),
+    "control.amplitude": (0, 1, False), "control.wavelength": (0, 100, True),
+    "control.frequency": (-100, 100, False), "control.bias": (-1, 1, False),
+    "control.longitudinal": (0, 1, False),
+    "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
+    "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
+    "descending.turn_gain": (0, 1, False),
+    "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
+    "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
+    "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),
+    "world.gravity": (0, 100, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
+    "log.every": (1, 10 ** 9, False),
+}
+CHOICES = {
+    "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
+    "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
+    "descending.interpolation": ("step", "linear"),
+    "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel"),
+}
+SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")
+
+
+def _section_dict(obj) -> dict:
+    d = dataclasses.asdict(obj)
+    if "schedule" in d:
+        d["schedule"] = [dict(e) for e in d["schedule"]]
+    return d
+
+
+def _coerce(key: str, value: Any, default: Any):
+    """Check ``value`` against the type of ``default`` and the key's range or choices."""
+    kind = type(default)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} = {value!r}: must be true or false")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} = {value!r}: must be an integer")
+    elif kind is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{key} = {value!r}: must be a finite number")
+        value = float(value)
+    elif kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} = {value!r}: must be a string")
+    if key in CHOICES and value not in CHOICES[key]:
+        raise ConfigError(f"{key} = {value!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+    if key in RANGES:
+        lo, hi, lo_open = RANGES[key]
+        if value < lo or value > hi or (lo_open and value == lo):
+            raise ConfigError(f"{key} = {value!r}: must be {'>' if lo_open else '>='} {lo} and <= {hi}")
+    return value
+
+
+def _schedule(value) -> tuple:
+    if not isinstance(value, list):
+        raise ConfigError(f"descending.schedule = {value!r}: must be a list of tables "
+                          f"with keys {', '.join(SCHEDULE_KEYS)}")
+    out, last = [], -math.inf
+    for k, entry in enumerate(value):
+        if not isinstance(entry, dict) or "t" not in entry:
+            raise ConfigError(f"descending.schedule[{k}] = {entry!r}: must be a table with a time t")
+        for name in entry:
+            if name not in SCHEDULE_KEYS:
+                raise ConfigError(f"descending.schedule[{k}].{name}: not a known key; allowed: "
+                                  f"{', '.join(SCHEDULE_KEYS)}")
+        e = {}
+        for name, v in entry.items():
+            rng = RANGES.get(f"descending.{name}", (0, 1e6, False))
+            e[name] = _coerce(f"descending.schedule[{k}].{name}", v, 0.0)
+            if not rng[0] <= e[name] <= rng[1]:
+                raise ConfigError(f"descending.schedule[{k}].{name} = {v!r}: must be in [{rng[0]}, {rng[1]}]")
+        if e["t"] < last:
+            raise ConfigError(f"descending.schedule[{k}].t = {e['t']}: times must not decrease")
+        last = e["t"]
+        out.append(e)
+    return tuple(out)
+
+
+def _build_section(name: str, data: dict):
+    factory = SECTIONS[name]
+    base = factory()
+    allowed = {f.name: f for f in dataclasses.fields(base)}
+    kw = {}
+    for key, value in data.items():
+        if key not in allowed:
+            raise ConfigError(f"{name}.{key}: not a known key; allowed: {', '.join(sorted(allowed))}")
+        if name == "descending" and key == "schedule":
+            kw[key] = _schedule(value)
+        else:
+            kw[key] = _coerce(f"{name}.{key}", value, getattr(base, key))
+    try:
+        return dataclasses.replace(base, **kw)
+    except ValueError as e:  # the numerical packages' own validation names the field
+        raise ConfigError(f"{name}: {e}") from None
+
+
+def from_dict(data: dict) -> Config:
+    if not isinstance(data, dict):
+        raise ConfigError("the config must be a table of sections")
+    sections = {}
+    for name, section in data.items():
+        if name not in SECTIONS:
+            raise ConfigError(f"[{name}]: not a known section; allowed: {', '.join(SECTIONS)}")
+        if not isinstance(section, dict):
+            raise ConfigError(f"[{name}]: must be a table of keys")
+        sections[name] = _build_section(name, section)
+    cfg = Config(**sections)
+    _check_consistency(cfg)
+    return cfg
+
+
+def _check_consistency(cfg: Config) -> None:
+    s = cfg.simulation
+    steps = s.control_dt / s.substep
+    if abs(steps - round(steps)) > 1e-6:
+        raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number of "
+                          f"simulation.substep = {s.substep}")
+    fsteps = s.control_dt / (cfg.fields.dt * s.tau_e)
+    if abs(fsteps - round(fsteps)) > 1e-6 or round(fsteps) < 1:
+        raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number (>= 1) of "
+                          f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
+
+
+def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
+    """The embedded default, updated by the TOML file at ``path`` and ``key=value``
+    overrides (``section.key=value``, the value in TOML syntax, strings bare or quoted)."""
+    data = tomllib.loads(DEFAULT_TOML)
+    if path:
+        try:
+            with open(path, "rb") as fh:
+                user = tomllib.load(fh)
+        except FileNotFoundError:
+            raise ConfigError(f"config file {path!r}: not found") from None
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"config file {path!r}: not valid TOML ({e})") from None
+        data = _merge(data, user)
+    for item in overrides:
+        data = _merge(data, _parse_override(item))
+    return from_dict(data)
+
+
+def _merge(base: dict, new: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def _parse_override(item: str) -> dict:
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ConfigError(f"--set {item!r}: must be section.key=value")
+    key, raw = item.split("=", 1)
+    section, name = key.strip().split(".", 1)
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()  # a bare string
+    return {section: {name: value}}
+
+
+def to_toml(cfg: Config) -> str:
+    """The resolved config as TOML text."""
+    lines = []
+    for section, values in cfg.to_dict().items():
+        lines.append(f"[{section}]")
+        for k, v in values.items():
+            if k == "schedule":
+                continue
+            lines.append(f"{k} = {_toml_value(v)}")
+        for e in values.get("schedule", []):
+            lines.append("")
+            lines.append(f"[[{section}.schedule]]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in e.items())
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)

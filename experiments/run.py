@@ -1,0 +1,94 @@
+"""``wormfield run``: one simulation from a config, with progress and a summary."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+
+from . import runtime
+from .config import Config
+from .simulation import Metrics, Simulation, Unstable
+
+
+class Progress:
+    """One status line on stderr, refreshed at most twice a second."""
+
+    def __init__(self, total: float, enabled: bool = True):
+        self.total, self.enabled = total, enabled and total > 0
+        self.start = self.last = time.perf_counter()
+
+    def update(self, t: float, extra: str = "", force: bool = False):
+        now = time.perf_counter()
+        if not self.enabled or (now - self.last < 0.5 and not force):
+            return
+        self.last = now
+        wall = now - self.start
+        rate = t / wall if wall > 0 else 0.0
+        width = 24
+        done = int(width * min(t / self.total, 1.0))
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] t {t:7.2f}/{self.total:.2f} s  "
+                         f"{rate:5.2f} sim s / wall s  {extra}   ")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def simulate(cfg: Config, record=None, progress: Progress | None = None):
+    """Run ``cfg`` to its duration. ``record(obs, metrics_row)`` is called every
+    ``log.every`` control steps. Returns (metrics, wall seconds, error message or None)."""
+    sim = Simulation(cfg)
+    metrics = Metrics(sim)
+    n_steps = int(round(cfg.simulation.duration / cfg.simulation.control_dt))
+    every = cfg.log.every
+    t0 = time.perf_counter()
+    error = None
+    try:
+        row = metrics.add(sim.observe())
+        if record:
+            record(sim, row)
+        for k in range(1, n_steps + 1):
+            sim.control_step()
+            if k % every == 0 or k == n_steps:
+                row = metrics.add(sim.observe())
+                if record:
+                    record(sim, row)
+                if progress:
+                    progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
+    except Unstable as e:
+        error = str(e)
+    wall = time.perf_counter() - t0
+    return sim, metrics, wall, error
+
+
+def run(cfg: Config, out: str | None = None, quiet: bool = False) -> int:
+    rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
+    progress = Progress(cfg.simulation.duration, enabled=not quiet)
+    sim, metrics, wall, error = simulate(cfg, progress=progress)
+    progress.close()
+    summary = metrics.summary()
+    summary.update(wall_s=wall, sim_s_per_wall_s=summary["simulated_s"] / wall if wall > 0 else 0.0,
+                   device=rt.device, precision=rt.precision, mode=cfg.control.mode)
+    _print_summary(summary)
+    if error:
+        print(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _print_summary(s: dict) -> None:
+    def f(v, fmt):
+        return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+    print(f"simulated      {f(s['simulated_s'], '.2f')} s ({s['mode']}, {s['device']}, {s['precision']})")
+    print(f"distance       {f(s['distance_m'], '.4f')} m (forward {f(s['forward_m'], '.4f')} m)")
+    print(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min")
+    print(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
+    print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
+    print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
+    print("summary " + json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v)
+                                   for k, v in s.items()}))

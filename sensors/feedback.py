@@ -1,0 +1,49 @@
+"""Strain and contact sensing on the field grid, and what it injects into Ia and Ip.
+
+Readings come from the body (host arrays, once per control step): local axial strain
+(the longitudinal springs around each ring and sector) and ground contact (the fraction
+of a ring's nodes in a sector touching the ground), mapped onto the field grid. With
+``feedback`` off nothing is injected, so a run is exactly the open-loop one.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from .grid import GridMap
+from .params import SensorParams
+
+
+class SensorFeedback:
+    def __init__(self, params: SensorParams, grid: GridMap, batch: int, control_dt: float, seed: int = 0):
+        self.params = params
+        self.grid = grid
+        self.batch = batch
+        self.delay_steps = int(round(params.delay / control_dt))
+        self.rng = np.random.default_rng(seed)
+        self.queue = deque()
+
+    def read(self, axial_strain: np.ndarray, contact: np.ndarray) -> dict:
+        """Maps on the field grid (batch, n_axial, n_circ) from body-grid readings
+        (batch, rings, sectors): axial strain and contact fraction, noise added."""
+        maps = {"axial_strain": self.grid.to_field(axial_strain),
+                "contact": self.grid.to_field(contact.astype(np.float64))}
+        if self.params.noise > 0:
+            for k in maps:
+                maps[k] = maps[k] + self.rng.normal(0.0, self.params.noise, maps[k].shape)
+        return maps
+
+    def injection(self, maps: dict) -> tuple[np.ndarray, np.ndarray] | None:
+        """(input to Ia, input to Ip) to inject now, after the delay; None with feedback
+        off (or while the delay line fills)."""
+        if not self.params.feedback:
+            return None
+        p = self.params
+        ia = p.strain_Ia * maps["axial_strain"] + p.contact_Ia * maps["contact"]
+        ip = p.strain_Ip * maps["axial_strain"] + p.contact_Ip * maps["contact"]
+        self.queue.append((ia, ip))
+        if len(self.queue) <= self.delay_steps:
+            return None
+        return self.queue.popleft()

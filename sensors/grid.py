@@ -1,0 +1,65 @@
+"""Resampling between the body grid (rings x sectors) and the field grid
+(n_axial x n_circ): linear along the body, periodic linear around it.
+
+Positions: along the body, field cell i sits at (i + 0.5) / n_axial of the body from
+the head, ring k at k / (rings - 1); around it, column j at angle 2 pi (j + 0.5) / n,
+the same convention for sectors and for field columns (from +y, the left side).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _axial_weights(n_from: int, n_to: int, from_cells: bool):
+    """Interpolation matrix (n_to, n_from) along the body."""
+    if from_cells:  # field cells -> rings
+        src = (np.arange(n_from) + 0.5) / n_from
+        dst = np.arange(n_to) / (n_to - 1)
+    else:  # rings -> field cells
+        src = np.arange(n_from) / (n_from - 1)
+        dst = (np.arange(n_to) + 0.5) / n_to
+    W = np.zeros((n_to, n_from))
+    pos = np.interp(dst, src, np.arange(n_from))
+    lo = np.clip(np.floor(pos).astype(int), 0, n_from - 1)
+    hi = np.minimum(lo + 1, n_from - 1)
+    f = pos - lo
+    W[np.arange(n_to), lo] += 1 - f
+    W[np.arange(n_to), hi] += f
+    return W
+
+
+def _circ_weights(n_from: int, n_to: int):
+    """Periodic interpolation matrix (n_to, n_from) around the body."""
+    W = np.zeros((n_to, n_from))
+    if n_from == 1:
+        W[:, 0] = 1.0
+        return W
+    if n_to == 1:  # one column: the mean around the body
+        W[0, :] = 1.0 / n_from
+        return W
+    pos = (np.arange(n_to) + 0.5) * n_from / n_to - 0.5  # in source column units
+    lo = np.floor(pos).astype(int)
+    f = pos - lo
+    W[np.arange(n_to), lo % n_from] += 1 - f
+    W[np.arange(n_to), (lo + 1) % n_from] += f
+    return W
+
+
+class GridMap:
+    """Linear maps field grid <-> body grid, built once."""
+
+    def __init__(self, n_axial: int, n_circ: int, rings: int, sectors: int):
+        self.to_body_axial = _axial_weights(n_axial, rings, from_cells=True)
+        self.to_field_axial = _axial_weights(rings, n_axial, from_cells=False)
+        self.to_body_circ = _circ_weights(n_circ, sectors)
+        # averaging sectors into columns when there are fewer columns than sectors
+        self.to_field_circ = _circ_weights(sectors, n_circ)
+
+    def to_body(self, a: np.ndarray) -> np.ndarray:
+        """(batch, n_axial, n_circ) -> (batch, rings, sectors)."""
+        return np.einsum("ra,bac,sc->brs", self.to_body_axial, a, self.to_body_circ, optimize=True)
+
+    def to_field(self, a: np.ndarray) -> np.ndarray:
+        """(batch, rings, sectors) -> (batch, n_axial, n_circ)."""
+        return np.einsum("ar,brs,cs->bac", self.to_field_axial, a, self.to_field_circ, optimize=True)
