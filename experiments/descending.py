@@ -4,9 +4,11 @@ A schedule is a list of knots ``{t, w_iae, w_ipe, turn, pitch}`` (keys left out 
 constant of the ``[descending]`` section); between knots the value holds ("step") or
 is interpolated ("linear"). Around the body, column j at angle theta_j (from +y, the
 left side, through +z, the top) gets both inhibitory weights scaled by
-``1 + turn_gain (turn cos theta_j + pitch sin theta_j)``: a positive turn inhibits the
-left side more, narrows its bands of squeezing, so the left side lengthens less and the
-body turns left; a positive pitch does the same to the top, and the head rises.
+``1 - turn_gain (turn cos theta_j + pitch sin theta_j)``: a positive turn lowers the
+inhibition on the left side, whose bands of activity widen in both groups. Measured
+(tests/physics/test_closed_loop.py): the body turns left, toward the side of less
+inhibition; the longitudinal group's extra contraction on that side outweighs the
+circumferential group's extra lengthening. A positive pitch does the same to the top.
 """
 
 from __future__ import annotations
@@ -48,5 +50,5 @@ def per_column(s: dict, turn_gain: float, n_circ: int):
     if n_circ == 1:
         scale = np.ones(1)
     else:
-        scale = 1.0 + turn_gain * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th))
+        scale = 1.0 - turn_gain * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th))
     return s["w_iae"] * scale, s["w_ipe"] * scale

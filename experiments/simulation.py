@@ -28,6 +28,7 @@ from .descending import per_column, signals_at
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
 PENETRATION_LIMIT = 0.02  # m
+FLY_APART = 3.0  # body lengths from the centre of mass
 SLIP_WINDOW = 100  # records over which the running slip is measured
 
 
@@ -158,6 +159,11 @@ class Simulation:
             b, i = np.argwhere(bad)[0]
             raise Unstable(f"t = {self.t:.3f} s: node {i} of worm {b} (ring {i // self.sectors}) "
                            f"is no longer finite")
+        spread = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=-1)
+        if spread.max() > FLY_APART * self.cfg.body.length:
+            b, i = np.unravel_index(np.argmax(spread), spread.shape)
+            raise Unstable(f"t = {self.t:.3f} s: node {i} of worm {b} (ring {i // self.sectors}) is "
+                           f"{spread[b, i]:.2f} m from the centre of mass: the body flew apart")
         depth = x[..., 2] - self.cfg.body.node_radius - self.ground.height(x[..., 0], x[..., 1])
         if depth.min() < -PENETRATION_LIMIT:
             b, i = np.unravel_index(np.argmin(depth), depth.shape)

@@ -52,6 +52,8 @@ class BodyParams:
             raise ValueError(f"BodyParams.strands = {self.strands!r}: must be an even integer >= 6")
         if not isinstance(self.rings, int) or self.rings < 8:
             raise ValueError(f"BodyParams.rings = {self.rings!r}: must be an integer >= 8")
+        if not _finite(self.jacobi_omega) or not 0 < self.jacobi_omega <= 2:
+            raise ValueError(f"BodyParams.jacobi_omega = {self.jacobi_omega!r}: must be in (0, 2]")
         if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
             raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
         for name in ("squeeze_max", "contract_max"):

@@ -1,0 +1,64 @@
+"""The command line end to end, in subprocesses, with short durations."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+
+
+def wormfield(*args, timeout=300):
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, env=env, timeout=timeout)
+
+
+def summary_of(out: str) -> dict:
+    line = [l for l in out.splitlines() if l.startswith("summary ")][-1]
+    return json.loads(line[len("summary "):])
+
+
+def test_run_default_prints_a_summary():
+    r = wormfield("run", "--duration", "2", "--quiet")
+    assert r.returncode == 0, r.stderr
+    s = summary_of(r.stdout)
+    assert s["simulated_s"] == pytest.approx(2.0) and s["mode"] == "neural"
+    assert "body lengths / min" in r.stdout and "slip" in r.stdout
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--set", "simulation.durration=2"], "simulation.durration: not a known key"),
+    (["--set", "control.mode=\"fast\""], "control.mode = 'fast': must be one of 'neural', 'prescribed'"),
+    (["--set", "descending.turn=3"], "descending.turn = 3.0: must be >= -1 and <= 1"),
+    (["--set", "fields.sigma_e=-1"], "FieldParams.sigma_e = -1.0"),
+    (["--set", "body.strands=5"], "BodyParams.strands = 5"),
+    (["--set", "nonsense"], "must be section.key=value"),
+    (["/nonexistent.toml"], "not found"),
+])
+def test_bad_config_is_exit_2_with_a_named_key(args, needle):
+    r = wormfield("run", *args, "--duration", "1", "--quiet")
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_check_prints_the_resolved_config(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text("[descending]\nturn = 0.5\n[terrain]\nkind = \"slope\"\nslope_deg = 10.0\n")
+    r = wormfield("check", str(p))
+    assert r.returncode == 0, r.stderr
+    assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 150" in r.stdout
+    # what check prints is itself a valid config
+    q = tmp_path / "resolved.toml"
+    q.write_text(r.stdout)
+    assert wormfield("check", str(q)).returncode == 0
+
+
+def test_unstable_run_exits_1_and_says_when_and_where():
+    r = wormfield("run", "--set", "body.jacobi_omega=1.9", "--duration", "2", "--quiet")
+    assert r.returncode == 1
+    assert "unstable: t = " in r.stderr and "node" in r.stderr
+    assert "Traceback" not in r.stderr

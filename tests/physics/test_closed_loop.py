@@ -1,0 +1,85 @@
+"""The coupled simulation (issue 4): determinism, feedback plumbing, crawling and
+turning in the neural mode, the prescribed baseline. CPU f64, short runs."""
+
+import numpy as np
+import pytest
+
+from experiments import config
+from experiments.run import simulate
+from experiments.simulation import Simulation
+
+
+def cfg(*overrides, duration=6.0):
+    return config.load(None, [f"simulation.duration={duration}", *overrides])
+
+
+def final_positions(c):
+    sim, metrics, _, error = simulate(c)
+    assert error is None
+    return sim.body.positions(), metrics
+
+
+def test_same_config_and_seed_give_the_same_run():
+    c = cfg("sensors.feedback=true", "sensors.contact_Ia=0.3", "sensors.noise=0.01", duration=2.0)
+    a, _ = final_positions(c)
+    b, _ = final_positions(c)
+    assert np.array_equal(a, b)
+
+
+def test_feedback_with_zero_gains_equals_the_open_loop_run():
+    """Reading the sensors and injecting zeros must not change anything."""
+    open_loop, _ = final_positions(cfg(duration=2.0))
+    zero_gain, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
+    assert np.array_equal(open_loop, zero_gain)
+
+
+def test_feedback_changes_the_run():
+    open_loop, _ = final_positions(cfg(duration=2.0))
+    closed, _ = final_positions(cfg("sensors.feedback=true", "sensors.contact_Ip=0.5", duration=2.0))
+    assert not np.allclose(open_loop, closed)
+
+
+def test_sensor_delay_holds_the_injection_back():
+    c = cfg("sensors.feedback=true", "sensors.contact_Ia=0.5", "sensors.delay=0.05", duration=0.3)
+    sim = Simulation(c)
+    for _ in range(4):  # 4 control steps of 10 ms: still inside the 50 ms delay line
+        sim.control_step()
+        assert sim.last_injection is None
+    for _ in range(3):
+        sim.control_step()
+    assert sim.last_injection is not None
+
+
+def test_neural_default_crawls_forward():
+    _, m = final_positions(cfg(duration=8.0))
+    s = m.summary()
+    assert s["forward_m"] > 0.03  # a few centimetres forward in 8 s
+    assert s["wave_speed_m_s"] > 0  # the waves run to the tail, the body the other way
+    assert abs(s["heading_change_deg"]) < 5
+
+
+def test_reversed_signals_crawl_backward():
+    _, m = final_positions(cfg("descending.w_iae=0.55", "descending.w_ipe=1.25", duration=8.0))
+    s = m.summary()
+    assert s["wave_speed_m_s"] < 0 and s["forward_m"] < -0.01
+
+
+@pytest.mark.parametrize("turn", [0.8, -0.8])
+def test_turn_command_turns_toward_the_named_side(turn):
+    _, m = final_positions(cfg(f"descending.turn={turn}", duration=10.0))
+    change = m.summary()["heading_change_deg"]
+    assert np.sign(change) == np.sign(turn) and abs(change) > 3, change
+
+
+def test_prescribed_wave_baseline_crawls():
+    _, m = final_positions(cfg('control.mode="prescribed"', duration=5.0))
+    assert m.summary()["forward_m"] > 0.05
+
+
+def test_descending_schedule_switches_direction():
+    c = config.load(None, ["simulation.duration=0.5"])
+    d = config.from_dict({"descending": {"schedule": [{"t": 0.0, "w_iae": 1.25, "w_ipe": 0.55},
+                                                      {"t": 0.2, "w_iae": 0.55, "w_ipe": 1.25}]}}).descending
+    from experiments.descending import signals_at
+    assert signals_at(d, 0.1)["w_iae"] == 1.25 and signals_at(d, 0.3)["w_iae"] == 0.55
+    assert signals_at(d, 0.3)["turn"] == c.descending.turn  # keys left out keep the constant
