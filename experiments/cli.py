@@ -81,6 +81,46 @@ def cmd_run(args) -> int:
     return run(cfg, out=args.out, quiet=args.quiet)
 
 
+def _read(path):
+    from logs.reader import RecordingError, read_run
+
+    try:
+        run = read_run(path)
+    except RecordingError as e:
+        raise UsageError(str(e)) from None
+    if run.truncated:
+        print(f"note: {path} was not finished (the run was cut short); recovered what was complete "
+              f"up to t = {run.duration:.2f} s", file=sys.stderr)
+    return run
+
+
+def cmd_replay(args) -> int:
+    from logs.replay import replay
+
+    run = _read(args.run)
+    if not args.save and not args.spawn:
+        raise UsageError("replay: give --save RUN.rrd or --spawn")
+    counts = replay(run, save=args.save, spawn=args.spawn)
+    print(f"replayed {counts['mesh']} frames, {counts['fields']} field images, {counts['metrics']} metric rows"
+          + (f" into {args.save}" if args.save else " into a rerun viewer"))
+    return 0
+
+
+def cmd_info(args) -> int:
+    run = _read(args.run)
+    print(f"file      {run.path}{' (truncated, recovered)' if run.truncated else ''}")
+    print(f"duration  {run.duration:.3f} s simulated")
+    info = run.metadata.get("run", {})
+    if info:
+        print("run       " + ", ".join(f"{k}={v}" for k, v in info.items()))
+    print("topics")
+    for topic in sorted(run.messages):
+        print(f"  {topic:34s} {run.schemas.get(topic, ''):24s} {len(run.messages[topic]):7d} messages")
+    print("config")
+    print(run.metadata.get("config", {}).get("toml", "(none)"))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -98,6 +138,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="override simulation.duration (s)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("replay", help="replay a run's MCAP file in rerun")
+    p.add_argument("run", help="RUN.mcap")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--save", metavar="RUN.rrd", help="write a rerun recording")
+    g.add_argument("--spawn", action="store_true", help="open a rerun viewer")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("info", help="duration, topics and config of a run's MCAP file")
+    p.add_argument("run", help="RUN.mcap")
+    p.set_defaults(func=cmd_info)
 
     p = sub.add_parser("check", help="validate a config and print it resolved")
     p.add_argument("config", help="TOML config")

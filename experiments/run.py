@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 
@@ -64,11 +65,45 @@ def simulate(cfg: Config, record=None, progress: Progress | None = None):
     return sim, metrics, wall, error
 
 
+def default_out() -> str:
+    os.makedirs("runs", exist_ok=True)
+    return os.path.join("runs", time.strftime("%Y%m%d-%H%M%S") + ".mcap")
+
+
 def run(cfg: Config, out: str | None = None, quiet: bool = False) -> int:
+    from logs.recorder import Recorder
+
+    from . import config as config_mod
+    from . import __version__
+
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
+    out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
-    sim, metrics, wall, error = simulate(cfg, progress=progress)
-    progress.close()
+    recorder = None
+
+    def record(sim, row):
+        nonlocal recorder
+        if recorder is None:
+            recorder = Recorder(out, config_mod.to_toml(cfg),
+                                dict(version=__version__, seed=cfg.simulation.seed, arch=cfg.simulation.arch,
+                                     device=rt.device, precision=rt.precision, mode=cfg.control.mode),
+                                sim.topology())
+            recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
+        obs = sim.last_observation
+        pops, sensors = sim.logged_maps(obs)
+        c, fn, ft = obs.in_contact[0], obs.f_normal[0], obs.f_friction[0]
+        recorder.record(obs.t, sim.steps, obs.positions[0], c, fn, ft, pops, sensors, obs.descending, row)
+
+    try:
+        sim, metrics, wall, error = simulate(cfg, record=record, progress=progress)
+    finally:
+        progress.close()
+    if recorder is not None:
+        if error:
+            recorder.log(sim.t, "error", f"unstable: {error}")
+        recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
+        recorder.close()
+        print(f"recording      {out}")
     summary = metrics.summary()
     summary.update(wall_s=wall, sim_s_per_wall_s=summary["simulated_s"] / wall if wall > 0 else 0.0,
                    device=rt.device, precision=rt.precision, mode=cfg.control.mode)

@@ -147,11 +147,39 @@ class Simulation:
         x = self.body.positions()
         contact, fn, ft = self.body.contacts()
         self.check(x)
-        return Observation(t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft,
+        self.last_observation = Observation(t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft,
                            act_c=self.act_c, act_l=self.act_l,
                            axial_strain=observe.axial_strain(self.geometry, x),
                            circ_strain=observe.circumferential_strain(self.geometry, x),
                            descending=dict(self.signals))
+        return self.last_observation
+
+    def logged_maps(self, obs: Observation) -> tuple[dict, dict]:
+        """What a record holds on the field grid for worm 0: the populations
+        {(group, population): (n_axial, n_circ)} (none in the prescribed mode) and the
+        sensor maps {name: (n_axial, n_circ)}: the noise-free readings, and with feedback
+        on the readings the field got and what was injected."""
+        from fields import GROUPS, POPULATIONS
+
+        pops = {}
+        if self.field is not None:
+            X = self.field.read_all()
+            pops = {(g, p): X[gi, pi, 0] for gi, g in enumerate(GROUPS) for pi, p in enumerate(POPULATIONS)}
+        contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
+        sensors = {"axial_strain": self.grid.to_field(np.nan_to_num(obs.axial_strain))[0],
+                   "contact": self.grid.to_field(contact)[0]}
+        if self.last_maps is not None:
+            sensors.update({f"read_{k}": v[0] for k, v in self.last_maps.items()})
+        if self.last_injection is not None:
+            sensors["injected_Ia"], sensors["injected_Ip"] = self.last_injection[0][0], self.last_injection[1][0]
+        return pops, sensors
+
+    def topology(self) -> dict:
+        """Mesh topology for drawing, as the recording's attachment."""
+        g = self.geometry
+        return dict(nodes=g.n_nodes, rings=self.rings, sectors=self.sectors,
+                    order="ring by ring from the head, each ring in increasing angle from +y through +z",
+                    edges=g.springs[g.kinds == 0].tolist(), triangles=g.triangles.tolist())
 
     def check(self, x: np.ndarray) -> None:
         bad = ~np.isfinite(x).all(axis=-1)

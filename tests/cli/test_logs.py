@@ -1,0 +1,146 @@
+"""Recording and replay (issue 5): the MCAP contract, exact round trip, crash recovery,
+bad files, and the rerun recording read back with rerun's own API."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from experiments import config
+from experiments.run import simulate
+from logs.reader import RecordingError, read_run
+from logs.recorder import Recorder
+from tests.cli.test_cli import wormfield
+from tests.conftest import ROOT
+
+GROUPS, POPS = ("circumferential", "longitudinal"), ("E", "Ia", "Ip")
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "run.mcap"
+    r = wormfield("run", "--duration", "2", "--quiet", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_a_run_follows_the_recording_contract(recorded):
+    run = read_run(str(recorded))
+    assert not run.truncated
+    expected = {"/body/nodes": "foxglove.PointCloud", "/log": "foxglove.Log",
+                "/body/contacts": "wormfield.Contacts", "/control/descending": "wormfield.Descending",
+                "/metrics": "wormfield.Metrics"}
+    expected.update({f"/fields/{g}/{p}": "foxglove.RawImage" for g in GROUPS for p in POPS})
+    for topic, schema in expected.items():
+        assert run.schemas[topic] == schema, topic
+    assert any(t.startswith("/sensors/") for t in run.messages)
+    # 2 s at log.every = 10 control steps of 10 ms: t = 0, 0.1, ..., 2.0
+    assert len(run.messages["/body/nodes"]) == 21
+    times = [t for t, _ in run.messages["/metrics"]]
+    assert times == sorted(times) and times[-1] == 2_000_000_000
+    pc = run.messages["/body/nodes"][0][1]
+    assert [f.name for f in pc.fields][:3] == ["x", "y", "z"] and pc.frame_id == "world"
+    im = run.messages["/fields/circumferential/E"][0][1]
+    assert (im.height, im.width, im.encoding) == (150, 8, "32FC1")
+    assert {"config", "run"} <= set(run.metadata)
+    assert config.from_dict(__import__("tomllib").loads(run.metadata["config"]["toml"])).simulation.duration == 2.0
+    topo = json.loads(run.attachments["mesh_topology.json"])
+    assert topo["nodes"] == 336 and len(topo["triangles"]) > 0
+    if os.path.exists(os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py")):
+        chk = subprocess.run([sys.executable, os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py"),
+                              str(recorded)], capture_output=True, text=True)
+        assert chk.returncode == 0, chk.stdout
+
+
+def test_what_is_logged_equals_what_the_simulation_held(tmp_path):
+    cfg = config.load(None, ["simulation.duration=0.3", "log.every=5"])
+    held = []
+    path = str(tmp_path / "rt.mcap")
+    rec = Recorder(path, config.to_toml(cfg), {"seed": 0}, {"triangles": []})
+
+    def record(sim, row):
+        obs = sim.last_observation
+        pops, sensors = sim.logged_maps(obs)
+        held.append((obs.t, obs.positions[0].copy(), {k: v.copy() for k, v in pops.items()}, row["speed"]))
+        rec.record(obs.t, sim.steps, obs.positions[0], obs.in_contact[0], obs.f_normal[0], obs.f_friction[0],
+                   pops, sensors, obs.descending, row)
+
+    simulate(cfg, record=record)
+    rec.close()
+    run = read_run(path)
+    nodes, speed = run.messages["/body/nodes"], run.messages["/metrics"]
+    assert len(nodes) == len(held) == 7
+    for (t, x, pops, v), (t_ns, pc), (_, m) in zip(held, nodes, speed):
+        assert t_ns == round(t * 1e9)
+        logged = np.frombuffer(pc.data, np.float32).reshape(-1, 3)
+        assert np.array_equal(logged, x.astype(np.float32))  # float32 by the contract: exact
+        assert m.speed == v
+    last_E = run.messages["/fields/longitudinal/Ip"][-1][1]
+    assert np.array_equal(np.frombuffer(last_E.data, np.float32).reshape(150, 8),
+                          held[-1][2][("longitudinal", "Ip")].astype(np.float32))
+
+
+def test_a_killed_run_replays_all_but_its_last_second(tmp_path):
+    out = tmp_path / "killed.mcap"
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", "--duration", "120", "--out", str(out)],
+                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    reached, t0 = 0.0, time.time()
+    buf = ""
+    while time.time() - t0 < 120:
+        ch = proc.stderr.read(1)
+        if not ch:
+            break
+        buf += ch
+        if ch == "\r" or ch == "\n":
+            line, buf = buf, ""
+            if " t " in line and "/120.00" in line:
+                reached = float(line.split(" t ")[1].split("/")[0])
+                if reached > 4.0:
+                    break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert reached > 4.0, "the run did not make progress"
+    run = read_run(str(out))
+    assert run.truncated
+    # the progress line lags the simulation; flushing is once a wall second (~1 sim s here)
+    assert run.duration >= reached - 2.5, (run.duration, reached)
+    r = wormfield("replay", str(out), "--save", str(tmp_path / "k.rrd"))
+    assert r.returncode == 0, r.stderr
+    assert "not finished" in r.stderr
+
+
+def test_bad_files_are_clear_errors(tmp_path):
+    missing = wormfield("info", str(tmp_path / "none.mcap"))
+    assert missing.returncode == 2 and "no such file" in missing.stderr
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"definitely not mcap")
+    r = wormfield("replay", str(junk), "--save", str(tmp_path / "j.rrd"))
+    assert r.returncode == 2 and "not an MCAP file" in r.stderr and not (tmp_path / "j.rrd").exists()
+    from foxglove_schemas_protobuf.Log_pb2 import Log
+    from mcap_protobuf.writer import Writer
+    odd = tmp_path / "odd.mcap"
+    with open(odd, "wb") as fh:
+        w = Writer(fh)
+        w.write_message("/something/else", Log(message="hi"), log_time=0, publish_time=0)
+        w.finish()
+    r = wormfield("info", str(odd))
+    assert r.returncode == 2 and "/something/else" in r.stderr
+    for res in (missing, r):
+        assert "Traceback" not in res.stderr
+
+
+def test_replay_writes_a_rerun_recording_with_mesh_fields_and_metrics(recorded, tmp_path):
+    rrd = tmp_path / "run.rrd"
+    r = wormfield("replay", str(recorded), "--save", str(rrd))
+    assert r.returncode == 0, r.stderr
+    from rerun.chunk import RrdReader
+    paths = set(RrdReader(str(rrd)).store().schema().entity_paths())
+    for p in ["/body/mesh", "/body/contacts", "/fields/circumferential/E", "/kymograph/longitudinal",
+              "/metrics/speed", "/metrics/heading"]:
+        assert p in paths, (p, sorted(paths))
