@@ -43,11 +43,13 @@ def cmd_perf(args) -> int:
     print(perf.format_field_rows(rows, machine))
     print(f"\nmachine multiply-add rate (BLAS matrix product, all cores): {machine:.1f} GMAC/s\n", flush=True)
     body = perf.body_rows(quick=args.quick)
-    print(perf.format_body_rows(body))
+    print(perf.format_body_rows(body) + "\n", flush=True)
+    coupled = perf.coupled_rows(quick=args.quick)
+    print(perf.format_coupled_rows(coupled))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine,
-                           field=rows, body=body), fh, indent=1)
+                           field=rows, body=body, coupled=coupled), fh, indent=1)
         print(f"wrote {args.json}")
     return 0
 

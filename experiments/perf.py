@@ -142,3 +142,46 @@ def format_body_rows(rows) -> str:
         out.append(f"| {r['case']} | {r['nodes']} | {r['springs']} | {r['compile_s']:.2f} | "
                    f"{r['substeps_s']:,.0f} | {1000 * r['dt']:.1f} | {r['realtime']:.1f} |")
     return "\n".join(out)
+
+
+def coupled_rows(quick: bool = False) -> list[dict]:
+    """The default run, with and without logging, side by side: simulated seconds per
+    wall second, the logging overhead, and the file size per simulated second."""
+    import os
+    import tempfile
+
+    from . import config, runtime
+    from .run import Recording, simulate
+    from .simulation import Simulation
+
+    duration = 3.0 if quick else 10.0
+    rt = runtime.current()
+    same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
+    cfg = config.load(None, [f"simulation.duration={duration}", *same])
+    sim = Simulation(cfg)
+    sim.control_step()  # compile outside the timings
+    rows = []
+    for logging in (False, True):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "perf.mcap")
+            recording = Recording(cfg, path) if logging else None
+            t0 = time.perf_counter()
+            sim, _, _, _ = simulate(cfg, record=recording.record if logging else None, sim=sim)
+            if logging:
+                recording.close(sim)
+            wall = time.perf_counter() - t0
+            size = os.path.getsize(path) if logging else 0
+        rows.append(dict(case="default run, logging " + ("on" if logging else "off"), simulated_s=duration,
+                         wall_s=wall, realtime=duration / wall, bytes_per_sim_s=size / duration))
+    rows[1]["overhead"] = rows[1]["wall_s"] / rows[0]["wall_s"] - 1
+    return rows
+
+
+def format_coupled_rows(rows) -> str:
+    out = ["| coupled | simulated s | wall s | simulated s / wall s | log size per simulated s |",
+           "|---|---|---|---|---|"]
+    for r in rows:
+        size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
+        out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
+    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time")
+    return "\n".join(out)

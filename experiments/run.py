@@ -38,10 +38,14 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def simulate(cfg: Config, record=None, progress: Progress | None = None):
-    """Run ``cfg`` to its duration. ``record(obs, metrics_row)`` is called every
-    ``log.every`` control steps. Returns (metrics, wall seconds, error message or None)."""
-    sim = Simulation(cfg)
+def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Simulation | None = None):
+    """Run ``cfg`` to its duration (on ``sim`` reset, or a new Simulation).
+    ``record(sim, metrics_row)`` is called every ``log.every`` control steps. Returns
+    (simulation, metrics, wall seconds, error message or None)."""
+    if sim is None:
+        sim = Simulation(cfg)
+    else:
+        sim.reset()
     metrics = Metrics(sim)
     n_steps = int(round(cfg.simulation.duration / cfg.simulation.control_dt))
     every = cfg.log.every
@@ -65,49 +69,64 @@ def simulate(cfg: Config, record=None, progress: Progress | None = None):
     return sim, metrics, wall, error
 
 
+class Recording:
+    """The MCAP recorder of a run, opened at the first record (when the simulation, and
+    so the mesh topology, exists)."""
+
+    def __init__(self, cfg: Config, out: str):
+        self.cfg, self.out, self.recorder = cfg, out, None
+
+    def record(self, sim, row) -> None:
+        from logs.recorder import Recorder
+
+        from . import __version__
+        from . import config as config_mod
+
+        cfg = self.cfg
+        if self.recorder is None:
+            rt = runtime.current()
+            self.recorder = Recorder(self.out, config_mod.to_toml(cfg),
+                                     dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,
+                                          device=rt.device, precision=rt.precision, mode=cfg.control.mode),
+                                     sim.topology())
+            self.recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
+        obs = sim.last_observation
+        pops, sensors = sim.logged_maps(obs)
+        self.recorder.record(obs.t, sim.steps, obs.positions[0], obs.in_contact[0], obs.f_normal[0],
+                             obs.f_friction[0], pops, sensors, obs.descending, row)
+
+    def close(self, sim, error: str | None = None) -> None:
+        if error:
+            self.recorder.log(sim.t, "error", f"unstable: {error}")
+        self.recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
+        self.recorder.close()
+
+
 def default_out() -> str:
     os.makedirs("runs", exist_ok=True)
     return os.path.join("runs", time.strftime("%Y%m%d-%H%M%S") + ".mcap")
 
 
-def run(cfg: Config, out: str | None = None, quiet: bool = False) -> int:
-    from logs.recorder import Recorder
-
-    from . import config as config_mod
-    from . import __version__
-
+def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True) -> int:
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
-    recorder = None
-
-    def record(sim, row):
-        nonlocal recorder
-        if recorder is None:
-            recorder = Recorder(out, config_mod.to_toml(cfg),
-                                dict(version=__version__, seed=cfg.simulation.seed, arch=cfg.simulation.arch,
-                                     device=rt.device, precision=rt.precision, mode=cfg.control.mode),
-                                sim.topology())
-            recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
-        obs = sim.last_observation
-        pops, sensors = sim.logged_maps(obs)
-        c, fn, ft = obs.in_contact[0], obs.f_normal[0], obs.f_friction[0]
-        recorder.record(obs.t, sim.steps, obs.positions[0], c, fn, ft, pops, sensors, obs.descending, row)
+    recording = Recording(cfg, out)
+    record = recording.record
 
     try:
         sim, metrics, wall, error = simulate(cfg, record=record, progress=progress)
     finally:
         progress.close()
-    if recorder is not None:
-        if error:
-            recorder.log(sim.t, "error", f"unstable: {error}")
-        recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
-        recorder.close()
-        print(f"recording      {out}")
-    summary = metrics.summary()
-    summary.update(wall_s=wall, sim_s_per_wall_s=summary["simulated_s"] / wall if wall > 0 else 0.0,
-                   device=rt.device, precision=rt.precision, mode=cfg.control.mode)
-    _print_summary(summary)
+    if recording.recorder is not None:
+        recording.close(sim, error)
+        if summary:
+            print(f"recording      {out}")
+    result = metrics.summary()
+    result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,
+                  device=rt.device, precision=rt.precision, mode=cfg.control.mode)
+    if summary:
+        _print_summary(result)
     if error:
         print(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept",
               file=sys.stderr)

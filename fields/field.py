@@ -80,6 +80,9 @@ class NeuralField:
         self.wa = ti.field(float, shape=(B, M))
         self.wp = ti.field(float, shape=(B, M))
         self.ke = self._const(K.gaussian(p.sigma_e, self.Re))
+        # the folded taps k[0], k[1], ... as Python floats: compiled into the unrolled loops
+        self.ke_taps = [float(v) for v in K.gaussian(p.sigma_e, self.Re)[self.Re:]]
+        self.kc_taps = [float(v) for v in K.gaussian(p.sigma_i, self.Ri)[self.Ri:]]
         self.kc = self._const(K.gaussian(p.sigma_i, self.Ri))
         self.kce, self.kci = self._const(kce), self._const(kci)
         self.ramp = self._const(K.ramp(p))
@@ -166,7 +169,7 @@ class NeuralField:
 
     @ti.func
     def _ramp_cell(self, g, b, i, j):
-        self.X[g, 0, b, i, j] *= self.ramp[i]
+        self.X[g, 0, b, i, j] = self.X[g, 0, b, i, j] * self.ramp[i]
 
     @ti.func
     def _save_cell(self, g, q, b, i, j):
@@ -182,20 +185,31 @@ class NeuralField:
 
     # The kernels are symmetric: fold the taps, k[c] x[c] + sum_m k[c+m] (x[c-m] + x[c+m]),
     # half the multiplies of the plain sum.
+    # Two forms of each axial convolution: a loop (the fused schedule: small code, quick to
+    # compile, one worm per thread) and a static unroll with the weights compiled in (the
+    # wide schedule: about 1.7x faster on large grids, but slower to compile).
     @ti.func
     def _axial_e_cell(self, g, b, i, j):
         c = self.H + i  # padded row of body row i
         acc = self.ke[self.Re] * self.P[g, 0, b, c, j]
-        for m in range(1, self.Re + 1):
-            acc += self.ke[self.Re + m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
+        if ti.static(self.schedule == "wide"):
+            for m in ti.static(range(1, self.Re + 1)):
+                acc += self.ke_taps[m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
+        else:
+            for m in range(1, self.Re + 1):
+                acc += self.ke[self.Re + m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
         self.TE[g, b, i, j] = acc
 
     @ti.func
     def _axial_i_cell(self, g, q, b, e, j):
         c = self.H + e - self.d  # extended row e is body row e - d
         acc = self.kc[self.Ri] * self.P[g, 1 + q, b, c, j]
-        for m in range(1, self.Ri + 1):
-            acc += self.kc[self.Ri + m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
+        if ti.static(self.schedule == "wide"):
+            for m in ti.static(range(1, self.Ri + 1)):
+                acc += self.kc_taps[m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
+        else:
+            for m in range(1, self.Ri + 1):
+                acc += self.kc[self.Ri + m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
         self.TI[g, q, b, e, j] = acc
 
     @ti.func
@@ -247,7 +261,7 @@ class NeuralField:
         dt = self.params.dt
         f = self._rhs(g, q, b, i, j)
         if ti.static(not self.heun):
-            self.X[g, q, b, i, j] += dt * f
+            self.X[g, q, b, i, j] = self.X[g, q, b, i, j] + dt * f
         else:
             if stage == 0:
                 self.D1[g, q, b, i, j] = f
@@ -262,7 +276,7 @@ class NeuralField:
         u1 = (ti.cast(_hash32(base ^ ti.u32(0x68E31DA4)), ti.f64) + 1.0) / 4294967296.0
         u2 = ti.cast(_hash32(base ^ ti.u32(0x1B56C4E9)), ti.f64) / 4294967296.0
         xi = ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
-        self.X[g, 0, b, i, j] += self.noise_scale * xi
+        self.X[g, 0, b, i, j] = self.X[g, 0, b, i, j] + self.noise_scale * xi
 
     # --- fused schedule: one launch, parallel over worms --------------------------------
     # Nested range loops, not ti.ndrange: an ndrange is flattened and each iteration pays

@@ -21,7 +21,9 @@ One substep, per worm:
 5. damping of the relative velocity along every spring (conserves momentum)
 
 Schedule: one launch advances any number of substeps, parallel over the worms of the
-batch, each worm's springs in series (Gauss-Seidel needs the order; no atomics).
+batch, each worm's springs in series (Gauss-Seidel needs the order; no atomics). Writes
+are plain stores (``a[i] = a[i] + d``), never ``a[i] += d``: Taichi compiles ``+=`` on a
+field to an atomic add even in a serial loop, about 8x slower here.
 """
 
 import math
@@ -257,18 +259,20 @@ class Body:
     def _solve_fiber(self, b, c, gain):
         """A fiber segment: fixed rest length, one compliance; ``gain`` = w / (2 w + alpha~)."""
         i, j = self.ends[c][0], self.ends[c][1]
-        d = self.x[b, i] - self.x[b, j]
+        xi, xj = self.x[b, i], self.x[b, j]
+        d = xi - xj
         length = d.norm()
         if length > 1e-12:
             corr = (gain * (self.rest[c] - length) / length) * d
-            self.x[b, i] += corr
-            self.x[b, j] -= corr
+            self.x[b, i] = xi + corr
+            self.x[b, j] = xj - corr
 
     @ti.func
     def _solve_spring(self, b, c, dt):
         corr = self._spring_correction(b, c, dt)
-        self.x[b, self.ends[c][0]] += corr
-        self.x[b, self.ends[c][1]] -= corr
+        i, j = self.ends[c][0], self.ends[c][1]
+        self.x[b, i] = self.x[b, i] + corr
+        self.x[b, j] = self.x[b, j] - corr
 
     @ti.func
     def _damp_spring(self, b, c, keep):
@@ -278,8 +282,8 @@ class Body:
         if length > 1e-12:
             n = d / length
             dv = 0.5 * (1.0 - keep) * (self.v[b, i] - self.v[b, j]).dot(n)
-            self.v[b, i] -= dv * n
-            self.v[b, j] += dv * n
+            self.v[b, i] = self.v[b, i] - dv * n
+            self.v[b, j] = self.v[b, j] + dv * n
 
     @ti.func
     def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
@@ -306,8 +310,8 @@ class Body:
             else:
                 p -= slip * ti.min(mu_k * mult * dn / lt, 1.0)
             scale = self.node_mass / (dt * dt)
-            self.f_normal[b, i] += scale * dn * n
-            self.f_friction[b, i] += scale * (p - before)
+            self.f_normal[b, i] = self.f_normal[b, i] + scale * dn * n
+            self.f_friction[b, i] = self.f_friction[b, i] + scale * (p - before)
             self.x[b, i] = p
         self.in_contact[b, i] = touching
 
@@ -330,12 +334,13 @@ class Body:
             fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
             for sub in range(n):
                 for k, j in ti.ndrange(self.rings, self.sectors):
-                    self.act_c[b, k, j] += follow * (self.cmd_c[b, k, j] - self.act_c[b, k, j])
-                    self.act_l[b, k, j] += follow * (self.cmd_l[b, k, j] - self.act_l[b, k, j])
+                    ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
+                    self.act_c[b, k, j] = ac + follow * (self.cmd_c[b, k, j] - ac)
+                    self.act_l[b, k, j] = al + follow * (self.cmd_l[b, k, j] - al)
                 for i in range(self.N):
                     self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                     self.x_prev[b, i] = self.x[b, i]
-                    self.x[b, i] += self.v[b, i] * dt
+                    self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
                 # the soft springs by Jacobi: every correction from the same positions, so
                 # their sum exerts no torque (a Gauss-Seidel sweep over these inconsistent,
                 # compliant constraints leaves a residual that spins the braid up); then
@@ -345,8 +350,9 @@ class Body:
                     self.corr[b, c] = self._spring_correction(b, c, dt)
                 for c in range(nsoft):
                     i, j = self.ends[c][0], self.ends[c][1]
-                    self.x[b, i] += self.jacobi_omega * self.corr[b, c]
-                    self.x[b, j] -= self.jacobi_omega * self.corr[b, c]
+                    corr = self.jacobi_omega * self.corr[b, c]
+                    self.x[b, i] = self.x[b, i] + corr
+                    self.x[b, j] = self.x[b, j] - corr
                 # Gauss-Seidel has an order, and an order has a handedness: the residual of
                 # one sweep twists the braid and rolls the tube. Sweep in the fiber order
                 # and in its mirror image (y -> -y) from the same start, and average: the
@@ -371,5 +377,5 @@ class Body:
                 for c in range(self.S):
                     self._damp_spring(b, c, keep)
             for i in range(self.N):
-                self.f_normal[b, i] /= n
-                self.f_friction[b, i] /= n
+                self.f_normal[b, i] = self.f_normal[b, i] / n
+                self.f_friction[b, i] = self.f_friction[b, i] / n
