@@ -87,6 +87,10 @@ class Simulation:
         self.field = NeuralField(cfg.fields, batch=batch) if self.neural else None
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=s.seed)
+        self.coupling = None
+        if self.neural:
+            from .coupling import FieldToBody
+            self.coupling = FieldToBody(self.field, self.body, self.grid)
         self.last_maps = None
         self.last_injection = None
         self.reset()
@@ -100,35 +104,44 @@ class Simulation:
         self.act_c = np.zeros((self.batch, self.rings, self.sectors))
         self.act_l = np.zeros_like(self.act_c)
         self.signals = signals_at(self.cfg.descending, 0.0)
+        self._descending_sent = None
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
-        cfg = self.cfg
         if self.neural:
-            self.signals = signals_at(cfg.descending, self.t)
-            wa, wp = per_column(self.signals, cfg.descending.turn_gain, cfg.fields.n_circ)
-            self.field.set_descending(wa[None, :], wp[None, :])
-            if cfg.sensors.feedback:
-                self._feed_sensors()
-            self.field.step(self.field_steps)
-            self.act_c = np.clip(self.grid.to_body(self.field.read("circumferential", "E")), 0.0, 1.0)
-            self.act_l = np.clip(self.grid.to_body(self.field.read("longitudinal", "E")), 0.0, 1.0)
+            self._neural_commands()
         else:
-            c = cfg.control
-            if c.pattern == "uniform":
-                circ, long = prescribed.uniform(self.rings, self.sectors, c.amplitude)
-            elif c.pattern == "wave":
-                circ, long = prescribed.wave(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
-                                             c.frequency, c.longitudinal)
-            else:
-                circ, long = prescribed.turn(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
-                                             c.frequency, c.bias, c.longitudinal)
-            self.act_c = np.broadcast_to(circ, self.act_c.shape).copy()
-            self.act_l = np.broadcast_to(long, self.act_l.shape).copy()
-        self.body.set_activation(self.act_c, self.act_l)
+            self._prescribed_commands()
         self.body.step(self.substeps)
         self.steps += 1
-        self.t = self.steps * cfg.simulation.control_dt
+        self.t = self.steps * self.cfg.simulation.control_dt
+
+    def _neural_commands(self) -> None:
+        cfg = self.cfg
+        self.signals = signals_at(cfg.descending, self.t)
+        key = tuple(self.signals.values())
+        if key != self._descending_sent:  # a host -> device copy only when they change
+            wa, wp = per_column(self.signals, cfg.descending.turn_gain, cfg.fields.n_circ)
+            self.field.set_descending(wa[None, :], wp[None, :])
+            self._descending_sent = key
+        if cfg.sensors.feedback:
+            self._feed_sensors()
+        self.field.step(self.field_steps)
+        self.coupling.apply()  # E -> actuator commands, on the device
+
+    def _prescribed_commands(self) -> None:
+        c = self.cfg.control
+        if c.pattern == "uniform":
+            circ, long = prescribed.uniform(self.rings, self.sectors, c.amplitude)
+        elif c.pattern == "wave":
+            circ, long = prescribed.wave(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
+                                         c.frequency, c.longitudinal)
+        else:
+            circ, long = prescribed.turn(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
+                                         c.frequency, c.bias, c.longitudinal)
+        self.act_c = np.broadcast_to(circ, self.act_c.shape).copy()
+        self.act_l = np.broadcast_to(long, self.act_l.shape).copy()
+        self.body.set_activation(self.act_c, self.act_l)
 
     def _feed_sensors(self) -> None:
         x = self.body.positions()
@@ -147,6 +160,8 @@ class Simulation:
         x = self.body.positions()
         contact, fn, ft = self.body.contacts()
         self.check(x)
+        if self.neural:  # the commands live on the device; copy them only for the record
+            self.act_c, self.act_l = self.body.cmd_c.to_numpy(), self.body.cmd_l.to_numpy()
         self.last_observation = Observation(t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft,
                            act_c=self.act_c, act_l=self.act_l,
                            axial_strain=observe.axial_strain(self.geometry, x),

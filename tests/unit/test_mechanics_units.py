@@ -104,3 +104,25 @@ def test_prescribed_patterns():
 def test_contact_parameters_validated():
     with pytest.raises(ValueError, match="mu_kinetic = 0.9: must be <= mu_static"):
         ContactParams(mu_static=0.5, mu_kinetic=0.9)
+
+
+def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
+    from experiments.coupling import FieldToBody
+    from fields import FieldParams, NeuralField
+    from mechanics.body import Body
+    from sensors import GridMap
+
+    p = BodyParams()
+    g = build(p)
+    grid = GridMap(150, 8, p.rings, p.strands)
+    ones = np.ones((1, 150, 8))
+    assert np.allclose(grid.to_body(ones), 1.0) and np.allclose(grid.to_field(np.ones((1, 28, 12))), 1.0)
+    f, b = NeuralField(FieldParams(n_circ=8)), Body(g)
+    f.set_descending(1.3, 0.7)
+    f.step(300)
+    FieldToBody(f, b, grid).apply()
+    expect_c = np.clip(grid.to_body(f.read("circumferential", "E")), 0, 1)
+    expect_l = np.clip(grid.to_body(f.read("longitudinal", "E")), 0, 1)
+    assert expect_c.max() > 0.5
+    assert np.abs(b.cmd_c.to_numpy() - expect_c).max() < 1e-12
+    assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
