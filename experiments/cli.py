@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
+import time
 
 from . import runtime
 
@@ -45,11 +47,13 @@ def cmd_perf(args) -> int:
     body = perf.body_rows(quick=args.quick)
     print(perf.format_body_rows(body) + "\n", flush=True)
     coupled = perf.coupled_rows(quick=args.quick)
-    print(perf.format_coupled_rows(coupled))
+    print(perf.format_coupled_rows(coupled) + "\n", flush=True)
+    batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024,) if rt.arch == "gpu" else ()))
+    print(perf.format_batch_rows(batch))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine,
-                           field=rows, body=body, coupled=coupled), fh, indent=1)
+                           field=rows, body=body, coupled=coupled, batch=batch), fh, indent=1)
         print(f"wrote {args.json}")
     return 0
 
@@ -123,6 +127,27 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from . import bench
+
+    out = args.out or "bench"
+    try:
+        jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
+                          precision=args.precision)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}) on {args.workers} processes; "
+          f"results in {out}/", flush=True)
+    t0 = time.perf_counter()
+    results = bench.execute(jobs, workers=args.workers, progress=lambda m: print(m, flush=True))
+    command = "wormfield bench " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "wormfield bench"
+    written = bench.write(results, out, command)
+    print(written["table"])
+    print(f"wrote {out}/results.md, results.csv, results.json, " + ", ".join(os.path.basename(f) for f in written["files"])
+          + f" and {len(jobs)} MCAP files in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -156,6 +181,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config", help="TOML config")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("bench", help="the benchmark suite: turning and terrain adaptation")
+    p.add_argument("--suite", default="all", help="turning, terrain or all (default)")
+    p.add_argument("--quick", action="store_true", help="two scenarios, one seed, 8 s each")
+    p.add_argument("--out", help="results folder (default bench/)")
+    p.add_argument("--seeds", type=int, help="seeds per scenario and controller (default 2; 1 with --quick)")
+    p.add_argument("--duration", type=float, help="simulated seconds per run (default 20; 8 with --quick)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    common(p, precision="f32")
+    p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
     p.add_argument("name", choices=["fig6", "phase"])

@@ -185,3 +185,37 @@ def format_coupled_rows(rows) -> str:
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
     out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time")
     return "\n".join(out)
+
+
+def batch_rows(quick: bool = False, sizes=(1, 8, 64)) -> list[dict]:
+    """Throughput of B independent default worms advanced together (the batch axis of
+    field and body), in worm-seconds simulated per wall second, against B = 1."""
+    from . import config, runtime
+    from .simulation import Simulation
+
+    rt = runtime.current()
+    same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
+    cfg = config.load(None, same)
+    seconds = 0.5 if quick else 2.0
+    rows = []
+    for B in sizes:
+        sim = Simulation(cfg, batch=B)
+        sim.control_step()  # compile
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            sim.control_step()
+            n += 1
+        wall = time.perf_counter() - t0
+        worm_s = B * n * cfg.simulation.control_dt / wall
+        rows.append(dict(batch=B, worm_seconds_per_s=worm_s, state_bytes=sim.body.state_bytes + sim.field.state_bytes))
+    for r in rows:
+        r["vs_one"] = r["worm_seconds_per_s"] / rows[0]["worm_seconds_per_s"]
+    return rows
+
+
+def format_batch_rows(rows) -> str:
+    out = ["| worms B | worm-s per wall s | vs B = 1 | state per worm |", "|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['batch']} | {r['worm_seconds_per_s']:.2f} | {r['vs_one']:.2f}x | "
+                   f"{r['state_bytes'] / r['batch'] / 1024:.0f} KiB |")
+    return "\n".join(out)

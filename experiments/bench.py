@@ -1,0 +1,237 @@
+"""The benchmark suite for turning and terrain adaptation (``wormfield bench``).
+
+Scenarios are TOML files in ``experiments/scenarios/``: a ``[scenario]`` table (suite,
+description, and for turning the command) and a ``[config]`` table of config sections
+that override the embedded default. Each scenario runs with three controllers, each
+over seeds (the seed drives a little field noise, so that seeds differ), as independent
+processes on the cores of this machine; every run writes its MCAP file.
+
+Metrics per run: distance and speed (body lengths per minute), slip against the theory,
+heading change and turning radius, success (stable, not flipped, at least a tenth of a
+body length forward); the mean and spread over seeds in the tables.
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import json
+import math
+import os
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from importlib import resources
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+CONTROLLERS = {
+    # the neural field, no sensing
+    "open_loop": [],
+    # the neural field with strain and contact feedback into the inhibitory fields
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.3", "sensors.strain_Ia=0.5"],
+    # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
+    "sine": ['control.mode="prescribed"'],
+}
+SUITES = ("turning", "terrain", "all")
+QUICK_SCENARIOS = ("flat", "bumps")
+NOISE = "fields.noise_std=0.005"
+
+
+def scenario_dir() -> str:
+    return str(resources.files("experiments") / "scenarios")
+
+
+def load_scenarios(suite: str) -> dict:
+    if suite not in SUITES:
+        raise ValueError(f"suite = {suite!r}: must be one of {', '.join(SUITES)}")
+    out = {}
+    for path in sorted(glob.glob(os.path.join(scenario_dir(), "*.toml"))):
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+        name = os.path.splitext(os.path.basename(path))[0]
+        meta = data.get("scenario", {})
+        if meta.get("suite") not in ("turning", "terrain"):
+            raise ValueError(f"{path}: [scenario] suite must be 'turning' or 'terrain'")
+        if suite in ("all", meta["suite"]):
+            out[name] = data
+    return out
+
+
+def overrides_of(scenario: dict, controller: str) -> list[str]:
+    sets = []
+    for section, values in scenario.get("config", {}).items():
+        for key, value in values.items():
+            sets.append(f"{section}.{key}={json.dumps(value)}")
+    sets += CONTROLLERS[controller]
+    turn = scenario.get("scenario", {}).get("turn")
+    if controller == "sine" and turn is not None:
+        sets += ['control.pattern="turn"', f"control.bias={turn}"]
+    return sets
+
+
+def run_one(job: dict) -> dict:
+    """One run in a worker process (Taichi is set up once per process)."""
+    from . import config, runtime
+    from .run import Recording, simulate
+
+    runtime.init(arch=job["arch"], precision=job["precision"])
+    sets = job["overrides"] + [f"simulation.duration={job['duration']}", f"simulation.seed={job['seed']}", NOISE,
+                               f'simulation.arch="{job["arch"]}"', f'simulation.precision="{job["precision"]}"']
+    cfg = config.load(None, sets)
+    rec = Recording(cfg, job["mcap"])
+    t0 = time.perf_counter()
+    sim, metrics, _, error = simulate(cfg, record=rec.record)
+    if rec.recorder is not None:
+        rec.close(sim, error)
+    s = metrics.summary()
+    x = sim.body.positions()[0].reshape(sim.rings, sim.sectors, 3)
+    top, bottom = sim.sectors // 4, 3 * sim.sectors // 4  # sectors at +z and -z at rest
+    flipped = bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
+    L = cfg.body.length
+    turn_rad = math.radians(s["heading_change_deg"])
+    path = float(sum(math.dist(a[:2], b[:2]) for a, b in zip(metrics.com, metrics.com[1:])))
+    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("inf")
+    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
+                stable=error is None, flipped=flipped, error=error or "",
+                forward_m=s["forward_m"], distance_m=s["distance_m"],
+                speed_bl_min=s["speed_body_lengths_per_min"], slip=s["slip"],
+                heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
+                success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
+                trajectory=[[float(c[0]), float(c[1])] for c in metrics.com],
+                mcap=job["mcap"], wall_s=time.perf_counter() - t0)
+
+
+def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
+         arch: str = "cpu", precision: str = "f32") -> list[dict]:
+    scenarios = load_scenarios(suite)
+    if quick:
+        scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
+    seeds = seeds or (1 if quick else 2)
+    duration = duration or (8.0 if quick else 20.0)
+    jobs = []
+    for name, sc in scenarios.items():
+        for ctrl in CONTROLLERS:
+            for seed in range(seeds):
+                jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=duration, arch=arch,
+                                 precision=precision, overrides=overrides_of(sc, ctrl),
+                                 mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
+    return jobs
+
+
+def execute(jobs: list[dict], workers: int = 2, progress=print) -> list[dict]:
+    os.makedirs(os.path.dirname(jobs[0]["mcap"]), exist_ok=True)
+    results = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(run_one, j): j for j in jobs}
+        for k, fut in enumerate(as_completed(futures), start=1):
+            r = fut.result()
+            results.append(r)
+            progress(f"[{k}/{len(jobs)}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
+                     f"{r['speed_bl_min']:5.2f} BL/min, heading {r['heading_change_deg']:6.1f} deg"
+                     f"{'' if r['stable'] else '  UNSTABLE'}")
+    order = {j["mcap"]: i for i, j in enumerate(jobs)}
+    return sorted(results, key=lambda r: order[r["mcap"]])
+
+
+def aggregate(results: list[dict]) -> list[dict]:
+    rows = {}
+    for r in results:
+        rows.setdefault((r["scenario"], r["controller"]), []).append(r)
+    out = []
+    for (sc, ctrl), rs in rows.items():
+        def stat(key):
+            v = [x[key] for x in rs if x[key] is not None and not (isinstance(x[key], float) and math.isnan(x[key]))]
+            if not v:
+                return float("nan"), float("nan")
+            return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
+        row = dict(scenario=sc, controller=ctrl, runs=len(rs), success=sum(x["success"] for x in rs) / len(rs))
+        for key in ("speed_bl_min", "slip", "heading_change_deg", "turning_radius_bl", "forward_m"):
+            row[key], row[key + "_sd"] = stat(key)
+        out.append(row)
+    return out
+
+
+def relative_speeds(rows: list[dict]) -> dict:
+    """Speed on each terrain scenario as a fraction of the same controller's flat speed."""
+    flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat"}
+    return {(r["scenario"], r["controller"]): r["speed_bl_min"] / flat[r["controller"]]
+            for r in rows if r["controller"] in flat and flat[r["controller"]] > 0}
+
+
+def markdown(rows: list[dict]) -> str:
+    rel = relative_speeds(rows)
+    out = ["| scenario | controller | runs | success | speed (BL/min) | vs flat | slip | heading change (deg) | turning radius (BL) |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        vs = rel.get((r["scenario"], r["controller"]))
+        out.append(f"| {r['scenario']} | {r['controller']} | {r['runs']} | {100 * r['success']:.0f} % | "
+                   f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {'-' if vs is None else f'{100 * vs:.0f} %'} | "
+                   f"{r['slip']:.2f} | {r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
+                   f"{r['turning_radius_bl']:.1f} |")
+    return "\n".join(out)
+
+
+def plots(results: list[dict], rows: list[dict], out: str) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scenarios = list(dict.fromkeys(r["scenario"] for r in results))
+    cols = min(4, len(scenarios))
+    nrow = math.ceil(len(scenarios) / cols)
+    fig, axes = plt.subplots(nrow, cols, figsize=(3.2 * cols, 3.0 * nrow), squeeze=False)
+    colors = {"open_loop": "tab:blue", "feedback": "tab:green", "sine": "tab:gray"}
+    for ax, sc in zip(axes.ravel(), scenarios):
+        for r in results:
+            if r["scenario"] == sc:
+                xy = list(zip(*r["trajectory"]))
+                ax.plot(xy[0], xy[1], color=colors[r["controller"]], lw=1,
+                        label=r["controller"] if r["seed"] == 0 else None)
+        ax.set_title(sc, fontsize=9)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[len(scenarios):]:
+        ax.axis("off")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("top view of the centre of mass (m)", fontsize=10)
+    fig.tight_layout()
+    traj = os.path.join(out, "trajectories.png")
+    fig.savefig(traj, dpi=80)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(scenarios)), 3.5))
+    width = 0.27
+    for k, ctrl in enumerate(CONTROLLERS):
+        v = [next((r["speed_bl_min"] for r in rows if r["scenario"] == sc and r["controller"] == ctrl), float("nan"))
+             for sc in scenarios]
+        ax.bar([i + (k - 1) * width for i in range(len(scenarios))], v, width, label=ctrl, color=colors[ctrl])
+    ax.set_xticks(range(len(scenarios)), scenarios, rotation=45, ha="right", fontsize=8)
+    ax.set_ylabel("speed (body lengths / min)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    speed = os.path.join(out, "speed.png")
+    fig.savefig(speed, dpi=80)
+    plt.close(fig)
+    return [traj, speed]
+
+
+def write(results: list[dict], out: str, command: str) -> dict:
+    rows = aggregate(results)
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "results.json"), "w") as fh:
+        json.dump(dict(command=command, runs=results, table=rows), fh, indent=1, default=str)
+    with open(os.path.join(out, "results.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=[k for k in results[0] if k != "trajectory"])
+        w.writeheader()
+        for r in results:
+            w.writerow({k: v for k, v in r.items() if k != "trajectory"})
+    md = markdown(rows)
+    with open(os.path.join(out, "results.md"), "w") as fh:
+        fh.write(f"Made by `{command}`\n\n{md}\n")
+    files = plots(results, rows, out)
+    return dict(table=md, files=files, rows=rows)
