@@ -32,8 +32,9 @@ else:  # pragma: no cover
 CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
-    # the neural field with strain and contact feedback into the inhibitory fields
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.3", "sensors.strain_Ia=0.5"],
+    # the neural field with ground contact fed into the anterior inhibitory fields (the
+    # gain from python -m experiments.calibrate_feedback)
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ia=0.3"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }

@@ -276,7 +276,7 @@ class NeuralField:
         u1 = (ti.cast(_hash32(base ^ ti.u32(0x68E31DA4)), ti.f64) + 1.0) / 4294967296.0
         u2 = ti.cast(_hash32(base ^ ti.u32(0x1B56C4E9)), ti.f64) / 4294967296.0
         xi = ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
-        self.X[g, 0, b, i, j] = self.X[g, 0, b, i, j] + self.noise_scale * xi
+        self.X[g, 0, b, i, j] = self.X[g, 0, b, i, j] + ti.cast(self.noise_scale * xi, float)
 
     # --- fused schedule: one launch, parallel over worms --------------------------------
     # Nested range loops, not ti.ndrange: an ndrange is flattened and each iteration pays
