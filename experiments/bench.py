@@ -7,7 +7,8 @@ over seeds (the seed drives a little field noise, so that seeds differ), as inde
 processes on the cores of this machine; every run writes its MCAP file.
 
 Metrics per run: distance and speed (body lengths per minute), slip against the theory,
-heading change and turning radius, success (stable, not flipped, at least a tenth of a
+heading change and turning radius (path length over heading change; "-" when the
+heading changes by less than 5 degrees), success (stable, not flipped, at least a tenth of a
 body length forward); the mean and spread over seeds in the tables.
 """
 
@@ -21,7 +22,7 @@ import os
 import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import subprocess
 from importlib import resources
 
 if sys.version_info >= (3, 11):
@@ -96,7 +97,7 @@ def run_one(job: dict) -> dict:
     L = cfg.body.length
     turn_rad = math.radians(s["heading_change_deg"])
     path = float(sum(math.dist(a[:2], b[:2]) for a, b in zip(metrics.com, metrics.com[1:])))
-    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("inf")
+    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
                 stable=error is None, flipped=flipped, error=error or "",
                 forward_m=s["forward_m"], distance_m=s["distance_m"],
@@ -125,18 +126,48 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
 
 
 def execute(jobs: list[dict], workers: int = 2, progress=print) -> list[dict]:
+    """Run the jobs, ``workers`` at a time, each in a process of its own: a run that
+    crashes its process (or goes unstable) becomes a failed row, and the rest go on."""
     os.makedirs(os.path.dirname(jobs[0]["mcap"]), exist_ok=True)
-    results = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_one, j): j for j in jobs}
-        for k, fut in enumerate(as_completed(futures), start=1):
-            r = fut.result()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
+    pending, running, results = list(jobs), [], []
+    while pending or running:
+        while pending and len(running) < workers:
+            job = pending.pop(0)
+            proc = subprocess.Popen([sys.executable, "-m", "experiments.bench"], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            proc.stdin.write(json.dumps(job))
+            proc.stdin.close()
+            running.append((job, proc))
+        time.sleep(0.2)
+        for job, proc in list(running):
+            if proc.poll() is None:
+                continue
+            running.remove((job, proc))
+            out, err = proc.stdout.read(), proc.stderr.read()
+            lines = [l for l in out.splitlines() if l.startswith("{")]
+            if proc.returncode == 0 and lines:
+                r = json.loads(lines[-1])
+            else:
+                r = failed_row(job, f"process exit {proc.returncode}: {err.strip().splitlines()[-1:] or ''}")
             results.append(r)
-            progress(f"[{k}/{len(jobs)}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
+            progress(f"[{len(results)}/{len(jobs)}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
                      f"{r['speed_bl_min']:5.2f} BL/min, heading {r['heading_change_deg']:6.1f} deg"
-                     f"{'' if r['stable'] else '  UNSTABLE'}")
+                     f"{'' if r['stable'] else '  FAILED: ' + r['error'][:80]}")
     order = {j["mcap"]: i for i, j in enumerate(jobs)}
     return sorted(results, key=lambda r: order[r["mcap"]])
+
+
+def failed_row(job: dict, error: str) -> dict:
+    nan = float("nan")
+    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
+                flipped=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
+                heading_change_deg=nan, turning_radius_bl=nan, success=False, trajectory=[], mcap=job["mcap"],
+                wall_s=nan)
+
+
+def _root() -> str:
+    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def aggregate(results: list[dict]) -> list[dict]:
@@ -173,7 +204,7 @@ def markdown(rows: list[dict]) -> str:
         out.append(f"| {r['scenario']} | {r['controller']} | {r['runs']} | {100 * r['success']:.0f} % | "
                    f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {'-' if vs is None else f'{100 * vs:.0f} %'} | "
                    f"{r['slip']:.2f} | {r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
-                   f"{r['turning_radius_bl']:.1f} |")
+                   f"{'-' if math.isnan(r['turning_radius_bl']) else format(r['turning_radius_bl'], '.1f')} |")
     return "\n".join(out)
 
 
@@ -236,3 +267,7 @@ def write(results: list[dict], out: str, command: str) -> dict:
         fh.write(f"Made by `{command}`\n\n{md}\n")
     files = plots(results, rows, out)
     return dict(table=md, files=files, rows=rows)
+
+
+if __name__ == "__main__":  # one job from stdin (JSON), its result row on stdout
+    print(json.dumps(run_one(json.loads(sys.stdin.read())), default=str))

@@ -1,0 +1,97 @@
+"""Calibrate the body's stiffnesses: sag under its own weight against slip when crawling.
+
+    python -m experiments.calibrate_body [--set key=value ...]
+
+For each candidate (the default, and the variations in CANDIDATES) it measures:
+- sag: how far the top of the tube drops under its weight after 5 s at rest (fraction of
+  the diameter);
+- speed / theory: prescribed wave (0.67 body lengths, 0.5 Hz, full amplitude) on mu = 1
+  ground, 2 s to settle and 6 s measured; the centre of mass's speed over the theory's
+  no-slip speed (wave speed times the measured mean axial strain);
+- weight on wide sections: the share of the normal force on rings whose squeeze
+  activation is below 0.2 (the squeezed ones should be lifted).
+The table in mechanics/CALIBRATION.md is this command's output.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+CANDIDATES = [
+    dict(),
+    dict(ring_bending_compliance=1e-3),
+    dict(jacobi_omega=0.5),
+    dict(fiber_passes=1),
+    dict(dt=2e-3),  # the substep, not a body parameter
+]
+
+
+def sag(params) -> float:
+    from mechanics.body import Body
+    from mechanics.geometry import build
+
+    g = build(params)
+    b = Body(g)
+    b.step(5000)
+    top = b.positions()[0][:, 2].max() - params.node_radius
+    return 1.0 - top / (2 * params.radius)
+
+
+def crawl(params, dt=1e-3, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
+    from mechanics import observe, prescribed, theory
+    from mechanics.body import Body
+    from mechanics.geometry import build
+    from mechanics.params import ContactParams
+
+    g = build(params)
+    b = Body(g, ContactParams(mu_static=mu, mu_kinetic=0.8 * mu), dt=dt)
+    R, S = g.grid
+    n = int(round(0.01 / dt))
+    strains, normal, squeeze = [], [], []
+    x0 = t0 = None
+    for k in range(800):
+        t = 0.01 * k
+        circ, long = prescribed.wave(R, S, t, amplitude, wavelength, frequency)
+        b.set_activation(circ, long)
+        b.step(n)
+        if t >= 2.0:
+            x = b.positions()
+            if x0 is None:
+                x0, t0 = observe.centre_of_mass(x)[0], b.time
+            strains.append(observe.axial_strain(g, x)[0].mean(axis=1))
+            normal.append(b.contacts()[1][0, :, 2].reshape(R, S).sum(axis=1))
+            squeeze.append(circ[:, 0])
+    speed = (observe.centre_of_mass(b.positions())[0][0] - x0[0]) / (b.time - t0)
+    predicted = theory.predicted_speed(np.array(strains)[:, 2:-2], theory.wave_speed(wavelength * params.length, frequency))
+    normal, squeeze = np.array(normal), np.array(squeeze)
+    wide = normal[squeeze < 0.2].sum() / normal.sum()
+    return speed, predicted, wide
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="BodyParams field for an extra candidate, e.g. ring_compliance=5e-4")
+    args = ap.parse_args(argv)
+    from experiments import runtime
+
+    runtime.init("cpu", "f64")
+    from mechanics.params import BodyParams
+
+    cands = list(CANDIDATES)
+    if args.set:
+        cands.append({k: float(v) for k, v in (s.split("=", 1) for s in args.set)})
+    print(f"{'changed from the default':40s} {'sag':>6} {'speed m/s':>10} {'theory':>8} {'ratio':>6} {'wide':>6}")
+    for kw in cands:
+        body_kw = {k: v for k, v in kw.items() if k != "dt"}
+        p = BodyParams(**body_kw)
+        speed, predicted, wide = crawl(p, dt=kw.get("dt", 1e-3))
+        print(f"{str(kw or 'default'):40s} {100 * sag(p):5.1f}% {speed:10.4f} {predicted:8.4f} "
+              f"{speed / predicted:6.2f} {100 * wide:5.1f}%", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
