@@ -6,7 +6,8 @@ that override the embedded default. Each scenario runs with three controllers, e
 over seeds (the seed drives a little field noise, so that seeds differ), as independent
 processes on the cores of this machine; every run writes its MCAP file.
 
-Metrics per run: distance and speed (body lengths per minute), slip against the theory,
+Metrics per run: distance, and speed along the initial heading (body lengths per minute,
+negative when the worm goes backward or slides back), slip against the theory,
 heading change and turning radius (path length over heading change; "-" when the
 heading changes by less than 5 degrees), success (stable, not flipped, at least a tenth of a
 body length forward); the mean and spread over seeds in the tables.
@@ -101,7 +102,9 @@ def run_one(job: dict) -> dict:
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
                 stable=error is None, flipped=flipped, error=error or "",
                 forward_m=s["forward_m"], distance_m=s["distance_m"],
-                speed_bl_min=s["speed_body_lengths_per_min"], slip=s["slip"],
+                # speed along the initial heading, signed: backward or sliding back is negative
+                speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
+                slip=s["slip"],
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
                 trajectory=[[float(c[0]), float(c[1])] for c in metrics.com],

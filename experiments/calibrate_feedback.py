@@ -4,7 +4,7 @@
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
-prints speed (body lengths per minute) per terrain and the ratio of the rough terrains'
+prints the forward speed (body lengths per minute, negative: backward) per terrain and the ratio of the rough terrains'
 speed to flat. The gains chosen for ``bench``'s "feedback" controller come from here
 (see the issue notes and README for the table this printed).
 """
@@ -26,7 +26,7 @@ STRAIN_IA = (0.0, 0.5)
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=8.0)
+    ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     scenarios = load_scenarios("terrain")
