@@ -34,9 +34,10 @@ else:  # pragma: no cover
 CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
-    # the neural field with ground contact fed into the anterior inhibitory fields (the
-    # gain from python -m experiments.calibrate_feedback)
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ia=0.3"],
+    # the neural field with local axial strain fed into the anterior inhibitory fields
+    # (the gain from python -m experiments.calibrate_feedback: contact gains stalled the
+    # wave within 20 s; strain into Ia kept the most of the flat speed on rough ground)
+    "feedback": ["sensors.feedback=true", "sensors.strain_Ia=0.5"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }
