@@ -1,0 +1,39 @@
+"""The benchmark suite end to end on one scenario, short runs."""
+
+import json
+import math
+
+import pytest
+
+from experiments import bench
+
+
+def test_scenarios_load_and_bad_suite_is_named():
+    assert {"flat", "bumps", "step", "turn_left_09"} <= set(bench.load_scenarios("all"))
+    assert all(s["scenario"]["suite"] == "turning" for s in bench.load_scenarios("turning").values())
+    with pytest.raises(ValueError, match="suite = 'swimming'"):
+        bench.load_scenarios("swimming")
+
+
+def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
+    jobs = [j for j in bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)
+            if j["scenario"] == "flat"]
+    assert [j["controller"] for j in jobs] == ["open_loop", "feedback", "sine"]
+    results = bench.execute(jobs, workers=2, progress=lambda m: None)
+    assert all(r["stable"] for r in results), [r["error"] for r in results]
+    written = bench.write(results, str(tmp_path), "test")
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert len(data["runs"]) == 3 and (tmp_path / "results.csv").exists()
+    assert (tmp_path / "trajectories.png").stat().st_size > 0 and (tmp_path / "speed.png").exists()
+    assert "| flat | sine |" in written["table"]
+    sine = next(r for r in results if r["controller"] == "sine")
+    assert sine["speed_bl_min"] > 0 and not math.isnan(sine["slip"])
+    for r in results:  # every run left its recording
+        assert (tmp_path / "runs" / f"flat__{r['controller']}__s0.mcap").stat().st_size > 0
+
+
+def test_a_crashing_run_becomes_a_failed_row(tmp_path):
+    job = bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)[0]
+    job["overrides"] = job["overrides"] + ["body.jacobi_omega=1.9"]  # blows up
+    (r,) = bench.execute([job], workers=1, progress=lambda m: None)
+    assert not r["stable"] and "t = " in r["error"] and not r["success"]
