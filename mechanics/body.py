@@ -1,6 +1,6 @@
 """The braided-mesh body as Taichi kernels, for a batch of worms.
 
-Integrator: XPBD with small substeps and one Gauss-Seidel pass per substep ("small steps",
+Integrator: XPBD with small substeps and one constraint pass per substep ("small steps",
 Macklin et al. 2019). Why: the helical fibers are nearly inextensible; an explicit
 mass-spring integrator would need a step of ~1e-5 s to keep them stiff, while XPBD keeps a
 constraint's stiffness independent of the step (compliance alpha / dt^2) and stays stable
@@ -13,9 +13,12 @@ One substep, per worm:
    instant change of a rest length by tens of percent would be an impulse no motor
    gives, and a large one-step projection breaks angular momentum (PBD conserves it only
    to first order in the motion within a step)
-1. v += g dt; x_prev = x; x += v dt                          (semi-implicit prediction)
-2. Gauss-Seidel over the springs: distance constraints; actuated rest lengths from the
-   activations; equal node masses, so each correction conserves momentum
+1. v = v (1 - drag dt) + g dt; x_prev = x; x += v dt        (semi-implicit prediction)
+2. distance constraints, rest lengths of the actuated springs from the activations;
+   equal node masses, so each correction conserves momentum. The soft springs by Jacobi
+   (all corrections from the same positions: their sum exerts no torque), then the
+   fibers by Gauss-Seidel, swept in their order and in its mirror image and averaged
+   (a one-way sweep's residual is chiral and rolls the tube; see mechanics/CALIBRATION.md)
 3. contact with the terrain: project out along the ground normal, then Coulomb friction
 4. v = (x - x_prev) / dt
 5. damping of the relative velocity along every spring (conserves momentum)
