@@ -84,8 +84,10 @@ def run_one(job: dict) -> dict:
     from .run import Recording, simulate
 
     runtime.init(arch=job["arch"], precision=job["precision"])
-    sets = job["overrides"] + [f"simulation.duration={job['duration']}", f"simulation.seed={job['seed']}", NOISE,
-                               f'simulation.arch="{job["arch"]}"', f'simulation.precision="{job["precision"]}"']
+    sets = job["overrides"] + [f"simulation.seed={job['seed']}", f'simulation.arch="{job["arch"]}"',
+                               f'simulation.precision="{job["precision"]}"']
+    if job.get("duration") is not None:
+        sets.append(f"simulation.duration={job['duration']}")
     cfg = config.load(None, sets)
     rec = Recording(cfg, job["mcap"])
     t0 = time.perf_counter()
@@ -124,14 +126,15 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
         for ctrl in CONTROLLERS:
             for seed in range(seeds):
                 jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=duration, arch=arch,
-                                 precision=precision, overrides=overrides_of(sc, ctrl),
+                                 precision=precision, overrides=overrides_of(sc, ctrl) + [NOISE],
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 
 
-def execute(jobs: list[dict], workers: int = 2, progress=print) -> list[dict]:
+def execute(jobs: list[dict], workers: int = 2, progress=print, on_result=None) -> list[dict]:
     """Run the jobs, ``workers`` at a time, each in a process of its own: a run that
-    crashes its process (or goes unstable) becomes a failed row, and the rest go on."""
+    crashes its process (or goes unstable) becomes a failed row, and the rest go on.
+    ``on_result(job, row)`` is called as each run ends."""
     os.makedirs(os.path.dirname(jobs[0]["mcap"]), exist_ok=True)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
     pending, running, results = list(jobs), [], []
@@ -155,6 +158,8 @@ def execute(jobs: list[dict], workers: int = 2, progress=print) -> list[dict]:
             else:
                 r = failed_row(job, f"process exit {proc.returncode}: {err.strip().splitlines()[-1:] or ''}")
             results.append(r)
+            if on_result is not None:
+                on_result(job, r)
             progress(f"[{len(results)}/{len(jobs)}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
                      f"{r['speed_bl_min']:5.2f} BL/min, heading {r['heading_change_deg']:6.1f} deg"
                      f"{'' if r['stable'] else '  FAILED: ' + r['error'][:80]}")

@@ -35,7 +35,8 @@ def main(argv=None) -> int:
     for (c, s), terrain in itertools.product(itertools.product(CONTACT_IA, STRAIN_IA), TERRAINS):
         gains = [] if c == s == 0 else ["sensors.feedback=true", f"sensors.contact_Ia={c}", f"sensors.strain_Ia={s}"]
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=0, duration=args.duration, arch="cpu",
-                         precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + gains,
+                         precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + gains
+                         + ["fields.noise_std=0.005"],
                          mcap=os.path.join(tmp, f"{terrain}_{c}_{s}.mcap"), gains=(c, s)))
     results = execute(jobs, workers=2, progress=lambda m: None)
     table = {}

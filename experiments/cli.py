@@ -148,6 +148,22 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from . import config, sweep
+
+    if args.backend == "ray":
+        raise UsageError("sweep --backend ray: not built yet; use --backend local")
+    try:
+        spec = sweep.read_sweep(args.sweep)
+    except config.ConfigError as e:
+        raise UsageError(str(e)) from None
+    out = args.out or os.path.splitext(os.path.basename(args.sweep))[0] + "_sweep"
+    rows = sweep.run_sweep(spec, out, workers=args.workers, progress=lambda m: print(m, flush=True))
+    failed = sum(1 for r in rows if r.get("error"))
+    print(f"wrote {out}/results.csv: {len(rows)} rows, {failed} failed")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -191,6 +207,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("sweep", help="a grid of runs from a sweep file (local processes)")
+    p.add_argument("sweep", help="SWEEP.toml")
+    p.add_argument("--out", help="results folder (default <name>_sweep)")
+    p.add_argument("--backend", choices=["local", "ray"], default="local")
+    p.add_argument("--address", help="Ray cluster address (ray backend)")
+    p.add_argument("--workers", type=int, default=2, help="processes at a time (default 2)")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
     p.add_argument("name", choices=["fig6", "phase"])

@@ -1,0 +1,64 @@
+"""wormfield sweep, local backend: same metrics as single runs, failures in their row,
+resume without rerunning, bad files rejected before any run."""
+
+import csv
+
+import pytest
+
+from experiments import sweep
+from experiments.config import ConfigError
+from tests.cli.test_cli import summary_of, wormfield
+
+SWEEP = """
+[sweep]
+duration = 0.5
+seeds = [0]
+metrics = ["speed_bl_min", "heading_change_deg", "stable"]
+[sweep.axes]
+"descending.w_iae" = [1.25, 1.35]
+"body.jacobi_omega" = [0.25, 1.9]
+"""
+
+
+def rows_of(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_sweep_runs_the_grid_reports_failures_and_resumes(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(SWEEP)
+    out = tmp_path / "out"
+    r = wormfield("sweep", str(f), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = rows_of(out / "results.csv")
+    assert len(rows) == 4
+    bad = [x for x in rows if x["body.jacobi_omega"] == "1.9"]
+    assert all(x["error"] and x["stable"] == "False" for x in bad)  # unstable runs, in their rows
+    good = [x for x in rows if x["body.jacobi_omega"] == "0.25"]
+    assert all(not x["error"] for x in good)
+    # the same as wormfield run with that config
+    one = wormfield("run", "--quiet", "--duration", "0.5", "--set", "descending.w_iae=1.35",
+                    "--set", 'simulation.precision="f32"', "--out", str(tmp_path / "one.mcap"))
+    s = summary_of(one.stdout)
+    row = next(x for x in good if x["descending.w_iae"] == "1.35")
+    assert float(row["heading_change_deg"]) == pytest.approx(s["heading_change_deg"], abs=1e-9)
+    # resume: nothing left to do
+    again = wormfield("sweep", str(f), "--out", str(out))
+    assert "4 already done, 0 to run" in again.stdout
+    assert len(rows_of(out / "results.csv")) == 4
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[sweep]\nseeds = [0]\n", "sweep.axes: no axis"),
+    ('[sweep.axes]\n"descending.w_iae" = []\n', "empty axis"),
+    ('[sweep]\nrepeats = 2\n[sweep.axes]\n"descending.w_iae" = [1.0]\n', "sweep.repeats: not a known key"),
+    ('[sweep.axes]\n"descending.w_iea" = [1.0]\n', "descending.w_iea: not a known key"),
+])
+def test_bad_sweep_files_are_errors_before_any_run(tmp_path, text, needle):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=needle):
+        sweep.read_sweep(str(f))
+    r = wormfield("sweep", str(f), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and needle in r.stderr and not (tmp_path / "o").exists()
