@@ -273,19 +273,23 @@ def _check_consistency(cfg: Config) -> None:
                           f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
 
 
+def read_toml(path: str, what: str) -> dict:
+    """A TOML file as a dict; a missing or malformed file is a ConfigError."""
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{what} {path!r}: not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{what} {path!r}: not valid TOML ({e})") from None
+
+
 def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
     """The embedded default, updated by the TOML file at ``path`` and ``key=value``
     overrides (``section.key=value``, the value in TOML syntax, strings bare or quoted)."""
     data = tomllib.loads(DEFAULT_TOML)
     if path:
-        try:
-            with open(path, "rb") as fh:
-                user = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ConfigError(f"config file {path!r}: not found") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError(f"config file {path!r}: not valid TOML ({e})") from None
-        data = _merge(data, user)
+        data = _merge(data, read_toml(path, "config file"))
     for item in overrides:
         data = _merge(data, _parse_override(item))
     return from_dict(data)

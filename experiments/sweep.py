@@ -26,16 +26,10 @@ import csv
 import itertools
 import json
 import os
-import sys
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
-from .config import ConfigError, load
+from .config import ConfigError, load, read_toml
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
 METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",
@@ -63,13 +57,7 @@ def _toml_literal(v) -> str:
 
 def read_sweep(path: str) -> dict:
     """Parse and check a sweep file; every combination's config is validated here."""
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"sweep file {path!r}: not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"sweep file {path!r}: not valid TOML ({e})") from None
+    data = read_toml(path, "sweep file")
     for top in data:
         if top not in ("sweep", "config"):
             raise ConfigError(f"[{top}]: not a known table of a sweep file; allowed: sweep, config")
