@@ -19,6 +19,7 @@ import numpy as np
 from fields import FieldParams
 
 FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
+               ("2-D 150x8 (default run)", dict(n_axial=150, n_circ=8)),
                ("2-D 150x32", dict(n_axial=150, n_circ=32)),
                ("2-D 512x64", dict(n_axial=512, n_circ=64))]
 
