@@ -144,3 +144,19 @@ def test_replay_writes_a_rerun_recording_with_mesh_fields_and_metrics(recorded, 
     for p in ["/body/mesh", "/body/contacts", "/fields/circumferential/E", "/kymograph/longitudinal",
               "/metrics/speed", "/metrics/heading"]:
         assert p in paths, (p, sorted(paths))
+
+
+def test_rerun_reads_the_mcap_file_itself(recorded, tmp_path):
+    """rerun's own MCAP loader (the one behind `rerun RUN.mcap`) turns the Foxglove
+    topics into points and images."""
+    exe = os.path.join(os.path.dirname(sys.executable), "rerun")
+    if not os.path.exists(exe):
+        pytest.skip("the rerun binary is not next to this Python")
+    rrd = tmp_path / "direct.rrd"
+    r = subprocess.run([exe, "mcap", "convert", str(recorded), "-o", str(rrd)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    from rerun.chunk import RrdReader
+    cols = {(str(c.entity_path), str(c.component_type)) for c in RrdReader(str(rrd)).store().schema().component_columns()}
+    assert ("/body/nodes", "rerun.components.Position3D") in cols
+    assert ("/fields/circumferential/E", "rerun.components.ImageBuffer") in cols
