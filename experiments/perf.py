@@ -1,13 +1,16 @@
 """Performance table, every row measured side by side in one process:
 
     wormfield perf [--quick] [--json FILE] [--arch cpu|gpu] [--precision f32|f64]
-    python benchmarks/bench_field.py       (the same field rows)
+    python benchmarks/bench_field.py       (the same table)
 
-Field rows: steps per second of ``fields.NeuralField`` against the NumPy/SciPy reference
-(``fields/reference.py``, the same arithmetic: the shared K_c convolutions, truncated
-kernels), compile time apart from steady state, and the convolution multiply-add rate
-reached, against this machine's BLAS multiply-add rate (an upper bound of what the cores
-can do, measured here with a matrix product).
+- field: steps per second of ``fields.NeuralField`` against the NumPy/SciPy reference
+  (``fields/reference.py``, the same arithmetic: the shared K_c convolutions, truncated
+  kernels), compile time apart from steady state, and the convolution multiply-add rate
+  reached, against this machine's BLAS multiply-add rate (an upper bound of what the
+  cores can do, measured here with a matrix product);
+- body: substeps per second and simulated seconds per wall second, default and 4x finer;
+- coupled: the default run with and without logging (overhead, log size);
+- batch: worm-seconds per wall second of B worms against B = 1, and state per worm.
 """
 
 from __future__ import annotations
