@@ -1,8 +1,7 @@
-"""Neural field steps per second against the NumPy/SciPy reference, side by side.
+"""The performance table of ``wormfield perf`` (field against the NumPy/SciPy reference,
+body, coupled run with and without logging, batch), from a checkout without installing:
 
     python benchmarks/bench_field.py [--quick] [--precision f32|f64] [--json FILE]
-
-The same rows as ``wormfield perf``'s field section.
 """
 
 import argparse
