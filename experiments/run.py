@@ -20,9 +20,9 @@ class Progress:
         self.total, self.enabled = total, enabled and total > 0
         self.start = self.last = time.perf_counter()
 
-    def update(self, t: float, extra: str = "", force: bool = False):
+    def update(self, t: float, extra: str = ""):
         now = time.perf_counter()
-        if not self.enabled or (now - self.last < 0.5 and not force):
+        if not self.enabled or now - self.last < 0.5:
             return
         self.last = now
         wall = now - self.start

@@ -20,7 +20,7 @@ import numpy as np
 
 from fields.analysis import wave_stats
 from mechanics import observe, prescribed, terrain, theory
-from mechanics.geometry import build, placed
+from mechanics.geometry import FIBER, build, placed
 from sensors import GridMap, SensorFeedback
 
 from .config import Config
@@ -52,7 +52,7 @@ def make_terrain(t) -> terrain.Terrain:
 
 @dataclass
 class Observation:
-    """What one record holds, host arrays of worm 0 unless noted."""
+    """What one record holds: host arrays of the whole batch."""
     t: float
     positions: np.ndarray  # (batch, N, 3) m
     in_contact: np.ndarray  # (batch, N) bool
@@ -61,7 +61,6 @@ class Observation:
     act_c: np.ndarray  # (batch, rings, sectors)
     act_l: np.ndarray
     axial_strain: np.ndarray  # (batch, rings, sectors)
-    circ_strain: np.ndarray
     descending: dict
 
 
@@ -162,11 +161,9 @@ class Simulation:
         self.check(x)
         if self.neural:  # the commands live on the device; copy them only for the record
             self.act_c, self.act_l = self.body.cmd_c.to_numpy(), self.body.cmd_l.to_numpy()
-        self.last_observation = Observation(t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft,
-                           act_c=self.act_c, act_l=self.act_l,
-                           axial_strain=observe.axial_strain(self.geometry, x),
-                           circ_strain=observe.circumferential_strain(self.geometry, x),
-                           descending=dict(self.signals))
+        self.last_observation = Observation(
+            t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft, act_c=self.act_c,
+            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=dict(self.signals))
         return self.last_observation
 
     def logged_maps(self, obs: Observation) -> tuple[dict, dict]:
@@ -194,7 +191,7 @@ class Simulation:
         g = self.geometry
         return dict(nodes=g.n_nodes, rings=self.rings, sectors=self.sectors,
                     order="ring by ring from the head, each ring in increasing angle from +y through +z",
-                    edges=g.springs[g.kinds == 0].tolist(), triangles=g.triangles.tolist())
+                    edges=g.springs[g.kinds == FIBER].tolist(), triangles=g.triangles.tolist())
 
     def check(self, x: np.ndarray) -> None:
         bad = ~np.isfinite(x).all(axis=-1)

@@ -83,23 +83,19 @@ def phase_relation(kymo_a: np.ndarray, kymo_b: np.ndarray, margin: float = 0.1) 
     return float(np.angle(np.sum(zb * np.conj(za))))
 
 
-def kymograph(field, frames: int, every: int = 1, group: str = "circumferential",
-              column: int = 0, worm: int = 0) -> np.ndarray:
+def kymographs(field, frames: int, every: int = 1, column: int = 0, worm: int = 0,
+               groups=("circumferential", "longitudinal")) -> tuple:
     """Step ``field`` (a NeuralField or ReferenceField) ``frames * every`` steps and return
-    E of ``group`` along the body, one row per frame: shape (frames, n_axial)."""
-    out = np.empty((frames, field.params.n_axial))
+    E of each group along the body, one row per frame: a tuple of (frames, n_axial)."""
+    out = tuple(np.empty((frames, field.params.n_axial)) for _ in groups)
     for k in range(frames):
         field.step(every)
-        out[k] = field.read(group, "E")[worm, :, column]
+        for g, a in zip(groups, out):
+            a[k] = field.read(g, "E")[worm, :, column]
     return out
 
 
-def kymographs(field, frames: int, every: int = 1, column: int = 0, worm: int = 0):
-    """Both groups' E at once: (circumferential, longitudinal), each (frames, n_axial)."""
-    c = np.empty((frames, field.params.n_axial))
-    l = np.empty_like(c)
-    for k in range(frames):
-        field.step(every)
-        c[k] = field.read("circumferential", "E")[worm, :, column]
-        l[k] = field.read("longitudinal", "E")[worm, :, column]
-    return c, l
+def kymograph(field, frames: int, every: int = 1, group: str = "circumferential",
+              column: int = 0, worm: int = 0) -> np.ndarray:
+    """``kymographs`` of one group: shape (frames, n_axial)."""
+    return kymographs(field, frames, every, column, worm, groups=(group,))[0]

@@ -44,6 +44,12 @@ from .terrain import Terrain, flat
 DT_MAX = 2e-3  # s
 
 
+def _bytes(f) -> int:
+    """Bytes per entry of a Taichi scalar or vector field."""
+    n = getattr(f, "n", 1)
+    return n * (8 if f.dtype in (ti.f64, ti.i64) else 4)
+
+
 def _np_float():
     return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
 
@@ -94,9 +100,9 @@ class Body:
         self.f_normal = ti.Vector.field(3, float, shape=(B, self.N))
         self.f_friction = ti.Vector.field(3, float, shape=(B, self.N))
         self.in_contact = ti.field(ti.i32, shape=(B, self.N))
-        self.axis = ti.Vector.field(3, float, shape=B)
-        self.corr = ti.Vector.field(3, float, shape=(B, self.S - int((g.kinds == FIBER).sum())))
-        self.jacobi_omega = p.jacobi_omega  # unit vector tail -> head, for anisotropy
+        self.axis = ti.Vector.field(3, float, shape=B)  # unit vector tail -> head, for anisotropy
+        self.corr = ti.Vector.field(3, float, shape=(B, self.S - self.n_fibers))  # Jacobi corrections
+        self.jacobi_omega = p.jacobi_omega
         # commanded activations, and what the actuators have reached (first-order lag)
         self.cmd_c = ti.field(float, shape=(B, self.rings, self.sectors))
         self.cmd_l = ti.field(float, shape=(B, self.rings, self.sectors))
@@ -205,9 +211,11 @@ class Body:
 
     @property
     def state_bytes(self) -> int:
-        size = np.dtype(self._dtype).itemsize
-        per_worm = self.N * (3 * 5 * size + 4) + 4 * self.rings * self.sectors * size + 3 * size
-        return self.batch * per_worm
+        """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
+        of the geometry and terrain left out)."""
+        per_worm = [self.x, self.x_prev, self.x_save, self.x_alt, self.v, self.f_normal, self.f_friction,
+                    self.in_contact, self.axis, self.corr, self.cmd_c, self.cmd_l, self.act_c, self.act_l]
+        return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
 
     # --- kernels ----------------------------------------------------------------------
     @ti.func
@@ -271,13 +279,6 @@ class Body:
             self.x[b, j] = xj - corr
 
     @ti.func
-    def _solve_spring(self, b, c, dt):
-        corr = self._spring_correction(b, c, dt)
-        i, j = self.ends[c][0], self.ends[c][1]
-        self.x[b, i] = self.x[b, i] + corr
-        self.x[b, j] = self.x[b, j] - corr
-
-    @ti.func
     def _damp_spring(self, b, c, keep):
         i, j = self.ends[c][0], self.ends[c][1]
         d = self.x[b, i] - self.x[b, j]
@@ -318,6 +319,40 @@ class Body:
             self.x[b, i] = p
         self.in_contact[b, i] = touching
 
+    @ti.func
+    def _soft_springs_jacobi(self, b, dt):
+        """All soft-spring corrections from the same positions, then applied: their sum
+        exerts no torque (a Gauss-Seidel sweep over these compliant, mutually inconsistent
+        constraints leaves a chiral residual that spins the braid up)."""
+        nsoft = self.S - self.n_fibers
+        for c in range(nsoft):
+            self.corr[b, c] = self._spring_correction(b, c, dt)
+        for c in range(nsoft):
+            i, j = self.ends[c][0], self.ends[c][1]
+            corr = self.jacobi_omega * self.corr[b, c]
+            self.x[b, i] = self.x[b, i] + corr
+            self.x[b, j] = self.x[b, j] - corr
+
+    @ti.func
+    def _fibers_mirrored(self, b, gain):
+        """Gauss-Seidel over the fibers (last in the spring order), swept in their order and
+        in its mirror image (y -> -y) from the same start, and averaged: an order has a
+        handedness, and the two sweeps' residual torques cancel; both keep momentum."""
+        nsoft = self.S - self.n_fibers
+        for i in range(self.N):
+            self.x_save[b, i] = self.x[b, i]
+        for _pass in range(self.fiber_passes):
+            for c in range(self.n_fibers):
+                self._solve_fiber(b, nsoft + c, gain)
+        for i in range(self.N):
+            self.x_alt[b, i] = self.x[b, i]
+            self.x[b, i] = self.x_save[b, i]
+        for _pass in range(self.fiber_passes):
+            for c in range(self.n_fibers):
+                self._solve_fiber(b, nsoft + self.fiber_mirror[c], gain)
+        for i in range(self.N):
+            self.x[b, i] = 0.5 * (self.x[b, i] + self.x_alt[b, i])
+
     @ti.kernel
     def _advance(self, n: ti.i32, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
         for b in range(self.batch):  # worms are independent: the parallel loop
@@ -344,35 +379,8 @@ class Body:
                     self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                     self.x_prev[b, i] = self.x[b, i]
                     self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
-                # the soft springs by Jacobi: every correction from the same positions, so
-                # their sum exerts no torque (a Gauss-Seidel sweep over these inconsistent,
-                # compliant constraints leaves a residual that spins the braid up); then
-                # the fibers by Gauss-Seidel, stiff and mutually consistent
-                nsoft = self.S - self.n_fibers
-                for c in range(nsoft):
-                    self.corr[b, c] = self._spring_correction(b, c, dt)
-                for c in range(nsoft):
-                    i, j = self.ends[c][0], self.ends[c][1]
-                    corr = self.jacobi_omega * self.corr[b, c]
-                    self.x[b, i] = self.x[b, i] + corr
-                    self.x[b, j] = self.x[b, j] - corr
-                # Gauss-Seidel has an order, and an order has a handedness: the residual of
-                # one sweep twists the braid and rolls the tube. Sweep in the fiber order
-                # and in its mirror image (y -> -y) from the same start, and average: the
-                # two residual torques cancel, and momentum is kept by both.
-                for i in range(self.N):
-                    self.x_save[b, i] = self.x[b, i]
-                for _pass in range(self.fiber_passes):
-                    for c in range(self.n_fibers):
-                        self._solve_fiber(b, nsoft + c, fiber_gain)
-                for i in range(self.N):
-                    self.x_alt[b, i] = self.x[b, i]
-                    self.x[b, i] = self.x_save[b, i]
-                for _pass in range(self.fiber_passes):
-                    for c in range(self.n_fibers):
-                        self._solve_fiber(b, nsoft + self.fiber_mirror[c], fiber_gain)
-                for i in range(self.N):
-                    self.x[b, i] = 0.5 * (self.x[b, i] + self.x_alt[b, i])
+                self._soft_springs_jacobi(b, dt)
+                self._fibers_mirrored(b, fiber_gain)
                 for i in range(self.N):
                     self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
                 for i in range(self.N):

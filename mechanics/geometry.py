@@ -30,7 +30,6 @@ import numpy as np
 from .params import BodyParams
 
 FIBER, FIBER_BEND, RING, RING_BEND, LONG = range(5)
-KIND_NAMES = ("fiber", "fiber_bend", "ring", "ring_bend", "long")
 SOLVE_RANK = (4, 3, 2, 0, 1)  # position of each kind in the solve order (by kind index)
 
 
@@ -63,10 +62,6 @@ class BodyGeometry:
     def grid(self) -> tuple[int, int]:
         """The body grid (rings, sectors) on which activations and strains live."""
         return self.params.rings, self.params.strands
-
-    def node(self, k: int, j: int) -> int:
-        n = self.params.strands
-        return k * n + (j % n)
 
 
 def ring_angles(p: BodyParams, k: int) -> np.ndarray:
