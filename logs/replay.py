@@ -17,10 +17,10 @@ import json
 
 import numpy as np
 
+from fields.params import GROUPS, POPULATIONS
+
 from .reader import RunFile
 
-GROUPS = ("circumferential", "longitudinal")
-POPULATIONS = ("E", "Ia", "Ip")
 METRICS = ("speed", "heading", "slip", "body_length")
 
 
