@@ -26,6 +26,8 @@ import time
 import subprocess
 from importlib import resources
 
+import numpy as np
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -100,7 +102,8 @@ def run_one(job: dict) -> dict:
     flipped = bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
     L = cfg.body.length
     turn_rad = math.radians(s["heading_change_deg"])
-    path = float(sum(math.dist(a[:2], b[:2]) for a, b in zip(metrics.com, metrics.com[1:])))
+    xy = metrics.trajectory()[:, :2]
+    path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
     radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
                 stable=error is None, flipped=flipped, error=error or "",
@@ -110,7 +113,7 @@ def run_one(job: dict) -> dict:
                 slip=s["slip"],
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
-                trajectory=[[float(c[0]), float(c[1])] for c in metrics.com],
+                trajectory=xy.tolist(),
                 mcap=job["mcap"], wall_s=time.perf_counter() - t0)
 
 

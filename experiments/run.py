@@ -10,7 +10,7 @@ import time
 
 from . import runtime
 from .config import Config
-from .simulation import Metrics, Simulation, Unstable
+from .simulation import Metrics, Simulation
 
 
 class Progress:
@@ -42,39 +42,60 @@ def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Si
     """Run ``cfg`` to its duration (on ``sim`` reset, or a new Simulation).
     ``record(sim, metrics_row)`` is called every ``log.every`` control steps. Returns
     (simulation, metrics, wall seconds, error message or None)."""
+    sim, metrics, wall, errors = simulate_batch([cfg], [record] if record else None, progress, sim)
+    return sim, metrics[0], wall, errors[0]
+
+
+def simulate_batch(cfgs: list, records: list | None = None, progress: Progress | None = None,
+                   sim: Simulation | None = None):
+    """Run configs that share a layout (``simulation.layout_key``) as one batch, worm b
+    by ``cfgs[b]``, to their common duration. ``records[b](sim, row)``, when given, is
+    called at each of worm b's records. A worm that goes unstable is measured and
+    recorded up to then, and the others go on. Returns (simulation, metrics per worm,
+    wall seconds, error message or None per worm)."""
+    cfg = cfgs[0]
     if sim is None:
-        sim = Simulation(cfg)
+        sim = Simulation(cfg, worms=cfgs)
     else:
         sim.reset()
-    metrics = Metrics(sim)
+    metrics = [Metrics(sim, worm=b) for b in range(sim.batch)]
+    errors = [None] * sim.batch
     n_steps = int(round(cfg.simulation.duration / cfg.simulation.control_dt))
     every = cfg.log.every
+
+    def take_record():
+        obs = sim.observe()
+        for b, message in sim.problems(obs.positions).items():
+            errors[b] = errors[b] or message
+        rows = {}
+        for b, m in enumerate(metrics):
+            if errors[b] is None:
+                rows[b] = m.add(obs)
+                if records:
+                    records[b](sim, rows[b])
+        return rows
+
     t0 = time.perf_counter()
-    error = None
-    try:
-        row = metrics.add(sim.observe())
-        if record:
-            record(sim, row)
-        for k in range(1, n_steps + 1):
-            sim.control_step()
-            if k % every == 0 or k == n_steps:
-                row = metrics.add(sim.observe())
-                if record:
-                    record(sim, row)
-                if progress:
-                    progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
-    except Unstable as e:
-        error = str(e)
+    take_record()
+    for k in range(1, n_steps + 1):
+        sim.control_step()
+        if k % every == 0 or k == n_steps:
+            rows = take_record()
+            if not rows:  # every worm has failed
+                break
+            if progress:
+                row = next(iter(rows.values()))
+                progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
     wall = time.perf_counter() - t0
-    return sim, metrics, wall, error
+    return sim, metrics, wall, errors
 
 
 class Recording:
-    """The MCAP recorder of a run, opened at the first record (when the simulation, and
-    so the mesh topology, exists)."""
+    """The MCAP recorder of a run (worm ``worm`` of its simulation), opened at the first
+    record (when the simulation, and so the mesh topology, exists)."""
 
-    def __init__(self, cfg: Config, out: str):
-        self.cfg, self.out, self.recorder = cfg, out, None
+    def __init__(self, cfg: Config, out: str, worm: int = 0):
+        self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
 
     def record(self, sim, row) -> None:
         from logs.recorder import Recorder
@@ -90,10 +111,10 @@ class Recording:
                                           device=rt.device, precision=rt.precision, mode=cfg.control.mode),
                                      sim.topology())
             self.recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
-        obs = sim.last_observation
-        pops, sensors = sim.logged_maps(obs)
-        self.recorder.record(obs.t, sim.steps, obs.positions[0], obs.in_contact[0], obs.f_normal[0],
-                             obs.f_friction[0], pops, sensors, obs.descending, row)
+        obs, w = sim.last_observation, self.worm
+        pops, sensors = sim.logged_maps(obs, w)
+        self.recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
+                             obs.f_friction[w], pops, sensors, obs.descending[w], row)
 
     def close(self, sim, error: str | None = None) -> None:
         if error:

@@ -13,8 +13,12 @@ record is made (``observe``).
 
 from __future__ import annotations
 
+import json
 import math
+from array import array
+from collections import deque
 from dataclasses import dataclass
+from itertools import islice
 
 import numpy as np
 
@@ -32,8 +36,15 @@ FLY_APART = 3.0  # body lengths from the centre of mass
 SLIP_WINDOW = 100  # records over which the running slip is measured
 
 
-class Unstable(RuntimeError):
-    """The run blew up; the message says when and where."""
+def layout_key(cfg: Config) -> str:
+    """Runs with equal keys can share one batched simulation: their configs agree in
+    everything but the descending signals, the seed and the output path (the body, the
+    field grid, the terrain, the sensors, the time steps and the duration are shared)."""
+    d = cfg.to_dict()
+    d.pop("descending")
+    d["simulation"].pop("seed")
+    d["log"].pop("out")
+    return json.dumps(d, sort_keys=True, default=str)
 
 
 def make_terrain(t) -> terrain.Terrain:
@@ -61,18 +72,31 @@ class Observation:
     act_c: np.ndarray  # (batch, rings, sectors)
     act_l: np.ndarray
     axial_strain: np.ndarray  # (batch, rings, sectors)
-    descending: dict
+    descending: list  # per worm: {w_iae, w_ipe, turn, pitch}
 
 
 class Simulation:
-    """A batch of worms run by one config (the same for all, B = 1 by default)."""
+    """A batch of worms: ``batch`` copies of ``cfg`` (B = 1 by default), or one worm per
+    config of ``worms``, configs that share ``cfg``'s layout (``layout_key``) and differ
+    in their descending signals and seeds. Worm b then computes what a single run of
+    ``worms[b]`` computes."""
 
-    def __init__(self, cfg: Config, batch: int = 1):
+    def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None):
         from fields import NeuralField
         from mechanics.body import Body
 
         self.cfg = cfg
         s = cfg.simulation
+        if worms is not None:
+            worms = list(worms)
+            key = layout_key(cfg)
+            for k, w in enumerate(worms):
+                if layout_key(w) != key:
+                    raise ValueError(f"worm {k}: its config differs from the batch's beyond descending.* "
+                                     f"and simulation.seed; such runs cannot share one batch")
+            batch = len(worms)
+        self.worms = worms or [cfg] * batch
+        self.seeds = [w.simulation.seed for w in self.worms]
         self.batch = batch
         self.geometry = build(cfg.body)
         self.ground = make_terrain(cfg.terrain)
@@ -85,7 +109,7 @@ class Simulation:
         self.field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
         self.field = NeuralField(cfg.fields, batch=batch) if self.neural else None
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors)
-        self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=s.seed)
+        self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
         self.coupling = None
         if self.neural:
             from .coupling import FieldToBody
@@ -97,12 +121,12 @@ class Simulation:
     def reset(self) -> None:
         self.body.reset(self.start_positions)
         if self.field is not None:
-            self.field.reset(seed=self.cfg.simulation.seed)
-        self.sensors.queue.clear()
+            self.field.reset(seed=self.seeds)
+        self.sensors.reset()
         self.t, self.steps = 0.0, 0
         self.act_c = np.zeros((self.batch, self.rings, self.sectors))
         self.act_l = np.zeros_like(self.act_c)
-        self.signals = signals_at(self.cfg.descending, 0.0)
+        self.signals = [signals_at(w.descending, 0.0) for w in self.worms]  # per worm
         self._descending_sent = None
 
     # --- one control step ----------------------------------------------------------------
@@ -117,11 +141,11 @@ class Simulation:
 
     def _neural_commands(self) -> None:
         cfg = self.cfg
-        self.signals = signals_at(cfg.descending, self.t)
-        key = tuple(self.signals.values())
+        self.signals = [signals_at(w.descending, self.t) for w in self.worms]
+        key = tuple(tuple(s.values()) for s in self.signals)
         if key != self._descending_sent:  # a host -> device copy only when they change
-            wa, wp = per_column(self.signals, cfg.descending.turn_gain, cfg.fields.n_circ)
-            self.field.set_descending(wa[None, :], wp[None, :])
+            cols = [per_column(s, w.descending.turn_gain, cfg.fields.n_circ) for s, w in zip(self.signals, self.worms)]
+            self.field.set_descending(np.stack([c[0] for c in cols]), np.stack([c[1] for c in cols]))
             self._descending_sent = key
         if cfg.sensors.feedback:
             self._feed_sensors()
@@ -155,19 +179,18 @@ class Simulation:
 
     # --- records ---------------------------------------------------------------------------
     def observe(self) -> Observation:
-        """Copy the state to the host and check it; raises Unstable."""
+        """Copy the state to the host (``problems`` checks it)."""
         x = self.body.positions()
         contact, fn, ft = self.body.contacts()
-        self.check(x)
         if self.neural:  # the commands live on the device; copy them only for the record
             self.act_c, self.act_l = self.body.cmd_c.to_numpy(), self.body.cmd_l.to_numpy()
         self.last_observation = Observation(
             t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft, act_c=self.act_c,
-            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=dict(self.signals))
+            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals])
         return self.last_observation
 
-    def logged_maps(self, obs: Observation) -> tuple[dict, dict]:
-        """What a record holds on the field grid for worm 0: the populations
+    def logged_maps(self, obs: Observation, worm: int = 0) -> tuple[dict, dict]:
+        """What a record holds on the field grid for one worm: the populations
         {(group, population): (n_axial, n_circ)} (none in the prescribed mode) and the
         sensor maps {name: (n_axial, n_circ)}: the noise-free readings, and with feedback
         on the readings the field got and what was injected."""
@@ -176,14 +199,14 @@ class Simulation:
         pops = {}
         if self.field is not None:
             X = self.field.read_all()
-            pops = {(g, p): X[gi, pi, 0] for gi, g in enumerate(GROUPS) for pi, p in enumerate(POPULATIONS)}
+            pops = {(g, p): X[gi, pi, worm] for gi, g in enumerate(GROUPS) for pi, p in enumerate(POPULATIONS)}
         contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
-        sensors = {"axial_strain": self.grid.to_field(np.nan_to_num(obs.axial_strain))[0],
-                   "contact": self.grid.to_field(contact)[0]}
+        sensors = {"axial_strain": self.grid.to_field(np.nan_to_num(obs.axial_strain))[worm],
+                   "contact": self.grid.to_field(contact)[worm]}
         if self.last_maps is not None:
-            sensors.update({f"read_{k}": v[0] for k, v in self.last_maps.items()})
+            sensors.update({f"read_{k}": v[worm] for k, v in self.last_maps.items()})
         if self.last_injection is not None:
-            sensors["injected_Ia"], sensors["injected_Ip"] = self.last_injection[0][0], self.last_injection[1][0]
+            sensors["injected_Ia"], sensors["injected_Ip"] = self.last_injection[0][worm], self.last_injection[1][worm]
         return pops, sensors
 
     def topology(self) -> dict:
@@ -193,94 +216,132 @@ class Simulation:
                     order="ring by ring from the head, each ring in increasing angle from +y through +z",
                     edges=g.springs[g.kinds == FIBER].tolist(), triangles=g.triangles.tolist())
 
-    def check(self, x: np.ndarray) -> None:
-        bad = ~np.isfinite(x).all(axis=-1)
-        if bad.any():
-            b, i = np.argwhere(bad)[0]
-            raise Unstable(f"t = {self.t:.3f} s: node {i} of worm {b} (ring {i // self.sectors}) "
-                           f"is no longer finite")
-        spread = np.linalg.norm(x - x.mean(axis=1, keepdims=True), axis=-1)
-        if spread.max() > FLY_APART * self.cfg.body.length:
-            b, i = np.unravel_index(np.argmax(spread), spread.shape)
-            raise Unstable(f"t = {self.t:.3f} s: node {i} of worm {b} (ring {i // self.sectors}) is "
-                           f"{spread[b, i]:.2f} m from the centre of mass: the body flew apart")
+    def problems(self, x: np.ndarray) -> dict:
+        """{worm: what went wrong} for the worms of ``x`` (batch, N, 3) that are no longer
+        sound: a non-finite node, a body flown apart, a node deep under the ground."""
+        out = {}
+        L = self.cfg.body.length
         depth = x[..., 2] - self.cfg.body.node_radius - self.ground.height(x[..., 0], x[..., 1])
-        if depth.min() < -PENETRATION_LIMIT:
-            b, i = np.unravel_index(np.argmin(depth), depth.shape)
-            raise Unstable(f"t = {self.t:.3f} s: node {i} of worm {b} (ring {i // self.sectors}) is "
-                           f"{-depth[b, i] * 1000:.1f} mm below the ground at x = {x[b, i, 0]:.3f} m, "
-                           f"y = {x[b, i, 1]:.3f} m (limit {PENETRATION_LIMIT * 1000:.0f} mm)")
+        for b in range(x.shape[0]):
+            xb = x[b]
+            bad = ~np.isfinite(xb).all(axis=-1)
+            if bad.any():
+                i = int(np.argmax(bad))
+                out[b] = f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is no longer finite"
+                continue
+            spread = np.linalg.norm(xb - xb.mean(axis=0), axis=-1)
+            if spread.max() > FLY_APART * L:
+                i = int(np.argmax(spread))
+                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is {spread[i]:.2f} m "
+                          f"from the centre of mass: the body flew apart")
+            elif depth[b].min() < -PENETRATION_LIMIT:
+                i = int(np.argmin(depth[b]))
+                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is {-depth[b, i] * 1000:.1f} mm "
+                          f"below the ground at x = {xb[i, 0]:.3f} m, y = {xb[i, 1]:.3f} m "
+                          f"(limit {PENETRATION_LIMIT * 1000:.0f} mm)")
+        return out
 
 
 class Metrics:
-    """Accumulates records into the run's summary numbers (worm 0)."""
+    """Accumulates records into one worm's summary numbers.
 
-    def __init__(self, sim: Simulation):
+    Memory stays flat on long runs: the trajectory (time, centre of mass, heading,
+    length) is kept whole in compact arrays (48 bytes a record), the strain and squeeze
+    kymographs that the wave speed and the slip need only for the last
+    ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate): the summary's wave
+    speed and slip are over that window (the whole run when it is shorter)."""
+
+    KYMOGRAPH_RECORDS = 3000
+
+    def __init__(self, sim: Simulation, worm: int = 0):
         self.sim = sim
+        self.worm = worm
         self.g = sim.geometry
-        self.times, self.com, self.heading, self.length = [], [], [], []
-        self.strain, self.squeeze = [], []
+        self.times, self.heading, self.length = array("d"), array("d"), array("d")
+        self._com = array("d")  # x, y, z per record
+        self.strain = deque(maxlen=self.KYMOGRAPH_RECORDS)
+        self.squeeze = deque(maxlen=self.KYMOGRAPH_RECORDS)
+
+    def com(self, k: int) -> np.ndarray:
+        """Centre of mass at record k (negative: from the end), m."""
+        k = k % len(self.times)
+        return np.array(self._com[3 * k:3 * k + 3])
+
+    def trajectory(self) -> np.ndarray:
+        """(records, 3) centre of mass, m."""
+        return np.array(self._com).reshape(-1, 3)
 
     def add(self, obs: Observation) -> dict:
-        x = obs.positions
+        w = self.worm
+        x = obs.positions[w:w + 1]
         com = observe.centre_of_mass(x)[0]
         head = float(observe.heading(self.g, x)[0])
         if self.heading:  # unwrap
             head = self.heading[-1] + math.remainder(head - self.heading[-1], 2 * math.pi)
         self.times.append(obs.t)
-        self.com.append(com)
+        self._com.extend(com)
         self.heading.append(head)
         self.length.append(float(observe.body_length(self.g, x)[0]))
-        self.strain.append(np.nanmean(obs.axial_strain[0], axis=1))
-        self.squeeze.append(obs.act_c[0].mean(axis=1))
+        self.strain.append(np.nanmean(obs.axial_strain[w], axis=1))
+        self.squeeze.append(obs.act_c[w].mean(axis=1))
         speed = 0.0
         if len(self.times) > 1:
             dt = self.times[-1] - self.times[-2]
-            speed = float(np.linalg.norm((self.com[-1] - self.com[-2])[:2]) / dt) if dt > 0 else 0.0
+            speed = float(np.linalg.norm((self.com(-1) - self.com(-2))[:2]) / dt) if dt > 0 else 0.0
         return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=self.length[-1],
                     slip=self.slip(window=SLIP_WINDOW))
 
+    def _window(self, window: int | None) -> int:
+        """Records a measurement spans: the last ``window``, at most the kymograph's."""
+        return min(window or len(self.strain), len(self.strain))
+
+    @staticmethod
+    def _last(d: deque, n: int) -> np.ndarray:
+        return np.array(list(islice(d, len(d) - n, None)))
+
     def wave_speed(self, window: int | None = None) -> float:
         """Speed of the squeeze wave along the undeformed body, m/s (+ toward the tail),
-        measured from the activation kymograph of the (last ``window``) records."""
-        sl = slice(-window, None) if window else slice(None)
-        if len(self.times[sl]) < 8:
+        measured from the activation kymograph of the last ``window`` records (default:
+        all those kept)."""
+        n = self._window(window)
+        if n < 8:
             return float("nan")
         dt = self.times[1] - self.times[0]
-        st = wave_stats(np.array(self.squeeze[sl]), dt, margin=0.05)
+        st = wave_stats(self._last(self.squeeze, n), dt, margin=0.05)
         if st.amplitude < 0.1:
             return 0.0
         return st.phase_velocity * self.g.params.ring_spacing
 
     def slip(self, window: int | None = None) -> float:
-        """1 - distance / the theory's no-slip distance, over the (last ``window``) records:
-        the theory's speed is the measured wave speed times the measured mean strain."""
-        sl = slice(-window, None) if window else slice(None)
-        times = self.times[sl]
-        if len(times) < 8:
+        """1 - distance / the theory's no-slip distance, over the last ``window`` records
+        (default: all those kept): the theory's speed is the measured wave speed times the
+        measured mean strain."""
+        n = self._window(window)
+        if n < 8:
             return float("nan")
-        V = self.wave_speed(window)
-        predicted = theory.predicted_speed(np.array(self.strain[sl])[:, 2:-2], abs(V))
-        actual = self.forward_distance(window) / (times[-1] - times[0])
+        V = self.wave_speed(n)
+        predicted = theory.predicted_speed(self._last(self.strain, n)[:, 2:-2], abs(V))
+        actual = self.forward_distance(n) / (self.times[-1] - self.times[-n])
         return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
 
     def forward_distance(self, window: int | None = None) -> float:
         """Distance of the centre of mass along the heading at the start (of the window), m."""
-        k = max(0, len(self.com) - window) if window else 0
+        k = max(0, len(self.times) - window) if window else 0
         h0 = self.heading[k]
-        d = (self.com[-1] - self.com[k])[:2]
+        d = (self.com(-1) - self.com(k))[:2]
         return float(d[0] * math.cos(h0) + d[1] * math.sin(h0))
 
     def summary(self) -> dict:
-        duration = self.times[-1] - self.times[0] if len(self.times) > 1 else 0.0
-        dist = float(np.linalg.norm((self.com[-1] - self.com[0])[:2])) if self.com else 0.0
+        n = len(self.times)
+        duration = self.times[-1] - self.times[0] if n > 1 else 0.0
+        dist = float(np.linalg.norm((self.com(-1) - self.com(0))[:2])) if n else 0.0
         L = self.g.params.length
         return dict(
             simulated_s=duration,
             distance_m=dist,
-            forward_m=self.forward_distance() if self.com else 0.0,
+            forward_m=self.forward_distance() if n else 0.0,
             speed_body_lengths_per_min=(dist / L) / duration * 60 if duration > 0 else 0.0,
-            heading_change_deg=math.degrees(self.heading[-1] - self.heading[0]) if self.heading else 0.0,
+            heading_change_deg=math.degrees(self.heading[-1] - self.heading[0]) if n else 0.0,
             wave_speed_m_s=self.wave_speed(),
             slip=self.slip(),
         )

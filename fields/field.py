@@ -17,7 +17,7 @@ activities; time in tau_e. One step:
 
 Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
-  batch, each worm's grid serial. Small grids (the 1-D field of 150 cells needs ~40 us of
+  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Small grids (the 1-D field of 150 cells needs ~40 us of
   arithmetic per step, about one empty launch), where launches would dominate.
 - ``wide``: one launch per stage per step, each parallel over every cell of every worm.
   Large 2-D grids, whose arithmetic is worth splitting over the cores.
@@ -30,6 +30,7 @@ import numpy as np
 import taichi as ti
 
 from . import kernels as K
+from . import parallel
 from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
@@ -63,6 +64,7 @@ class NeuralField:
         self.noisy = p.noise_std > 0
         self.soft = p.boundary == "soft" and p.n_ramp > 0
         self._dtype = _np_float()
+        self.stride = parallel.stride()  # iterations per worm of the fused parallel loop
 
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
@@ -79,6 +81,7 @@ class NeuralField:
         self.U = ti.field(float, shape=(2, 2, B, N, M))
         self.wa = ti.field(float, shape=(B, M))
         self.wp = ti.field(float, shape=(B, M))
+        self.seeds = ti.field(ti.u32, shape=B)  # noise seed per worm
         self.ke = self._const(K.gaussian(p.sigma_e, self.Re))
         # the folded taps k[0], k[1], ... as Python floats: compiled into the unrolled loops
         self.ke_taps = [float(v) for v in K.gaussian(p.sigma_e, self.Re)[self.Re:]]
@@ -98,15 +101,18 @@ class NeuralField:
         return f
 
     # --- public interface --------------------------------------------------------------
-    def reset(self, seed: int = 0) -> None:
-        """Back to the initial pattern, in place; sensor inputs cleared; step count 0."""
+    def reset(self, seed=0) -> None:
+        """Back to the initial pattern, in place; sensor inputs cleared; step count 0.
+        ``seed``: the noise seed of every worm, or one per worm (a worm's noise depends on
+        its own seed only, so worm b of a batch matches a single run with its seed)."""
         p = self.params
         x = np.zeros((2, 3, self.B, self.N, self.M), self._dtype)
         s = K.initial_pattern(p)[None, :, None]
         x[0, 0], x[1, 0] = s, p.initial_amplitude - s
         self.X.from_numpy(x)
         self.U.fill(0.0)
-        self.seed, self.n_steps = int(seed) & 0xFFFFFFFF, 0
+        self.seeds.from_numpy(K.worm_seeds(seed, self.B).astype(np.uint32))
+        self.n_steps = 0
 
     def set_descending(self, w_iae, w_ipe) -> None:
         """Descending signals: floats, or arrays of shape (batch, n_circ)."""
@@ -146,7 +152,7 @@ class NeuralField:
         if n <= 0:
             return
         if self.schedule == "fused":
-            self._advance_fused(n, self.n_steps, self.seed)
+            self._advance_fused(n, self.n_steps)
         else:
             for s in range(n):
                 self._wide_step(self.n_steps + s)
@@ -270,9 +276,9 @@ class NeuralField:
                 self.X[g, q, b, i, j] = self.X0[g, q, b, i, j] + 0.5 * dt * (self.D1[g, q, b, i, j] + f)
 
     @ti.func
-    def _noise_cell(self, step, seed, g, b, i, j):
-        cell = ti.cast(((g * self.B + b) * self.N + i) * self.M + j, ti.u32)
-        base = _hash32((ti.u32(seed) * ti.u32(0x9E3779B9) + ti.u32(step) * ti.u32(0x85EBCA6B)) ^ cell)
+    def _noise_cell(self, step, g, b, i, j):
+        cell = ti.cast((g * self.N + i) * self.M + j, ti.u32)  # the cell within its worm
+        base = _hash32((self.seeds[b] * ti.u32(0x9E3779B9) + ti.u32(step) * ti.u32(0x85EBCA6B)) ^ cell)
         u1 = (ti.cast(_hash32(base ^ ti.u32(0x68E31DA4)), ti.f64) + 1.0) / 4294967296.0
         u2 = ti.cast(_hash32(base ^ ti.u32(0x1B56C4E9)), ti.f64) / 4294967296.0
         xi = ti.sqrt(-2.0 * ti.log(u1)) * ti.cos(2.0 * math.pi * u2)
@@ -322,21 +328,26 @@ class NeuralField:
                             self._update_cell(stage - 1, g, q, b, i, j)
 
     @ti.kernel
-    def _advance_fused(self, n: ti.i32, step0: ti.i32, seed: ti.u32):
-        ti.loop_config(block_dim=1)  # one worm per task: the work of one worm is large
-        for b in range(self.B):  # the only parallel loop: worms are independent
-            for s in range(n):
-                self._cells_worm(b, 0)
+    def _advance_fused(self, n: ti.i32, step0: ti.i32):
+        # the only parallel loop: worms are independent, one worm per CPU task (parallel.py)
+        for t in range(self.B * self.stride):
+            if t % self.stride == 0:
+                self._advance_worm(t // self.stride, n, step0)
+
+    @ti.func
+    def _advance_worm(self, b, n, step0):
+        for s in range(n):
+            self._cells_worm(b, 0)
+            self._convolve_worm(b)
+            self._cells_worm(b, 1)
+            if ti.static(self.heun):
                 self._convolve_worm(b)
-                self._cells_worm(b, 1)
-                if ti.static(self.heun):
-                    self._convolve_worm(b)
-                    self._cells_worm(b, 2)
-                if ti.static(self.noisy):
-                    for g in range(2):
-                        for i in range(self.N):
-                            for j in range(self.M):
-                                self._noise_cell(step0 + s, seed, g, b, i, j)
+                self._cells_worm(b, 2)
+            if ti.static(self.noisy):
+                for g in range(2):
+                    for i in range(self.N):
+                        for j in range(self.M):
+                            self._noise_cell(step0 + s, g, b, i, j)
 
     # --- wide schedule: one launch per stage, parallel over rows of all worms -----------
     # Parallel over (group, worm, row), serial along the row's circumferential cells, so
@@ -383,10 +394,10 @@ class NeuralField:
                     self._update_cell(stage, g, q, b, i, j)
 
     @ti.kernel
-    def _k_noise(self, step: ti.i32, seed: ti.u32):
+    def _k_noise(self, step: ti.i32):
         for g, b, i in ti.ndrange(2, self.B, self.N):
             for j in range(self.M):
-                self._noise_cell(step, seed, g, b, i, j)
+                self._noise_cell(step, g, b, i, j)
 
     def _wide_convolve(self):
         self._k_pad()
@@ -402,7 +413,7 @@ class NeuralField:
             self._wide_convolve()
             self._k_update(1)
         if self.noisy:
-            self._k_noise(step, self.seed)
+            self._k_noise(step)
 
     # --- host <-> device -----------------------------------------------------------------
     @ti.kernel

@@ -105,6 +105,14 @@ def hash32(x: np.ndarray) -> np.ndarray:
     return x
 
 
+def worm_seeds(seed, batch: int) -> np.ndarray:
+    """One 32-bit noise seed per worm from an int (all worms) or a sequence (one each)."""
+    seeds = np.atleast_1d(np.asarray(seed, dtype=np.int64))
+    if seeds.ndim != 1 or len(seeds) not in (1, batch):
+        raise ValueError(f"seed = {seed!r}: must be an integer or one integer per worm ({batch})")
+    return np.broadcast_to(seeds, (batch,)).astype(np.uint64) & MASK
+
+
 def normal_noise(seed: int, step: int, cell: np.ndarray) -> np.ndarray:
     """Standard normal numbers for flat cell indices ``cell`` at field step ``step``."""
     base = hash32(np.uint64((seed * 0x9E3779B9 + step * 0x85EBCA6B) & MASK) ^ np.asarray(cell, np.uint64))

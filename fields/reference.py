@@ -46,9 +46,9 @@ class ReferenceField:
         self.reset()
 
     # --- interface -------------------------------------------------------------------
-    def reset(self, seed: int = 0) -> None:
+    def reset(self, seed=0) -> None:
         p = self.params
-        self.seed, self.n_steps = int(seed), 0
+        self.seeds, self.n_steps = K.worm_seeds(seed, self.X.shape[2]), 0
         s = K.initial_pattern(p)[None, :, None]
         self.X[:] = 0.0
         self.X[0, 0] = s
@@ -78,8 +78,10 @@ class ReferenceField:
                 d2 = self._rhs(x0 + p.dt * d1)
                 self.X = x0 + 0.5 * p.dt * (d1 + d2)
             if p.noise_std > 0:
-                cells = np.arange(self.X[:, 0].size).reshape(self.X[:, 0].shape)
-                xi = K.normal_noise(self.seed, self.n_steps, cells)
+                # per worm, the cell index within the worm: (group, axial, circ)
+                X0 = self.X[:, 0]
+                cells = np.arange(X0[:, 0].size).reshape(X0[:, 0].shape)
+                xi = np.stack([K.normal_noise(int(s), self.n_steps, cells) for s in self.seeds], axis=1)
                 self.X[:, 0] += p.noise_std * math.sqrt(p.dt) * xi
             self.n_steps += 1
 

@@ -24,7 +24,8 @@ One substep, per worm:
 5. damping of the relative velocity along every spring (conserves momentum)
 
 Schedule: one launch advances any number of substeps, parallel over the worms of the
-batch, each worm's springs in series (Gauss-Seidel needs the order; no atomics). Writes
+batch (one worm per CPU task: ``fields/parallel.py``), each worm's springs in series
+(Gauss-Seidel needs the order; no atomics). Writes
 are plain stores (``a[i] = a[i] + d``), never ``a[i] += d``: Taichi compiles ``+=`` on a
 field to an atomic add even in a serial loop, about 8x slower here.
 """
@@ -33,6 +34,8 @@ import math
 
 import numpy as np
 import taichi as ti
+
+from fields import parallel
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
 from .params import ContactParams
@@ -83,6 +86,7 @@ class Body:
         self.node_radius = p.node_radius
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
+        self.stride = parallel.stride()  # iterations per worm of the parallel loop
         # braid shape for the fiber bending springs: segment length, the chord a segment
         # spans around the body, and the chord two segments span, at rest
         self.fiber_chord = 2 * p.radius * math.sin(math.pi / (2 * p.strands))
@@ -355,38 +359,44 @@ class Body:
 
     @ti.kernel
     def _advance(self, n: ti.i32, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
-        for b in range(self.batch):  # worms are independent: the parallel loop
-            head = ti.Vector([0.0, 0.0, 0.0])
-            tail = ti.Vector([0.0, 0.0, 0.0])
-            for j in range(self.n_end):
-                head += self.x[b, self.head_nodes[j]]
-                tail += self.x[b, self.tail_nodes[j]]
-            self.axis[b] = (head - tail).normalized()
+        # worms are independent: the parallel loop, one worm per CPU task (fields/parallel.py)
+        for t in range(self.batch * self.stride):
+            if t % self.stride == 0:
+                self._advance_worm(t // self.stride, n, dt, mu_s, mu_k, fwd, bwd, side)
+
+    @ti.func
+    def _advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):
+        head = ti.Vector([0.0, 0.0, 0.0])
+        tail = ti.Vector([0.0, 0.0, 0.0])
+        for j in range(self.n_end):
+            head += self.x[b, self.head_nodes[j]]
+            tail += self.x[b, self.tail_nodes[j]]
+        self.axis[b] = (head - tail).normalized()
+        for i in range(self.N):
+            self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
+            self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
+        keep = ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
+        drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
+        g = self.gravity[None]
+        follow = ti.min(dt / self.actuator_tau, 1.0)
+        fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
+        for sub in range(n):
+            for k, j in ti.ndrange(self.rings, self.sectors):
+                ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
+                self.act_c[b, k, j] = ac + follow * (self.cmd_c[b, k, j] - ac)
+                self.act_l[b, k, j] = al + follow * (self.cmd_l[b, k, j] - al)
             for i in range(self.N):
-                self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
-                self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
-            keep = ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
-            drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
-            g = self.gravity[None]
-            follow = ti.min(dt / self.actuator_tau, 1.0)
-            fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
-            for sub in range(n):
-                for k, j in ti.ndrange(self.rings, self.sectors):
-                    ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
-                    self.act_c[b, k, j] = ac + follow * (self.cmd_c[b, k, j] - ac)
-                    self.act_l[b, k, j] = al + follow * (self.cmd_l[b, k, j] - al)
-                for i in range(self.N):
-                    self.v[b, i] = self.v[b, i] * drag_keep + g * dt
-                    self.x_prev[b, i] = self.x[b, i]
-                    self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
-                self._soft_springs_jacobi(b, dt)
-                self._fibers_mirrored(b, fiber_gain)
-                for i in range(self.N):
-                    self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
-                for i in range(self.N):
-                    self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
-                for c in range(self.S):
-                    self._damp_spring(b, c, keep)
+                self.v[b, i] = self.v[b, i] * drag_keep + g * dt
+                self.x_prev[b, i] = self.x[b, i]
+                self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
+            self._soft_springs_jacobi(b, dt)
+            self._fibers_mirrored(b, fiber_gain)
             for i in range(self.N):
-                self.f_normal[b, i] = self.f_normal[b, i] / n
-                self.f_friction[b, i] = self.f_friction[b, i] / n
+                self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
+            for i in range(self.N):
+                self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
+            for c in range(self.S):
+                self._damp_spring(b, c, keep)
+        for i in range(self.N):
+            self.f_normal[b, i] = self.f_normal[b, i] / n
+            self.f_friction[b, i] = self.f_friction[b, i] / n

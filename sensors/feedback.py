@@ -17,13 +17,25 @@ from .params import SensorParams
 
 
 class SensorFeedback:
-    def __init__(self, params: SensorParams, grid: GridMap, batch: int, control_dt: float, seed: int = 0):
+    def __init__(self, params: SensorParams, grid: GridMap, batch: int, control_dt: float, seed=0):
+        """``seed``: the sensor-noise seed of every worm, or a list with one per worm
+        (each worm draws from its own generator, so worm b of a batch reads what a
+        single run with its seed reads)."""
         self.params = params
         self.grid = grid
         self.batch = batch
         self.delay_steps = int(round(params.delay / control_dt))
-        self.rng = np.random.default_rng(seed)
+        seeds = list(seed) if isinstance(seed, (list, tuple)) else [seed] * batch
+        if len(seeds) != batch:
+            raise ValueError(f"seed = {seed!r}: must be an integer or one integer per worm ({batch})")
+        self.seeds = seeds
         self.queue = deque()
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty the delay line and restart every worm's noise from its seed."""
+        self.queue.clear()
+        self.rngs = [np.random.default_rng(s) for s in self.seeds]
 
     def read(self, axial_strain: np.ndarray, contact: np.ndarray) -> dict:
         """Maps on the field grid (batch, n_axial, n_circ) from body-grid readings
@@ -32,7 +44,8 @@ class SensorFeedback:
                 "contact": self.grid.to_field(contact.astype(np.float64))}
         if self.params.noise > 0:
             for k in maps:
-                maps[k] = maps[k] + self.rng.normal(0.0, self.params.noise, maps[k].shape)
+                maps[k] = maps[k] + np.stack([g.normal(0.0, self.params.noise, maps[k].shape[1:])
+                                              for g in self.rngs])
         return maps
 
     def injection(self, maps: dict) -> tuple[np.ndarray, np.ndarray] | None:

@@ -56,10 +56,12 @@ class GridMap:
         # averaging sectors into columns when there are fewer columns than sectors
         self.to_field_circ = _circ_weights(sectors, n_circ)
 
+    # Worm by worm: a product over the whole batch lets BLAS pick its blocking by the
+    # batch size, and worm b of a batch would differ from a single run in the last bits.
     def to_body(self, a: np.ndarray) -> np.ndarray:
         """(batch, n_axial, n_circ) -> (batch, rings, sectors)."""
-        return np.einsum("ra,bac,sc->brs", self.to_body_axial, a, self.to_body_circ, optimize=True)
+        return np.stack([self.to_body_axial @ w @ self.to_body_circ.T for w in np.asarray(a, np.float64)])
 
     def to_field(self, a: np.ndarray) -> np.ndarray:
         """(batch, rings, sectors) -> (batch, n_axial, n_circ)."""
-        return np.einsum("ar,brs,cs->bac", self.to_field_axial, a, self.to_field_circ, optimize=True)
+        return np.stack([self.to_field_axial @ w @ self.to_field_circ.T for w in np.asarray(a, np.float64)])

@@ -68,7 +68,7 @@ def test_what_is_logged_equals_what_the_simulation_held(tmp_path):
         pops, sensors = sim.logged_maps(obs)
         held.append((obs.t, obs.positions[0].copy(), {k: v.copy() for k, v in pops.items()}, row["speed"]))
         rec.record(obs.t, sim.steps, obs.positions[0], obs.in_contact[0], obs.f_normal[0], obs.f_friction[0],
-                   pops, sensors, obs.descending, row)
+                   pops, sensors, obs.descending[0], row)
 
     simulate(cfg, record=record)
     rec.close()

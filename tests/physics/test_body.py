@@ -243,3 +243,22 @@ def test_bad_activation_is_refused():
         b.set_activation(circumferential=1.5)
     with pytest.raises(ValueError, match="longitudinal activation has shape"):
         b.set_activation(longitudinal=np.zeros((3, 3)))
+
+
+def test_worms_of_a_batch_are_independent_and_equal_to_single_runs():
+    """Three worms with different commands in one batch (on the CPU each worm is a task
+    of its own, fields/parallel.py) end where three single-worm bodies end: bit for bit,
+    since each worm's arithmetic is the same serial sequence."""
+    squeeze = [0.2, 0.6, 1.0]
+    batch = Body(G, batch=3)
+    batch.reset(placed(G, terrain.flat()))
+    wave = [prescribed.wave(P.rings, P.strands, 0.0, a, 0.35, 1.0, 0.3) for a in squeeze]
+    batch.set_activation(np.stack([w[0] for w in wave]), np.stack([w[1] for w in wave]))
+    batch.step(300)
+    for k, a in enumerate(squeeze):
+        one = Body(G)
+        one.reset(placed(G, terrain.flat()))
+        one.set_activation(*wave[k])
+        one.step(300)
+        assert np.array_equal(one.positions()[0], batch.positions()[k])
+    assert not np.allclose(batch.positions()[0], batch.positions()[2])  # the commands mattered

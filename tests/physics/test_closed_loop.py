@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from experiments import config
-from experiments.run import simulate
+from experiments.run import simulate, simulate_batch
 from experiments.simulation import Simulation
 
 
@@ -31,6 +31,29 @@ def test_feedback_with_zero_gains_equals_the_open_loop_run():
     open_loop, _ = final_positions(cfg(duration=2.0))
     zero_gain, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
     assert np.array_equal(open_loop, zero_gain)
+
+
+def test_a_batched_simulation_equals_single_runs():
+    """Runs that differ in descending signals and seed, batched into one simulation
+    (the sweep's local backend), give each single run's state and metrics bit for bit:
+    feedback with sensor noise and field noise on, so that the seeds matter."""
+    shared = ["sensors.feedback=true", "sensors.strain_Ia=0.5", "sensors.noise=0.01", "fields.noise_std=0.005"]
+    runs = [cfg(*shared, "simulation.seed=1", duration=1.0),
+            cfg(*shared, "simulation.seed=2", "descending.w_iae=1.3", "descending.turn=0.6", duration=1.0),
+            cfg(*shared, "simulation.seed=1", "descending.w_ipe=0.6", duration=1.0)]
+    sim, metrics, _, errors = simulate_batch(runs)
+    assert errors == [None] * 3
+    x = sim.body.positions()
+    for b, c in enumerate(runs):
+        one, m = final_positions(c)
+        assert np.array_equal(one[0], x[b])
+        assert m.summary() == metrics[b].summary()
+    assert not np.array_equal(x[0], x[2])
+
+
+def test_a_batch_refuses_configs_of_different_layouts():
+    with pytest.raises(ValueError, match="worm 1: its config differs"):
+        Simulation(cfg(), worms=[cfg(), cfg("terrain.kind=\"bumps\"")])
 
 
 def test_feedback_changes_the_run():

@@ -34,7 +34,7 @@ def drive(f, p, batch):
 def test_taichi_equals_reference_f64(case, schedule):
     p, batch = FieldParams(**case), 2
     f, r = NeuralField(p, batch=batch, schedule=schedule), ReferenceField(p, batch=batch)
-    f.reset(seed=3), r.reset(seed=3)
+    f.reset(seed=[3, 4]), r.reset(seed=[3, 4])  # a noise seed per worm
     drive(f, p, batch), drive(r, p, batch)
     f.step(500), r.step(500)
     assert np.abs(r.X).max() > 0.5  # a live pattern, not a trivial agreement at zero
@@ -85,6 +85,26 @@ def test_chunked_run_equals_one_run():
     for n in (1, 99, 150, 250):
         b.step(n)
     assert np.array_equal(a.read_all(), b.read_all())  # bit for bit, noise included
+
+
+@pytest.mark.parametrize("schedule", ["fused", "wide"])
+def test_worm_of_a_batch_equals_a_single_field_with_its_seed(schedule):
+    """Worm b of a batch depends on its own seed and inputs only: the batched sweep's
+    runs equal single runs bit for bit."""
+    p = FieldParams(n_axial=60, n_circ=4, noise_std=0.05)
+    batch = NeuralField(p, batch=3, schedule=schedule)
+    batch.reset(seed=[7, 8, 9])
+    w = np.array([1.1, 1.25, 1.4])[:, None] * np.ones((3, p.n_circ))
+    batch.set_descending(w, 0.6)
+    batch.step(300)
+    for b, seed in enumerate([7, 8, 9]):
+        one = NeuralField(p, schedule=schedule)
+        one.reset(seed=seed)
+        one.set_descending(w[b:b + 1], 0.6)
+        one.step(300)
+        assert np.array_equal(one.read_all()[:, :, 0], batch.read_all()[:, :, b])
+    with pytest.raises(ValueError, match="one integer per worm"):
+        batch.reset(seed=[1, 2])
 
 
 def test_reset_in_place_reproduces_the_run():
