@@ -3,8 +3,10 @@
 Scenarios are TOML files in ``experiments/scenarios/``: a ``[scenario]`` table (suite,
 description, and for turning the command) and a ``[config]`` table of config sections
 that override the embedded default. Each scenario runs with three controllers, each
-over seeds (the seed drives a little field noise, so that seeds differ), as independent
-processes on the cores of this machine; every run writes its MCAP file.
+over seeds (the seed drives a little field noise, so that seeds differ), on the sweeps'
+machinery (``experiments/workers.py``): runs that share a layout batched into one
+simulation, units in processes of their own or as Ray tasks; every run writes its MCAP
+file.
 
 Metrics per run: distance, and speed along the initial heading (body lengths per minute,
 negative when the worm goes backward or slides back), slip against the theory,
@@ -22,11 +24,7 @@ import math
 import os
 import statistics
 import sys
-import time
-import subprocess
 from importlib import resources
-
-import numpy as np
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -80,43 +78,6 @@ def overrides_of(scenario: dict, controller: str) -> list[str]:
     return sets
 
 
-def run_one(job: dict) -> dict:
-    """One run in a worker process (Taichi is set up once per process)."""
-    from . import config, runtime
-    from .run import Recording, simulate
-
-    runtime.init(arch=job["arch"], precision=job["precision"])
-    sets = job["overrides"] + [f"simulation.seed={job['seed']}", f'simulation.arch="{job["arch"]}"',
-                               f'simulation.precision="{job["precision"]}"']
-    if job.get("duration") is not None:
-        sets.append(f"simulation.duration={job['duration']}")
-    cfg = config.load(None, sets)
-    rec = Recording(cfg, job["mcap"])
-    t0 = time.perf_counter()
-    sim, metrics, _, error = simulate(cfg, record=rec.record)
-    if rec.recorder is not None:
-        rec.close(sim, error)
-    s = metrics.summary()
-    x = sim.body.positions()[0].reshape(sim.rings, sim.sectors, 3)
-    top, bottom = sim.sectors // 4, 3 * sim.sectors // 4  # sectors at +z and -z at rest
-    flipped = bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
-    L = cfg.body.length
-    turn_rad = math.radians(s["heading_change_deg"])
-    xy = metrics.trajectory()[:, :2]
-    path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
-    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
-                stable=error is None, flipped=flipped, error=error or "",
-                forward_m=s["forward_m"], distance_m=s["distance_m"],
-                # speed along the initial heading, signed: backward or sliding back is negative
-                speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
-                slip=s["slip"],
-                heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
-                success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
-                trajectory=xy.tolist(),
-                mcap=job["mcap"], wall_s=time.perf_counter() - t0)
-
-
 def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
          arch: str = "cpu", precision: str = "f32") -> list[dict]:
     scenarios = load_scenarios(suite)
@@ -132,54 +93,6 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
                                  precision=precision, overrides=overrides_of(sc, ctrl) + [NOISE],
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
-
-
-def execute(jobs: list[dict], workers: int = 2, progress=print, on_result=None) -> list[dict]:
-    """Run the jobs, ``workers`` at a time, each in a process of its own: a run that
-    crashes its process (or goes unstable) becomes a failed row, and the rest go on.
-    ``on_result(job, row)`` is called as each run ends."""
-    os.makedirs(os.path.dirname(jobs[0]["mcap"]), exist_ok=True)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
-    pending, running, results = list(jobs), [], []
-    while pending or running:
-        while pending and len(running) < workers:
-            job = pending.pop(0)
-            proc = subprocess.Popen([sys.executable, "-m", "experiments.bench"], stdin=subprocess.PIPE,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-            proc.stdin.write(json.dumps(job))
-            proc.stdin.close()
-            running.append((job, proc))
-        time.sleep(0.2)
-        for job, proc in list(running):
-            if proc.poll() is None:
-                continue
-            running.remove((job, proc))
-            out, err = proc.stdout.read(), proc.stderr.read()
-            lines = [l for l in out.splitlines() if l.startswith("{")]
-            if proc.returncode == 0 and lines:
-                r = json.loads(lines[-1])
-            else:
-                r = failed_row(job, f"process exit {proc.returncode}: {err.strip().splitlines()[-1:] or ''}")
-            results.append(r)
-            if on_result is not None:
-                on_result(job, r)
-            progress(f"[{len(results)}/{len(jobs)}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
-                     f"{r['speed_bl_min']:5.2f} BL/min, heading {r['heading_change_deg']:6.1f} deg"
-                     f"{'' if r['stable'] else '  FAILED: ' + r['error'][:80]}")
-    order = {j["mcap"]: i for i, j in enumerate(jobs)}
-    return sorted(results, key=lambda r: order[r["mcap"]])
-
-
-def failed_row(job: dict, error: str) -> dict:
-    nan = float("nan")
-    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
-                flipped=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
-                heading_change_deg=nan, turning_radius_bl=nan, success=False, trajectory=[], mcap=job["mcap"],
-                wall_s=nan)
-
-
-def _root() -> str:
-    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def aggregate(results: list[dict]) -> list[dict]:
@@ -279,7 +192,3 @@ def write(results: list[dict], out: str, command: str) -> dict:
         fh.write(f"Made by `{command}`\n\n{md}\n")
     files = plots(results, rows, out)
     return dict(table=md, files=files, rows=rows)
-
-
-if __name__ == "__main__":  # one job from stdin (JSON), its result row on stdout
-    print(json.dumps(run_one(json.loads(sys.stdin.read())), default=str))

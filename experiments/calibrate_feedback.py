@@ -17,7 +17,8 @@ import json
 import os
 import tempfile
 
-from .bench import execute, load_scenarios, overrides_of
+from .bench import load_scenarios, overrides_of
+from .workers import execute
 
 TERRAINS = ("flat", "bumps", "rough_1cm")
 CONTACT_IA = (0.0, 0.3, 0.6)

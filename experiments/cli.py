@@ -128,7 +128,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from . import bench
+    from . import bench, workers
 
     out = args.out or "bench"
     try:
@@ -136,10 +136,11 @@ def cmd_bench(args) -> int:
                           precision=args.precision)
     except ValueError as e:
         raise UsageError(str(e)) from None
-    print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}) on {args.workers} processes; "
-          f"results in {out}/", flush=True)
+    print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), batches of up to {args.batch}, "
+          f"{args.backend} backend; results in {out}/", flush=True)
     t0 = time.perf_counter()
-    results = bench.execute(jobs, workers=args.workers, progress=lambda m: print(m, flush=True))
+    results = workers.run_jobs(jobs, backend=args.backend, workers=args.workers, batch=args.batch,
+                               address=args.address, progress=lambda m: print(m, flush=True))
     command = "wormfield bench " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "wormfield bench"
     written = bench.write(results, out, command)
     print(written["table"])
@@ -151,22 +152,40 @@ def cmd_bench(args) -> int:
 def cmd_sweep(args) -> int:
     from . import config, sweep
 
-    if args.backend == "ray":
-        raise UsageError("sweep --backend ray: not built yet; use --backend local")
     try:
         spec = sweep.read_sweep(args.sweep)
     except config.ConfigError as e:
         raise UsageError(str(e)) from None
     out = args.out or os.path.splitext(os.path.basename(args.sweep))[0] + "_sweep"
-    rows = sweep.run_sweep(spec, out, workers=args.workers, progress=lambda m: print(m, flush=True))
+    rows = sweep.run_sweep(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
+                           address=args.address, progress=lambda m: print(m, flush=True))
     failed = sum(1 for r in rows if r.get("error"))
     print(f"wrote {out}/results.csv: {len(rows)} rows, {failed} failed")
     return 0
 
 
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 1")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     sub = ap.add_subparsers(dest="command", required=True)
+
+    def units(p):  # how the suite and sweeps run their runs (experiments/workers.py)
+        p.add_argument("--backend", choices=["local", "ray"], default="local",
+                       help="local processes (default) or Ray tasks (pip install 'wormfield[ray]')")
+        p.add_argument("--address", help="Ray cluster address (default: a local Ray instance)")
+        p.add_argument("--workers", type=_positive, default=2,
+                       help="processes at a time, or the local Ray instance's CPUs (default 2)")
+        p.add_argument("--batch", type=_positive, default=8,
+                       help="runs that share a layout per batched simulation (default 8; 1: one run per process)")
 
     def common(p, precision="f64"):
         p.add_argument("--arch", choices=runtime.ARCHES, default="cpu", help="where the kernels run")
@@ -204,16 +223,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="results folder (default bench/)")
     p.add_argument("--seeds", type=int, help="seeds per scenario and controller (default 2; 1 with --quick)")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default 20; 8 with --quick)")
-    p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("sweep", help="a grid of runs from a sweep file (local processes)")
+    p = sub.add_parser("sweep", help="a grid of runs from a sweep file, local or on a Ray cluster")
     p.add_argument("sweep", help="SWEEP.toml")
     p.add_argument("--out", help="results folder (default <name>_sweep)")
-    p.add_argument("--backend", choices=["local", "ray"], default="local")
-    p.add_argument("--address", help="Ray cluster address (ray backend)")
-    p.add_argument("--workers", type=int, default=2, help="processes at a time (default 2)")
+    units(p)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")

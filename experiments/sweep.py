@@ -14,10 +14,13 @@ A sweep file:
     [config]                    # optional inline overrides of the base, as config sections
     fields = {noise_std = 0.005}
 
-Every combination of the axes runs once per seed, each in a process of its own (two at a
-time by default); rows go to ``DIR/results.csv`` as they finish (the swept values, the
-seed, the metrics, the MCAP path, the error if any), so an interrupted sweep resumes
-where it stopped. A bad sweep file is an error before any run starts.
+Every combination of the axes runs once per seed. Runs that share a layout (all but the
+descending signals and the seed: ``simulation.layout_key``) are batched into units of up
+to ``batch`` worms, each unit one batched simulation (``experiments/workers.py``): in a
+process of its own, two at a time (``local``), or as a Ray task (``ray``). Rows go to
+``DIR/results.csv`` as they finish (the swept values, the seed, the metrics, the MCAP
+path, the error if any), so an interrupted sweep resumes where it stopped. A bad sweep
+file is an error before any run starts.
 """
 
 from __future__ import annotations
@@ -97,9 +100,11 @@ def _key(values: dict, seed: int) -> str:
     return json.dumps({"values": values, "seed": seed}, sort_keys=True)
 
 
-def run_sweep(spec: dict, out: str, workers: int = 2, progress=print) -> list[dict]:
-    """Run what is not yet in ``out/results.csv``; returns all rows."""
-    from .bench import execute
+def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: str = "local",
+              address: str | None = None, progress=print) -> list[dict]:
+    """Run what is not yet in ``out/results.csv`` on ``backend`` (``workers.BACKENDS``);
+    returns all rows."""
+    from .workers import run_jobs
 
     os.makedirs(out, exist_ok=True)
     table = os.path.join(out, "results.csv")
@@ -117,7 +122,7 @@ def run_sweep(spec: dict, out: str, workers: int = 2, progress=print) -> list[di
         for k, r in enumerate(todo):
             name = "_".join(f"{v}" for v in r["values"].values()).replace("/", "-")
             jobs.append(dict(scenario=name, controller="sweep", seed=r["seed"], duration=None, arch="cpu",
-                             precision="f32", overrides=r["overrides"],
+                             precision="f32", base=spec["base"], overrides=r["overrides"],
                              mcap=os.path.join(out, "runs", f"run{len(done) + k:05d}.mcap"),
                              keep_mcap=spec["keep_mcap"], key=_key(r["values"], r["seed"]), values=r["values"]))
         new_file = not os.path.exists(table)
@@ -137,5 +142,6 @@ def run_sweep(spec: dict, out: str, workers: int = 2, progress=print) -> list[di
                 if not job["keep_mcap"] and os.path.exists(res["mcap"]):
                     os.remove(res["mcap"])
 
-            execute(jobs, workers=workers, progress=progress, on_result=on_row)
+            run_jobs(jobs, backend=backend, workers=workers, batch=batch, address=address, progress=progress,
+                     on_result=on_row)
     return list(done.values())

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from experiments import bench
+from experiments import bench, workers
 
 
 def test_scenarios_load_and_bad_suite_is_named():
@@ -19,7 +19,7 @@ def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
     jobs = [j for j in bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)
             if j["scenario"] == "flat"]
     assert [j["controller"] for j in jobs] == ["open_loop", "feedback", "sine"]
-    results = bench.execute(jobs, workers=2, progress=lambda m: None)
+    results = workers.execute(jobs, workers=2, progress=lambda m: None)
     assert all(r["stable"] for r in results), [r["error"] for r in results]
     written = bench.write(results, str(tmp_path), "test")
     data = json.loads((tmp_path / "results.json").read_text())
@@ -35,5 +35,5 @@ def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
 def test_a_crashing_run_becomes_a_failed_row(tmp_path):
     job = bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)[0]
     job["overrides"] = job["overrides"] + ["body.jacobi_omega=1.9"]  # blows up
-    (r,) = bench.execute([job], workers=1, progress=lambda m: None)
+    (r,) = workers.execute([job], workers=1, progress=lambda m: None)
     assert not r["stable"] and "t = " in r["error"] and not r["success"]

@@ -62,3 +62,43 @@ def test_bad_sweep_files_are_errors_before_any_run(tmp_path, text, needle):
         sweep.read_sweep(str(f))
     r = wormfield("sweep", str(f), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and needle in r.stderr and not (tmp_path / "o").exists()
+
+
+SWEEP_2x2x2 = """
+[sweep]
+duration = 0.5
+seeds = [0, 1]
+metrics = ["speed_bl_min", "forward_m", "heading_change_deg", "slip", "stable"]
+[sweep.axes]
+"descending.w_iae" = [1.25, 1.35]
+"body.jacobi_omega" = [0.25, 1.9]
+[config]
+fields = {noise_std = 0.005}
+"""
+
+
+def test_ray_backend_gives_the_local_metrics(tmp_path):
+    """2 x 2 values x 2 seeds through local processes and through Ray tasks on a local
+    Ray instance: the same rows (the unstable runs included), metric for metric."""
+    ray = pytest.importorskip("ray")
+    from tests.conftest import ROOT
+
+    f = tmp_path / "s.toml"
+    f.write_text(SWEEP_2x2x2)
+    r = wormfield("sweep", str(f), "--out", str(tmp_path / "local"))
+    assert r.returncode == 0, r.stderr
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"PYTHONPATH": ROOT}})
+    try:
+        sweep.run_sweep(sweep.read_sweep(str(f)), str(tmp_path / "ray"), backend="ray", progress=lambda m: None)
+    finally:
+        ray.shutdown()
+    local = {x["key"]: x for x in rows_of(tmp_path / "local" / "results.csv")}
+    remote = {x["key"]: x for x in rows_of(tmp_path / "ray" / "results.csv")}
+    assert len(local) == 8 and set(local) == set(remote)
+    metrics = ["speed_bl_min", "forward_m", "heading_change_deg", "slip", "stable", "error"]
+    for key, row in local.items():
+        assert [row[m] for m in metrics] == [remote[key][m] for m in metrics]  # same digits
+    assert sum(x["stable"] == "False" for x in local.values()) == 4  # jacobi_omega 1.9 blows up
+    seeds = {x["seed"]: x["forward_m"] for x in local.values() if x["stable"] == "True" and x["descending.w_iae"] == "1.25"}
+    assert seeds["0"] != seeds["1"]  # the seeds matter (field noise)

@@ -1,0 +1,205 @@
+"""Work units of the suite and of sweeps, run in local processes or as Ray tasks.
+
+A job is one run: a dict with ``scenario``, ``controller``, ``seed``, ``duration`` (None:
+the config's), ``arch``, ``precision``, ``overrides`` (config ``--set`` strings) and
+``mcap`` (its recording); sweeps add ``base`` (a config file, or None for the embedded
+default), ``key``, ``values`` and ``keep_mcap``.
+
+``units(jobs, batch)`` groups the jobs whose configs share a layout
+(``simulation.layout_key``: all but the descending signals and the seed) into units of
+at most ``batch`` runs; a unit is one batched simulation (``run.simulate_batch``), whose
+worm b gives what a single run of job b gives. Each unit runs in a process of its own
+(``execute``, ``workers`` at a time) or as a Ray task (``execute_ray``), so a unit that
+crashes its process becomes failed rows and the rest go on.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def job_config(job: dict):
+    from . import config
+
+    sets = job["overrides"] + [f"simulation.seed={job['seed']}", f'simulation.arch="{job["arch"]}"',
+                               f'simulation.precision="{job["precision"]}"']
+    if job.get("duration") is not None:
+        sets.append(f"simulation.duration={job['duration']}")
+    return config.load(job.get("base"), sets)
+
+
+def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
+    """The jobs in groups that share a layout, cut into units of at most ``batch``."""
+    from .simulation import layout_key
+
+    if not isinstance(batch, int) or batch < 1:
+        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+    groups: dict[str, list] = {}
+    for job in jobs:
+        groups.setdefault(layout_key(job_config(job)), []).append(job)
+    return [members[i:i + batch] for members in groups.values() for i in range(0, len(members), batch)]
+
+
+def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_s: float) -> dict:
+    """One run's row: distance, signed speed along the initial heading, slip, heading
+    change, turning radius, success (stable, not flipped, a tenth of a body length on)."""
+    s = metrics.summary()
+    x = sim.body.positions()[worm].reshape(sim.rings, sim.sectors, 3)
+    top, bottom = sim.sectors // 4, 3 * sim.sectors // 4  # sectors at +z and -z at rest
+    flipped = bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
+    L = cfg.body.length
+    turn_rad = math.radians(s["heading_change_deg"])
+    xy = metrics.trajectory()[:, :2]
+    path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
+    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
+                stable=error is None, flipped=flipped, error=error or "",
+                forward_m=s["forward_m"], distance_m=s["distance_m"],
+                # speed along the initial heading, signed: backward or sliding back is negative
+                speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
+                slip=s["slip"],
+                heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
+                success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
+                trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
+
+
+def failed_row(job: dict, error: str) -> dict:
+    nan = float("nan")
+    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
+                flipped=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
+                heading_change_deg=nan, turning_radius_bl=nan, success=False, trajectory=[], mcap=job["mcap"],
+                wall_s=nan)
+
+
+def run_unit(unit: list[dict]) -> list[dict]:
+    """Run one unit as one batched simulation in this process (Taichi is set up here,
+    once per process); every run writes its MCAP file. A row per job, in order."""
+    from . import runtime
+    from .run import Recording, simulate_batch
+
+    runtime.init(arch=unit[0]["arch"], precision=unit[0]["precision"])
+    cfgs = [job_config(j) for j in unit]
+    for job in unit:
+        os.makedirs(os.path.dirname(os.path.abspath(job["mcap"])), exist_ok=True)
+    recordings = [Recording(c, j["mcap"], worm=b) for b, (c, j) in enumerate(zip(cfgs, unit))]
+    t0 = time.perf_counter()
+    sim, metrics, _, errors = simulate_batch(cfgs, [r.record for r in recordings])
+    for rec, error in zip(recordings, errors):
+        if rec.recorder is not None:
+            rec.close(sim, error)
+    share = (time.perf_counter() - t0) / len(unit)  # each run's share of the unit's wall time
+    return [result_row(j, c, sim, m, e, b, share) for b, (j, c, m, e) in enumerate(zip(unit, cfgs, metrics, errors))]
+
+
+def _root() -> str:
+    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _report(progress, done: int, total: int, r: dict) -> None:
+    progress(f"[{done}/{total}] {r['scenario']:16s} {r['controller']:9s} seed {r['seed']}: "
+             f"{r['speed_bl_min']:5.2f} BL/min, heading {r['heading_change_deg']:6.1f} deg"
+             f"{'' if r['stable'] else '  FAILED: ' + r['error'][:80]}")
+
+
+def _in_job_order(jobs: list[dict], results: list[dict]) -> list[dict]:
+    order = {j["mcap"]: i for i, j in enumerate(jobs)}
+    return sorted(results, key=lambda r: order[r["mcap"]])
+
+
+def execute(jobs: list[dict], workers: int = 2, batch: int = 1, progress=print, on_result=None) -> list[dict]:
+    """Run the jobs as units of up to ``batch`` runs, ``workers`` processes at a time.
+    ``on_result(job, row)`` is called as each run's row arrives; rows come back in job
+    order."""
+    pending = units(jobs, batch)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
+    running, results = [], []
+    while pending or running:
+        while pending and len(running) < workers:
+            unit = pending.pop(0)
+            proc = subprocess.Popen([sys.executable, "-m", "experiments.workers"], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+            proc.stdin.write(json.dumps(unit))
+            proc.stdin.close()
+            running.append((unit, proc))
+        time.sleep(0.2)
+        for unit, proc in list(running):
+            if proc.poll() is None:
+                continue
+            running.remove((unit, proc))
+            out, err = proc.stdout.read(), proc.stderr.read()
+            rows = {}
+            if proc.returncode == 0:
+                for line in out.splitlines():
+                    if line.startswith("{"):
+                        r = json.loads(line)
+                        rows[r["mcap"]] = r
+            why = f"process exit {proc.returncode}: {err.strip().splitlines()[-1:] or ''}"
+            for job in unit:
+                r = rows.get(job["mcap"]) or failed_row(job, why)
+                results.append(r)
+                if on_result is not None:
+                    on_result(job, r)
+                _report(progress, len(results), len(jobs), r)
+    return _in_job_order(jobs, results)
+
+
+BACKENDS = ("local", "ray")
+
+
+def run_jobs(jobs: list[dict], backend: str = "local", workers: int = 2, batch: int = 1,
+             address: str | None = None, progress=print, on_result=None) -> list[dict]:
+    """Run the jobs on the named backend (``BACKENDS``)."""
+    if backend == "local":
+        return execute(jobs, workers=workers, batch=batch, progress=progress, on_result=on_result)
+    if backend == "ray":
+        return execute_ray(jobs, batch=batch, address=address, cpus=workers, progress=progress, on_result=on_result)
+    raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+
+
+def execute_ray(jobs: list[dict], batch: int = 1, address: str | None = None, cpus: int = 2, retries: int = 2,
+                progress=print, on_result=None) -> list[dict]:
+    """The same units as Ray tasks: on the cluster at ``address`` (every node with
+    wormfield installed), or on a local Ray instance of ``cpus`` CPUs (started here,
+    unless one is already running; one CPU per task). Each task runs in a fresh worker process
+    (``max_calls=1``: Taichi is set up once per process) and is retried ``retries``
+    times when its process dies; rows arrive as tasks finish."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("backend ray: Ray is not installed; pip install 'wormfield[ray]'") from None
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"PYTHONPATH": _root()}})
+    task = ray.remote(num_cpus=1, max_calls=1, max_retries=retries)(run_unit)
+    refs = {task.remote(unit): unit for unit in units(jobs, batch)}
+    pending, results = list(refs), []
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        unit = refs[done[0]]
+        try:
+            rows = {r["mcap"]: r for r in ray.get(done[0])}
+        except Exception as e:  # the task failed after its retries
+            why = f"ray task failed: {type(e).__name__}: {str(e).strip().splitlines()[-1:] or ''}"
+            rows = {j["mcap"]: failed_row(j, why) for j in unit}
+        for job in unit:
+            r = rows[job["mcap"]]
+            results.append(r)
+            if on_result is not None:
+                on_result(job, r)
+            _report(progress, len(results), len(jobs), r)
+    return _in_job_order(jobs, results)
+
+
+if __name__ == "__main__":  # one unit from stdin (JSON), a row per run on stdout
+    for row in run_unit(json.loads(sys.stdin.read())):
+        print(json.dumps(row, default=str), flush=True)
