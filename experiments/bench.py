@@ -11,8 +11,12 @@ file.
 Metrics per run: distance, and speed along the initial heading (body lengths per minute,
 negative when the worm goes backward or slides back), slip against the theory,
 heading change and turning radius (path length over heading change; "-" when the
-heading changes by less than 5 degrees), success (stable, not flipped, at least a tenth of a
-body length forward); the mean and spread over seeds in the tables.
+heading changes by less than 5 degrees), cost of transport (the actuators' positive work
+over weight times distance), time to the scenario's goal (a point, or ``goal_m`` along the
+initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
+success (stable, not flipped, not stuck (a tenth of a body length forward), the goal
+reached); the mean and spread over seeds in the tables. A scenario may set its own
+``duration`` (s).
 """
 
 from __future__ import annotations
@@ -43,6 +47,8 @@ CONTROLLERS = {
 }
 SUITES = ("turning", "terrain", "all")
 QUICK_SCENARIOS = ("flat", "bumps")
+SCENARIO_KEYS = ("suite", "description", "turn", "duration", "goal_m", "goal_xy", "goal_radius")
+GOAL_M = 0.2  # m along the initial heading: the default goal, 0.29 body lengths
 NOISE = "fields.noise_std=0.005"
 
 
@@ -61,6 +67,9 @@ def load_scenarios(suite: str) -> dict:
         meta = data.get("scenario", {})
         if meta.get("suite") not in ("turning", "terrain"):
             raise ValueError(f"{path}: [scenario] suite must be 'turning' or 'terrain'")
+        for key in meta:
+            if key not in SCENARIO_KEYS:
+                raise ValueError(f"{path}: scenario.{key} is not a known key; allowed: {', '.join(SCENARIO_KEYS)}")
         if suite in ("all", meta["suite"]):
             out[name] = data
     return out
@@ -78,19 +87,30 @@ def overrides_of(scenario: dict, controller: str) -> list[str]:
     return sets
 
 
+def goal_of(scenario: dict) -> dict:
+    """The run's goal (``workers.time_to_goal``): a point of the scenario, or a distance
+    along the initial heading (``goal_m``, default ``GOAL_M``)."""
+    meta = scenario.get("scenario", {})
+    if "goal_xy" in meta:
+        return {"xy": list(meta["goal_xy"]), "radius": float(meta.get("goal_radius", 0.2))}
+    return {"forward_m": float(meta.get("goal_m", GOAL_M))}
+
+
 def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
          arch: str = "cpu", precision: str = "f32") -> list[dict]:
+    """The jobs: every scenario x controller x seed, each ``duration`` simulated seconds
+    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``)."""
     scenarios = load_scenarios(suite)
     if quick:
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
     seeds = seeds or (1 if quick else 2)
-    duration = duration or (8.0 if quick else 20.0)
     jobs = []
     for name, sc in scenarios.items():
+        length = duration or (8.0 if quick else float(sc["scenario"].get("duration", 20.0)))
         for ctrl in CONTROLLERS:
             for seed in range(seeds):
-                jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=duration, arch=arch,
-                                 precision=precision, overrides=overrides_of(sc, ctrl) + [NOISE],
+                jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=length, arch=arch,
+                                 precision=precision, overrides=overrides_of(sc, ctrl) + [NOISE], goal=goal_of(sc),
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 
@@ -107,7 +127,9 @@ def aggregate(results: list[dict]) -> list[dict]:
                 return float("nan"), float("nan")
             return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
         row = dict(scenario=sc, controller=ctrl, runs=len(rs), success=sum(x["success"] for x in rs) / len(rs))
-        for key in ("speed_bl_min", "slip", "heading_change_deg", "turning_radius_bl", "forward_m"):
+        row["reached"] = sum(not math.isnan(x["time_to_goal_s"]) for x in rs) / len(rs)
+        for key in ("speed_bl_min", "slip", "heading_change_deg", "turning_radius_bl", "forward_m",
+                    "cost_of_transport", "time_to_goal_s"):
             row[key], row[key + "_sd"] = stat(key)
         out.append(row)
     return out
@@ -122,14 +144,19 @@ def relative_speeds(rows: list[dict]) -> dict:
 
 def markdown(rows: list[dict]) -> str:
     rel = relative_speeds(rows)
-    out = ["| scenario | controller | runs | success | speed (BL/min) | vs flat | slip | heading change (deg) | turning radius (BL) |",
-           "|---|---|---|---|---|---|---|---|---|"]
+    def opt(v, fmt):
+        return "-" if math.isnan(v) else format(v, fmt)
+
+    out = ["| scenario | controller | runs | success | speed (BL/min) | vs flat | slip | heading change (deg) "
+           "| turning radius (BL) | cost of transport | time to goal (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         vs = rel.get((r["scenario"], r["controller"]))
         out.append(f"| {r['scenario']} | {r['controller']} | {r['runs']} | {100 * r['success']:.0f} % | "
                    f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {'-' if vs is None else f'{100 * vs:.0f} %'} | "
                    f"{r['slip']:.2f} | {r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
-                   f"{'-' if math.isnan(r['turning_radius_bl']) else format(r['turning_radius_bl'], '.1f')} |")
+                   f"{opt(r['turning_radius_bl'], '.1f')} | {opt(r['cost_of_transport'], '.1f')} | "
+                   f"{opt(r['time_to_goal_s'], '.1f')} ({100 * r['reached']:.0f} %) |")
     return "\n".join(out)
 
 

@@ -103,15 +103,19 @@ class Descending:
 
 @dataclass(frozen=True)
 class Terrain:
-    kind: str = "flat"  # flat, slope, bumps, step, rough, channel
+    kind: str = "flat"  # flat, slope, bumps, step, rough, channel, bend, patch
     slope_deg: float = 0.0  # "slope": the ground rises toward +x (direction_deg = 0)
     direction_deg: float = 0.0
-    height: float = 0.05  # m: "bumps" peak to peak, "step" height, "channel" wall height
+    height: float = 0.05  # m: "bumps" peak to peak, "step" height, "channel" and "bend" wall height
     wavelength: float = 0.25  # m, "bumps"
     rms: float = 0.01  # m, "rough"
     correlation: float = 0.05  # m, "rough"
-    at_x: float = 1.0  # m, "step" position
-    width: float = 0.4  # m, "channel" width
+    at_x: float = 1.0  # m, "step" position, start of the "bend" arc and of the "patch"
+    width: float = 0.4  # m, "channel" and "bend" width
+    radius: float = 1.4  # m, "bend": radius of the arc's centreline (2 body lengths)
+    angle_deg: float = 90.0  # "bend": how far the channel turns (to the left)
+    friction_scale: float = 0.25  # "patch": friction there, times the contact's mu
+    length: float = 0.6  # m, "patch": its extent along x, from at_x
     seed: int = 0  # "rough"
 
 
@@ -158,6 +162,8 @@ RANGES = {
     "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
     "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),
+    "terrain.radius": (0, 100, True), "terrain.angle_deg": (0, 180, True),
+    "terrain.friction_scale": (0, 10, False), "terrain.length": (0, 100, True),
     "world.gravity": (0, 100, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
     "log.every": (1, 10 ** 9, False),
 }
@@ -165,7 +171,7 @@ CHOICES = {
     "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"),
-    "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel"),
+    "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")
 

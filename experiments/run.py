@@ -164,6 +164,7 @@ def _print_summary(s: dict) -> None:
     print(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min")
     print(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
     print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
+    print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, cost of transport {f(s['cost_of_transport'], '.2f')}")
     print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
     print("summary " + json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v)
                                    for k, v in s.items()}))

@@ -58,6 +58,10 @@ def make_terrain(t) -> terrain.Terrain:
         return terrain.step(height=t.height, at_x=t.at_x)
     if t.kind == "rough":
         return terrain.rough(rms=t.rms, correlation=t.correlation, seed=t.seed)
+    if t.kind == "bend":
+        return terrain.bend(width=t.width, wall=t.height, radius=t.radius, at_x=t.at_x, angle_deg=t.angle_deg)
+    if t.kind == "patch":
+        return terrain.patch(scale=t.friction_scale, at_x=t.at_x, length=t.length)
     return terrain.channel(width=t.width, wall=t.height)
 
 
@@ -73,6 +77,7 @@ class Observation:
     act_l: np.ndarray
     axial_strain: np.ndarray  # (batch, rings, sectors)
     descending: list  # per worm: {w_iae, w_ipe, turn, pitch}
+    work: np.ndarray  # (batch,) the actuators' positive work since the start, J
 
 
 class Simulation:
@@ -186,7 +191,8 @@ class Simulation:
             self.act_c, self.act_l = self.body.cmd_c.to_numpy(), self.body.cmd_l.to_numpy()
         self.last_observation = Observation(
             t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft, act_c=self.act_c,
-            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals])
+            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
+            work=self.body.actuator_work())
         return self.last_observation
 
     def logged_maps(self, obs: Observation, worm: int = 0) -> tuple[dict, dict]:
@@ -246,10 +252,12 @@ class Metrics:
     """Accumulates records into one worm's summary numbers.
 
     Memory stays flat on long runs: the trajectory (time, centre of mass, heading,
-    length) is kept whole in compact arrays (48 bytes a record), the strain and squeeze
+    length) is kept whole in compact arrays (56 bytes a record), the strain and squeeze
     kymographs that the wave speed and the slip need only for the last
     ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate): the summary's wave
-    speed and slip are over that window (the whole run when it is shorter)."""
+    speed and slip are over that window (the whole run when it is shorter).
+    Cost of transport: the actuators' positive work (``Body.actuator_work``) over the
+    weight times the distance travelled."""
 
     KYMOGRAPH_RECORDS = 3000
 
@@ -258,6 +266,7 @@ class Metrics:
         self.worm = worm
         self.g = sim.geometry
         self.times, self.heading, self.length = array("d"), array("d"), array("d")
+        self.work = array("d")  # the actuators' positive work, J
         self._com = array("d")  # x, y, z per record
         self.strain = deque(maxlen=self.KYMOGRAPH_RECORDS)
         self.squeeze = deque(maxlen=self.KYMOGRAPH_RECORDS)
@@ -282,6 +291,7 @@ class Metrics:
         self._com.extend(com)
         self.heading.append(head)
         self.length.append(float(observe.body_length(self.g, x)[0]))
+        self.work.append(float(obs.work[w]))
         self.strain.append(np.nanmean(obs.axial_strain[w], axis=1))
         self.squeeze.append(obs.act_c[w].mean(axis=1))
         speed = 0.0
@@ -344,4 +354,16 @@ class Metrics:
             heading_change_deg=math.degrees(self.heading[-1] - self.heading[0]) if n else 0.0,
             wave_speed_m_s=self.wave_speed(),
             slip=self.slip(),
+            actuator_work_j=self.work[-1] - self.work[0] if n else 0.0,
+            cost_of_transport=self.cost_of_transport(),
         )
+
+    def cost_of_transport(self) -> float:
+        """The actuators' positive work over weight times distance (dimensionless; nan
+        when the worm moved less than a millimetre)."""
+        n = len(self.times)
+        dist = float(np.linalg.norm((self.com(-1) - self.com(0))[:2])) if n else 0.0
+        if dist < 1e-3:
+            return float("nan")
+        weight = self.sim.body.total_mass * self.sim.cfg.world.gravity
+        return (self.work[-1] - self.work[0]) / (weight * dist)

@@ -36,6 +36,7 @@ from .config import ConfigError, load, read_toml
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
 METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",
+           "cost_of_transport", "time_to_goal_s", "stuck", "flipped",
            "success", "stable")
 DEFAULT_METRICS = ("speed_bl_min", "slip", "heading_change_deg")
 

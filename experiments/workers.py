@@ -2,7 +2,7 @@
 
 A job is one run: a dict with ``scenario``, ``controller``, ``seed``, ``duration`` (None:
 the config's), ``arch``, ``precision``, ``overrides`` (config ``--set`` strings) and
-``mcap`` (its recording); sweeps add ``base`` (a config file, or None for the embedded
+``mcap`` (its recording), optionally ``goal`` (``time_to_goal``); sweeps add ``base`` (a config file, or None for the embedded
 default), ``key``, ``values`` and ``keep_mcap``.
 
 ``units(jobs, batch)`` groups the jobs whose configs share a layout
@@ -47,9 +47,25 @@ def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
     return [members[i:i + batch] for members in groups.values() for i in range(0, len(members), batch)]
 
 
+def time_to_goal(metrics, goal: dict, body_length: float) -> float:
+    """Simulated seconds until the centre of mass first reached the goal: ``{"xy": [x, y],
+    "radius": r}`` (within r of a point, m) or ``{"forward_m": d}`` (d along the initial
+    heading; default a tenth of a body length); nan if it never did."""
+    traj = metrics.trajectory()
+    times = np.asarray(metrics.times)
+    if "xy" in goal:
+        reached = np.hypot(traj[:, 0] - goal["xy"][0], traj[:, 1] - goal["xy"][1]) <= goal["radius"]
+    else:
+        h0 = metrics.heading[0]
+        forward = (traj[:, 0] - traj[0, 0]) * math.cos(h0) + (traj[:, 1] - traj[0, 1]) * math.sin(h0)
+        reached = forward >= goal.get("forward_m", 0.1 * body_length)
+    return float(times[np.argmax(reached)] - times[0]) if reached.any() else float("nan")
+
+
 def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_s: float) -> dict:
     """One run's row: distance, signed speed along the initial heading, slip, heading
-    change, turning radius, success (stable, not flipped, a tenth of a body length on)."""
+    change, turning radius, cost of transport, time to the job's goal, success (stable,
+    not flipped, not stuck (a tenth of a body length on), the goal reached)."""
     s = metrics.summary()
     x = sim.body.positions()[worm].reshape(sim.rings, sim.sectors, 3)
     top, bottom = sim.sectors // 4, 3 * sim.sectors // 4  # sectors at +z and -z at rest
@@ -59,23 +75,26 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
     xy = metrics.trajectory()[:, :2]
     path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
     radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
+    to_goal = time_to_goal(metrics, job.get("goal") or {}, L)
+    stuck = not s["forward_m"] > 0.1 * L
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
-                stable=error is None, flipped=flipped, error=error or "",
+                stable=error is None, flipped=flipped, stuck=stuck, error=error or "",
                 forward_m=s["forward_m"], distance_m=s["distance_m"],
                 # speed along the initial heading, signed: backward or sliding back is negative
                 speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
                 slip=s["slip"],
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
-                success=bool(error is None and not flipped and s["forward_m"] > 0.1 * L),
+                cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
+                success=bool(error is None and not flipped and not stuck and not math.isnan(to_goal)),
                 trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
 
 
 def failed_row(job: dict, error: str) -> dict:
     nan = float("nan")
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
-                flipped=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
-                heading_change_deg=nan, turning_radius_bl=nan, success=False, trajectory=[], mcap=job["mcap"],
-                wall_s=nan)
+                flipped=False, stuck=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
+                heading_change_deg=nan, turning_radius_bl=nan, cost_of_transport=nan, time_to_goal_s=nan,
+                success=False, trajectory=[], mcap=job["mcap"], wall_s=nan)
 
 
 def run_unit(unit: list[dict]) -> list[dict]:

@@ -35,6 +35,7 @@ from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
+ROWS_PER_TASK = 4  # wide schedule: rows of cells in one CPU task
 
 
 def _np_float():
@@ -65,6 +66,7 @@ class NeuralField:
         self.soft = p.boundary == "soft" and p.n_ramp > 0
         self._dtype = _np_float()
         self.stride = parallel.stride()  # iterations per worm of the fused parallel loop
+        self.row_stride = parallel.stride(ROWS_PER_TASK)  # iterations per row of the wide one
 
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
@@ -351,53 +353,76 @@ class NeuralField:
 
     # --- wide schedule: one launch per stage, parallel over rows of all worms -----------
     # Parallel over (group, worm, row), serial along the row's circumferential cells, so
-    # that the flattened index's div/mod is paid once per row.
+    # that the flattened index's div/mod is paid once per row; the rows are spread over
+    # the CPU's tasks, ROWS_PER_TASK to a task (parallel.py).
+    @ti.func
+    def _row(self, t, rows):
+        """(group or group*3+population, worm, row) of spread iteration t, or -1s when t
+        is one of the idle iterations."""
+        out = ti.Vector([-1, -1, -1])
+        if t % self.row_stride == 0:
+            r = t // self.row_stride
+            out = ti.Vector([r // (self.B * rows), (r // rows) % self.B, r % rows])
+        return out
+
     @ti.kernel
     def _k_begin(self):
-        for g, b, i in ti.ndrange(2, self.B, self.N):
-            for j in range(self.M):
-                if ti.static(self.soft):
-                    self._ramp_cell(g, b, i, j)
-                if ti.static(self.heun):
-                    for q in ti.static(range(3)):
-                        self._save_cell(g, q, b, i, j)
+        for t in range(2 * self.B * self.N * self.row_stride):
+            g, b, i = self._row(t, self.N)
+            if g >= 0:
+                for j in range(self.M):
+                    if ti.static(self.soft):
+                        self._ramp_cell(g, b, i, j)
+                    if ti.static(self.heun):
+                        for q in ti.static(range(3)):
+                            self._save_cell(g, q, b, i, j)
 
     @ti.kernel
     def _k_pad(self):
-        for g, q, b, r in ti.ndrange(2, 3, self.B, self.NP):
-            for j in range(self.M):
-                self._pad_cell(g, q, b, r, j)
+        for t in range(6 * self.B * self.NP * self.row_stride):
+            gq, b, r = self._row(t, self.NP)
+            if gq >= 0:
+                for j in range(self.M):
+                    self._pad_cell(gq // 3, gq % 3, b, r, j)
 
     @ti.kernel
     def _k_axial(self):
-        for g, b, e in ti.ndrange(2, self.B, self.NE):
-            for j in range(self.M):
-                if e < self.N:
-                    self._axial_e_cell(g, b, e, j)
-                self._axial_i_cell(g, 0, b, e, j)
-                self._axial_i_cell(g, 1, b, e, j)
+        for t in range(2 * self.B * self.NE * self.row_stride):
+            g, b, e = self._row(t, self.NE)
+            if g >= 0:
+                for j in range(self.M):
+                    if e < self.N:
+                        self._axial_e_cell(g, b, e, j)
+                    self._axial_i_cell(g, 0, b, e, j)
+                    self._axial_i_cell(g, 1, b, e, j)
 
     @ti.kernel
     def _k_circ(self):
-        for g, b, e in ti.ndrange(2, self.B, self.NE):
-            for j in range(self.M):
-                if e < self.N:
-                    self._circ_e_cell(g, b, e, j)
-                self._circ_i_cell(g, 0, b, e, j)
-                self._circ_i_cell(g, 1, b, e, j)
+        for t in range(2 * self.B * self.NE * self.row_stride):
+            g, b, e = self._row(t, self.NE)
+            if g >= 0:
+                for j in range(self.M):
+                    if e < self.N:
+                        self._circ_e_cell(g, b, e, j)
+                    self._circ_i_cell(g, 0, b, e, j)
+                    self._circ_i_cell(g, 1, b, e, j)
 
     @ti.kernel
     def _k_update(self, stage: ti.i32):
-        for g, b, i in ti.ndrange(2, self.B, self.N):
-            for j in range(self.M):
-                for q in ti.static(range(3)):
-                    self._update_cell(stage, g, q, b, i, j)
+        for t in range(2 * self.B * self.N * self.row_stride):
+            g, b, i = self._row(t, self.N)
+            if g >= 0:
+                for j in range(self.M):
+                    for q in ti.static(range(3)):
+                        self._update_cell(stage, g, q, b, i, j)
 
     @ti.kernel
     def _k_noise(self, step: ti.i32):
-        for g, b, i in ti.ndrange(2, self.B, self.N):
-            for j in range(self.M):
-                self._noise_cell(step, g, b, i, j)
+        for t in range(2 * self.B * self.N * self.row_stride):
+            g, b, i = self._row(t, self.N)
+            if g >= 0:
+                for j in range(self.M):
+                    self._noise_cell(step, g, b, i, j)
 
     def _wide_convolve(self):
         self._k_pad()

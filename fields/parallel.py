@@ -8,8 +8,8 @@ whole tasks to its threads: a loop over 64 worms is one task, run on one thread
 item (a worm) in each task, so the threads share the items; the idle iterations cost
 about a nanosecond each. On a GPU the stride is 1 (every iteration is a thread).
 
-Used by the body and the fused field schedule (``mechanics``, a pure-numerics sibling,
-imports it from here).
+Used by the body, and by both field schedules (worms; rows of the wide schedule, four to a
+task); ``mechanics``, a pure-numerics sibling, imports it from here.
 """
 
 import taichi as ti
@@ -17,7 +17,8 @@ import taichi as ti
 CPU_TASK_ITERATIONS = 512
 
 
-def stride() -> int:
-    """Iterations per item of a spread parallel loop, for the arch Taichi runs on."""
+def stride(items_per_task: int = 1) -> int:
+    """Iterations per item of a spread parallel loop, for the arch Taichi runs on:
+    ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""
     arch = ti.lang.impl.current_cfg().arch
-    return CPU_TASK_ITERATIONS if arch in (ti.x64, ti.arm64) else 1
+    return max(1, CPU_TASK_ITERATIONS // items_per_task) if arch in (ti.x64, ti.arm64) else 1

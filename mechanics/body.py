@@ -113,6 +113,11 @@ class Body:
         self.act_c = ti.field(float, shape=(B, self.rings, self.sectors))
         self.act_l = ti.field(float, shape=(B, self.rings, self.sectors))
         self.actuator_tau = p.actuator_tau
+        # the change of the activations over the current substep, and the actuators'
+        # positive work since the reset (f64: a sum of millions of small terms), J
+        self.dact_c = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.dact_l = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.work = ti.field(ti.f64, shape=B)
         self.gravity = ti.Vector.field(3, float, shape=())
 
         self.ends = ti.Vector.field(2, ti.i32, shape=self.S)
@@ -130,6 +135,8 @@ class Body:
         t = self.terrain
         self.hf = ti.field(float, shape=t.heights.shape)
         self.hf.from_numpy(t.heights.astype(self._dtype))
+        self.mu_map = ti.field(float, shape=t.friction.shape)  # friction multiplier, same grid
+        self.mu_map.from_numpy(t.friction.astype(self._dtype))
         self.hf_nx, self.hf_ny = t.heights.shape
         self.hf_origin = (float(t.origin[0]), float(t.origin[1]))
         self.hf_spacing = float(t.spacing)
@@ -160,7 +167,7 @@ class Body:
         for f in (self.v, self.f_normal, self.f_friction):
             f.fill(0.0)
         self.in_contact.fill(0)
-        for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l):
+        for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work):
             f.fill(0.0)
         self.time = 0.0
 
@@ -209,6 +216,14 @@ class Body:
         return (self.in_contact.to_numpy().astype(bool), self.f_normal.to_numpy().astype(np.float64),
                 self.f_friction.to_numpy().astype(np.float64))
 
+    def actuator_work(self) -> np.ndarray:
+        """(batch,) positive mechanical work of the actuators since the reset, J: per
+        substep and actuated spring, max(0, F dr) for a rest-length change dr against
+        the spring's force F = k (length - rest) (tension positive; k the stiffness the
+        solver realises, see ``_actuator_work``). A motor
+        cannot take energy back, so negative work is not credited."""
+        return self.work.to_numpy()
+
     @property
     def total_mass(self) -> float:
         return self.node_mass * self.N
@@ -218,7 +233,8 @@ class Body:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_save, self.x_alt, self.v, self.f_normal, self.f_friction,
-                    self.in_contact, self.axis, self.corr, self.cmd_c, self.cmd_l, self.act_c, self.act_l]
+                    self.in_contact, self.axis, self.corr, self.cmd_c, self.cmd_l, self.act_c, self.act_l,
+                    self.dact_c, self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
 
     # --- kernels ----------------------------------------------------------------------
@@ -239,6 +255,16 @@ class Body:
             gx += ((1 - fw) * (h10 - h00) + fw * (h11 - h01)) / self.hf_spacing
             gy += ((1 - fu) * (h01 - h00) + fu * (h11 - h10)) / self.hf_spacing
         return h, gx, gy
+
+    @ti.func
+    def _friction_scale(self, px, py):
+        """The terrain's friction multiplier at (px, py): the nearest grid node, 1 outside."""
+        u = ti.floor((px - self.hf_origin[0]) / self.hf_spacing + 0.5)
+        w = ti.floor((py - self.hf_origin[1]) / self.hf_spacing + 0.5)
+        scale = 1.0
+        if 0.0 <= u and u <= self.hf_nx - 1 and 0.0 <= w and w <= self.hf_ny - 1:
+            scale = self.mu_map[ti.cast(u, ti.i32), ti.cast(w, ti.i32)]
+        return scale
 
     @ti.func
     def _rest_length(self, b, c):
@@ -307,11 +333,11 @@ class Body:
             slip = p - self.x_prev[b, i]
             slip -= slip.dot(n) * n  # tangential motion over this substep
             lt = slip.norm()
-            mult = 1.0
+            mult = self._friction_scale(p[0], p[1])
             if lt > 1e-15:
                 along = slip.dot(self.axis[b]) / lt
                 m_ax = fwd if along > 0 else bwd
-                mult = ti.sqrt((m_ax * along) ** 2 + (side * side) * ti.max(0.0, 1.0 - along * along))
+                mult *= ti.sqrt((m_ax * along) ** 2 + (side * side) * ti.max(0.0, 1.0 - along * along))
             before = p
             if lt <= mu_s * mult * dn:
                 p -= slip  # static: held exactly where it was (tangentially)
@@ -322,6 +348,28 @@ class Body:
             self.f_friction[b, i] = self.f_friction[b, i] + scale * (p - before)
             self.x[b, i] = p
         self.in_contact[b, i] = touching
+
+    @ti.func
+    def _actuator_work(self, b, dt):
+        """Positive work of this substep's rest-length changes of the actuated springs
+        (rings and their bending springs, longitudinal springs) against their forces,
+        with the stiffness the solver gives a soft spring: one Jacobi projection per
+        substep acts as omega / (compliance + 2 w dt^2) (tests/physics/test_body.py)."""
+        w = ti.cast(0.0, ti.f64)
+        for c in range(self.S - self.n_fibers):
+            k = self.kind[c]
+            if k == RING or k == RING_BEND or k == LONG:
+                i, j = self.ends[c][0], self.ends[c][1]
+                rest = self._rest_length(b, c)
+                stiffness = self.jacobi_omega / (self.compliance[c] + 2.0 * self.inv_mass * dt * dt)
+                tension = ((self.x[b, i] - self.x[b, j]).norm() - rest) * stiffness
+                shrink = 0.0  # how much the rest length fell this substep
+                if k == LONG:
+                    shrink = self.rest[c] * self.contract * self.dact_l[b, self.ring_of[c], self.sector_of[c]]
+                else:
+                    shrink = self.rest[c] * self.squeeze * self.dact_c[b, self.ring_of[c], self.sector_of[c]]
+                w += ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
+        return w
 
     @ti.func
     def _soft_springs_jacobi(self, b, dt):
@@ -380,11 +428,16 @@ class Body:
         g = self.gravity[None]
         follow = ti.min(dt / self.actuator_tau, 1.0)
         fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
+        work = ti.cast(0.0, ti.f64)
         for sub in range(n):
             for k, j in ti.ndrange(self.rings, self.sectors):
                 ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
-                self.act_c[b, k, j] = ac + follow * (self.cmd_c[b, k, j] - ac)
-                self.act_l[b, k, j] = al + follow * (self.cmd_l[b, k, j] - al)
+                dc, dl = follow * (self.cmd_c[b, k, j] - ac), follow * (self.cmd_l[b, k, j] - al)
+                self.act_c[b, k, j] = ac + dc
+                self.act_l[b, k, j] = al + dl
+                self.dact_c[b, k, j] = dc
+                self.dact_l[b, k, j] = dl
+            work += self._actuator_work(b, dt)
             for i in range(self.N):
                 self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                 self.x_prev[b, i] = self.x[b, i]
@@ -400,3 +453,4 @@ class Body:
         for i in range(self.N):
             self.f_normal[b, i] = self.f_normal[b, i] / n
             self.f_friction[b, i] = self.f_friction[b, i] / n
+        self.work[b] = self.work[b] + work

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-KINDS = ("flat", "slope", "bumps", "step", "rough", "channel")
+KINDS = ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch")
 
 
 @dataclass(frozen=True)
@@ -24,11 +24,23 @@ class Terrain:
     origin: tuple[float, float] = (-1.0, -1.0)  # (x, y) of heights[0, 0], m
     spacing: float = 1.0  # grid cell, m
     kind: str = "flat"
+    # friction multiplier of the contact's mu_static and mu_kinetic on the heights' grid,
+    # cell by cell (the nearest node; 1 outside the grid): patches of other friction
+    friction: np.ndarray = field(default_factory=lambda: np.ones((2, 2)))
 
     def height(self, x, y):
         """Ground height at points (x, y) (NumPy), m: the same formula as the kernel."""
         x, y = np.asarray(x, float), np.asarray(y, float)
         return self.slope_x * x + self.slope_y * y + bilinear(self.heights, self.origin, self.spacing, x, y)
+
+    def friction_scale(self, x, y):
+        """Friction multiplier at points (x, y) (NumPy): the same rule as the kernel."""
+        nx, ny = self.friction.shape
+        u = np.floor((np.asarray(x, float) - self.origin[0]) / self.spacing + 0.5)
+        w = np.floor((np.asarray(y, float) - self.origin[1]) / self.spacing + 0.5)
+        inside = (u >= 0) & (u <= nx - 1) & (w >= 0) & (w <= ny - 1)
+        i, j = np.clip(u, 0, nx - 1).astype(int), np.clip(w, 0, ny - 1).astype(int)
+        return np.where(inside, self.friction[i, j], 1.0)
 
     @property
     def extent(self) -> tuple[float, float, float, float]:
@@ -68,20 +80,28 @@ def _grid(x_range, y_range, spacing):
     return xs, ys, np.meshgrid(xs, ys, indexing="ij")
 
 
-def heightfield(heights: np.ndarray, origin=(0.0, 0.0), spacing: float = 0.02, kind="heightfield") -> Terrain:
+def heightfield(heights: np.ndarray, origin=(0.0, 0.0), spacing: float = 0.02, kind="heightfield",
+                friction: np.ndarray | None = None) -> Terrain:
     h = np.asarray(heights, dtype=np.float64)
     if h.ndim != 2 or min(h.shape) < 2 or not np.all(np.isfinite(h)):
         raise ValueError(f"heights: must be a finite 2-D array of at least 2 x 2, got shape {h.shape}")
     if spacing <= 0:
         raise ValueError(f"spacing = {spacing}: must be > 0")
-    return Terrain(heights=h, origin=(float(origin[0]), float(origin[1])), spacing=float(spacing), kind=kind)
+    f = np.ones_like(h) if friction is None else np.asarray(friction, dtype=np.float64)
+    if f.shape != h.shape or not np.all(np.isfinite(f)) or f.min() < 0:
+        raise ValueError(f"friction: must be a finite, non-negative array of the heights' shape {h.shape}, "
+                         f"got shape {f.shape}")
+    return Terrain(heights=h, origin=(float(origin[0]), float(origin[1])), spacing=float(spacing), kind=kind,
+                   friction=f)
 
 
 def bumps(height=0.02, wavelength=0.25, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacing=0.02) -> Terrain:
-    """Smooth bumps: ``height`` peak to peak, egg-crate of ``wavelength``."""
+    """Smooth bumps: ``height`` peak to peak, egg-crate of ``wavelength``. The line y = 0,
+    where the worm starts, runs along a trough: the bumps rise across its path, not
+    under one side (a ridge under the start line rolled every body into a valley)."""
     xs, ys, (X, Y) = _grid(x_range, y_range, spacing)
     k = 2 * math.pi / wavelength
-    h = 0.25 * height * (1 + np.cos(k * X)) * (1 + np.cos(k * Y))
+    h = 0.25 * height * (1 + np.cos(k * X)) * (1 - np.cos(k * Y))
     return heightfield(h, (xs[0], ys[0]), spacing, kind="bumps")
 
 
@@ -107,3 +127,44 @@ def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spac
     xs, ys, (_, Y) = _grid(x_range, y_range, spacing)
     h = np.where(np.abs(Y) > width / 2, wall, 0.0)
     return heightfield(h, (xs[0], ys[0]), spacing, kind="channel")
+
+
+def bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0, spacing=0.02) -> Terrain:
+    """A channel ``width`` wide between walls of height ``wall``: straight along +x up to
+    ``x = at_x``, then an arc of ``radius`` (its centreline) turning left by ``angle_deg``,
+    then straight again."""
+    if not 0 < angle_deg <= 180:
+        raise ValueError(f"bend angle_deg = {angle_deg}: must be in (0, 180] degrees")
+    if radius <= width / 2:
+        raise ValueError(f"bend radius = {radius}: must exceed half the width ({width / 2})")
+    a = math.radians(angle_deg)
+    cx, cy = at_x, radius  # the arc's centre
+    ex, ey = cx + radius * math.sin(a), cy - radius * math.cos(a)  # where the arc ends
+    tx, ty = math.cos(a), math.sin(a)  # direction of the last straight
+    reach = radius + 1.0
+    xs, ys, (X, Y) = _grid((-1.0, at_x + reach), (-1.0, radius + reach), spacing)
+    before = np.where(X <= at_x, np.abs(Y), np.hypot(X - at_x, Y))  # to the first straight (x <= at_x)
+    phi = np.arctan2(X - cx, cy - Y)  # angle swept along the arc from its start
+    on_arc = (phi >= 0) & (phi <= a)
+    arc = np.where(on_arc, np.abs(np.hypot(X - cx, Y - cy) - radius), np.inf)
+    along = (X - ex) * tx + (Y - ey) * ty
+    after = np.where(along >= 0, np.abs(-(X - ex) * ty + (Y - ey) * tx), np.hypot(X - ex, Y - ey))
+    distance = np.minimum(np.minimum(before, arc), after)
+    h = np.where(distance > width / 2, wall, 0.0)
+    return heightfield(h, (xs[0], ys[0]), spacing, kind="bend")
+
+
+def bend_point(radius=1.4, at_x=0.8, angle_deg=45.0) -> tuple[float, float]:
+    """The point of a ``bend``'s centreline ``angle_deg`` into its arc."""
+    a = math.radians(angle_deg)
+    return at_x + radius * math.sin(a), radius * (1 - math.cos(a))
+
+
+def patch(scale=0.25, at_x=0.8, length=0.6, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacing=0.02) -> Terrain:
+    """Flat ground whose friction is ``scale`` times the contact's between ``x = at_x``
+    and ``at_x + length``, across the whole width."""
+    if scale < 0:
+        raise ValueError(f"patch scale = {scale}: must be >= 0")
+    xs, ys, (X, _) = _grid(x_range, y_range, spacing)
+    f = np.where((X >= at_x) & (X <= at_x + length), scale, 1.0)
+    return heightfield(np.zeros_like(X), (xs[0], ys[0]), spacing, kind="patch", friction=f)

@@ -102,3 +102,18 @@ def test_ray_backend_gives_the_local_metrics(tmp_path):
     assert sum(x["stable"] == "False" for x in local.values()) == 4  # jacobi_omega 1.9 blows up
     seeds = {x["seed"]: x["forward_m"] for x in local.values() if x["stable"] == "True" and x["descending.w_iae"] == "1.25"}
     assert seeds["0"] != seeds["1"]  # the seeds matter (field noise)
+
+
+def test_the_base_config_of_a_sweep_file_is_used(tmp_path):
+    (tmp_path / "base.toml").write_text('[descending]\nw_ipe = 0.6\n[simulation]\nprecision = "f32"\n')
+    f = tmp_path / "s.toml"
+    f.write_text('[sweep]\nbase = "base.toml"\nduration = 0.5\n[sweep.axes]\n"descending.w_iae" = [1.35]\n')
+    assert wormfield("sweep", str(f), "--out", str(tmp_path / "out")).returncode == 0
+    (row,) = rows_of(tmp_path / "out" / "results.csv")
+    one = wormfield("run", str(tmp_path / "base.toml"), "--quiet", "--duration", "0.5", "--set",
+                    "descending.w_iae=1.35", "--out", str(tmp_path / "one.mcap"))
+    s = summary_of(one.stdout)
+    assert float(row["heading_change_deg"]) == pytest.approx(s["heading_change_deg"], abs=1e-9)
+    default = wormfield("run", "--quiet", "--duration", "0.5", "--set", "descending.w_iae=1.35", "--set",
+                        'simulation.precision="f32"', "--out", str(tmp_path / "two.mcap"))
+    assert summary_of(default.stdout)["heading_change_deg"] != s["heading_change_deg"]  # the base mattered

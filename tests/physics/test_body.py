@@ -8,7 +8,7 @@ import pytest
 
 from mechanics import observe, prescribed, terrain, theory
 from mechanics.body import DT_MAX, Body
-from mechanics.geometry import FIBER, RING_BEND, block, build, placed
+from mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
 from mechanics.params import BodyParams, ContactParams
 
 P = BodyParams()
@@ -70,10 +70,17 @@ def test_holds_still_on_a_slope_below_the_static_friction_angle():
     assert np.linalg.norm(b.positions() - start, axis=-1).max() < 1e-3
 
 
-@pytest.mark.parametrize("angle", [35.0, 50.0])
-def test_rigid_block_slides_with_the_coulomb_acceleration(angle):
-    contact = ContactParams(mu_static=0.6, mu_kinetic=0.4)  # kinetic angle 21.8 deg
+@pytest.mark.parametrize("angle,mu_s,mu_k,scale", [
+    (35.0, 0.6, 0.4, 1.0), (50.0, 0.6, 0.4, 1.0),  # kinetic angle 21.8 deg
+    # mu_s 0.8 would hold it (35 deg is under 38.7): on a patch of a quarter of that
+    # friction it slides with mu_k 0.15, the per-place friction of the terrain
+    (35.0, 0.8, 0.6, 0.25)])
+def test_rigid_block_slides_with_the_coulomb_acceleration(angle, mu_s, mu_k, scale):
+    contact = ContactParams(mu_static=mu_s, mu_kinetic=mu_k)
     ground = terrain.slope(angle)
+    if scale != 1.0:  # the patch covers x in [-3, 1] m, where the block slides
+        ground = terrain.Terrain(slope_x=ground.slope_x, heights=np.zeros((201, 101)), origin=(-3.0, -1.0),
+                                 spacing=0.02, friction=np.full((201, 101), scale), kind="patch")
     g = block(P.replace(drag=0.0))  # the analytical case has no air drag
     b = Body(g, contact, ground)
     b.reset(placed(g, ground))
@@ -83,7 +90,7 @@ def test_rigid_block_slides_with_the_coulomb_acceleration(angle):
     settle(b, 0.5)
     t1, x1 = b.time, b.positions()[0].mean(axis=0)
     a = math.radians(angle)
-    expected = 9.81 * (math.sin(a) - 0.4 * math.cos(a))
+    expected = 9.81 * (math.sin(a) - scale * mu_k * math.cos(a))
     downhill = np.array([-math.cos(a), 0.0, -math.sin(a)])
     travelled = float(np.dot(x1 - x0, downhill))
     measured = 2 * (travelled - float(np.dot(v0, downhill)) * (t1 - t0)) / (t1 - t0) ** 2
@@ -104,16 +111,43 @@ def test_momentum_is_conserved_without_gravity_and_contact():
     assert np.abs(p1 - p0).max() < 1e-10
 
 
-def elastic_energy(b, g, x):
+def elastic_energy(b, g, x, squeeze=0.0):
     """Potential energy of the springs as the integrator sees them: one XPBD projection
     per substep acts as a spring of stiffness omega / (alpha + 2 w dt^2) (omega the
-    Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel)."""
-    stretch = observe.spring_lengths(g, x)[0] - g.rest_lengths
-    comp = np.array([P.fiber_compliance, P.fiber_bending_compliance, P.ring_compliance,
-                     P.ring_bending_compliance, P.longitudinal_compliance])[g.kinds]
-    omega = np.where(g.kinds == FIBER, 1.0, P.jacobi_omega)
+    Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel). Rest
+    lengths under a uniform circumferential activation ``squeeze``."""
+    p = g.params
+    rest = g.rest_lengths.copy()
+    rings = (g.kinds == RING) | (g.kinds == RING_BEND)
+    rest[rings] *= 1 - p.squeeze_max * squeeze
+    rho = 1 - p.squeeze_max * squeeze  # the fiber bending springs follow the braid's shape
+    dz = math.sqrt(max(b.fiber_len ** 2 - (rho * b.fiber_chord) ** 2, 0.0))
+    rest[g.kinds == FIBER_BEND] = math.sqrt(4 * dz * dz + (rho * b.bend_chord) ** 2)
+    stretch = observe.spring_lengths(g, x)[0] - rest
+    comp = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
+                     p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
+    omega = np.where(g.kinds == FIBER, 1.0, p.jacobi_omega)
     k = omega / (comp + 2 * b.dt ** 2 / g.node_mass)
     return float((0.5 * k * stretch ** 2).sum())
+
+
+def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
+    """Energy balance, free-floating, no drag or damping: squeezing every ring to half
+    over 10 s (quasi-static) costs the actuators the elastic energy the tube then holds
+    (mostly in the longitudinal springs the braid stretches), plus what the integrator
+    dissipates: W >= E, and W within 5 % of E (3.6 % measured; 35 % for a 1 s ramp)."""
+    g = build(P.replace(drag=0.0, damping=0.0))
+    b = Body(g, gravity=(0, 0, 0))
+    b.reset(ALOFT)
+    for k in range(1000):
+        b.set_activation(circumferential=0.5 * (k + 1) / 1000)
+        b.step(10)
+    b.step(1000)
+    x, v = b.positions(), b.velocities()
+    stored = elastic_energy(b, g, x, squeeze=0.5) + 0.5 * g.node_mass * (v ** 2).sum()
+    work = b.actuator_work()[0]
+    assert stored > 0.1  # J: a real load, not a trivial balance
+    assert stored <= work <= 1.05 * stored
 
 
 def test_energy_never_increases_with_damping_and_no_actuation():

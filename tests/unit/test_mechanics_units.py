@@ -51,6 +51,34 @@ def test_generators_have_the_asked_shape():
         terrain.slope(85.0)
 
 
+def test_bend_channel_follows_its_arc():
+    """90-degree bend of radius 1.4 m starting at x = 0.8: the floor is along the
+    centreline (straight, on the arc, after it), the walls a width/2 off it."""
+    b = terrain.bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0)
+    for a in (0.0, 30.0, 60.0, 90.0):  # on the centreline of the arc
+        x, y = terrain.bend_point(1.4, 0.8, a)
+        assert b.height(x, y) == 0.0
+        # 0.3 m toward the arc's centre (inside the turn) is wall
+        c = np.array([0.8, 1.4])
+        p = np.array([x, y]) + 0.3 * (c - np.array([x, y])) / 1.4
+        assert b.height(*p) == pytest.approx(0.15)
+    assert b.height(0.0, 0.0) == 0.0 and b.height(0.0, 0.3) == pytest.approx(0.15)  # first straight
+    assert b.height(2.2, 2.5) == 0.0 and b.height(2.5, 2.5) == pytest.approx(0.15)  # after: along +y
+    assert terrain.bend_point(1.4, 0.8, 90.0) == pytest.approx((2.2, 1.4))
+
+
+def test_friction_patch_and_bumps_trough():
+    f = terrain.patch(scale=0.25, at_x=0.8, length=0.6)
+    assert f.friction_scale(1.0, 0.3) == 0.25 and f.friction_scale(0.5, 0.0) == 1.0
+    assert f.friction_scale(1.5, 0.0) == 1.0 and f.friction_scale(50.0, 0.0) == 1.0  # outside the grid
+    assert np.all(f.heights == 0.0)
+    bumps = terrain.bumps(height=0.02, wavelength=0.25)
+    assert bumps.height(0.3, 0.0) == 0.0  # the start line runs along a trough
+    assert bumps.height(0.0, 0.125) == pytest.approx(0.02, rel=0.02)  # a crest half a wavelength aside (bilinear on 2 cm cells)
+    with pytest.raises(ValueError, match="friction: must be"):
+        terrain.heightfield(np.zeros((3, 3)), friction=np.ones((2, 2)))
+
+
 def test_placed_body_touches_the_slope():
     p = BodyParams()
     g = build(p)
