@@ -75,8 +75,13 @@ class NeuralField:
         self.X0 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
         self.D1 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
         self.P = ti.field(float, shape=(2, 3, B, self.NP, M))
-        self.TE = ti.field(float, shape=(2, B, N, M))
-        self.TI = ti.field(float, shape=(2, 2, B, self.NE, M))
+        # the axial results, each row with a circular halo of HC cells on both sides, so
+        # that the convolution around the body reads its neighbours without wrapping
+        self.HC = max(self.Rce, self.Rci) if M > 1 else 0
+        self.TE = ti.field(float, shape=(2, B, N, M + 2 * self.HC))
+        self.TI = ti.field(float, shape=(2, 2, B, self.NE, M + 2 * self.HC))
+        self.kce_taps = [float(v) for v in kce[self.Rce:]]
+        self.kci_taps = [float(v) for v in kci[self.Rci:]]
         # around the body: a second pass, or none in 1-D (then the axial result is final)
         self.CE = self.TE if M == 1 else ti.field(float, shape=(2, B, N, M))
         self.CI = self.TI if M == 1 else ti.field(float, shape=(2, 2, B, self.NE, M))
@@ -206,7 +211,7 @@ class NeuralField:
         else:
             for m in range(1, self.Re + 1):
                 acc += self.ke[self.Re + m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
-        self.TE[g, b, i, j] = acc
+        self.TE[g, b, i, self.HC + j] = acc
 
     @ti.func
     def _axial_i_cell(self, g, q, b, e, j):
@@ -218,31 +223,40 @@ class NeuralField:
         else:
             for m in range(1, self.Ri + 1):
                 acc += self.kc[self.Ri + m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
-        self.TI[g, q, b, e, j] = acc
+        self.TI[g, q, b, e, self.HC + j] = acc
 
     @ti.func
-    def _wrap(self, j):
-        """j in [-M, 2M) onto [0, M): a compare is far cheaper than an integer modulo."""
-        r = j
-        if r < 0:
-            r += self.M
-        elif r >= self.M:
-            r -= self.M
-        return r
+    def _halo(self, a: ti.template(), I):
+        """Fill the circular halo of row ``I`` (all indices but the last) of ``a``."""
+        if ti.static(self.M > 1):
+            lift = self.M * (self.HC // self.M + 1)  # keeps the modulo's argument >= 0
+            for h in range(self.HC):
+                a[I, h] = a[I, self.HC + (h - self.HC + lift) % self.M]
+                a[I, self.HC + self.M + h] = a[I, self.HC + h % self.M]
 
+    # Around the body, from the haloed rows: the same two forms as along it.
     @ti.func
     def _circ_e_cell(self, g, b, i, j):
-        acc = self.kce[self.Rce] * self.TE[g, b, i, j]
-        for n in range(1, self.Rce + 1):
-            acc += self.kce[self.Rce + n] * (self.TE[g, b, i, self._wrap(j - n)] + self.TE[g, b, i, self._wrap(j + n)])
+        c = self.HC + j
+        acc = self.kce[self.Rce] * self.TE[g, b, i, c]
+        if ti.static(self.schedule == "wide"):
+            for n in ti.static(range(1, self.Rce + 1)):
+                acc += self.kce_taps[n] * (self.TE[g, b, i, c - n] + self.TE[g, b, i, c + n])
+        else:
+            for n in range(1, self.Rce + 1):
+                acc += self.kce[self.Rce + n] * (self.TE[g, b, i, c - n] + self.TE[g, b, i, c + n])
         self.CE[g, b, i, j] = acc
 
     @ti.func
     def _circ_i_cell(self, g, q, b, e, j):
-        acc = self.kci[self.Rci] * self.TI[g, q, b, e, j]
-        for n in range(1, self.Rci + 1):
-            acc += self.kci[self.Rci + n] * (self.TI[g, q, b, e, self._wrap(j - n)]
-                                             + self.TI[g, q, b, e, self._wrap(j + n)])
+        c = self.HC + j
+        acc = self.kci[self.Rci] * self.TI[g, q, b, e, c]
+        if ti.static(self.schedule == "wide"):
+            for n in ti.static(range(1, self.Rci + 1)):
+                acc += self.kci_taps[n] * (self.TI[g, q, b, e, c - n] + self.TI[g, q, b, e, c + n])
+        else:
+            for n in range(1, self.Rci + 1):
+                acc += self.kci[self.Rci + n] * (self.TI[g, q, b, e, c - n] + self.TI[g, q, b, e, c + n])
         self.CI[g, q, b, e, j] = acc
 
     @ti.func
@@ -299,10 +313,12 @@ class NeuralField:
             for i in range(self.N):
                 for j in range(self.M):
                     self._axial_e_cell(g, b, i, j)
+                self._halo(self.TE, ti.Vector([g, b, i]))
             for q in range(2):
                 for e in range(self.NE):
                     for j in range(self.M):
                         self._axial_i_cell(g, q, b, e, j)
+                    self._halo(self.TI, ti.Vector([g, q, b, e]))
         if ti.static(self.M > 1):
             for g in range(2):
                 for i in range(self.N):
@@ -395,6 +411,10 @@ class NeuralField:
                         self._axial_e_cell(g, b, e, j)
                     self._axial_i_cell(g, 0, b, e, j)
                     self._axial_i_cell(g, 1, b, e, j)
+                if e < self.N:
+                    self._halo(self.TE, ti.Vector([g, b, e]))
+                self._halo(self.TI, ti.Vector([g, 0, b, e]))
+                self._halo(self.TI, ti.Vector([g, 1, b, e]))
 
     @ti.kernel
     def _k_circ(self):
