@@ -36,6 +36,7 @@ from .params import GROUPS, POPULATIONS, FieldParams
 FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
 ROWS_PER_TASK = 4  # wide schedule: rows of cells in one CPU task
+UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
 
 def _np_float():
@@ -57,6 +58,11 @@ class NeuralField:
         if schedule == "auto":
             schedule = "fused" if (N * M <= FUSED_MAX_CELLS or B >= FUSED_MIN_BATCH) else "wide"
         self.schedule = schedule
+        # convolution taps as a static unroll with the weights compiled in: 1.8x the steps
+        # per second of a loop over a weight field (150 x 8 fused: 3,629 against 2,050 here,
+        # at the same compile time), so both schedules use it; the loop form stays for
+        # kernels wider than this many taps, whose unrolled code would compile slowly
+        self.unrolled = max(p.radius_e, p.radius_i) <= UNROLL_MAX_TAPS
         self.N, self.M, self.B = N, M, B
         self.Re, self.Ri, self.d, self.H = p.radius_e, p.radius_i, p.offset, p.halo
         self.NE = N + 2 * self.d  # rows of the extended inhibitory convolutions
@@ -198,14 +204,13 @@ class NeuralField:
 
     # The kernels are symmetric: fold the taps, k[c] x[c] + sum_m k[c+m] (x[c-m] + x[c+m]),
     # half the multiplies of the plain sum.
-    # Two forms of each axial convolution: a loop (the fused schedule: small code, quick to
-    # compile, one worm per thread) and a static unroll with the weights compiled in (the
-    # wide schedule: about 1.7x faster on large grids, but slower to compile).
+    # Two forms of each convolution: a static unroll with the weights compiled in (the
+    # default, ``self.unrolled``) and a loop over a weight field (very wide kernels).
     @ti.func
     def _axial_e_cell(self, g, b, i, j):
         c = self.H + i  # padded row of body row i
         acc = self.ke[self.Re] * self.P[g, 0, b, c, j]
-        if ti.static(self.schedule == "wide"):
+        if ti.static(self.unrolled):
             for m in ti.static(range(1, self.Re + 1)):
                 acc += self.ke_taps[m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
         else:
@@ -217,7 +222,7 @@ class NeuralField:
     def _axial_i_cell(self, g, q, b, e, j):
         c = self.H + e - self.d  # extended row e is body row e - d
         acc = self.kc[self.Ri] * self.P[g, 1 + q, b, c, j]
-        if ti.static(self.schedule == "wide"):
+        if ti.static(self.unrolled):
             for m in ti.static(range(1, self.Ri + 1)):
                 acc += self.kc_taps[m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
         else:
@@ -239,7 +244,7 @@ class NeuralField:
     def _circ_e_cell(self, g, b, i, j):
         c = self.HC + j
         acc = self.kce[self.Rce] * self.TE[g, b, i, c]
-        if ti.static(self.schedule == "wide"):
+        if ti.static(self.unrolled):
             for n in ti.static(range(1, self.Rce + 1)):
                 acc += self.kce_taps[n] * (self.TE[g, b, i, c - n] + self.TE[g, b, i, c + n])
         else:
@@ -251,7 +256,7 @@ class NeuralField:
     def _circ_i_cell(self, g, q, b, e, j):
         c = self.HC + j
         acc = self.kci[self.Rci] * self.TI[g, q, b, e, c]
-        if ti.static(self.schedule == "wide"):
+        if ti.static(self.unrolled):
             for n in ti.static(range(1, self.Rci + 1)):
                 acc += self.kci_taps[n] * (self.TI[g, q, b, e, c - n] + self.TI[g, q, b, e, c + n])
         else:

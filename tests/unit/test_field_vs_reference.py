@@ -77,6 +77,21 @@ def test_reference_literal_equals_shortcut(case):
     assert np.abs(a.X - b.X).max() < TOL["literal_vs_shortcut"]
 
 
+@pytest.mark.parametrize("schedule", ["fused", "wide"])
+def test_loop_form_of_the_taps_equals_reference(schedule, monkeypatch):
+    """Kernels wider than UNROLL_MAX_TAPS use a loop over a weight field instead of the
+    unrolled taps: the same arithmetic."""
+    import fields.field as F
+
+    monkeypatch.setattr(F, "UNROLL_MAX_TAPS", 0)
+    p = FieldParams(**CASES[1])
+    f, r = NeuralField(p, batch=2, schedule=schedule), ReferenceField(p, batch=2)
+    assert not f.unrolled
+    drive(f, p, 2), drive(r, p, 2)
+    f.step(300), r.step(300)
+    assert np.abs(f.read_all() - r.X).max() < TOL["field_vs_reference_f64"]
+
+
 def test_chunked_run_equals_one_run():
     p = FieldParams(noise_std=0.02)
     a, b = NeuralField(p), NeuralField(p)
