@@ -20,6 +20,7 @@ import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -142,17 +143,23 @@ def execute(jobs: list[dict], workers: int = 2, batch: int = 1, progress=print, 
     while pending or running:
         while pending and len(running) < workers:
             unit = pending.pop(0)
+            # output to files, not pipes: a unit's rows outgrow a pipe's buffer, and a
+            # worker blocked on a full pipe that nobody reads until it exits never exits
+            out_file, err_file = tempfile.TemporaryFile("w+"), tempfile.TemporaryFile("w+")
             proc = subprocess.Popen([sys.executable, "-m", "experiments.workers"], stdin=subprocess.PIPE,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                                    stdout=out_file, stderr=err_file, text=True, env=env)
             proc.stdin.write(json.dumps(unit))
             proc.stdin.close()
-            running.append((unit, proc))
+            running.append((unit, proc, out_file, err_file))
         time.sleep(0.2)
-        for unit, proc in list(running):
+        for item in list(running):
+            unit, proc, out_file, err_file = item
             if proc.poll() is None:
                 continue
-            running.remove((unit, proc))
-            out, err = proc.stdout.read(), proc.stderr.read()
+            running.remove(item)
+            out_file.seek(0), err_file.seek(0)
+            out, err = out_file.read(), err_file.read()
+            out_file.close(), err_file.close()
             rows = {}
             if proc.returncode == 0:
                 for line in out.splitlines():

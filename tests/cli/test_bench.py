@@ -37,3 +37,16 @@ def test_a_crashing_run_becomes_a_failed_row(tmp_path):
     job["overrides"] = job["overrides"] + ["body.jacobi_omega=1.9"]  # blows up
     (r,) = workers.execute([job], workers=1, progress=lambda m: None)
     assert not r["stable"] and "t = " in r["error"] and not r["success"]
+
+
+def test_a_unit_whose_rows_outgrow_a_pipe_comes_back(tmp_path):
+    """Six seeds batched into one unit, a record every control step: the unit's rows are
+    more than a pipe buffer (64 KiB) of JSON, which once blocked the worker forever."""
+    (job,) = [j for j in bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=2.5)
+              if j["scenario"] == "flat" and j["controller"] == "open_loop"]
+    jobs = [dict(job, seed=s, overrides=job["overrides"] + ["log.every=1"], mcap=str(tmp_path / f"s{s}.mcap"))
+            for s in range(6)]
+    assert len(workers.units(jobs, batch=8)) == 1
+    results = workers.execute(jobs, workers=1, batch=8, progress=lambda m: None)
+    assert len(json.dumps(results)) > 65536
+    assert all(r["stable"] for r in results) and [r["seed"] for r in results] == list(range(6))
