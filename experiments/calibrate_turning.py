@@ -1,6 +1,6 @@
 """Calibrate the turn mapping (``descending.turn_gain``) with the suite's machinery:
 
-    python -m experiments.calibrate_turning [--duration S] [--gains 0.05,0.1,0.3] [--out FILE.json]
+    python -m experiments.calibrate_turning [--duration S] [--gains 0.05,0.1,0.3] [--set KEY=VALUE] [--out FILE.json]
 
 The neural controller, open loop on flat ground, for each turn gain and the suite's
 turn commands (0, +-0.3, +-0.6, +-0.9): forward speed (body lengths per minute), heading
@@ -27,12 +27,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--gains", default="0.05,0.1,0.3", help="turn gains, comma separated")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override for every run, e.g. fields.sigma_e_circ=0.7 (repeatable)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     gains = [float(g) for g in args.gains.split(",")]
     tmp = tempfile.mkdtemp()
     jobs = [dict(scenario=f"gain {g}", controller=f"turn {c:+.1f}", seed=0, duration=args.duration, arch="cpu",
-                 precision="f32", overrides=[f"descending.turn_gain={g}", f"descending.turn={c}", NOISE],
+                 precision="f32", overrides=args.set + [f"descending.turn_gain={g}", f"descending.turn={c}", NOISE],
                  mcap=os.path.join(tmp, f"g{g}_t{c}.mcap"), gain=g, command=c)
             for g in gains for c in COMMANDS]
     results = execute(jobs, workers=2, batch=len(COMMANDS), progress=lambda m: None)

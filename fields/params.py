@@ -42,8 +42,8 @@ class FieldParams:
     sigma_e: float = 4.0  # sd of K_e, axial cells
     sigma_i: float = 10.0  # sd of K_a, K_p and K_c (equal widths, as the paper's Fig. 5 draws them)
     offset: int = 12  # K_a is shifted this many cells toward the head, K_p toward the tail
-    sigma_e_circ: float = 0.35  # sd of K_e around the body, radians (2-D only)
-    sigma_i_circ: float = 0.7  # sd of K_a, K_p, K_c around the body, radians (2-D only)
+    sigma_e_circ: float = 0.7  # sd of K_e around the body, radians (2-D only)
+    sigma_i_circ: float = 0.35  # sd of K_a, K_p, K_c around the body, radians (2-D only)
     truncate: float = 3.0  # kernels are cut at truncate * sd and renormalised to sum 1
     dt: float = 0.2  # field step, in tau_e
     integrator: str = "euler"  # "euler" (forward) or "heun" (2nd-order)

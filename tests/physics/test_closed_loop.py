@@ -88,10 +88,16 @@ def test_reversed_signals_crawl_backward():
 
 
 @pytest.mark.parametrize("turn", [0.8, -0.8])
-def test_turn_command_turns_toward_the_named_side(turn):
+def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(turn):
+    """The body turns toward the named side, and keeps more than half its straight speed:
+    the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
+    keeps each ring's squeeze coherent; the other way round an uneven drive broke the
+    rings into static stripes along the body and the worm stopped."""
     _, m = final_positions(cfg(f"descending.turn={turn}", duration=10.0))
     change = m.summary()["heading_change_deg"]
     assert np.sign(change) == np.sign(turn) and abs(change) > 3, change
+    _, straight = final_positions(cfg(duration=10.0))
+    assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
 def test_prescribed_wave_baseline_crawls():
