@@ -9,6 +9,8 @@ most 2 x 2 field cells, stored as (index, weight) lists.
 import numpy as np
 import taichi as ti
 
+from fields.alloc import FieldGroup
+
 from sensors import GridMap
 
 TAPS = 4  # 2 axial x 2 circumferential neighbours
@@ -32,10 +34,10 @@ class FieldToBody:
                     idx[k, s, t] = (i, j)
                     w[k, s, t] = A[k, i] * C[s, j]
         self.rings, self.sectors = rings, sectors
-        self.idx = ti.Vector.field(2, ti.i32, shape=(rings, sectors, TAPS))
-        self.idx.from_numpy(idx)
-        self.w = ti.field(float, shape=(rings, sectors, TAPS))
-        self.w.from_numpy(w.astype(body._dtype))
+        mem = FieldGroup()  # one SNode tree (fields/alloc.py)
+        self.idx = mem.field(ti.i32, (rings, sectors, TAPS), n=2, fill=idx)
+        self.w = mem.field(float, (rings, sectors, TAPS), fill=w.astype(body._dtype))
+        mem.finalize()
 
     @ti.kernel
     def apply(self):

@@ -31,6 +31,7 @@ import taichi as ti
 
 from . import kernels as K
 from . import parallel
+from .alloc import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
@@ -77,24 +78,25 @@ class NeuralField:
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
         shape = (2, 3, B, N, M)
-        self.X = ti.field(float, shape=shape)
-        self.X0 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
-        self.D1 = ti.field(float, shape=shape if self.heun else (1, 1, 1, 1, 1))
-        self.P = ti.field(float, shape=(2, 3, B, self.NP, M))
+        self._mem = mem = FieldGroup()  # all fields in one SNode tree (alloc.py)
+        self.X = mem.field(float, shape)
+        self.X0 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
+        self.D1 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
+        self.P = mem.field(float, (2, 3, B, self.NP, M))
         # the axial results, each row with a circular halo of HC cells on both sides, so
         # that the convolution around the body reads its neighbours without wrapping
         self.HC = max(self.Rce, self.Rci) if M > 1 else 0
-        self.TE = ti.field(float, shape=(2, B, N, M + 2 * self.HC))
-        self.TI = ti.field(float, shape=(2, 2, B, self.NE, M + 2 * self.HC))
+        self.TE = mem.field(float, (2, B, N, M + 2 * self.HC))
+        self.TI = mem.field(float, (2, 2, B, self.NE, M + 2 * self.HC))
         self.kce_taps = [float(v) for v in kce[self.Rce:]]
         self.kci_taps = [float(v) for v in kci[self.Rci:]]
         # around the body: a second pass, or none in 1-D (then the axial result is final)
-        self.CE = self.TE if M == 1 else ti.field(float, shape=(2, B, N, M))
-        self.CI = self.TI if M == 1 else ti.field(float, shape=(2, 2, B, self.NE, M))
-        self.U = ti.field(float, shape=(2, 2, B, N, M))
-        self.wa = ti.field(float, shape=(B, M))
-        self.wp = ti.field(float, shape=(B, M))
-        self.seeds = ti.field(ti.u32, shape=B)  # noise seed per worm
+        self.CE = self.TE if M == 1 else mem.field(float, (2, B, N, M))
+        self.CI = self.TI if M == 1 else mem.field(float, (2, 2, B, self.NE, M))
+        self.U = mem.field(float, (2, 2, B, N, M))
+        self.wa = mem.field(float, (B, M))
+        self.wp = mem.field(float, (B, M))
+        self.seeds = mem.field(ti.u32, B)  # noise seed per worm
         self.ke = self._const(K.gaussian(p.sigma_e, self.Re))
         # the folded taps k[0], k[1], ... as Python floats: compiled into the unrolled loops
         self.ke_taps = [float(v) for v in K.gaussian(p.sigma_e, self.Re)[self.Re:]]
@@ -102,16 +104,15 @@ class NeuralField:
         self.kc = self._const(K.gaussian(p.sigma_i, self.Ri))
         self.kce, self.kci = self._const(kce), self._const(kci)
         self.ramp = self._const(K.ramp(p))
-        self.src = ti.field(ti.i32, shape=self.NP)
-        self.src.from_numpy(K.source_index(np.arange(-self.H, N + self.H), N, p.boundary).astype(np.int32))
+        self.src = mem.field(ti.i32, self.NP,
+                             fill=K.source_index(np.arange(-self.H, N + self.H), N, p.boundary).astype(np.int32))
         self.noise_scale = p.noise_std * math.sqrt(p.dt)
+        mem.finalize()
         self.set_descending(1.0, 1.0)
         self.reset()
 
     def _const(self, a: np.ndarray):
-        f = ti.field(float, shape=len(a))
-        f.from_numpy(a.astype(self._dtype))
-        return f
+        return self._mem.field(float, len(a), fill=a.astype(self._dtype))
 
     # --- public interface --------------------------------------------------------------
     def reset(self, seed=0) -> None:

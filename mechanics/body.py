@@ -36,6 +36,7 @@ import numpy as np
 import taichi as ti
 
 from fields import parallel
+from fields.alloc import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
 from .params import ContactParams
@@ -95,33 +96,33 @@ class Body:
         self.n_fibers = int((g.kinds == FIBER).sum())
         assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
         self._dtype = _np_float()
+        self._mem = mem = FieldGroup()  # all fields in one SNode tree (fields/alloc.py)
 
-        self.x = ti.Vector.field(3, float, shape=(B, self.N))
-        self.x_prev = ti.Vector.field(3, float, shape=(B, self.N))
-        self.x_save = ti.Vector.field(3, float, shape=(B, self.N))  # the fibers' two mirrored sweeps
-        self.x_alt = ti.Vector.field(3, float, shape=(B, self.N))
-        self.v = ti.Vector.field(3, float, shape=(B, self.N))
-        self.f_normal = ti.Vector.field(3, float, shape=(B, self.N))
-        self.f_friction = ti.Vector.field(3, float, shape=(B, self.N))
-        self.in_contact = ti.field(ti.i32, shape=(B, self.N))
-        self.axis = ti.Vector.field(3, float, shape=B)  # unit vector tail -> head, for anisotropy
-        self.corr = ti.Vector.field(3, float, shape=(B, self.S - self.n_fibers))  # Jacobi corrections
+        self.x = mem.field(float, (B, self.N), n=3)
+        self.x_prev = mem.field(float, (B, self.N), n=3)
+        self.x_save = mem.field(float, (B, self.N), n=3)  # the fibers' two mirrored sweeps
+        self.x_alt = mem.field(float, (B, self.N), n=3)
+        self.v = mem.field(float, (B, self.N), n=3)
+        self.f_normal = mem.field(float, (B, self.N), n=3)
+        self.f_friction = mem.field(float, (B, self.N), n=3)
+        self.in_contact = mem.field(ti.i32, (B, self.N))
+        self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
+        self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
         self.jacobi_omega = p.jacobi_omega
         # commanded activations, and what the actuators have reached (first-order lag)
-        self.cmd_c = ti.field(float, shape=(B, self.rings, self.sectors))
-        self.cmd_l = ti.field(float, shape=(B, self.rings, self.sectors))
-        self.act_c = ti.field(float, shape=(B, self.rings, self.sectors))
-        self.act_l = ti.field(float, shape=(B, self.rings, self.sectors))
+        self.cmd_c = mem.field(float, (B, self.rings, self.sectors))
+        self.cmd_l = mem.field(float, (B, self.rings, self.sectors))
+        self.act_c = mem.field(float, (B, self.rings, self.sectors))
+        self.act_l = mem.field(float, (B, self.rings, self.sectors))
         self.actuator_tau = p.actuator_tau
         # the change of the activations over the current substep, and the actuators'
         # positive work since the reset (f64: a sum of millions of small terms), J
-        self.dact_c = ti.field(float, shape=(B, self.rings, self.sectors))
-        self.dact_l = ti.field(float, shape=(B, self.rings, self.sectors))
-        self.work = ti.field(ti.f64, shape=B)
-        self.gravity = ti.Vector.field(3, float, shape=())
+        self.dact_c = mem.field(float, (B, self.rings, self.sectors))
+        self.dact_l = mem.field(float, (B, self.rings, self.sectors))
+        self.work = mem.field(ti.f64, B)
+        self.gravity = mem.field(float, (), n=3)
 
-        self.ends = ti.Vector.field(2, ti.i32, shape=self.S)
-        self.ends.from_numpy(g.springs.astype(np.int32))
+        self.ends = mem.field(ti.i32, self.S, n=2, fill=g.springs.astype(np.int32))
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         self.compliance = self._const(compliance)
@@ -133,26 +134,22 @@ class Body:
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
         t = self.terrain
-        self.hf = ti.field(float, shape=t.heights.shape)
-        self.hf.from_numpy(t.heights.astype(self._dtype))
-        self.mu_map = ti.field(float, shape=t.friction.shape)  # friction multiplier, same grid
-        self.mu_map.from_numpy(t.friction.astype(self._dtype))
+        self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self._dtype))
+        # friction multiplier, on the same grid
+        self.mu_map = mem.field(float, t.friction.shape, fill=t.friction.astype(self._dtype))
         self.hf_nx, self.hf_ny = t.heights.shape
         self.hf_origin = (float(t.origin[0]), float(t.origin[1]))
         self.hf_spacing = float(t.spacing)
         self.plane = (float(t.slope_x), float(t.slope_y))
+        mem.finalize()
         self.set_gravity(gravity)
         self.reset()
 
     def _const(self, a):
-        f = ti.field(float, shape=len(a))
-        f.from_numpy(np.asarray(a, self._dtype))
-        return f
+        return self._mem.field(float, len(a), fill=np.asarray(a, self._dtype))
 
     def _const_int(self, a):
-        f = ti.field(ti.i32, shape=len(a))
-        f.from_numpy(np.asarray(a, np.int32))
-        return f
+        return self._mem.field(ti.i32, len(a), fill=np.asarray(a, np.int32))
 
     # --- host interface ----------------------------------------------------------------
     def reset(self, positions=None) -> None:
