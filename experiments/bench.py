@@ -38,10 +38,12 @@ else:  # pragma: no cover
 CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
-    # the neural field with local axial strain fed into the anterior inhibitory fields
-    # (the gain from python -m experiments.calibrate_feedback: contact gains stalled the
-    # wave within 20 s; strain into Ia kept the most of the flat speed on rough ground)
-    "feedback": ["sensors.feedback=true", "sensors.strain_Ia=0.5"],
+    # the neural field with local axial strain fed, with a negative gain, into the
+    # posterior inhibitory fields: a stretched segment inhibits less from behind (python
+    # -m experiments.calibrate_feedback: the one tried set that beat the open loop on flat,
+    # bumps and rough ground; strain into Ia at +0.5, last session's choice, slowed it
+    # everywhere, contact gains stalled the wave)
+    "feedback": ["sensors.feedback=true", "sensors.strain_Ip=-1.0"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }

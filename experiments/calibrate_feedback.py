@@ -1,6 +1,6 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
-    python -m experiments.calibrate_feedback [--duration S] [--out FILE.json]
+    python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]] [--out FILE.json]
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
@@ -25,31 +25,43 @@ CONTACT_IA = (0.0, 0.3, 0.6)
 STRAIN_IA = (0.0, 0.5)
 
 
+def gain_sets(specs: list[str]) -> list[dict]:
+    """The gain sets to try: the open loop first, then each ``--gains`` set
+    ("strain_Ip=0.3,contact_Ia=0.2"), or by default the grid CONTACT_IA x STRAIN_IA."""
+    sets = [dict(contact_Ia=c, strain_Ia=s) for c in CONTACT_IA for s in STRAIN_IA if c or s]
+    if specs:
+        sets = [{k: float(v) for k, v in (item.split("=") for item in spec.split(","))} for spec in specs]
+    return [{}] + sets
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--gains", action="append", default=[], metavar="KEY=V[,KEY=V]",
+                    help="a set of sensors.* gains to try (repeatable; default: the contact_Ia x strain_Ia grid)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     scenarios = load_scenarios("terrain")
     tmp = tempfile.mkdtemp()
     jobs = []
-    for (c, s), terrain in itertools.product(itertools.product(CONTACT_IA, STRAIN_IA), TERRAINS):
-        gains = [] if c == s == 0 else ["sensors.feedback=true", f"sensors.contact_Ia={c}", f"sensors.strain_Ia={s}"]
+    for k, (gains, terrain) in enumerate(itertools.product(gain_sets(args.gains), TERRAINS)):
+        sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=0, duration=args.duration, arch="cpu",
-                         precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + gains
+                         precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + sets
                          + ["fields.noise_std=0.005"],
-                         mcap=os.path.join(tmp, f"{terrain}_{c}_{s}.mcap"), gains=(c, s)))
+                         mcap=os.path.join(tmp, f"run{k}.mcap"), gains=gains))
     results = execute(jobs, workers=2, progress=lambda m: None)
     table = {}
     for job, r in zip(jobs, results):
-        table.setdefault(job["gains"], {})[job["scenario"]] = r["speed_bl_min"]
-    print(f"{'contact_Ia':>10} {'strain_Ia':>9} " + " ".join(f"{t:>10}" for t in TERRAINS) + "  worst/flat")
-    for (c, s), speeds in table.items():
+        name = ",".join(f"{k}={v}" for k, v in job["gains"].items()) or "open loop"
+        table.setdefault(name, {})[job["scenario"]] = r["speed_bl_min"]
+    print(f"{'gains':>30} " + " ".join(f"{t:>10}" for t in TERRAINS) + "  worst/flat")
+    for name, speeds in table.items():
         worst = min(speeds[t] for t in TERRAINS[1:]) / speeds["flat"] if speeds["flat"] > 0 else float("nan")
-        print(f"{c:10.2f} {s:9.2f} " + " ".join(f"{speeds[t]:10.2f}" for t in TERRAINS) + f"  {worst:10.2f}")
+        print(f"{name:>30} " + " ".join(f"{speeds[t]:10.2f}" for t in TERRAINS) + f"  {worst:10.2f}")
     if args.out:
         with open(args.out, "w") as fh:
-            json.dump({f"{c},{s}": v for (c, s), v in table.items()}, fh, indent=1)
+            json.dump(table, fh, indent=1)
     return 0
 
 
