@@ -39,10 +39,10 @@ CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
     # the neural field with local axial strain fed, with a negative gain, into the
-    # posterior inhibitory fields: a stretched segment inhibits less from behind (python
-    # -m experiments.calibrate_feedback: the one tried set that beat the open loop on flat,
-    # bumps and rough ground; strain into Ia at +0.5, last session's choice, slowed it
-    # everywhere, contact gains stalled the wave)
+    # posterior inhibitory fields: a stretched segment inhibits less from behind
+    # (sensors/CALIBRATION.md: of the sets tried, the one that beat the open loop by the
+    # most on flat, bumps and rough ground; strain into Ia at +0.5, the first choice,
+    # slowed it everywhere; contact gains into Ia stalled the wave)
     "feedback": ["sensors.feedback=true", "sensors.strain_Ip=-1.0"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
