@@ -121,6 +121,7 @@ class Simulation:
             self.coupling = FieldToBody(self.field, self.body, self.grid)
         self.last_maps = None
         self.last_injection = None
+        self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
         self.reset()
 
     def reset(self) -> None:
@@ -202,18 +203,26 @@ class Simulation:
         on the readings the field got and what was injected."""
         from fields import GROUPS, POPULATIONS
 
+        X, strain, contact = self._batch_maps(obs)
         pops = {}
-        if self.field is not None:
-            X = self.field.read_all()
+        if X is not None:
             pops = {(g, p): X[gi, pi, worm] for gi, g in enumerate(GROUPS) for pi, p in enumerate(POPULATIONS)}
-        contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
-        sensors = {"axial_strain": self.grid.to_field(np.nan_to_num(obs.axial_strain))[worm],
-                   "contact": self.grid.to_field(contact)[worm]}
+        sensors = {"axial_strain": strain[worm], "contact": contact[worm]}
         if self.last_maps is not None:
             sensors.update({f"read_{k}": v[worm] for k, v in self.last_maps.items()})
         if self.last_injection is not None:
             sensors["injected_Ia"], sensors["injected_Ip"] = self.last_injection[0][worm], self.last_injection[1][worm]
         return pops, sensors
+
+    def _batch_maps(self, obs: Observation):
+        """The whole batch's field state and sensor maps of ``obs``, copied and mapped
+        once per record however many worms are recorded."""
+        if self._maps_of is not obs:
+            contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
+            self._maps = (self.field.read_all() if self.field is not None else None,
+                          self.grid.to_field(np.nan_to_num(obs.axial_strain)), self.grid.to_field(contact))
+            self._maps_of = obs
+        return self._maps
 
     def topology(self) -> dict:
         """Mesh topology for drawing, as the recording's attachment."""
