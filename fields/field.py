@@ -37,6 +37,8 @@ from .params import GROUPS, POPULATIONS, FieldParams
 FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
 ROWS_PER_TASK = 4  # wide schedule: rows of cells in one CPU task
+CHUNKS_PER_TASK = 16  # wide schedule: convolution chunks in one CPU task
+LANES = 8  # outputs of one convolution chunk: one AVX-512 register of f64, AVX2 of f32
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
 
@@ -74,6 +76,7 @@ class NeuralField:
         self._dtype = _np_float()
         self.stride = parallel.stride()  # iterations per worm of the fused parallel loop
         self.row_stride = parallel.stride(ROWS_PER_TASK)  # iterations per row of the wide one
+        self.chunk_stride = parallel.stride(CHUNKS_PER_TASK)  # ... and per convolution chunk
 
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
@@ -82,17 +85,35 @@ class NeuralField:
         self.X = mem.field(float, shape)
         self.X0 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
         self.D1 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
-        self.P = mem.field(float, (2, 3, B, self.NP, M))
-        # the axial results, each row with a circular halo of HC cells on both sides, so
-        # that the convolution around the body reads its neighbours without wrapping
+        # The convolutions work on flat 1-D fields, LANES consecutive outputs at a time
+        # (see _conv_chunk), in blocks: one block per (group, population, worm), its rows
+        # of M cells one after another. Each block's length is rounded up to whole chunks,
+        # so that a chunk's spare lanes never write into the next block (another worm's,
+        # perhaps, on another thread); reads past a block's end land in the next block or
+        # in the few cells of slack at the end, and only feed the spare lanes.
+        self.SP = self.NP * M  # padded copies of all three populations: block (g*3+q)*B+b
+        self.P = mem.field(float, 6 * B * self.SP + LANES)
+        self.SOE, self.SOI = _whole_chunks(N * M), _whole_chunks(self.NE * M)
+        self.TE = mem.field(float, 2 * B * self.SOE)  # K_e along the body of E: block g*B+b
+        self.TI = mem.field(float, 4 * B * self.SOI)  # K_c along the body of Ia, Ip: (g*2+q)*B+b
+        # Around the body (2-D): the axial results are copied column by column (a block
+        # of L = M + 2 HC columns of its rows, the HC columns on either side wrapped
+        # around the body), so that the neighbours around the body lie a whole column
+        # apart, like the axial ones a whole row apart; the results CE, CI are stored
+        # column by column too. (Neighbours one cell apart defeat the vectoriser: LLVM
+        # merges the loads that the lanes share, 0.9 against 13 GMAC/s in a throwaway
+        # timing of a 7-tap convolution.)
         self.HC = max(self.Rce, self.Rci) if M > 1 else 0
-        self.TE = mem.field(float, (2, B, N, M + 2 * self.HC))
-        self.TI = mem.field(float, (2, 2, B, self.NE, M + 2 * self.HC))
+        self.L = M + 2 * self.HC
+        two_d = M > 1
+        self.SHE, self.SHI = self.L * N, self.L * self.NE
+        self.SCE, self.SCI = _whole_chunks(M * N), _whole_chunks(M * self.NE)
+        self.HE = mem.field(float, 2 * B * self.SHE + LANES if two_d else 1)
+        self.HI = mem.field(float, 4 * B * self.SHI + LANES if two_d else 1)
+        self.CE = mem.field(float, 2 * B * self.SCE if two_d else 1)
+        self.CI = mem.field(float, 4 * B * self.SCI if two_d else 1)
         self.kce_taps = [float(v) for v in kce[self.Rce:]]
         self.kci_taps = [float(v) for v in kci[self.Rci:]]
-        # around the body: a second pass, or none in 1-D (then the axial result is final)
-        self.CE = self.TE if M == 1 else mem.field(float, (2, B, N, M))
-        self.CI = self.TI if M == 1 else mem.field(float, (2, 2, B, self.NE, M))
         self.U = mem.field(float, (2, 2, B, N, M))
         self.wa = mem.field(float, (B, M))
         self.wp = mem.field(float, (B, M))
@@ -106,6 +127,12 @@ class NeuralField:
         self.ramp = self._const(K.ramp(p))
         self.src = mem.field(ti.i32, self.NP,
                              fill=K.source_index(np.arange(-self.H, N + self.H), N, p.boundary).astype(np.int32))
+        # the four convolutions: taps (centre first, as compiled-in constants), the same
+        # weights as a field (loop form), and the distance between neighbours in the flat
+        # layout (a row along the body, a column around it)
+        self._taps = (self.ke_taps, self.kc_taps, self.kce_taps, self.kci_taps)
+        self._kfield = (self.ke, self.kc, self.kce, self.kci)
+        self._step = (M, M, N, self.NE)
         self.noise_scale = p.noise_std * math.sqrt(p.dt)
         mem.finalize()
         self.set_descending(1.0, 1.0)
@@ -176,9 +203,8 @@ class NeuralField:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory this field holds."""
         size = np.dtype(self._dtype).itemsize
-        fields = [self.X, self.X0, self.D1, self.P, self.TE, self.TI, self.U, self.wa, self.wp]
-        if self.M > 1:
-            fields += [self.CE, self.CI]
+        fields = [self.X, self.X0, self.D1, self.P, self.TE, self.TI, self.HE, self.HI, self.CE, self.CI,
+                  self.U, self.wa, self.wp]
         return size * sum(int(np.prod(f.shape)) for f in fields)
 
     # --- per-cell stages (shared by both schedules) ---------------------------------------
@@ -201,84 +227,114 @@ class NeuralField:
         v = 0.0
         if s >= 0:
             v = self.X[g, q, b, s, j]
-        self.P[g, q, b, r, j] = v
+        self.P[((g * 3 + q) * self.B + b) * self.SP + r * self.M + j] = v
 
-    # The kernels are symmetric: fold the taps, k[c] x[c] + sum_m k[c+m] (x[c-m] + x[c+m]),
-    # half the multiplies of the plain sum.
-    # Two forms of each convolution: a static unroll with the weights compiled in (the
-    # default, ``self.unrolled``) and a loop over a weight field (very wide kernels).
+    # One chunk of any of the four convolutions: LANES consecutive outputs of a flat
+    # block, accumulated in a small vector that LLVM turns into SIMD instructions (a
+    # scalar loop over 5-D indices was not vectorised: 2.1 against 16 GMAC/s in a
+    # throwaway timing of a 31-tap axial convolution). The kernels are symmetric: fold
+    # the taps, k[0] x[c] + sum_m k[m] (x[c-m] + x[c+m]), half the multiplies.
+    # Two forms: a static unroll with the weights compiled in (the default,
+    # ``self.unrolled``), and a loop over a weight field (very wide kernels).
     @ti.func
-    def _axial_e_cell(self, g, b, i, j):
-        c = self.H + i  # padded row of body row i
-        acc = self.ke[self.Re] * self.P[g, 0, b, c, j]
+    def _conv_chunk(self, kind: ti.template(), src: ti.template(), s, dst: ti.template(), o):
+        """dst[o + l] = sum_m k[m] src[s + l + m * step], m = -R .. R, for l < LANES."""
+        taps = ti.static(self._taps[kind])
+        step = ti.static(self._step[kind])
+        acc = ti.Vector([0.0] * LANES)
+        for l in ti.static(range(LANES)):
+            acc[l] = taps[0] * src[s + l]
         if ti.static(self.unrolled):
-            for m in ti.static(range(1, self.Re + 1)):
-                acc += self.ke_taps[m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
+            for m in ti.static(range(1, len(taps))):
+                for l in ti.static(range(LANES)):
+                    acc[l] += taps[m] * (src[s + l - m * step] + src[s + l + m * step])
         else:
-            for m in range(1, self.Re + 1):
-                acc += self.ke[self.Re + m] * (self.P[g, 0, b, c - m, j] + self.P[g, 0, b, c + m, j])
-        self.TE[g, b, i, self.HC + j] = acc
+            R = ti.static(len(taps) - 1)
+            for m in range(1, R + 1):
+                k = self._kfield[kind][R + m]
+                for l in ti.static(range(LANES)):
+                    acc[l] += k * (src[s + l - m * step] + src[s + l + m * step])
+        for l in ti.static(range(LANES)):
+            dst[o + l] = acc[l]
 
     @ti.func
-    def _axial_i_cell(self, g, q, b, e, j):
-        c = self.H + e - self.d  # extended row e is body row e - d
-        acc = self.kc[self.Ri] * self.P[g, 1 + q, b, c, j]
-        if ti.static(self.unrolled):
-            for m in ti.static(range(1, self.Ri + 1)):
-                acc += self.kc_taps[m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
-        else:
-            for m in range(1, self.Ri + 1):
-                acc += self.kc[self.Ri + m] * (self.P[g, 1 + q, b, c - m, j] + self.P[g, 1 + q, b, c + m, j])
-        self.TI[g, q, b, e, self.HC + j] = acc
+    def _axial_e_chunk(self, g, b, c):
+        """Chunk c of K_e * E along the body; padded row H + i is body row i."""
+        o = c * LANES
+        self._conv_chunk(0, self.P, (g * 3 * self.B + b) * self.SP + self.H * self.M + o,
+                         self.TE, (g * self.B + b) * self.SOE + o)
 
     @ti.func
-    def _halo(self, a: ti.template(), I):
-        """Fill the circular halo of row ``I`` (all indices but the last) of ``a``."""
+    def _axial_i_chunk(self, g, q, b, c):
+        """Chunk c of K_c * Ia (q 0) or Ip (q 1) over the extended rows (e = i + d)."""
+        o = c * LANES
+        self._conv_chunk(1, self.P, ((g * 3 + 1 + q) * self.B + b) * self.SP + (self.H - self.d) * self.M + o,
+                         self.TI, ((g * 2 + q) * self.B + b) * self.SOI + o)
+
+    @ti.func
+    def _halo_row(self, src: ti.template(), s, dst: ti.template(), h0, rows: ti.template()):
+        """Row of M cells at src[s:] into column order: dst[h0 + c * rows] for the L
+        haloed columns c, the HC on either side wrapped around the body."""
+        # the source column of each haloed cell as a compiled-in constant: a modulo per
+        # cell (an integer division) costs about as much as the convolution around the body
+        for c in ti.static(range(self.L)):
+            dst[h0 + c * rows] = src[s + (c - self.HC) % self.M]
+
+    @ti.func
+    def _halo_e_row(self, g, b, i):
+        k = g * self.B + b
+        self._halo_row(self.TE, k * self.SOE + i * self.M, self.HE, k * self.SHE + i, self.N)
+
+    @ti.func
+    def _halo_i_row(self, g, q, b, e):
+        k = (g * 2 + q) * self.B + b
+        self._halo_row(self.TI, k * self.SOI + e * self.M, self.HI, k * self.SHI + e, self.NE)
+
+    @ti.func
+    def _circ_e_chunk(self, g, b, c):
+        k, o = g * self.B + b, c * LANES
+        self._conv_chunk(2, self.HE, k * self.SHE + self.HC * self.N + o, self.CE, k * self.SCE + o)
+
+    @ti.func
+    def _circ_i_chunk(self, g, q, b, c):
+        k, o = (g * 2 + q) * self.B + b, c * LANES
+        self._conv_chunk(3, self.HI, k * self.SHI + self.HC * self.NE + o, self.CI, k * self.SCI + o)
+
+    @ti.func
+    def _ce(self, g, b, i, j):
+        """(K_e * E) of group g at body cell (i, j)."""
+        v = 0.0
         if ti.static(self.M > 1):
-            lift = self.M * (self.HC // self.M + 1)  # keeps the modulo's argument >= 0
-            for h in range(self.HC):
-                a[I, h] = a[I, self.HC + (h - self.HC + lift) % self.M]
-                a[I, self.HC + self.M + h] = a[I, self.HC + h % self.M]
-
-    # Around the body, from the haloed rows: the same two forms as along it.
-    @ti.func
-    def _circ_e_cell(self, g, b, i, j):
-        c = self.HC + j
-        acc = self.kce[self.Rce] * self.TE[g, b, i, c]
-        if ti.static(self.unrolled):
-            for n in ti.static(range(1, self.Rce + 1)):
-                acc += self.kce_taps[n] * (self.TE[g, b, i, c - n] + self.TE[g, b, i, c + n])
+            v = self.CE[(g * self.B + b) * self.SCE + j * self.N + i]
         else:
-            for n in range(1, self.Rce + 1):
-                acc += self.kce[self.Rce + n] * (self.TE[g, b, i, c - n] + self.TE[g, b, i, c + n])
-        self.CE[g, b, i, j] = acc
+            v = self.TE[(g * self.B + b) * self.SOE + i]
+        return v
 
     @ti.func
-    def _circ_i_cell(self, g, q, b, e, j):
-        c = self.HC + j
-        acc = self.kci[self.Rci] * self.TI[g, q, b, e, c]
-        if ti.static(self.unrolled):
-            for n in ti.static(range(1, self.Rci + 1)):
-                acc += self.kci_taps[n] * (self.TI[g, q, b, e, c - n] + self.TI[g, q, b, e, c + n])
+    def _ci(self, g, q, b, e, j):
+        """(K_c * Ia) (q 0) or (K_c * Ip) (q 1) of group g at extended row e, cell j."""
+        k = (g * 2 + q) * self.B + b
+        v = 0.0
+        if ti.static(self.M > 1):
+            v = self.CI[k * self.SCI + j * self.NE + e]
         else:
-            for n in range(1, self.Rci + 1):
-                acc += self.kci[self.Rci + n] * (self.TI[g, q, b, e, c - n] + self.TI[g, q, b, e, c + n])
-        self.CI[g, q, b, e, j] = acc
+            v = self.TI[k * self.SOI + e]
+        return v
 
     @ti.func
     def _rhs(self, g, q: ti.template(), b, i, j):
         """d/dt of population q of group g at one cell, from the convolutions."""
         d = self.d
-        ce = self.CE[g, b, i, j]
+        ce = self._ce(g, b, i, j)
         out = 0.0
         if ti.static(q == 0):
             h = 1 - g
-            cross = 0.5 * (self.CI[h, 0, b, i + d, j] + self.CI[h, 1, b, i + d, j])
-            drive = (self.params.w_ee * ce - self.wa[b, j] * self.CI[g, 0, b, i + 2 * d, j]
-                     - self.wp[b, j] * self.CI[g, 1, b, i, j] - self.params.w_ice * cross)
+            cross = 0.5 * (self._ci(h, 0, b, i + d, j) + self._ci(h, 1, b, i + d, j))
+            drive = (self.params.w_ee * ce - self.wa[b, j] * self._ci(g, 0, b, i + 2 * d, j)
+                     - self.wp[b, j] * self._ci(g, 1, b, i, j) - self.params.w_ice * cross)
             out = (-self.X[g, 0, b, i, j] + self.S(drive)) / self.params.tau_e
         else:
-            drive = self.params.w_ei * ce - self.params.w_ii * self.CI[g, q - 1, b, i + d, j] + self.U[g, q - 1, b, i, j]
+            drive = self.params.w_ei * ce - self.params.w_ii * self._ci(g, q - 1, b, i + d, j) + self.U[g, q - 1, b, i, j]
             out = (-self.X[g, q, b, i, j] + self.S(drive)) / self.params.tau_i
         return out
 
@@ -316,24 +372,24 @@ class NeuralField:
                 for j in range(self.M):
                     self._pad_cell(g, q, b, r, j)
         for g in range(2):
-            for i in range(self.N):
-                for j in range(self.M):
-                    self._axial_e_cell(g, b, i, j)
-                self._halo(self.TE, ti.Vector([g, b, i]))
+            for c in range(self.SOE // LANES):
+                self._axial_e_chunk(g, b, c)
             for q in range(2):
-                for e in range(self.NE):
-                    for j in range(self.M):
-                        self._axial_i_cell(g, q, b, e, j)
-                    self._halo(self.TI, ti.Vector([g, q, b, e]))
+                for c in range(self.SOI // LANES):
+                    self._axial_i_chunk(g, q, b, c)
         if ti.static(self.M > 1):
             for g in range(2):
                 for i in range(self.N):
-                    for j in range(self.M):
-                        self._circ_e_cell(g, b, i, j)
+                    self._halo_e_row(g, b, i)
                 for q in range(2):
                     for e in range(self.NE):
-                        for j in range(self.M):
-                            self._circ_i_cell(g, q, b, e, j)
+                        self._halo_i_row(g, q, b, e)
+            for g in range(2):
+                for c in range(self.SCE // LANES):
+                    self._circ_e_chunk(g, b, c)
+                for q in range(2):
+                    for c in range(self.SCI // LANES):
+                        self._circ_i_chunk(g, q, b, c)
 
     @ti.func
     def _cells_worm(self, b, stage: ti.template()):
@@ -407,31 +463,50 @@ class NeuralField:
                 for j in range(self.M):
                     self._pad_cell(gq // 3, gq % 3, b, r, j)
 
+    @ti.func
+    def _item(self, t):
+        """Item (chunk or row) of spread iteration t, or -1 for the idle iterations."""
+        out = -1
+        if t % self.chunk_stride == 0:
+            out = t // self.chunk_stride
+        return out
+
     @ti.kernel
     def _k_axial(self):
-        for t in range(2 * self.B * self.NE * self.row_stride):
-            g, b, e = self._row(t, self.NE)
+        ne, ni = self.SOE // LANES, self.SOI // LANES  # chunks per block
+        for t in range(2 * self.B * ne * self.chunk_stride):
+            k = self._item(t)
+            if k >= 0:
+                self._axial_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
+        for t in range(4 * self.B * ni * self.chunk_stride):
+            k = self._item(t)
+            if k >= 0:
+                gq = k // (self.B * ni)
+                self._axial_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
+
+    @ti.kernel
+    def _k_halo(self):
+        for t in range(2 * self.B * self.N * self.row_stride):
+            g, b, i = self._row(t, self.N)
             if g >= 0:
-                for j in range(self.M):
-                    if e < self.N:
-                        self._axial_e_cell(g, b, e, j)
-                    self._axial_i_cell(g, 0, b, e, j)
-                    self._axial_i_cell(g, 1, b, e, j)
-                if e < self.N:
-                    self._halo(self.TE, ti.Vector([g, b, e]))
-                self._halo(self.TI, ti.Vector([g, 0, b, e]))
-                self._halo(self.TI, ti.Vector([g, 1, b, e]))
+                self._halo_e_row(g, b, i)
+        for t in range(4 * self.B * self.NE * self.row_stride):
+            gq, b, e = self._row(t, self.NE)
+            if gq >= 0:
+                self._halo_i_row(gq // 2, gq % 2, b, e)
 
     @ti.kernel
     def _k_circ(self):
-        for t in range(2 * self.B * self.NE * self.row_stride):
-            g, b, e = self._row(t, self.NE)
-            if g >= 0:
-                for j in range(self.M):
-                    if e < self.N:
-                        self._circ_e_cell(g, b, e, j)
-                    self._circ_i_cell(g, 0, b, e, j)
-                    self._circ_i_cell(g, 1, b, e, j)
+        ne, ni = self.SCE // LANES, self.SCI // LANES
+        for t in range(2 * self.B * ne * self.chunk_stride):
+            k = self._item(t)
+            if k >= 0:
+                self._circ_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
+        for t in range(4 * self.B * ni * self.chunk_stride):
+            k = self._item(t)
+            if k >= 0:
+                gq = k // (self.B * ni)
+                self._circ_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
 
     @ti.kernel
     def _k_update(self, stage: ti.i32):
@@ -454,6 +529,7 @@ class NeuralField:
         self._k_pad()
         self._k_axial()
         if self.M > 1:
+            self._k_halo()
             self._k_circ()
 
     def _wide_step(self, step: int):
@@ -487,6 +563,11 @@ def _hash32(x):
     x *= ti.u32(0x846CA68B)
     x ^= x >> ti.u32(16)
     return x
+
+
+def _whole_chunks(n: int) -> int:
+    """n rounded up to a whole number of convolution chunks."""
+    return -(-n // LANES) * LANES
 
 
 def _index(options, value, what):
