@@ -34,10 +34,8 @@ from . import parallel
 from .alloc import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
-FUSED_MAX_CELLS = 4096  # "auto": fused when one worm's grid is at most this many cells...
+FUSED_MAX_CELLS = 8192  # "auto": fused when one worm's grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
-ROWS_PER_TASK = 4  # wide schedule: rows of cells in one CPU task
-CHUNKS_PER_TASK = 16  # wide schedule: convolution chunks in one CPU task
 LANES = 8  # outputs of one convolution chunk: one AVX-512 register of f64, AVX2 of f32
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
@@ -75,8 +73,7 @@ class NeuralField:
         self.soft = p.boundary == "soft" and p.n_ramp > 0
         self._dtype = _np_float()
         self.stride = parallel.stride()  # iterations per worm of the fused parallel loop
-        self.row_stride = parallel.stride(ROWS_PER_TASK)  # iterations per row of the wide one
-        self.chunk_stride = parallel.stride(CHUNKS_PER_TASK)  # ... and per convolution chunk
+        self.spread = parallel.Runs()  # the wide one's stages: a run of items per thread
 
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
@@ -412,7 +409,7 @@ class NeuralField:
         # the only parallel loop: worms are independent, one worm per CPU task (parallel.py)
         for t in range(self.B * self.stride):
             if t % self.stride == 0:
-                self._advance_worm(t // self.stride, n, step0)
+                self._advance_worm(_bounded(t // self.stride, self.B), n, step0)
 
     @ti.func
     def _advance_worm(self, b, n, step0):
@@ -429,25 +426,21 @@ class NeuralField:
                         for j in range(self.M):
                             self._noise_cell(step0 + s, g, b, i, j)
 
-    # --- wide schedule: one launch per stage, parallel over rows of all worms -----------
-    # Parallel over (group, worm, row), serial along the row's circumferential cells, so
-    # that the flattened index's div/mod is paid once per row; the rows are spread over
-    # the CPU's tasks, ROWS_PER_TASK to a task (parallel.py).
+    # --- wide schedule: one launch per stage, parallel over rows or chunks of all worms --
+    # Each stage's items (rows of cells, serial along the row, or convolution chunks) are
+    # shared out in equal runs, one run per CPU thread (parallel.py); an item's
+    # (block, worm, row) comes from its flat index.
     @ti.func
-    def _row(self, t, rows):
-        """(group or group*3+population, worm, row) of spread iteration t, or -1s when t
-        is one of the idle iterations."""
-        out = ti.Vector([-1, -1, -1])
-        if t % self.row_stride == 0:
-            r = t // self.row_stride
-            out = ti.Vector([r // (self.B * rows), (r // rows) % self.B, r % rows])
-        return out
+    def _split(self, k, rows):
+        """(group or group*n+population, worm, row) of item k of a per-row stage."""
+        return k // (self.B * rows), (k // rows) % self.B, k % rows
 
     @ti.kernel
     def _k_begin(self):
-        for t in range(2 * self.B * self.N * self.row_stride):
-            g, b, i = self._row(t, self.N)
-            if g >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * self.N))):
+            lo, hi = self.spread.run(t, 2 * self.B * self.N)
+            for k in range(lo, hi):
+                g, b, i = self._split(k, self.N)
                 for j in range(self.M):
                     if ti.static(self.soft):
                         self._ramp_cell(g, b, i, j)
@@ -457,71 +450,72 @@ class NeuralField:
 
     @ti.kernel
     def _k_pad(self):
-        for t in range(6 * self.B * self.NP * self.row_stride):
-            gq, b, r = self._row(t, self.NP)
-            if gq >= 0:
+        for t in range(ti.static(self.spread.iterations(6 * self.B * self.NP))):
+            lo, hi = self.spread.run(t, 6 * self.B * self.NP)
+            for k in range(lo, hi):
+                gq, b, r = self._split(k, self.NP)
                 for j in range(self.M):
                     self._pad_cell(gq // 3, gq % 3, b, r, j)
-
-    @ti.func
-    def _item(self, t):
-        """Item (chunk or row) of spread iteration t, or -1 for the idle iterations."""
-        out = -1
-        if t % self.chunk_stride == 0:
-            out = t // self.chunk_stride
-        return out
 
     @ti.kernel
     def _k_axial(self):
         ne, ni = self.SOE // LANES, self.SOI // LANES  # chunks per block
-        for t in range(2 * self.B * ne * self.chunk_stride):
-            k = self._item(t)
-            if k >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * ne))):
+            lo, hi = self.spread.run(t, 2 * self.B * ne)
+            for k0 in range(lo, hi):
+                k = _bounded(k0, 2 * self.B * ne)
                 self._axial_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
-        for t in range(4 * self.B * ni * self.chunk_stride):
-            k = self._item(t)
-            if k >= 0:
+        for t in range(ti.static(self.spread.iterations(4 * self.B * ni))):
+            lo, hi = self.spread.run(t, 4 * self.B * ni)
+            for k0 in range(lo, hi):
+                k = _bounded(k0, 4 * self.B * ni)
                 gq = k // (self.B * ni)
                 self._axial_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
 
     @ti.kernel
     def _k_halo(self):
-        for t in range(2 * self.B * self.N * self.row_stride):
-            g, b, i = self._row(t, self.N)
-            if g >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * self.N))):
+            lo, hi = self.spread.run(t, 2 * self.B * self.N)
+            for k in range(lo, hi):
+                g, b, i = self._split(k, self.N)
                 self._halo_e_row(g, b, i)
-        for t in range(4 * self.B * self.NE * self.row_stride):
-            gq, b, e = self._row(t, self.NE)
-            if gq >= 0:
+        for t in range(ti.static(self.spread.iterations(4 * self.B * self.NE))):
+            lo, hi = self.spread.run(t, 4 * self.B * self.NE)
+            for k in range(lo, hi):
+                gq, b, e = self._split(k, self.NE)
                 self._halo_i_row(gq // 2, gq % 2, b, e)
 
     @ti.kernel
     def _k_circ(self):
         ne, ni = self.SCE // LANES, self.SCI // LANES
-        for t in range(2 * self.B * ne * self.chunk_stride):
-            k = self._item(t)
-            if k >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * ne))):
+            lo, hi = self.spread.run(t, 2 * self.B * ne)
+            for k0 in range(lo, hi):
+                k = _bounded(k0, 2 * self.B * ne)
                 self._circ_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
-        for t in range(4 * self.B * ni * self.chunk_stride):
-            k = self._item(t)
-            if k >= 0:
+        for t in range(ti.static(self.spread.iterations(4 * self.B * ni))):
+            lo, hi = self.spread.run(t, 4 * self.B * ni)
+            for k0 in range(lo, hi):
+                k = _bounded(k0, 4 * self.B * ni)
                 gq = k // (self.B * ni)
                 self._circ_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
 
     @ti.kernel
     def _k_update(self, stage: ti.i32):
-        for t in range(2 * self.B * self.N * self.row_stride):
-            g, b, i = self._row(t, self.N)
-            if g >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * self.N))):
+            lo, hi = self.spread.run(t, 2 * self.B * self.N)
+            for k in range(lo, hi):
+                g, b, i = self._split(k, self.N)
                 for j in range(self.M):
                     for q in ti.static(range(3)):
                         self._update_cell(stage, g, q, b, i, j)
 
     @ti.kernel
     def _k_noise(self, step: ti.i32):
-        for t in range(2 * self.B * self.N * self.row_stride):
-            g, b, i = self._row(t, self.N)
-            if g >= 0:
+        for t in range(ti.static(self.spread.iterations(2 * self.B * self.N))):
+            lo, hi = self.spread.run(t, 2 * self.B * self.N)
+            for k in range(lo, hi):
+                g, b, i = self._split(k, self.N)
                 for j in range(self.M):
                     self._noise_cell(step, g, b, i, j)
 
@@ -563,6 +557,15 @@ def _hash32(x):
     x *= ti.u32(0x846CA68B)
     x ^= x >> ti.u32(16)
     return x
+
+
+@ti.func
+def _bounded(k, n: ti.template()):
+    """k, which is in [0, n), clamped to it so that LLVM knows: an index of unknown range
+    (a parallel loop's, or an argument) keeps the vectoriser from proving the lanes'
+    addresses consecutive (no overflow), and the convolution chunks fall back to scalar
+    code (1.4 against 16 GMAC/s in a throwaway timing)."""
+    return ti.min(ti.max(k, 0), n - 1)
 
 
 def _whole_chunks(n: int) -> int:

@@ -22,3 +22,39 @@ def stride(items_per_task: int = 1) -> int:
     ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""
     arch = ti.lang.impl.current_cfg().arch
     return max(1, CPU_TASK_ITERATIONS // items_per_task) if arch in (ti.x64, ti.arm64) else 1
+
+
+@ti.data_oriented
+class Runs:
+    """Many items (rows, chunks) shared out in equal runs of consecutive items, one run per
+    CPU thread, in a loop of ``iterations(count)`` iterations:
+
+        for t in range(ti.static(runs.iterations(count))):
+            lo, hi = runs.run(t, count)
+            for k in range(lo, hi): ...
+
+    Spreading every item to its own task (``stride``) costs an idle iteration per
+    512-iteration task share, about 1 ns each: 0.1 to 0.5 ms a stage for the thousands of
+    items of a large field. On a GPU each item is its own thread."""
+
+    def __init__(self):
+        cfg = ti.lang.impl.current_cfg()
+        self.cpu = cfg.arch in (ti.x64, ti.arm64)
+        self.threads = max(1, int(cfg.cpu_max_num_threads)) if self.cpu else 1
+
+    def iterations(self, count: int) -> int:
+        return self.threads * CPU_TASK_ITERATIONS if self.cpu else count
+
+    @ti.func
+    def run(self, t, count: ti.template()):
+        """Items [lo, hi) of iteration t: a thread's run on the CPU (empty for the idle
+        iterations), item t on a GPU."""
+        lo, hi = 0, 0
+        if ti.static(self.cpu):
+            if t % CPU_TASK_ITERATIONS == 0:
+                per = (count + self.threads - 1) // self.threads
+                lo = t // CPU_TASK_ITERATIONS * per
+                hi = ti.min(lo + per, count)
+        else:
+            lo, hi = t, t + 1
+        return lo, hi
