@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import functools
+
 import numpy as np
 
 
@@ -33,6 +35,19 @@ def _interior(kymo: np.ndarray, margin: float):
     return seg, np.arange(lo, hi)
 
 
+@functools.lru_cache(maxsize=16)
+def _fit_basis(n_cells: int, margin: float, k_max: float):
+    """The trial frequencies, their cos and sin over the interior, and the normal
+    equations' sums, which depend on the grid only: cached, since the slip estimate asks
+    for every record of a run (2.4 ms a call to rebuild)."""
+    x = _interior(np.zeros((1, n_cells)), margin)[1]
+    ks = np.linspace(0.5 / len(x), k_max, 2000)
+    phase = 2 * np.pi * np.outer(ks, x - x.mean())  # (nk, n)
+    c, s = np.cos(phase), np.sin(phase)
+    # normal equations of the 2-term fit, per k; frames share them
+    return ks, c, s, (c * c).sum(1), (s * s).sum(1), (c * s).sum(1)
+
+
 def spatial_frequency(kymo: np.ndarray, margin: float = 0.1, k_max: float = 0.25) -> float:
     """Dominant spatial frequency, cycles per cell, of the frames' interiors.
 
@@ -41,12 +56,7 @@ def spatial_frequency(kymo: np.ndarray, margin: float = 0.1, k_max: float = 0.25
     resolution, while the fit of ``a cos + b sin`` resolves any non-integer count. The
     search starts at half a wave over the window (below that a fit only follows the mean)."""
     seg, x = _interior(kymo, margin)
-    n = len(x)
-    ks = np.linspace(0.5 / n, k_max, 2000)
-    phase = 2 * np.pi * np.outer(ks, x - x.mean())  # (nk, n)
-    c, s = np.cos(phase), np.sin(phase)
-    # normal equations of the 2-term fit, per k; frames share them
-    cc, ss, cs = (c * c).sum(1), (s * s).sum(1), (c * s).sum(1)
+    ks, c, s, cc, ss, cs = _fit_basis(kymo.shape[1], margin, k_max)
     yc, ys = seg @ c.T, seg @ s.T  # (T, nk)
     det = cc * ss - cs ** 2
     explained = (ss * yc ** 2 - 2 * cs * yc * ys + cc * ys ** 2) / det  # fitted sum of squares

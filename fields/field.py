@@ -406,10 +406,16 @@ class NeuralField:
 
     @ti.kernel
     def _advance_fused(self, n: ti.i32, step0: ti.i32):
-        # the only parallel loop: worms are independent, one worm per CPU task (parallel.py)
+        # the only parallel loop: worms are independent, one worm per CPU task (parallel.py).
+        # The worm index comes from a serial loop over the batch, not from t // stride: an
+        # index whose range LLVM knows lets it vectorise the convolution chunks (with
+        # t // stride, clamped or not, a batch of 2 or more ran at a quarter of the speed
+        # of one worm per core: 2,840 against 11,150 worm-steps/s, 150 x 8, one thread)
         for t in range(self.B * self.stride):
             if t % self.stride == 0:
-                self._advance_worm(_bounded(t // self.stride, self.B), n, step0)
+                for b in range(self.B):
+                    if b == t // self.stride:
+                        self._advance_worm(b, n, step0)
 
     @ti.func
     def _advance_worm(self, b, n, step0):
@@ -562,7 +568,7 @@ def _hash32(x):
 @ti.func
 def _bounded(k, n: ti.template()):
     """k, which is in [0, n), clamped to it so that LLVM knows: an index of unknown range
-    (a parallel loop's, or an argument) keeps the vectoriser from proving the lanes'
+    (from a run's bounds, or an argument) keeps the vectoriser from proving the lanes'
     addresses consecutive (no overflow), and the convolution chunks fall back to scalar
     code (1.4 against 16 GMAC/s in a throwaway timing)."""
     return ti.min(ti.max(k, 0), n - 1)
