@@ -389,12 +389,13 @@ class NeuralField:
                         self._circ_i_chunk(g, q, b, c)
 
     @ti.func
-    def _cells_worm(self, b, stage: ti.template()):
-        """Per-cell stages of one worm: 0 ramp+save, 1 update, 2 update (Heun's 2nd)."""
+    def _cells_worm(self, b, kind: ti.template(), stage=0):
+        """Per-cell stages of one worm: kind 0 ramp+save, kind 1 the update of ``stage``
+        (Heun's 0 or 1)."""
         for g in range(2):
             for i in range(self.N):
                 for j in range(self.M):
-                    if ti.static(stage == 0):
+                    if ti.static(kind == 0):
                         if ti.static(self.soft):
                             self._ramp_cell(g, b, i, j)
                         if ti.static(self.heun):
@@ -402,7 +403,7 @@ class NeuralField:
                                 self._save_cell(g, q, b, i, j)
                     else:
                         for q in ti.static(range(3)):
-                            self._update_cell(stage - 1, g, q, b, i, j)
+                            self._update_cell(stage, g, q, b, i, j)
 
     @ti.kernel
     def _advance_fused(self, n: ti.i32, step0: ti.i32):
@@ -421,11 +422,11 @@ class NeuralField:
     def _advance_worm(self, b, n, step0):
         for s in range(n):
             self._cells_worm(b, 0)
-            self._convolve_worm(b)
-            self._cells_worm(b, 1)
-            if ti.static(self.heun):
+            # Heun's two stages in a loop rather than written out: the convolutions are
+            # inlined once (their unrolled chunks take most of the compile time)
+            for stage in range(2 if ti.static(self.heun) else 1):
                 self._convolve_worm(b)
-                self._cells_worm(b, 2)
+                self._cells_worm(b, 1, stage)
             if ti.static(self.noisy):
                 for g in range(2):
                     for i in range(self.N):
