@@ -39,9 +39,33 @@ class FieldToBody:
         self.w = mem.field(float, (rings, sectors, TAPS), fill=w.astype(body._dtype))
         mem.finalize()
 
+    def advance(self, field_steps: int, substeps: int) -> None:
+        """One control step in one kernel launch: the field's steps, its E onto the
+        actuator commands, the body's substeps. The same as ``field.step``, ``apply``,
+        ``body.step`` one after the other (three launches; a launch costs about 45 us of
+        host time here, Taichi 1.7.4), and only for the field's fused schedule."""
+        if self.field.schedule != "fused":
+            raise ValueError("FieldToBody.advance needs the field's fused schedule; "
+                             "use field.step, apply and body.step")
+        self._control_step(field_steps, self.field.n_steps, substeps, *self.body.friction_args())
+        self.field.n_steps += field_steps
+        self.body.time += substeps * self.body.dt
+
+    @ti.kernel
+    def _control_step(self, field_steps: ti.i32, step0: ti.i32, substeps: ti.i32, dt: float, mu_s: float,
+                      mu_k: float, fwd: float, bwd: float, side: float):
+        # three parallel loops, run one after the other
+        self.field._fused_steps(field_steps, step0)
+        self._apply()
+        self.body._substeps(substeps, dt, mu_s, mu_k, fwd, bwd, side)
+
     @ti.kernel
     def apply(self):
         """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1)."""
+        self._apply()
+
+    @ti.func
+    def _apply(self):
         for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):
             ec, el = 0.0, 0.0
             for t in range(TAPS):

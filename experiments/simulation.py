@@ -137,15 +137,25 @@ class Simulation:
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
-        if self.neural:
-            self._neural_commands()
+        if self.neural and self.field.schedule == "fused":
+            self._neural_inputs()
+            self.coupling.advance(self.field_steps, self.substeps)  # field, commands, body: one launch
         else:
-            self._prescribed_commands()
-        self.body.step(self.substeps)
+            if self.neural:
+                self._neural_commands()
+            else:
+                self._prescribed_commands()
+            self.body.step(self.substeps)
         self.steps += 1
         self.t = self.steps * self.cfg.simulation.control_dt
 
     def _neural_commands(self) -> None:
+        self._neural_inputs()
+        self.field.step(self.field_steps)
+        self.coupling.apply()  # E -> actuator commands, on the device
+
+    def _neural_inputs(self) -> None:
+        """The descending signals and the sensors' injection, into the field."""
         cfg = self.cfg
         self.signals = [signals_at(w.descending, self.t) for w in self.worms]
         key = tuple(tuple(s.values()) for s in self.signals)
@@ -155,8 +165,6 @@ class Simulation:
             self._descending_sent = key
         if cfg.sensors.feedback:
             self._feed_sensors()
-        self.field.step(self.field_steps)
-        self.coupling.apply()  # E -> actuator commands, on the device
 
     def _prescribed_commands(self) -> None:
         c = self.cfg.control

@@ -407,6 +407,12 @@ class NeuralField:
 
     @ti.kernel
     def _advance_fused(self, n: ti.i32, step0: ti.i32):
+        self._fused_steps(n, step0)
+
+    @ti.func
+    def _fused_steps(self, n, step0):
+        """``n`` steps of every worm (a parallel loop: also run inside the coupled control
+        step's kernel, experiments/coupling.py)."""
         # the only parallel loop: worms are independent, one worm per CPU task (parallel.py).
         # The worm index comes from a serial loop over the batch, not from t // stride: an
         # index whose range LLVM knows lets it vectorise the convolution chunks (with

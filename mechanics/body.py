@@ -197,9 +197,13 @@ class Body:
         """Advance ``n`` substeps of ``dt``."""
         n = int(n)
         if n > 0:
-            c = self.contact
-            self._advance(n, self.dt, c.mu_static, c.mu_kinetic, c.forward, c.backward, c.sideways)
+            self._advance(n, *self.friction_args())
             self.time += n * self.dt
+
+    def friction_args(self) -> tuple:
+        """The substep and the friction coefficients, as ``_substeps`` takes them."""
+        c = self.contact
+        return self.dt, c.mu_static, c.mu_kinetic, c.forward, c.backward, c.sideways
 
     def positions(self) -> np.ndarray:
         return self.x.to_numpy().astype(np.float64)
@@ -404,10 +408,18 @@ class Body:
 
     @ti.kernel
     def _advance(self, n: ti.i32, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
-        # worms are independent: the parallel loop, one worm per CPU task (fields/parallel.py)
+        self._substeps(n, dt, mu_s, mu_k, fwd, bwd, side)
+
+    @ti.func
+    def _substeps(self, n, dt, mu_s, mu_k, fwd, bwd, side):
+        """``n`` substeps of every worm (also run inside the coupled control step's kernel,
+        experiments/coupling.py). Worms are independent: the parallel loop, one worm per
+        CPU task (fields/parallel.py)."""
         for t in range(self.batch * self.stride):
             if t % self.stride == 0:
-                self._advance_worm(t // self.stride, n, dt, mu_s, mu_k, fwd, bwd, side)
+                for b in range(self.batch):  # an index of known range (see fields/field.py)
+                    if b == t // self.stride:
+                        self._advance_worm(b, n, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
     def _advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):

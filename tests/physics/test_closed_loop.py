@@ -26,6 +26,22 @@ def test_same_config_and_seed_give_the_same_run():
     assert np.array_equal(a, b)
 
 
+def test_one_launch_control_step_equals_the_three_launches():
+    """The coupled control step's single kernel (field steps, E -> commands, substeps)
+    computes what field.step, apply and body.step compute one after the other, bit for bit."""
+    c = cfg("sensors.feedback=true", "sensors.strain_Ip=-1.0", duration=1.0)
+    one, three = Simulation(c), Simulation(c)
+    assert one.field.schedule == "fused"
+    for _ in range(50):
+        one.control_step()
+        three._neural_commands()
+        three.body.step(three.substeps)
+    assert one.field.n_steps == three.field.n_steps and one.body.time == three.body.time
+    assert np.array_equal(one.body.positions(), three.body.positions())
+    assert np.array_equal(one.field.read_all(), three.field.read_all())
+    assert np.abs(one.body.positions() - one.start_positions).max() > 1e-4  # it moved
+
+
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
     """Reading the sensors and injecting zeros must not change anything."""
     open_loop, _ = final_positions(cfg(duration=2.0))
