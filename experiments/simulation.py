@@ -194,14 +194,15 @@ class Simulation:
     # --- records ---------------------------------------------------------------------------
     def observe(self) -> Observation:
         """Copy the state to the host (``problems`` checks it)."""
-        x = self.body.positions()
-        contact, fn, ft = self.body.contacts()
-        if self.neural:  # the commands live on the device; copy them only for the record
-            self.act_c, self.act_l = self.body.cmd_c.to_numpy(), self.body.cmd_l.to_numpy()
+        state = self.body.snapshot()  # one launch
+        x = state["x"]
+        if self.neural:  # the commands live on the device; copied only for the record
+            self.act_c, self.act_l = state["cmd_c"], state["cmd_l"]
         self.last_observation = Observation(
-            t=self.t, positions=x, in_contact=contact, f_normal=fn, f_friction=ft, act_c=self.act_c,
-            act_l=self.act_l, axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
-            work=self.body.actuator_work())
+            t=self.t, positions=x, in_contact=state["in_contact"], f_normal=state["f_normal"],
+            f_friction=state["f_friction"], act_c=self.act_c, act_l=self.act_l,
+            axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
+            work=state["work"])
         return self.last_observation
 
     def logged_maps(self, obs: Observation, worm: int = 0) -> tuple[dict, dict]:

@@ -35,6 +35,9 @@ def _interior(kymo: np.ndarray, margin: float):
     return seg, np.arange(lo, hi)
 
 
+COARSE = 10  # spatial_frequency's first pass tries every COARSE-th of its 2,000 frequencies
+
+
 @functools.lru_cache(maxsize=16)
 def _fit_basis(n_cells: int, margin: float, k_max: float):
     """The trial frequencies, their cos and sin over the interior, and the normal
@@ -57,10 +60,20 @@ def spatial_frequency(kymo: np.ndarray, margin: float = 0.1, k_max: float = 0.25
     search starts at half a wave over the window (below that a fit only follows the mean)."""
     seg, x = _interior(kymo, margin)
     ks, c, s, cc, ss, cs = _fit_basis(kymo.shape[1], margin, k_max)
-    yc, ys = seg @ c.T, seg @ s.T  # (T, nk)
-    det = cc * ss - cs ** 2
-    explained = (ss * yc ** 2 - 2 * cs * yc * ys + cc * ys ** 2) / det  # fitted sum of squares
-    return float(ks[np.argmax(explained.mean(axis=0))])
+
+    def explained(rows):  # the fit's explained sum of squares at ks[rows], frame mean
+        yc, ys = seg @ c[rows].T, seg @ s[rows].T  # (T, len(rows))
+        a, b, m = ss[rows], cc[rows], cs[rows]
+        return ((a * yc ** 2 - 2 * m * yc * ys + b * ys ** 2) / (a * b - m ** 2)).mean(axis=0)
+
+    # every COARSE-th trial frequency, then all of them within one coarse step of the best:
+    # a tenth of the work (the slip estimate calls this every record). A peak of the fit is
+    # about 1 / window wide, 7 coarse steps for the default 120-cell window, so the best
+    # coarse point lies on the highest peak's slope.
+    coarse = np.arange(0, len(ks), COARSE)
+    best = coarse[np.argmax(explained(coarse))]
+    fine = np.arange(max(best - COARSE, 0), min(best + COARSE + 1, len(ks)))
+    return float(ks[fine[np.argmax(explained(fine))]])
 
 
 def complex_amplitude(kymo: np.ndarray, k: float, margin: float = 0.1) -> np.ndarray:

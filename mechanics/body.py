@@ -217,6 +217,36 @@ class Body:
         return (self.in_contact.to_numpy().astype(bool), self.f_normal.to_numpy().astype(np.float64),
                 self.f_friction.to_numpy().astype(np.float64))
 
+    def snapshot(self) -> dict:
+        """What a record reads, copied to the host in one kernel launch (separate
+        ``to_numpy`` calls cost a launch each, about 45 us of host time apiece): x
+        (positions), in_contact, f_normal, f_friction (as ``contacts``), cmd_c, cmd_l (the
+        actuator commands) and work (``actuator_work``); float64 arrays."""
+        B, N = self.batch, self.N
+        out = dict(x=np.empty((B, N, 3)), in_contact=np.empty((B, N), np.int32), f_normal=np.empty((B, N, 3)),
+                   f_friction=np.empty((B, N, 3)), cmd_c=np.empty((B, self.rings, self.sectors)),
+                   cmd_l=np.empty((B, self.rings, self.sectors)), work=np.empty(B))
+        self._snapshot(*out.values())
+        out["in_contact"] = out["in_contact"].astype(bool)
+        return out
+
+    @ti.kernel
+    def _snapshot(self, x: ti.types.ndarray(dtype=ti.f64, ndim=3), contact: ti.types.ndarray(dtype=ti.i32, ndim=2),
+                  fn: ti.types.ndarray(dtype=ti.f64, ndim=3), ft: ti.types.ndarray(dtype=ti.f64, ndim=3),
+                  cc: ti.types.ndarray(dtype=ti.f64, ndim=3), cl: ti.types.ndarray(dtype=ti.f64, ndim=3),
+                  work: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        for b, i in ti.ndrange(self.batch, self.N):
+            contact[b, i] = self.in_contact[b, i]
+            for d in ti.static(range(3)):
+                x[b, i, d] = self.x[b, i][d]
+                fn[b, i, d] = self.f_normal[b, i][d]
+                ft[b, i, d] = self.f_friction[b, i][d]
+        for b, k, s in ti.ndrange(self.batch, self.rings, self.sectors):
+            cc[b, k, s] = self.cmd_c[b, k, s]
+            cl[b, k, s] = self.cmd_l[b, k, s]
+        for b in range(self.batch):
+            work[b] = self.work[b]
+
     def actuator_work(self) -> np.ndarray:
         """(batch,) positive mechanical work of the actuators since the reset, J: per
         substep and actuated spring, max(0, F dr) for a rest-length change dr against

@@ -74,3 +74,21 @@ def test_noise_is_standard_normal_and_reproducible():
 def test_bad_parameters_name_themselves(key, value):
     with pytest.raises(ValueError, match=f"FieldParams.{key} = "):
         FieldParams(**{key: value})
+
+
+def test_coarse_to_fine_spatial_frequency_equals_the_full_search():
+    """The two-pass search of fields.analysis.spatial_frequency against the plain argmax
+    over all 2,000 trial frequencies, on noisy two-component kymographs."""
+    from fields import analysis as A
+
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        n, T = int(rng.integers(40, 200)), int(rng.integers(5, 60))
+        x, t = np.arange(n), np.arange(T)[:, None]
+        kymo = (np.sin(2 * np.pi * (rng.uniform(0.005, 0.24) * x - 0.03 * t))
+                + 0.5 * np.sin(2 * np.pi * rng.uniform(0.005, 0.24) * x) + 0.3 * rng.normal(size=(T, n)))
+        ks, c, s, cc, ss, cs = A._fit_basis(n, 0.1, 0.25)
+        seg, _ = A._interior(kymo, 0.1)
+        yc, ys = seg @ c.T, seg @ s.T
+        full = ks[np.argmax(((ss * yc ** 2 - 2 * cs * yc * ys + cc * ys ** 2) / (cc * ss - cs ** 2)).mean(0))]
+        assert A.spatial_frequency(kymo) == full

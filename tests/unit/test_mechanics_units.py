@@ -154,3 +154,20 @@ def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
     assert expect_c.max() > 0.5
     assert np.abs(b.cmd_c.to_numpy() - expect_c).max() < 1e-12
     assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
+
+
+def test_a_snapshot_holds_what_the_single_reads_return():
+    from mechanics.body import Body
+
+    g = build(BodyParams())
+    b = Body(g, batch=2)
+    b.reset(placed(g, terrain.flat()))
+    rng = np.random.default_rng(0)
+    b.set_activation(rng.uniform(0, 1, (2, g.grid[0], g.grid[1])), rng.uniform(0, 1, (2, g.grid[0], g.grid[1])))
+    b.step(50)
+    s = b.snapshot()
+    contact, fn, ft = b.contacts()
+    assert contact.any() and s["in_contact"].dtype == bool
+    for key, want in (("x", b.positions()), ("in_contact", contact), ("f_normal", fn), ("f_friction", ft),
+                      ("cmd_c", b.cmd_c.to_numpy()), ("cmd_l", b.cmd_l.to_numpy()), ("work", b.actuator_work())):
+        assert np.array_equal(s[key], want), key
