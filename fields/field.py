@@ -232,7 +232,10 @@ class NeuralField:
     # throwaway timing of a 31-tap axial convolution). The kernels are symmetric: fold
     # the taps, k[0] x[c] + sum_m k[m] (x[c-m] + x[c+m]), half the multiplies.
     # Two forms: a static unroll with the weights compiled in (the default,
-    # ``self.unrolled``), and a loop over a weight field (very wide kernels).
+    # ``self.unrolled``), and a loop over a weight field: for very wide kernels, and for
+    # neighbours one cell apart (the 1-D field's axial convolution), where the unrolled
+    # lanes share most of their loads and LLVM's merging of them defeats the vectoriser
+    # (1-D field: 82,000 steps/s unrolled, 96,000 looped).
     @ti.func
     def _conv_chunk(self, kind: ti.template(), src: ti.template(), s, dst: ti.template(), o):
         """dst[o + l] = sum_m k[m] src[s + l + m * step], m = -R .. R, for l < LANES."""
@@ -241,7 +244,7 @@ class NeuralField:
         acc = ti.Vector([0.0] * LANES)
         for l in ti.static(range(LANES)):
             acc[l] = taps[0] * src[s + l]
-        if ti.static(self.unrolled):
+        if ti.static(self.unrolled and step > 1):
             for m in ti.static(range(1, len(taps))):
                 for l in ti.static(range(LANES)):
                     acc[l] += taps[m] * (src[s + l - m * step] + src[s + l + m * step])
