@@ -1,11 +1,13 @@
 """Memory of a long run with logging: the resident set size (RSS) of this process, sampled
 every simulated minute of the default run recorded to MCAP.
 
-    python benchmarks/bench_memory.py [--minutes 30] [--out benchmarks/results/memory.json]
+    python benchmarks/bench_memory.py [--minutes 30] [--out benchmarks/results/memory.json] [--trace N]
 
 The goal (issue 7): constant memory after the first simulated minute. The JSON holds the
 samples (simulated s, wall s, RSS MiB, MCAP size MiB) and the growth from minute 1 to the
-end. The run's MCAP goes to a temporary folder and is deleted.
+end. The run's MCAP goes to a temporary folder and is deleted. ``--trace N`` also follows the
+Python heap (tracemalloc, which slows the run) and prints the N allocation sites that
+grew most from minute 1 to the end: what of the growth is Python's, and where.
 """
 
 import argparse
@@ -30,7 +32,14 @@ def main() -> int:
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     ap.add_argument("--out", default=None, help="write the samples as JSON here")
+    ap.add_argument("--trace", type=int, default=0, metavar="N",
+                    help="follow the Python heap and print its N fastest-growing allocation sites")
     a = ap.parse_args()
+    if a.trace:
+        import tracemalloc
+
+        tracemalloc.start(8)
+    snapshots = []
 
     from experiments import config, runtime
     from experiments.run import Recording, simulate
@@ -51,6 +60,9 @@ def main() -> int:
                 next_sample[0] += 60.0
                 size = os.path.getsize(mcap) / 2 ** 20 if os.path.exists(mcap) else 0.0
                 samples.append(dict(sim_s=sim.t, wall_s=time.perf_counter() - t0, rss_mib=rss_mib(), mcap_mib=size))
+                if a.trace:
+                    snapshots.append(tracemalloc.take_snapshot())
+                    samples[-1]["python_heap_mib"] = tracemalloc.get_traced_memory()[0] / 2 ** 20
                 print(f"t {sim.t:7.0f} s  wall {samples[-1]['wall_s']:6.0f} s  RSS {samples[-1]['rss_mib']:7.1f} MiB  "
                       f"MCAP {size:6.1f} MiB", flush=True)
 
@@ -62,6 +74,13 @@ def main() -> int:
                   precision=a.precision, error=error, wall_s=wall, samples=samples,
                   rss_growth_after_first_minute_mib=growth)
     print(f"RSS growth from minute 1 to the end: {growth:+.1f} MiB ({'unstable: ' + error if error else 'stable run'})")
+    if a.trace and len(snapshots) >= 3:
+        heap = [s["python_heap_mib"] for s in after_first]
+        result["python_heap_growth_after_first_minute_mib"] = heap[-1] - heap[0]
+        print(f"Python heap growth from minute 1 to the end: {heap[-1] - heap[0]:+.2f} MiB; the sites that grew most:")
+        for stat in snapshots[-1].compare_to(snapshots[1], "traceback")[:a.trace]:
+            frame = next((f for f in stat.traceback if "/site-packages/" not in f.filename), stat.traceback[0])
+            print(f"  {stat.size_diff / 2 ** 20:+8.3f} MiB {stat.count_diff:+8d} blocks  {frame.filename}:{frame.lineno}")
     if a.out:
         with open(a.out, "w") as fh:
             json.dump(result, fh, indent=1)

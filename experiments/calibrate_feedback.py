@@ -1,8 +1,10 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
-    python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]] [--out FILE.json]
+    python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
+        [--terrains flat,bumps,...] [--out FILE.json]
 
-Runs the neural controller on flat ground, bumps and 1 cm rough ground for a grid of
+Runs the neural controller on flat ground, bumps and 1 cm rough ground (or the named
+terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
 prints the forward speed (body lengths per minute, negative: backward) per terrain and the ratio of the rough terrains'
 speed to flat. The gains chosen for ``bench``'s "feedback" controller come from here
@@ -39,12 +41,19 @@ def main(argv=None) -> int:
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--gains", action="append", default=[], metavar="KEY=V[,KEY=V]",
                     help="a set of sensors.* gains to try (repeatable; default: the contact_Ia x strain_Ia grid)")
+    ap.add_argument("--terrains", default=",".join(TERRAINS),
+                    help="comma-separated terrain scenarios (the first is the reference for 'worst/first')")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     scenarios = load_scenarios("terrain")
+    terrains = tuple(t.strip() for t in args.terrains.split(",") if t.strip())
+    unknown = [t for t in terrains if t not in scenarios]
+    if unknown or not terrains:
+        ap.error(f"--terrains: unknown {', '.join(map(repr, unknown)) or 'none given'}; "
+                 f"the terrain scenarios are {', '.join(sorted(scenarios))}")
     tmp = tempfile.mkdtemp()
     jobs = []
-    for k, (gains, terrain) in enumerate(itertools.product(gain_sets(args.gains), TERRAINS)):
+    for k, (gains, terrain) in enumerate(itertools.product(gain_sets(args.gains), terrains)):
         sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=0, duration=args.duration, arch="cpu",
                          precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + sets
@@ -55,10 +64,12 @@ def main(argv=None) -> int:
     for job, r in zip(jobs, results):
         name = ",".join(f"{k}={v}" for k, v in job["gains"].items()) or "open loop"
         table.setdefault(name, {})[job["scenario"]] = r["speed_bl_min"]
-    print(f"{'gains':>30} " + " ".join(f"{t:>10}" for t in TERRAINS) + "  worst/flat")
+    ref = terrains[0]
+    print(f"{'gains':>30} " + " ".join(f"{t:>14}" for t in terrains) + f"  worst/{ref}")
     for name, speeds in table.items():
-        worst = min(speeds[t] for t in TERRAINS[1:]) / speeds["flat"] if speeds["flat"] > 0 else float("nan")
-        print(f"{name:>30} " + " ".join(f"{speeds[t]:10.2f}" for t in TERRAINS) + f"  {worst:10.2f}")
+        rest = [speeds[t] for t in terrains[1:]] or [speeds[ref]]
+        worst = min(rest) / speeds[ref] if speeds[ref] > 0 else float("nan")
+        print(f"{name:>30} " + " ".join(f"{speeds[t]:14.2f}" for t in terrains) + f"  {worst:10.2f}")
     if args.out:
         with open(args.out, "w") as fh:
             json.dump(table, fh, indent=1)

@@ -17,10 +17,15 @@ activities; time in tau_e. One step:
 
 Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
-  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Small grids (the 1-D field of 150 cells needs ~40 us of
-  arithmetic per step, about one empty launch), where launches would dominate.
-- ``wide``: one launch per stage per step, each parallel over every cell of every worm.
-  Large 2-D grids, whose arithmetic is worth splitting over the cores.
+  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Grids up to
+  FUSED_MAX_CELLS cells, or any batch of two or more (150 x 32 ran 2,634 steps/s fused
+  against 1,856 wide on the 2-core development CPU).
+- ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
+  out over the CPU's threads (``parallel.Runs``): large grids (512 x 64: 451 against 308).
+
+The convolutions read and write flat 1-D copies, LANES consecutive outputs at a time
+(``_conv_chunk``), code that LLVM turns into SIMD instructions; the comments there and at
+``_bounded`` say what keeps it from doing so.
 """
 
 
