@@ -6,8 +6,9 @@ every simulated minute of the default run recorded to MCAP.
 The goal (issue 7): constant memory after the first simulated minute. The JSON holds the
 samples (simulated s, wall s, RSS MiB, MCAP size MiB) and the growth from minute 1 to the
 end. The run's MCAP goes to a temporary folder and is deleted. ``--trace N`` also follows the
-Python heap (tracemalloc, which slows the run) and prints the N allocation sites that
-grew most from minute 1 to the end: what of the growth is Python's, and where.
+Python heap (tracemalloc: a run about 4x slower, whose RSS then includes tracemalloc's
+own records) and prints the N allocation sites that grew most from minute 1 to the end:
+what of the growth is Python's, and where.
 """
 
 import argparse
@@ -60,8 +61,12 @@ def main() -> int:
                 next_sample[0] += 60.0
                 size = os.path.getsize(mcap) / 2 ** 20 if os.path.exists(mcap) else 0.0
                 samples.append(dict(sim_s=sim.t, wall_s=time.perf_counter() - t0, rss_mib=rss_mib(), mcap_mib=size))
-                if a.trace:
-                    snapshots.append(tracemalloc.take_snapshot())
+                if a.trace:  # keep the minute-1 snapshot and the latest only (each holds every trace)
+                    snap = tracemalloc.take_snapshot()
+                    if len(samples) <= 2:  # minute 0, then minute 1
+                        snapshots[:] = [snap]
+                    else:
+                        snapshots[1:] = [snap]
                     samples[-1]["python_heap_mib"] = tracemalloc.get_traced_memory()[0] / 2 ** 20
                 print(f"t {sim.t:7.0f} s  wall {samples[-1]['wall_s']:6.0f} s  RSS {samples[-1]['rss_mib']:7.1f} MiB  "
                       f"MCAP {size:6.1f} MiB", flush=True)
@@ -74,13 +79,21 @@ def main() -> int:
                   precision=a.precision, error=error, wall_s=wall, samples=samples,
                   rss_growth_after_first_minute_mib=growth)
     print(f"RSS growth from minute 1 to the end: {growth:+.1f} MiB ({'unstable: ' + error if error else 'stable run'})")
-    if a.trace and len(snapshots) >= 3:
+    if a.trace and len(snapshots) == 2:
         heap = [s["python_heap_mib"] for s in after_first]
         result["python_heap_growth_after_first_minute_mib"] = heap[-1] - heap[0]
         print(f"Python heap growth from minute 1 to the end: {heap[-1] - heap[0]:+.2f} MiB; the sites that grew most:")
-        for stat in snapshots[-1].compare_to(snapshots[1], "traceback")[:a.trace]:
-            frame = next((f for f in stat.traceback if "/site-packages/" not in f.filename), stat.traceback[0])
-            print(f"  {stat.size_diff / 2 ** 20:+8.3f} MiB {stat.count_diff:+8d} blocks  {frame.filename}:{frame.lineno}")
+        # each allocation charged to the innermost frame in this repository's code
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        growth_at = {}
+        for stat in snapshots[1].compare_to(snapshots[0], "traceback"):
+            ours = [f for f in stat.traceback if f.filename.startswith(root) and "/site-packages/" not in f.filename]
+            frame = (ours or list(stat.traceback))[-1]  # frames run from the oldest to the innermost
+            key = f"{os.path.relpath(frame.filename, root)}:{frame.lineno}"
+            size, count = growth_at.get(key, (0, 0))
+            growth_at[key] = (size + stat.size_diff, count + stat.count_diff)
+        for key, (size, count) in sorted(growth_at.items(), key=lambda kv: -kv[1][0])[:a.trace]:
+            print(f"  {size / 2 ** 20:+8.3f} MiB {count:+8d} blocks  {key}")
     if a.out:
         with open(a.out, "w") as fh:
             json.dump(result, fh, indent=1)

@@ -27,8 +27,9 @@ class Runtime:
 _current: Runtime | None = None
 
 
-def init(arch: str = "cpu", precision: str = "f64", debug: bool = False) -> Runtime:
-    """Initialise Taichi once; returns what is running."""
+def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_profiler: bool = False) -> Runtime:
+    """Initialise Taichi once; returns what is running. ``kernel_profiler``: Taichi's
+    per-kernel timing (benchmarks/profile_run.py)."""
     global _current
     if arch not in ARCHES:
         raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHES)}")
@@ -45,7 +46,7 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False) -> Runt
 
     fp = ti.f64 if precision == "f64" else ti.f32
     common = dict(default_fp=fp, default_ip=ti.i32, debug=debug, log_level=ti.WARN,
-                  offline_cache=True, random_seed=0)
+                  offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)
     device = "x64"
     if arch == "gpu":
         ti.init(arch=ti.gpu, **common)
