@@ -479,19 +479,23 @@ class NeuralField:
                     self._pad_cell(gq // 3, gq % 3, b, r, j)
 
     @ti.kernel
-    def _k_axial(self):
-        ne, ni = self.SOE // LANES, self.SOI // LANES  # chunks per block
+    def _k_chunks(self, around: ti.template()):
+        """The convolution chunks along the body (``around`` False) or around it (True)."""
+        e_chunk = ti.static(self._circ_e_chunk if around else self._axial_e_chunk)
+        i_chunk = ti.static(self._circ_i_chunk if around else self._axial_i_chunk)
+        ne = ti.static((self.SCE if around else self.SOE) // LANES)  # chunks per block
+        ni = ti.static((self.SCI if around else self.SOI) // LANES)
         for t in range(ti.static(self.spread.iterations(2 * self.B * ne))):
             lo, hi = self.spread.run(t, 2 * self.B * ne)
             for k0 in range(lo, hi):
                 k = _bounded(k0, 2 * self.B * ne)
-                self._axial_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
+                e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
         for t in range(ti.static(self.spread.iterations(4 * self.B * ni))):
             lo, hi = self.spread.run(t, 4 * self.B * ni)
             for k0 in range(lo, hi):
                 k = _bounded(k0, 4 * self.B * ni)
                 gq = k // (self.B * ni)
-                self._axial_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
+                i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
 
     @ti.kernel
     def _k_halo(self):
@@ -505,21 +509,6 @@ class NeuralField:
             for k in range(lo, hi):
                 gq, b, e = self._split(k, self.NE)
                 self._halo_i_row(gq // 2, gq % 2, b, e)
-
-    @ti.kernel
-    def _k_circ(self):
-        ne, ni = self.SCE // LANES, self.SCI // LANES
-        for t in range(ti.static(self.spread.iterations(2 * self.B * ne))):
-            lo, hi = self.spread.run(t, 2 * self.B * ne)
-            for k0 in range(lo, hi):
-                k = _bounded(k0, 2 * self.B * ne)
-                self._circ_e_chunk(k // (self.B * ne), (k // ne) % self.B, k % ne)
-        for t in range(ti.static(self.spread.iterations(4 * self.B * ni))):
-            lo, hi = self.spread.run(t, 4 * self.B * ni)
-            for k0 in range(lo, hi):
-                k = _bounded(k0, 4 * self.B * ni)
-                gq = k // (self.B * ni)
-                self._circ_i_chunk(gq // 2, gq % 2, (k // ni) % self.B, k % ni)
 
     @ti.kernel
     def _k_update(self, stage: ti.i32):
@@ -542,10 +531,10 @@ class NeuralField:
 
     def _wide_convolve(self):
         self._k_pad()
-        self._k_axial()
+        self._k_chunks(False)
         if self.M > 1:
             self._k_halo()
-            self._k_circ()
+            self._k_chunks(True)
 
     def _wide_step(self, step: int):
         self._k_begin()
