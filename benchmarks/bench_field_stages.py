@@ -28,66 +28,28 @@ def main() -> int:
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, cpu_max_num_threads=1,
             log_level=ti.WARN)
     from fields import FieldParams, NeuralField
-    from fields.field import LANES
 
     f = NeuralField(FieldParams(n_axial=a.n_axial, n_circ=a.n_circ), schedule="fused")
     f.set_descending(1.3, 0.7)
     f.step(10)
-    two_d = f.M > 1
 
-    @ti.kernel
-    def pad(n: ti.i32):
-        for _ in range(1):
-            for _s in range(n):
-                for g, q in ti.ndrange(2, 3):
-                    for r in range(f.NP):
-                        for j in range(f.M):
-                            f._pad_cell(g, q, 0, r, j)
+    def repeated(stage, *args):
+        """A kernel that runs ``stage(0, *args)`` (worm 0) n times."""
+        @ti.kernel
+        def kernel(n: ti.i32):
+            for _ in range(1):
+                for _s in range(n):
+                    stage(0, *args)
+        return kernel
 
-    @ti.kernel
-    def axial(n: ti.i32):
-        for _ in range(1):
-            for _s in range(n):
-                for g in range(2):
-                    for c in range(f.SOE // LANES):
-                        f._axial_e_chunk(g, 0, c)
-                    for q in range(2):
-                        for c in range(f.SOI // LANES):
-                            f._axial_i_chunk(g, q, 0, c)
+    def update(b):
+        f._cells_worm(b, 0)
+        f._cells_worm(b, 1, 0)
 
-    @ti.kernel
-    def halo(n: ti.i32):
-        for _ in range(1):
-            for _s in range(n):
-                if ti.static(two_d):
-                    for g in range(2):
-                        for i in range(f.N):
-                            f._halo_e_row(g, 0, i)
-                        for q in range(2):
-                            for e in range(f.NE):
-                                f._halo_i_row(g, q, 0, e)
-
-    @ti.kernel
-    def around(n: ti.i32):
-        for _ in range(1):
-            for _s in range(n):
-                if ti.static(two_d):
-                    for g in range(2):
-                        for c in range(f.SCE // LANES):
-                            f._circ_e_chunk(g, 0, c)
-                        for q in range(2):
-                            for c in range(f.SCI // LANES):
-                                f._circ_i_chunk(g, q, 0, c)
-
-    @ti.kernel
-    def cells(n: ti.i32):
-        for _ in range(1):
-            for _s in range(n):
-                f._cells_worm(0, 0)
-                f._cells_worm(0, 1, 0)
-
-    stages = [("pad", pad), ("along the body", axial), ("halo copy", halo), ("around the body", around),
-              ("per-cell update", cells), ("whole step", lambda n: f._advance_fused(n, 0))]
+    stages = [("pad", repeated(f._pad_worm)), ("along the body", repeated(f._along_worm))]
+    if f.M > 1:
+        stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
+    stages += [("per-cell update", repeated(ti.func(update))), ("whole step", lambda n: f._advance_fused(n, 0))]
     print(f"field {f.N} x {f.M}, {a.precision}, one worm, one thread: us per step")
     for name, k in stages:
         k(1)

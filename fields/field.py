@@ -372,29 +372,46 @@ class NeuralField:
     # an integer div/mod per axis, more than the work of a cheap stage.
     @ti.func
     def _convolve_worm(self, b):
+        self._pad_worm(b)
+        self._along_worm(b)
+        if ti.static(self.M > 1):
+            self._halo_worm(b)
+            self._around_worm(b)
+
+    # the stages of _convolve_worm (benchmarks/bench_field_stages.py times them one by one)
+    @ti.func
+    def _pad_worm(self, b):
         for g, q in ti.ndrange(2, 3):
             for r in range(self.NP):
                 for j in range(self.M):
                     self._pad_cell(g, q, b, r, j)
+
+    @ti.func
+    def _along_worm(self, b):
         for g in range(2):
             for c in range(self.SOE // LANES):
                 self._axial_e_chunk(g, b, c)
             for q in range(2):
                 for c in range(self.SOI // LANES):
                     self._axial_i_chunk(g, q, b, c)
-        if ti.static(self.M > 1):
-            for g in range(2):
-                for i in range(self.N):
-                    self._halo_e_row(g, b, i)
-                for q in range(2):
-                    for e in range(self.NE):
-                        self._halo_i_row(g, q, b, e)
-            for g in range(2):
-                for c in range(self.SCE // LANES):
-                    self._circ_e_chunk(g, b, c)
-                for q in range(2):
-                    for c in range(self.SCI // LANES):
-                        self._circ_i_chunk(g, q, b, c)
+
+    @ti.func
+    def _halo_worm(self, b):
+        for g in range(2):
+            for i in range(self.N):
+                self._halo_e_row(g, b, i)
+            for q in range(2):
+                for e in range(self.NE):
+                    self._halo_i_row(g, q, b, e)
+
+    @ti.func
+    def _around_worm(self, b):
+        for g in range(2):
+            for c in range(self.SCE // LANES):
+                self._circ_e_chunk(g, b, c)
+            for q in range(2):
+                for c in range(self.SCI // LANES):
+                    self._circ_i_chunk(g, q, b, c)
 
     @ti.func
     def _cells_worm(self, b, kind: ti.template(), stage=0):
