@@ -280,10 +280,14 @@ class NeuralField:
     def _halo_row(self, src: ti.template(), s, dst: ti.template(), h0, rows: ti.template()):
         """Row of M cells at src[s:] into column order: dst[h0 + c * rows] for the L
         haloed columns c, the HC on either side wrapped around the body."""
-        # the source column of each haloed cell as a compiled-in constant: a modulo per
-        # cell (an integer division) costs about as much as the convolution around the body
-        for c in ti.static(range(self.L)):
-            dst[h0 + c * rows] = src[s + (c - self.HC) % self.M]
+        # in three runs, without a modulo per cell (an integer division costs about as
+        # much as the convolution around the body); HC < M / 2 (kernels.circ_kernel)
+        for c in range(self.HC):
+            dst[h0 + c * rows] = src[s + c - self.HC + self.M]
+        for c in range(self.HC, self.HC + self.M):
+            dst[h0 + c * rows] = src[s + c - self.HC]
+        for c in range(self.HC + self.M, self.L):
+            dst[h0 + c * rows] = src[s + c - self.HC - self.M]
 
     @ti.func
     def _halo_e_row(self, g, b, i):
