@@ -1,11 +1,13 @@
 """Where a fused field step's time goes, stage by stage, on one CPU thread.
 
-    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32]
+    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32] [--lanes N]
 
 Times each stage of ``NeuralField``'s fused schedule (padding, the convolutions along
 and around the body, the halo copy, the per-cell update) in a kernel of its own that
 repeats it, and the whole step, all for one worm on one thread (so that the threads'
-start-up does not blur small stages): microseconds per field step.
+start-up does not blur small stages): microseconds per field step; and the first
+compile of the whole step (Taichi's offline cache off). ``--lanes`` sets
+``fields.field.LANES`` (outputs per convolution chunk) for the comparison that chose it.
 """
 
 import argparse
@@ -21,16 +23,25 @@ def main() -> int:
     ap.add_argument("--n-axial", type=int, default=150)
     ap.add_argument("--n-circ", type=int, default=8)
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
+    ap.add_argument("--lanes", type=int, default=None, help="outputs per convolution chunk (default: LANES)")
     a = ap.parse_args()
 
     import taichi as ti
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, cpu_max_num_threads=1,
-            log_level=ti.WARN)
+            log_level=ti.WARN, offline_cache=False)
+    import fields.field
     from fields import FieldParams, NeuralField
+
+    if a.lanes is not None:
+        fields.field.LANES = a.lanes  # read when the field is built and its kernels compiled
 
     f = NeuralField(FieldParams(n_axial=a.n_axial, n_circ=a.n_circ), schedule="fused")
     f.set_descending(1.3, 0.7)
+    t0 = time.perf_counter()
+    f.step(1)
+    ti.sync()
+    compile_s = time.perf_counter() - t0
     f.step(10)
 
     def repeated(stage, *args):
@@ -50,7 +61,8 @@ def main() -> int:
     if f.M > 1:
         stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
     stages += [("per-cell update", repeated(ti.func(update))), ("whole step", lambda n: f._advance_fused(n, 0))]
-    print(f"field {f.N} x {f.M}, {a.precision}, one worm, one thread: us per step")
+    print(f"field {f.N} x {f.M}, {a.precision}, {fields.field.LANES} lanes: first compile of the step "
+          f"{compile_s:.2f} s; one worm, one thread: us per step")
     for name, k in stages:
         k(1)
         ti.sync()

@@ -41,7 +41,10 @@ from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_CELLS = 8192  # "auto": fused when one worm's grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
-LANES = 8  # outputs of one convolution chunk: one AVX-512 register of f64, AVX2 of f32
+# outputs of one convolution chunk. 8 ran the default field 14 % faster in f32 (10,675
+# against 9,134 steps/s) but took 7.8 s to compile it instead of 3.0 (the unrolled code is
+# lanes x taps long), which made the test suite's first run several times longer
+LANES = 4
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
 
