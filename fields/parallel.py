@@ -8,8 +8,9 @@ whole tasks to its threads: a loop over 64 worms is one task, run on one thread
 item (a worm) in each task, so the threads share the items; the idle iterations cost
 about a nanosecond each. On a GPU the stride is 1 (every iteration is a thread).
 
-Used by the body, and by both field schedules (worms; rows of the wide schedule, four to a
-task); ``mechanics``, a pure-numerics sibling, imports it from here.
+``stride`` spreads the worms of the body's and the fused field's kernels; ``Runs`` shares
+out the many rows and chunks of the wide field schedule's stages. ``mechanics``, a
+pure-numerics sibling, imports this from here.
 """
 
 import taichi as ti
