@@ -181,15 +181,14 @@ class Simulation:
         self.body.set_activation(self.act_c, self.act_l)
 
     def _feed_sensors(self) -> None:
-        x = self.body.positions()
-        contact = self.body.contacts()[0].reshape(self.batch, self.rings, self.sectors)
+        state = self.body.snapshot()  # one launch
+        x = state["x"]
+        contact = state["in_contact"].reshape(self.batch, self.rings, self.sectors)
         self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
         inj = self.sensors.injection(self.last_maps)
         if inj is not None:
             self.last_injection = inj
-            for group in ("circumferential", "longitudinal"):
-                self.field.inject(group, "Ia", inj[0])
-                self.field.inject(group, "Ip", inj[1])
+            self.field.inject_inhibitory(inj[0], inj[1])
 
     # --- records ---------------------------------------------------------------------------
     def observe(self) -> Observation:

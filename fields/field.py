@@ -181,6 +181,14 @@ class NeuralField:
         a = np.broadcast_to(np.asarray(values, np.float64), (self.B, self.N, self.M))
         self._set_input(g, q, np.ascontiguousarray(a, self._dtype))
 
+    def inject_inhibitory(self, ia, ip) -> None:
+        """``inject`` of ``ia`` into Ia and ``ip`` into Ip of both groups, in one launch
+        (the sensors' path, every control step with feedback on)."""
+        shape = (self.B, self.N, self.M)
+        a, p = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, np.float64), shape), self._dtype)
+                for v in (ia, ip))
+        self._set_inhibitory_inputs(a, p)
+
     def read(self, group: str, pop: str) -> np.ndarray:
         """A population as an array of shape (batch, n_axial, n_circ); row 0 = head."""
         g, q = _index(GROUPS, group, "group"), _index(POPULATIONS, pop, "population")
@@ -575,6 +583,13 @@ class NeuralField:
     def _set_input(self, g: ti.i32, q: ti.i32, v: ti.types.ndarray(ndim=3)):
         for b, i, j in ti.ndrange(self.B, self.N, self.M):
             self.U[g, q, b, i, j] = v[b, i, j]
+
+    @ti.kernel
+    def _set_inhibitory_inputs(self, ia: ti.types.ndarray(ndim=3), ip: ti.types.ndarray(ndim=3)):
+        for b, i, j in ti.ndrange(self.B, self.N, self.M):
+            for g in ti.static(range(2)):
+                self.U[g, 0, b, i, j] = ia[b, i, j]
+                self.U[g, 1, b, i, j] = ip[b, i, j]
 
     @ti.kernel
     def _get_pop(self, g: ti.i32, q: ti.i32, out: ti.types.ndarray(ndim=3)):

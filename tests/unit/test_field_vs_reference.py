@@ -172,3 +172,15 @@ def test_bad_arguments_are_named():
         f.set_descending(np.ones(3), 1.0)
     with pytest.raises(ValueError, match="batch = 0"):
         NeuralField(FieldParams(), batch=0)
+
+
+def test_inject_inhibitory_equals_four_injects():
+    p = FieldParams(n_axial=60, n_circ=3)
+    rng = np.random.default_rng(2)
+    ia, ip = rng.normal(size=(2, p.n_axial, p.n_circ)), rng.normal(size=(2, p.n_axial, p.n_circ))
+    one, four = NeuralField(p, batch=2), NeuralField(p, batch=2)
+    one.inject_inhibitory(ia, ip)
+    for group in ("circumferential", "longitudinal"):
+        four.inject(group, "Ia", ia)
+        four.inject(group, "Ip", ip)
+    assert np.array_equal(one.U.to_numpy(), four.U.to_numpy()) and np.abs(one.U.to_numpy()).max() > 1
