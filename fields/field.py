@@ -67,10 +67,9 @@ class NeuralField:
         if schedule == "auto":
             schedule = "fused" if (N * M <= FUSED_MAX_CELLS or B >= FUSED_MIN_BATCH) else "wide"
         self.schedule = schedule
-        # convolution taps as a static unroll with the weights compiled in: 1.8x the steps
-        # per second of a loop over a weight field (150 x 8 fused: 3,629 against 2,050 here,
-        # at the same compile time), so both schedules use it; the loop form stays for
-        # kernels wider than this many taps, whose unrolled code would compile slowly
+        # convolution taps as a static unroll with the weights compiled in (what lets LLVM
+        # vectorise the chunks, _conv_chunk); the loop form stays for kernels wider than
+        # this many taps, whose unrolled code would compile slowly
         self.unrolled = max(p.radius_e, p.radius_i) <= UNROLL_MAX_TAPS
         self.N, self.M, self.B = N, M, B
         self.Re, self.Ri, self.d, self.H = p.radius_e, p.radius_i, p.offset, p.halo
@@ -92,10 +91,10 @@ class NeuralField:
         self.D1 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
         # The convolutions work on flat 1-D fields, LANES consecutive outputs at a time
         # (see _conv_chunk), in blocks: one block per (group, population, worm), its rows
-        # of M cells one after another. Each block's length is rounded up to whole chunks,
-        # so that a chunk's spare lanes never write into the next block (another worm's,
-        # perhaps, on another thread); reads past a block's end land in the next block or
-        # in the few cells of slack at the end, and only feed the spare lanes.
+        # of M cells one after another. Each output block's length is rounded up to whole
+        # chunks, so that a chunk's spare lanes never write into the next block (another
+        # worm's, perhaps, on another thread); reads past a block's end land in the next
+        # block or in the few cells of slack at the end, and only feed the spare lanes.
         self.SP = self.NP * M  # padded copies of all three populations: block (g*3+q)*B+b
         self.P = mem.field(float, 6 * B * self.SP + LANES)
         self.SOE, self.SOI = _whole_chunks(N * M), _whole_chunks(self.NE * M)
@@ -117,25 +116,20 @@ class NeuralField:
         self.HI = mem.field(float, 4 * B * self.SHI + LANES if two_d else 1)
         self.CE = mem.field(float, 2 * B * self.SCE if two_d else 1)
         self.CI = mem.field(float, 4 * B * self.SCI if two_d else 1)
-        self.kce_taps = [float(v) for v in kce[self.Rce:]]
-        self.kci_taps = [float(v) for v in kci[self.Rci:]]
         self.U = mem.field(float, (2, 2, B, N, M))
         self.wa = mem.field(float, (B, M))
         self.wp = mem.field(float, (B, M))
         self.seeds = mem.field(ti.u32, B)  # noise seed per worm
-        self.ke = self._const(K.gaussian(p.sigma_e, self.Re))
-        # the folded taps k[0], k[1], ... as Python floats: compiled into the unrolled loops
-        self.ke_taps = [float(v) for v in K.gaussian(p.sigma_e, self.Re)[self.Re:]]
-        self.kc_taps = [float(v) for v in K.gaussian(p.sigma_i, self.Ri)[self.Ri:]]
-        self.kc = self._const(K.gaussian(p.sigma_i, self.Ri))
-        self.kce, self.kci = self._const(kce), self._const(kci)
+        ke, kc = K.gaussian(p.sigma_e, self.Re), K.gaussian(p.sigma_i, self.Ri)
+        self.ke, self.kc, self.kce, self.kci = (self._const(k) for k in (ke, kc, kce, kci))
         self.ramp = self._const(K.ramp(p))
         self.src = mem.field(ti.i32, self.NP,
                              fill=K.source_index(np.arange(-self.H, N + self.H), N, p.boundary).astype(np.int32))
-        # the four convolutions: taps (centre first, as compiled-in constants), the same
-        # weights as a field (loop form), and the distance between neighbours in the flat
-        # layout (a row along the body, a column around it)
-        self._taps = (self.ke_taps, self.kc_taps, self.kce_taps, self.kci_taps)
+        # the four convolutions: the folded taps k[0], k[1], ... (centre first) as Python
+        # floats, compiled into the unrolled loops; the same weights as a field (loop
+        # form); the distance between neighbours in the flat layout (a row along the body,
+        # a column around it)
+        self._taps = tuple([float(v) for v in k[len(k) // 2:]] for k in (ke, kc, kce, kci))
         self._kfield = (self.ke, self.kc, self.kce, self.kci)
         self._step = (M, M, N, self.NE)
         self.noise_scale = p.noise_std * math.sqrt(p.dt)
