@@ -15,10 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-from array import array
-from collections import deque
 from dataclasses import dataclass
-from itertools import islice
 
 import numpy as np
 
@@ -29,6 +26,7 @@ from sensors import GridMap, SensorFeedback
 
 from .config import Config
 from .descending import per_column, signals_at
+from .records import RecentRows, ThinnedRows
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
 PENETRATION_LIMIT = 0.02  # m
@@ -268,63 +266,77 @@ class Simulation:
 class Metrics:
     """Accumulates records into one worm's summary numbers.
 
-    Memory stays flat on long runs: the trajectory (time, centre of mass, heading,
-    length) is kept whole in compact arrays (56 bytes a record), the strain and squeeze
-    kymographs that the wave speed and the slip need only for the last
-    ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate): the summary's wave
-    speed and slip are over that window (the whole run when it is shorter).
+    Memory is fixed when a run starts (``experiments/records.py``): the last
+    ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate) are kept whole, with
+    the strain and squeeze kymographs that the wave speed and the slip need (the
+    summary's wave speed and slip are over that window, the whole run when it is
+    shorter); the whole run's trajectory (time, centre of mass) in at most
+    ``TRAJECTORY_RECORDS`` evenly spaced rows; and the first record.
     Cost of transport: the actuators' positive work (``Body.actuator_work``) over the
     weight times the distance travelled."""
 
     KYMOGRAPH_RECORDS = 3000
+    TRAJECTORY_RECORDS = 4096
+    # the columns of a record's row
+    T, COM, HEADING, LENGTH, WORK = 0, slice(1, 4), 4, 5, 6
 
     def __init__(self, sim: Simulation, worm: int = 0):
         self.sim = sim
         self.worm = worm
         self.g = sim.geometry
-        self.times, self.heading, self.length = array("d"), array("d"), array("d")
-        self.work = array("d")  # the actuators' positive work, J
-        self._com = array("d")  # x, y, z per record
-        self.strain = deque(maxlen=self.KYMOGRAPH_RECORDS)
-        self.squeeze = deque(maxlen=self.KYMOGRAPH_RECORDS)
-
-    def com(self, k: int) -> np.ndarray:
-        """Centre of mass at record k (negative: from the end), m."""
-        k = k % len(self.times)
-        return np.array(self._com[3 * k:3 * k + 3])
+        s = sim.cfg.simulation
+        records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
+        keep = min(self.KYMOGRAPH_RECORDS, records)
+        self.recent = RecentRows(keep, 7)
+        self.strain = RecentRows(keep, sim.rings)
+        self.squeeze = RecentRows(keep, sim.rings)
+        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
+        self.first = None  # the first record's row
+        self.count = 0  # records added
+        self.record_dt = float("nan")  # s between the first two records
 
     def trajectory(self) -> np.ndarray:
-        """(records, 3) centre of mass, m."""
-        return np.array(self._com).reshape(-1, 3)
+        """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
+        had more than ``TRAJECTORY_RECORDS``, evenly spaced ones and the last."""
+        return self.path.rows()[:, 1:]
+
+    def trajectory_times(self) -> np.ndarray:
+        """The times of ``trajectory``'s rows, s."""
+        return self.path.rows()[:, 0]
+
+    @property
+    def initial_heading(self) -> float:
+        return float(self.first[self.HEADING])
 
     def add(self, obs: Observation) -> dict:
         w = self.worm
         x = obs.positions[w:w + 1]
         com = observe.centre_of_mass(x)[0]
         head = float(observe.heading(self.g, x)[0])
-        if self.heading:  # unwrap
-            head = self.heading[-1] + math.remainder(head - self.heading[-1], 2 * math.pi)
-        self.times.append(obs.t)
-        self._com.extend(com)
-        self.heading.append(head)
-        self.length.append(float(observe.body_length(self.g, x)[0]))
-        self.work.append(float(obs.work[w]))
-        self.strain.append(np.nanmean(obs.axial_strain[w], axis=1))
-        self.squeeze.append(obs.act_c[w].mean(axis=1))
+        if self.count:  # unwrap
+            last = self.recent.row(-1)[self.HEADING]
+            head = last + math.remainder(head - last, 2 * math.pi)
+        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w]], float)
+        self.recent.add(row)
+        self.path.add(row[:4])
+        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
+        self.squeeze.add(obs.act_c[w].mean(axis=1))
+        if self.first is None:
+            self.first = row
+        elif self.count == 1:
+            self.record_dt = row[self.T] - self.first[self.T]
+        self.count += 1
         speed = 0.0
-        if len(self.times) > 1:
-            dt = self.times[-1] - self.times[-2]
-            speed = float(np.linalg.norm((self.com(-1) - self.com(-2))[:2]) / dt) if dt > 0 else 0.0
-        return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=self.length[-1],
+        if self.count > 1:
+            prev = self.recent.row(-2)
+            dt = row[self.T] - prev[self.T]
+            speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
+        return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=row[self.LENGTH],
                     slip=self.slip(window=SLIP_WINDOW))
 
     def _window(self, window: int | None) -> int:
-        """Records a measurement spans: the last ``window``, at most the kymograph's."""
-        return min(window or len(self.strain), len(self.strain))
-
-    @staticmethod
-    def _last(d: deque, n: int) -> np.ndarray:
-        return np.array(list(islice(d, len(d) - n, None)))
+        """Records a measurement spans: the last ``window``, at most those kept."""
+        return min(window or len(self.recent), len(self.recent))
 
     def wave_speed(self, window: int | None = None) -> float:
         """Speed of the squeeze wave along the undeformed body, m/s (+ toward the tail),
@@ -333,8 +345,7 @@ class Metrics:
         n = self._window(window)
         if n < 8:
             return float("nan")
-        dt = self.times[1] - self.times[0]
-        st = wave_stats(self._last(self.squeeze, n), dt, margin=0.05)
+        st = wave_stats(self.squeeze.last(n), self.record_dt, margin=0.05)
         if st.amplitude < 0.1:
             return 0.0
         return st.phase_velocity * self.g.params.ring_spacing
@@ -347,40 +358,48 @@ class Metrics:
         if n < 8:
             return float("nan")
         V = self.wave_speed(n)
-        predicted = theory.predicted_speed(self._last(self.strain, n)[:, 2:-2], abs(V))
-        actual = self.forward_distance(n) / (self.times[-1] - self.times[-n])
+        predicted = theory.predicted_speed(self.strain.last(n)[:, 2:-2], abs(V))
+        actual = self.forward_distance(n) / (self.recent.row(-1)[self.T] - self.recent.row(-n)[self.T])
         return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
 
     def forward_distance(self, window: int | None = None) -> float:
-        """Distance of the centre of mass along the heading at the start (of the window), m."""
-        k = max(0, len(self.times) - window) if window else 0
-        h0 = self.heading[k]
-        d = (self.com(-1) - self.com(k))[:2]
+        """Distance of the centre of mass along the heading at the start (of the run, or of
+        the last ``window`` records, at most those kept), m."""
+        start = self.recent.row(-self._window(window)) if window else self.first
+        h0 = start[self.HEADING]
+        d = (self.recent.row(-1)[self.COM] - start[self.COM])[:2]
         return float(d[0] * math.cos(h0) + d[1] * math.sin(h0))
 
+    def _travel(self) -> float:
+        """Straight-line distance of the centre of mass from the first record to the last, m."""
+        return float(np.linalg.norm((self.recent.row(-1)[self.COM] - self.first[self.COM])[:2])) if self.count else 0.0
+
+    def _change(self, column: int) -> float:
+        """Last record's value less the first's."""
+        return float(self.recent.row(-1)[column] - self.first[column]) if self.count else 0.0
+
     def summary(self) -> dict:
-        n = len(self.times)
-        duration = self.times[-1] - self.times[0] if n > 1 else 0.0
-        dist = float(np.linalg.norm((self.com(-1) - self.com(0))[:2])) if n else 0.0
+        n = self.count
+        duration = self._change(self.T)
+        dist = self._travel()
         L = self.g.params.length
         return dict(
             simulated_s=duration,
             distance_m=dist,
             forward_m=self.forward_distance() if n else 0.0,
             speed_body_lengths_per_min=(dist / L) / duration * 60 if duration > 0 else 0.0,
-            heading_change_deg=math.degrees(self.heading[-1] - self.heading[0]) if n else 0.0,
+            heading_change_deg=math.degrees(self._change(self.HEADING)),
             wave_speed_m_s=self.wave_speed(),
             slip=self.slip(),
-            actuator_work_j=self.work[-1] - self.work[0] if n else 0.0,
+            actuator_work_j=self._change(self.WORK),
             cost_of_transport=self.cost_of_transport(),
         )
 
     def cost_of_transport(self) -> float:
         """The actuators' positive work over weight times distance (dimensionless; nan
         when the worm moved less than a millimetre)."""
-        n = len(self.times)
-        dist = float(np.linalg.norm((self.com(-1) - self.com(0))[:2])) if n else 0.0
+        dist = self._travel()
         if dist < 1e-3:
             return float("nan")
         weight = self.sim.body.total_mass * self.sim.cfg.world.gravity
-        return (self.work[-1] - self.work[0]) / (weight * dist)
+        return self._change(self.WORK) / (weight * dist)

@@ -53,11 +53,11 @@ def time_to_goal(metrics, goal: dict, body_length: float) -> float:
     "radius": r}`` (within r of a point, m) or ``{"forward_m": d}`` (d along the initial
     heading; default a tenth of a body length); nan if it never did."""
     traj = metrics.trajectory()
-    times = np.asarray(metrics.times)
+    times = metrics.trajectory_times()
     if "xy" in goal:
         reached = np.hypot(traj[:, 0] - goal["xy"][0], traj[:, 1] - goal["xy"][1]) <= goal["radius"]
     else:
-        h0 = metrics.heading[0]
+        h0 = metrics.initial_heading
         forward = (traj[:, 0] - traj[0, 0]) * math.cos(h0) + (traj[:, 1] - traj[0, 1]) * math.sin(h0)
         reached = forward >= goal.get("forward_m", 0.1 * body_length)
     return float(times[np.argmax(reached)] - times[0]) if reached.any() else float("nan")
