@@ -41,7 +41,7 @@ def main() -> int:
     @ti.data_oriented
     class NoWork(Body):
         @ti.func
-        def _actuator_work(self, b, dt):
+        def _spring_work(self, b, c, rest, dt):
             return ti.cast(0.0, ti.f64)
 
     @ti.data_oriented

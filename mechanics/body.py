@@ -100,14 +100,14 @@ class Body:
 
         self.x = mem.field(float, (B, self.N), n=3)
         self.x_prev = mem.field(float, (B, self.N), n=3)
-        self.x_save = mem.field(float, (B, self.N), n=3)  # the fibers' two mirrored sweeps
-        self.x_alt = mem.field(float, (B, self.N), n=3)
+        self.x_alt = mem.field(float, (B, self.N), n=3)  # the fibers' mirrored sweep
         self.v = mem.field(float, (B, self.N), n=3)
         self.f_normal = mem.field(float, (B, self.N), n=3)
         self.f_friction = mem.field(float, (B, self.N), n=3)
         self.in_contact = mem.field(ti.i32, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
         self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
+        self.rest_now = mem.field(float, (B, self.S - self.n_fibers))  # soft springs' rest lengths now
         self.jacobi_omega = p.jacobi_omega
         # commanded activations, and what the actuators have reached (first-order lag)
         self.cmd_c = mem.field(float, (B, self.rings, self.sectors))
@@ -126,6 +126,11 @@ class Body:
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         self.compliance = self._const(compliance)
+        # per soft spring, for this body's dt: the Jacobi projection's denominator 2 w +
+        # alpha / dt^2 and the stiffness a projection realises (``_spring_work``), computed
+        # once (``_dt_constants``) rather than with two divisions a spring every substep
+        self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
+        self.work_stiffness = mem.field(float, self.S - self.n_fibers)
         self.rest = self._const(g.rest_lengths)
         self.n_end = len(g.head_nodes)
         self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
@@ -142,6 +147,7 @@ class Body:
         self.hf_spacing = float(t.spacing)
         self.plane = (float(t.slope_x), float(t.slope_y))
         mem.finalize()
+        self._dt_constants(self.dt)
         self.set_gravity(gravity)
         self.reset()
 
@@ -251,7 +257,7 @@ class Body:
         """(batch,) positive mechanical work of the actuators since the reset, J: per
         substep and actuated spring, max(0, F dr) for a rest-length change dr against
         the spring's force F = k (length - rest) (tension positive; k the stiffness the
-        solver realises, see ``_actuator_work``). A motor
+        solver realises, see ``_spring_work``). A motor
         cannot take energy back, so negative work is not credited."""
         return self.work.to_numpy()
 
@@ -263,9 +269,9 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_save, self.x_alt, self.v, self.f_normal, self.f_friction,
-                    self.in_contact, self.axis, self.corr, self.cmd_c, self.cmd_l, self.act_c, self.act_l,
-                    self.dact_c, self.dact_l, self.work]
+        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.f_normal, self.f_friction, self.in_contact,
+                    self.axis, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
+                    self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
 
     # --- kernels ----------------------------------------------------------------------
@@ -322,22 +328,22 @@ class Body:
         length = d.norm()
         corr = ti.Vector([0.0, 0.0, 0.0])
         if length > 1e-12:
-            alpha = self.compliance[c] / (dt * dt)
-            dlam = -(length - self._rest_length(b, c)) / (2.0 * self.inv_mass + alpha)
+            dlam = -(length - self.rest_now[b, c]) / self.jacobi_denominator[c]
             corr = (dlam * self.inv_mass / length) * d
         return corr
 
     @ti.func
-    def _solve_fiber(self, b, c, gain):
-        """A fiber segment: fixed rest length, one compliance; ``gain`` = w / (2 w + alpha~)."""
+    def _solve_fiber(self, x: ti.template(), b, c, gain):
+        """A fiber segment on positions ``x``: fixed rest length, one compliance; ``gain`` =
+        w / (2 w + alpha~)."""
         i, j = self.ends[c][0], self.ends[c][1]
-        xi, xj = self.x[b, i], self.x[b, j]
+        xi, xj = x[b, i], x[b, j]
         d = xi - xj
         length = d.norm()
         if length > 1e-12:
             corr = (gain * (self.rest[c] - length) / length) * d
-            self.x[b, i] = xi + corr
-            self.x[b, j] = xj - corr
+            x[b, i] = xi + corr
+            x[b, j] = xj - corr
 
     @ti.func
     def _damp_spring(self, b, c, keep):
@@ -380,26 +386,42 @@ class Body:
             self.x[b, i] = p
         self.in_contact[b, i] = touching
 
+    @ti.kernel
+    def _dt_constants(self, dt: float):
+        for c in range(self.S - self.n_fibers):
+            alpha = self.compliance[c] / (dt * dt)
+            self.jacobi_denominator[c] = 2.0 * self.inv_mass + alpha
+            self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + 2.0 * self.inv_mass * dt * dt)
+
     @ti.func
-    def _actuator_work(self, b, dt):
-        """Positive work of this substep's rest-length changes of the actuated springs
-        (rings and their bending springs, longitudinal springs) against their forces,
-        with the stiffness the solver gives a soft spring: one Jacobi projection per
-        substep acts as omega / (compliance + 2 w dt^2) (tests/physics/test_body.py)."""
+    def _rest_lengths_and_work(self, b, dt):
+        """The soft springs' rest lengths under this substep's activations, kept in
+        ``rest_now`` for the Jacobi pass (computed once a substep, not twice); returns the
+        actuators' positive work of the substep (``_spring_work``)."""
         w = ti.cast(0.0, ti.f64)
         for c in range(self.S - self.n_fibers):
-            k = self.kind[c]
-            if k == RING or k == RING_BEND or k == LONG:
-                i, j = self.ends[c][0], self.ends[c][1]
-                rest = self._rest_length(b, c)
-                stiffness = self.jacobi_omega / (self.compliance[c] + 2.0 * self.inv_mass * dt * dt)
-                tension = ((self.x[b, i] - self.x[b, j]).norm() - rest) * stiffness
-                shrink = 0.0  # how much the rest length fell this substep
-                if k == LONG:
-                    shrink = self.rest[c] * self.contract * self.dact_l[b, self.ring_of[c], self.sector_of[c]]
-                else:
-                    shrink = self.rest[c] * self.squeeze * self.dact_c[b, self.ring_of[c], self.sector_of[c]]
-                w += ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
+            rest = self._rest_length(b, c)
+            self.rest_now[b, c] = rest
+            w += self._spring_work(b, c, rest, dt)
+        return w
+
+    @ti.func
+    def _spring_work(self, b, c, rest, dt):
+        """Positive work of this substep's rest-length change of spring c, if actuated
+        (rings and their bending springs, longitudinal springs), against its force, with
+        the stiffness the solver gives a soft spring: one Jacobi projection per substep
+        acts as omega / (compliance + 2 w dt^2) (tests/physics/test_body.py)."""
+        w = ti.cast(0.0, ti.f64)
+        k = self.kind[c]
+        if k == RING or k == RING_BEND or k == LONG:
+            i, j = self.ends[c][0], self.ends[c][1]
+            tension = ((self.x[b, i] - self.x[b, j]).norm() - rest) * self.work_stiffness[c]
+            shrink = 0.0  # how much the rest length fell this substep
+            if k == LONG:
+                shrink = self.rest[c] * self.contract * self.dact_l[b, self.ring_of[c], self.sector_of[c]]
+            else:
+                shrink = self.rest[c] * self.squeeze * self.dact_c[b, self.ring_of[c], self.sector_of[c]]
+            w = ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
         return w
 
     @ti.func
@@ -420,21 +442,19 @@ class Body:
     def _fibers_mirrored(self, b, gain):
         """Gauss-Seidel over the fibers (last in the spring order), swept in their order and
         in its mirror image (y -> -y) from the same start, and averaged: an order has a
-        handedness, and the two sweeps' residual torques cancel; both keep momentum."""
+        handedness, and the two sweeps' residual torques cancel; both keep momentum.
+        The two sweeps run interleaved, one on ``x`` and the mirrored one on ``x_alt``: each
+        is a chain of dependent steps, and two independent chains keep the core busier
+        (the same arithmetic as one sweep after the other)."""
         nsoft = self.S - self.n_fibers
         for i in range(self.N):
-            self.x_save[b, i] = self.x[b, i]
-        for _pass in range(self.fiber_passes):
-            for c in range(self.n_fibers):
-                self._solve_fiber(b, nsoft + c, gain)
-        for i in range(self.N):
             self.x_alt[b, i] = self.x[b, i]
-            self.x[b, i] = self.x_save[b, i]
         for _pass in range(self.fiber_passes):
             for c in range(self.n_fibers):
-                self._solve_fiber(b, nsoft + self.fiber_mirror[c], gain)
+                self._solve_fiber(self.x, b, nsoft + c, gain)
+                self._solve_fiber(self.x_alt, b, nsoft + self.fiber_mirror[c], gain)
         for i in range(self.N):
-            self.x[b, i] = 0.5 * (self.x[b, i] + self.x_alt[b, i])
+            self.x[b, i] = 0.5 * (self.x_alt[b, i] + self.x[b, i])
 
     @ti.kernel
     def _advance(self, n: ti.i32, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
@@ -476,7 +496,7 @@ class Body:
                 self.act_l[b, k, j] = al + dl
                 self.dact_c[b, k, j] = dc
                 self.dact_l[b, k, j] = dl
-            work += self._actuator_work(b, dt)
+            work += self._rest_lengths_and_work(b, dt)
             for i in range(self.N):
                 self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                 self.x_prev[b, i] = self.x[b, i]

@@ -296,3 +296,43 @@ def test_worms_of_a_batch_are_independent_and_equal_to_single_runs():
         one.step(300)
         assert np.array_equal(one.positions()[0], batch.positions()[k])
     assert not np.allclose(batch.positions()[0], batch.positions()[2])  # the commands mattered
+
+
+def test_the_interleaved_mirrored_fiber_sweeps_equal_two_sweeps_in_numpy():
+    """The fibers' two Gauss-Seidel sweeps (the solve order and its mirror image, from the
+    same start, averaged), which the kernel runs interleaved on two position buffers,
+    against a NumPy Gauss-Seidel that runs them one after the other: the same to f64
+    rounding (the same operations in the same order, 1e-14 m on a 0.7 m body)."""
+    import taichi as ti
+
+    @ti.data_oriented
+    class FibersOnly(Body):
+        @ti.kernel
+        def fibers(self, gain: float):
+            for _ in range(1):
+                self._fibers_mirrored(0, gain)
+
+    b = FibersOnly(G)
+    x0 = G.rest_positions + np.random.default_rng(3).normal(0.0, 2e-3, G.rest_positions.shape)
+    b.reset(x0)
+    gain = 0.4
+    b.fibers(gain)
+
+    nsoft = G.n_springs - len(G.fiber_mirror)
+    fibers = G.springs[nsoft:]
+    rest = G.rest_lengths[nsoft:]
+
+    def sweep(x, order):
+        for _ in range(P.fiber_passes):
+            for c in order:
+                i, j = fibers[c]
+                d = x[i] - x[j]
+                length = np.linalg.norm(d)
+                corr = (gain * (rest[c] - length) / length) * d
+                x[i] += corr
+                x[j] -= corr
+        return x
+
+    forward = sweep(x0.copy(), range(len(fibers)))
+    mirrored = sweep(x0.copy(), G.fiber_mirror)
+    np.testing.assert_allclose(b.positions()[0], 0.5 * (forward + mirrored), rtol=0, atol=1e-14)
