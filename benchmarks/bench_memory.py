@@ -4,8 +4,8 @@ every simulated minute of the default run recorded to MCAP.
     python benchmarks/bench_memory.py [--minutes 30] [--out benchmarks/results/memory.json] [--trace N]
 
 The goal (issue 7): constant memory after the first simulated minute. The JSON holds the
-samples (simulated s, wall s, RSS MiB, MCAP size MiB) and the growth from minute 1 to the
-end. The run's MCAP goes to a temporary folder and is deleted. ``--trace N`` also follows the
+samples (simulated s, wall s, RSS MiB, MCAP size MiB), the growth from minute 1 to the
+end and the trend (a line fitted to the samples from minute 1, MiB per simulated hour). The run's MCAP goes to a temporary folder and is deleted. ``--trace N`` also follows the
 Python heap (tracemalloc: a run about 4x slower, whose RSS then includes tracemalloc's
 own records) and prints the N allocation sites that grew most from minute 1 to the end:
 what of the growth is Python's, and where.
@@ -75,10 +75,19 @@ def main() -> int:
         rec.close(sim, error)
     after_first = [s for s in samples if s["sim_s"] >= 60.0]
     growth = after_first[-1]["rss_mib"] - after_first[0]["rss_mib"] if after_first else float("nan")
+    # the trend: a least-squares line through the samples from minute 1 (the RSS moves by
+    # a MiB or two from sample to sample as the allocators take and return pages)
+    trend = float("nan")
+    if len(after_first) >= 3:
+        import numpy as np
+
+        minutes = np.array([s["sim_s"] for s in after_first]) / 60.0
+        trend = float(np.polyfit(minutes, [s["rss_mib"] for s in after_first], 1)[0]) * 60.0
     result = dict(command="python benchmarks/bench_memory.py " + " ".join(sys.argv[1:]), minutes=a.minutes,
                   precision=a.precision, error=error, wall_s=wall, samples=samples,
-                  rss_growth_after_first_minute_mib=growth)
-    print(f"RSS growth from minute 1 to the end: {growth:+.1f} MiB ({'unstable: ' + error if error else 'stable run'})")
+                  rss_growth_after_first_minute_mib=growth, rss_trend_mib_per_hour=trend)
+    print(f"RSS growth from minute 1 to the end: {growth:+.1f} MiB, trend {trend:+.2f} MiB per simulated hour "
+          f"({'unstable: ' + error if error else 'stable run'})")
     if a.trace and len(snapshots) == 2:
         heap = [s["python_heap_mib"] for s in after_first]
         result["python_heap_growth_after_first_minute_mib"] = heap[-1] - heap[0]
