@@ -8,6 +8,12 @@
 2. How much of the body is contracted and touching: for the neural open loop and the
    prescribed sine wave, the fraction of body cells commanded above 0.5 (circumferential
    group), the mean command and the fraction of nodes in contact, after the first 3 s.
+3. The neural commands' shape: per ring, the fraction of the time commanded above 0.5,
+   for the neural open loop on the scenario's ground (after 5 s).
+4. The sine given the neural commands' traits one at a time, on flat ground and on the
+   scenario: square pulses instead of the smooth profile (on where the sine's profile
+   is above a threshold: 0.5 gives a duty of 50 %, 0.794 one of 30 %), and the
+   ``--dead-rings`` rings at each end never squeezed; prints the displacement along +x.
 """
 
 import argparse
@@ -21,6 +27,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="slope_up_20")
     ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--dead-rings", type=int, default=3, help="part 4: rings at each end left off")
     a = ap.parse_args()
 
     import numpy as np
@@ -28,6 +35,7 @@ def main() -> int:
     from experiments import config, runtime
     from experiments.bench import load_scenarios, overrides_of
     from experiments.simulation import Simulation
+    from mechanics import prescribed
 
     runtime.init("cpu", "f32")
     scenarios = load_scenarios("terrain")
@@ -64,7 +72,41 @@ def main() -> int:
                 above.append((c > 0.5).mean()), mean.append(c.mean()), contact.append(s["in_contact"][0].mean())
         print(f"   {controller:>9}: cells above 0.5 {np.mean(above):.3f}, mean command {np.mean(mean):.3f}, "
               f"nodes in contact {np.mean(contact):.3f}")
+
+    print(f"3. neural open loop on {a.scenario}: per ring (head first), the time fraction commanded above 0.5")
+    sim = sim_of(a.scenario, "open_loop")
+    on = []
+    for k in range(int(round(a.duration / sim.cfg.simulation.control_dt))):
+        sim.control_step()
+        if sim.t > 5.0 and k % 5 == 0:
+            on.append(sim.body.snapshot()["cmd_c"][0].mean(axis=1) > 0.5)
+    print("   " + " ".join(f"{f:.2f}" for f in np.mean(on, axis=0)))
+
+    print(f"4. the sine with the neural commands' traits: displacement along +x in {a.duration:g} s, m")
+    variants = [("smooth (the suite's sine)", None, 0), ("square, duty 50 %", 0.5, 0), ("square, duty 30 %", 0.794, 0),
+                (f"smooth, {a.dead_rings} end rings off", None, a.dead_rings),
+                (f"square 30 %, {a.dead_rings} end rings off", 0.794, a.dead_rings)]
+    for label, threshold, dead in variants:
+        row = []
+        for name in ("flat", a.scenario):
+            sim = sim_of(name, "sine")
+            c = sim.cfg.control
+            x0 = sim.body.positions()[0].mean(axis=0)
+            for k in range(int(round(a.duration / c_dt(sim)))):
+                circ, _ = prescribed.wave(sim.rings, sim.sectors, k * c_dt(sim), c.amplitude, c.wavelength, c.frequency)
+                if threshold is not None:
+                    circ = np.where(circ > threshold * c.amplitude, c.amplitude, 0.0)
+                if dead:
+                    circ[:dead] = circ[-dead:] = 0.0
+                sim.body.set_activation(circ, 0.0)
+                sim.body.step(sim.substeps)
+            row.append(sim.body.positions()[0].mean(axis=0)[0] - x0[0])
+        print(f"   {label:>34}: flat {row[0]:+.4f}, {a.scenario} {row[1]:+.4f}")
     return 0
+
+
+def c_dt(sim) -> float:
+    return sim.cfg.simulation.control_dt
 
 
 if __name__ == "__main__":
