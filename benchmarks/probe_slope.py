@@ -8,8 +8,10 @@
 2. How much of the body is contracted and touching: for the neural open loop and the
    prescribed sine wave, the fraction of body cells commanded above 0.5 (circumferential
    group), the mean command and the fraction of nodes in contact, after the first 3 s.
-3. The neural commands' shape: per ring, the fraction of the time commanded above 0.5,
-   for the neural open loop on the scenario's ground (after 5 s).
+3. The neural commands' shape, for the neural open loop on the scenario's ground (after
+   5 s): per ring, the fraction of the time commanded above 0.5; the last sample along
+   the rings; the wave's count on the body and frequency (``fields.analysis.wave_stats``
+   of the per-ring commands).
 4. The sine given the neural commands' traits one at a time, on flat ground and on the
    scenario: square pulses instead of the smooth profile (on where the sine's profile
    is above a threshold: 0.5 gives a duty of 50 %, 0.794 one of 30 %), and the
@@ -35,6 +37,7 @@ def main() -> int:
     from experiments import config, runtime
     from experiments.bench import load_scenarios, overrides_of
     from experiments.simulation import Simulation
+    from fields.analysis import wave_stats
     from mechanics import prescribed
 
     runtime.init("cpu", "f32")
@@ -73,14 +76,20 @@ def main() -> int:
         print(f"   {controller:>9}: cells above 0.5 {np.mean(above):.3f}, mean command {np.mean(mean):.3f}, "
               f"nodes in contact {np.mean(contact):.3f}")
 
-    print(f"3. neural open loop on {a.scenario}: per ring (head first), the time fraction commanded above 0.5")
+    print(f"3. neural open loop on {a.scenario} (after 5 s): the commands per ring (head first)")
     sim = sim_of(a.scenario, "open_loop")
-    on = []
+    every = 10  # control steps between samples
+    rings = []
     for k in range(int(round(a.duration / sim.cfg.simulation.control_dt))):
         sim.control_step()
-        if sim.t > 5.0 and k % 5 == 0:
-            on.append(sim.body.snapshot()["cmd_c"][0].mean(axis=1) > 0.5)
-    print("   " + " ".join(f"{f:.2f}" for f in np.mean(on, axis=0)))
+        if sim.t > 5.0 and k % every == 0:
+            rings.append(sim.body.snapshot()["cmd_c"][0].mean(axis=1))
+    rings = np.array(rings)
+    print("   time fraction above 0.5: " + " ".join(f"{f:.2f}" for f in (rings > 0.5).mean(axis=0)))
+    print("   the last sample:         " + " ".join(f"{f:.2f}" for f in rings[-1]))
+    st = wave_stats(rings, every * sim.cfg.simulation.control_dt, margin=0.05)
+    print(f"   the wave: {st.waves_on_body:.2f} waves on the body ({1 / st.waves_on_body:.2f} body lengths), "
+          f"{st.temporal_freq:.3f} Hz")
 
     print(f"4. the sine with the neural commands' traits: displacement along +x in {a.duration:g} s, m")
     variants = [("smooth (the suite's sine)", None, 0), ("square, duty 50 %", 0.5, 0), ("square, duty 30 %", 0.794, 0),
