@@ -205,10 +205,11 @@ def batch_rows(quick: bool = False, sizes=(1, 8, 64)) -> list[dict]:
     for B in sizes:
         sim = Simulation(cfg, batch=B)
         sim.control_step()  # compile
+        every = cfg.log.every  # control steps between a run's records: what a run advances at once
         n, t0 = 0, time.perf_counter()
         while time.perf_counter() - t0 < seconds:
-            sim.control_step()
-            n += 1
+            sim.advance(every)
+            n += every
         wall = time.perf_counter() - t0
         worm_s = B * n * cfg.simulation.control_dt / wall
         rows.append(dict(batch=B, worm_seconds_per_s=worm_s, state_bytes=sim.body.state_bytes + sim.field.state_bytes))

@@ -77,15 +77,17 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
 
     t0 = time.perf_counter()
     take_record()
-    for k in range(1, n_steps + 1):
-        sim.control_step()
-        if k % every == 0 or k == n_steps:
-            rows = take_record()
-            if not rows:  # every worm has failed
-                break
-            if progress:
-                row = next(iter(rows.values()))
-                progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
+    k = 0
+    while k < n_steps:
+        n = min(every - k % every, n_steps - k)  # control steps to the next record
+        sim.advance(n)
+        k += n
+        rows = take_record()
+        if not rows:  # every worm has failed
+            break
+        if progress:
+            row = next(iter(rows.values()))
+            progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
     wall = time.perf_counter() - t0
     return sim, metrics, wall, errors
 

@@ -135,6 +135,39 @@ class Simulation:
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
+        self.advance(1)
+
+    def advance(self, count: int) -> None:
+        """``count`` control steps. In the neural mode (the field's fused schedule) without
+        sensory feedback, each run of control steps under the same descending signals is
+        one kernel launch (``FieldToBody.advance``); else one control step at a time."""
+        if self.neural and self.field.schedule == "fused" and not self.cfg.sensors.feedback:
+            done = 0
+            while done < count:
+                self._neural_inputs()
+                n = self._steps_under_the_same_signals(count - done)
+                self.coupling.advance(self.field_steps, self.substeps, n)  # field, commands, body
+                done += n
+                self.steps += n
+                self.t = self.steps * self.cfg.simulation.control_dt
+            return
+        for _ in range(count):
+            self._one_control_step()
+
+    def _steps_under_the_same_signals(self, most: int) -> int:
+        """How many control steps from now (at most ``most``) the descending signals stay
+        as they are now."""
+        if not any(w.descending.schedule for w in self.worms):
+            return most
+        dt = self.cfg.simulation.control_dt
+        now = [signals_at(w.descending, self.t) for w in self.worms]
+        for n in range(1, most):
+            t = (self.steps + n) * dt
+            if [signals_at(w.descending, t) for w in self.worms] != now:
+                return n
+        return most
+
+    def _one_control_step(self) -> None:
         if self.neural and self.field.schedule == "fused":
             self._neural_inputs()
             self.coupling.advance(self.field_steps, self.substeps)  # field, commands, body: one launch

@@ -42,6 +42,36 @@ def test_one_launch_control_step_equals_the_three_launches():
     assert np.abs(one.body.positions() - one.start_positions).max() > 1e-4  # it moved
 
 
+def test_control_steps_in_one_launch_equal_one_at_a_time():
+    """Open loop, runs of control steps under the same descending signals go in one
+    launch (``Simulation.advance``): bit for bit the field, commands and body stepped one
+    control step at a time with three launches each, across a switch of the signals
+    (at 0.255 s, mid-run) and with the field's noise (which counts the field's steps)."""
+    schedule = "descending.schedule=[{t = 0.0, w_iae = 1.25, w_ipe = 0.55}, {t = 0.255, w_iae = 1.0, w_ipe = 0.8}]"
+    c = cfg(schedule, "fields.noise_std=0.01", duration=1.0)
+    grouped, single = Simulation(c), Simulation(c)
+    launches, advance = [], grouped.coupling.advance
+
+    def counted(field_steps, substeps, control_steps=1):
+        launches.append(control_steps)
+        advance(field_steps, substeps, control_steps)
+
+    grouped.coupling.advance = counted
+    grouped.advance(37)
+    grouped.advance(13)
+    for _ in range(50):
+        single._neural_commands()
+        single.body.step(single.substeps)
+        single.steps += 1
+        single.t = single.steps * c.simulation.control_dt
+    assert launches == [26, 11, 13]  # the switch: control step 26 is the first to start after 0.255 s
+    assert grouped.t == single.t and grouped.body.time == single.body.time
+    assert grouped.field.n_steps == single.field.n_steps
+    assert np.array_equal(grouped.body.positions(), single.body.positions())
+    assert np.array_equal(grouped.field.read_all(), single.field.read_all())
+    assert np.array_equal(grouped.body.actuator_work(), single.body.actuator_work())
+
+
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
     """Reading the sensors and injecting zeros must not change anything."""
     open_loop, _ = final_positions(cfg(duration=2.0))
