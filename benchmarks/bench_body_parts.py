@@ -41,13 +41,13 @@ def main() -> int:
     @ti.data_oriented
     class NoWork(Body):
         @ti.func
-        def _spring_work(self, b, c, rest, dt):
+        def _spring_work(self, b, c, rest):
             return ti.cast(0.0, ti.f64)
 
     @ti.data_oriented
     class NoSoftSprings(Body):
         @ti.func
-        def _soft_springs_jacobi(self, b, dt):
+        def _soft_springs_jacobi(self, b):
             pass
 
     @ti.data_oriented

@@ -321,7 +321,7 @@ class Body:
         return r
 
     @ti.func
-    def _spring_correction(self, b, c, dt):
+    def _spring_correction(self, b, c):
         """XPBD correction of node ``ends[c][0]`` (the other end gets its negative)."""
         i, j = self.ends[c][0], self.ends[c][1]
         d = self.x[b, i] - self.x[b, j]
@@ -388,13 +388,15 @@ class Body:
 
     @ti.kernel
     def _dt_constants(self, dt: float):
+        """The soft springs' constants for the body's dt (the one ``friction_args`` passes
+        to the substeps)."""
         for c in range(self.S - self.n_fibers):
             alpha = self.compliance[c] / (dt * dt)
             self.jacobi_denominator[c] = 2.0 * self.inv_mass + alpha
             self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + 2.0 * self.inv_mass * dt * dt)
 
     @ti.func
-    def _rest_lengths_and_work(self, b, dt):
+    def _rest_lengths_and_work(self, b):
         """The soft springs' rest lengths under this substep's activations, kept in
         ``rest_now`` for the Jacobi pass (computed once a substep, not twice); returns the
         actuators' positive work of the substep (``_spring_work``)."""
@@ -402,11 +404,11 @@ class Body:
         for c in range(self.S - self.n_fibers):
             rest = self._rest_length(b, c)
             self.rest_now[b, c] = rest
-            w += self._spring_work(b, c, rest, dt)
+            w += self._spring_work(b, c, rest)
         return w
 
     @ti.func
-    def _spring_work(self, b, c, rest, dt):
+    def _spring_work(self, b, c, rest):
         """Positive work of this substep's rest-length change of spring c, if actuated
         (rings and their bending springs, longitudinal springs), against its force, with
         the stiffness the solver gives a soft spring: one Jacobi projection per substep
@@ -425,13 +427,13 @@ class Body:
         return w
 
     @ti.func
-    def _soft_springs_jacobi(self, b, dt):
+    def _soft_springs_jacobi(self, b):
         """All soft-spring corrections from the same positions, then applied: their sum
         exerts no torque (a Gauss-Seidel sweep over these compliant, mutually inconsistent
         constraints leaves a chiral residual that spins the braid up)."""
         nsoft = self.S - self.n_fibers
         for c in range(nsoft):
-            self.corr[b, c] = self._spring_correction(b, c, dt)
+            self.corr[b, c] = self._spring_correction(b, c)
         for c in range(nsoft):
             i, j = self.ends[c][0], self.ends[c][1]
             corr = self.jacobi_omega * self.corr[b, c]
@@ -496,12 +498,12 @@ class Body:
                 self.act_l[b, k, j] = al + dl
                 self.dact_c[b, k, j] = dc
                 self.dact_l[b, k, j] = dl
-            work += self._rest_lengths_and_work(b, dt)
+            work += self._rest_lengths_and_work(b)
             for i in range(self.N):
                 self.v[b, i] = self.v[b, i] * drag_keep + g * dt
                 self.x_prev[b, i] = self.x[b, i]
                 self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
-            self._soft_springs_jacobi(b, dt)
+            self._soft_springs_jacobi(b)
             self._fibers_mirrored(b, fiber_gain)
             for i in range(self.N):
                 self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
