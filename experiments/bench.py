@@ -16,7 +16,8 @@ over weight times distance), time to the scenario's goal (a point, or ``goal_m``
 initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
 success (stable, not flipped, not stuck (a tenth of a body length forward), the goal
 reached); the mean and spread over seeds in the tables. A scenario may set its own
-``duration`` (s).
+``duration`` (s). ``--set KEY=VALUE`` changes every run, to compare a variant (a body,
+the field, the readout) across the whole suite.
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+from . import config
 
 CONTROLLERS = {
     # the neural field, no sensing
@@ -99,9 +102,14 @@ def goal_of(scenario: dict) -> dict:
 
 
 def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
-         arch: str = "cpu", precision: str = "f32") -> list[dict]:
+         arch: str = "cpu", precision: str = "f32", sets=()) -> list[dict]:
     """The jobs: every scenario x controller x seed, each ``duration`` simulated seconds
-    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``)."""
+    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``). ``sets``:
+    config overrides ("key=value") for every run, a variant of the body, the field or
+    the readout to compare; the scenario's and the controller's own settings come after
+    them. A bad one is a ``ConfigError`` before any run."""
+    sets = list(sets)
+    config.load(None, sets)  # the variant alone must be a valid config
     scenarios = load_scenarios(suite)
     if quick:
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
@@ -112,7 +120,7 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
         for ctrl in CONTROLLERS:
             for seed in range(seeds):
                 jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=length, arch=arch,
-                                 precision=precision, overrides=overrides_of(sc, ctrl) + [NOISE], goal=goal_of(sc),
+                                 precision=precision, overrides=sets + overrides_of(sc, ctrl) + [NOISE], goal=goal_of(sc),
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 

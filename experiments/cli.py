@@ -133,8 +133,8 @@ def cmd_bench(args) -> int:
     out = args.out or "bench"
     try:
         jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
-                          precision=args.precision)
-    except ValueError as e:
+                          precision=args.precision, sets=args.set or ())
+    except ValueError as e:  # ConfigError is one
         raise UsageError(str(e)) from None
     print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), batches of up to {args.batch}, "
           f"{args.backend} backend; results in {out}/", flush=True)
@@ -223,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="results folder (default bench/)")
     p.add_argument("--seeds", type=int, help="seeds per scenario and controller (default 2; 1 with --quick)")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default 20; 8 with --quick)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="a config override for every run, before the scenario's and the controller's (repeatable)")
     units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)

@@ -88,6 +88,9 @@ class Control:
     frequency: float = 0.5  # Hz, positive: waves to the tail (forward)
     bias: float = 0.0  # prescribed "turn": -1 (right) to 1 (left)
     longitudinal: float = 0.0  # prescribed: longitudinal group's share of the amplitude
+    # neural: E of each group blurred along the body before it becomes the commands, a
+    # Gaussian of this standard deviation in field cells (0: none; issue 6, the slopes)
+    readout_blur: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,7 @@ RANGES = {
     "simulation.substep": (0, 1.0, True), "simulation.tau_e": (0, 100.0, True),
     "control.amplitude": (0, 1, False), "control.wavelength": (0, 100, True),
     "control.frequency": (-100, 100, False), "control.bias": (-1, 1, False),
-    "control.longitudinal": (0, 1, False),
+    "control.longitudinal": (0, 1, False), "control.readout_blur": (0, 100, False),
     "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
     "descending.turn_gain": (0, 1, False),

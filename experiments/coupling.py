@@ -2,8 +2,9 @@
 that group's actuator command, without a host round trip (the host path,
 ``sensors.GridMap.to_body`` + ``Body.set_activation``, costs ~0.5 ms a control step).
 
-The resampling is the same linear map as ``GridMap.to_body``; each body cell takes at
-most 2 x 2 field cells, stored as (index, weight) lists.
+The resampling is the same linear map as ``GridMap.to_body``, after an optional blur of
+E along the body (``blur``); each body cell takes at most 2 x 2 field cells without the
+blur, stored as (index, weight) lists.
 """
 
 import numpy as np
@@ -13,30 +14,44 @@ from fields.alloc import FieldGroup
 
 from sensors import GridMap
 
-TAPS = 4  # 2 axial x 2 circumferential neighbours
+
+
+def axial_blur(n_axial: int, sd: float) -> np.ndarray:
+    """(n_axial, n_axial) Gaussian blur along the body, ``sd`` in field cells, cut at 3 sd
+    and each row renormalised over the cells that exist (no weight beyond the ends);
+    the identity for sd = 0."""
+    if sd == 0:
+        return np.eye(n_axial)
+    reach = int(np.ceil(3 * sd))
+    i = np.arange(n_axial)
+    d = i[:, None] - i[None, :]
+    g = np.where(np.abs(d) <= reach, np.exp(-0.5 * (d / sd) ** 2), 0.0)
+    return g / g.sum(axis=1, keepdims=True)
 
 
 @ti.data_oriented
 class FieldToBody:
-    def __init__(self, field, body, grid: GridMap):
+    def __init__(self, field, body, grid: GridMap, blur: float = 0.0):
+        """``blur``: the standard deviation, in field cells, of a Gaussian blur of E along
+        the body before the commands (``axial_blur``; 0: none)."""
         self.field, self.body = field, body
-        A, C = grid.to_body_axial, grid.to_body_circ  # (rings, n_axial), (sectors, n_circ)
+        A = grid.to_body_axial @ axial_blur(grid.to_body_axial.shape[1], blur)  # (rings, n_axial)
+        C = grid.to_body_circ  # (sectors, n_circ)
         rings, sectors = A.shape[0], C.shape[0]
-        idx = np.zeros((rings, sectors, TAPS, 2), np.int32)
-        w = np.zeros((rings, sectors, TAPS))
+        cells = [[[(i, j) for i in np.nonzero(A[k])[0] for j in np.nonzero(C[s])[0]] for s in range(sectors)]
+                 for k in range(rings)]
+        self.taps = max(len(pairs) for row in cells for pairs in row)
+        idx = np.zeros((rings, sectors, self.taps, 2), np.int32)
+        w = np.zeros((rings, sectors, self.taps))
         for k in range(rings):
-            ia = np.nonzero(A[k])[0]
             for s in range(sectors):
-                jc = np.nonzero(C[s])[0]
-                pairs = [(i, j) for i in ia for j in jc]
-                assert len(pairs) <= TAPS
-                for t, (i, j) in enumerate(pairs):
+                for t, (i, j) in enumerate(cells[k][s]):
                     idx[k, s, t] = (i, j)
                     w[k, s, t] = A[k, i] * C[s, j]
         self.rings, self.sectors = rings, sectors
         mem = FieldGroup()  # one SNode tree (fields/alloc.py)
-        self.idx = mem.field(ti.i32, (rings, sectors, TAPS), n=2, fill=idx)
-        self.w = mem.field(float, (rings, sectors, TAPS), fill=w.astype(body._dtype))
+        self.idx = mem.field(ti.i32, (rings, sectors, self.taps), n=2, fill=idx)
+        self.w = mem.field(float, (rings, sectors, self.taps), fill=w.astype(body._dtype))
         mem.finalize()
 
     def advance(self, field_steps: int, substeps: int, control_steps: int = 1) -> None:
@@ -90,7 +105,7 @@ class FieldToBody:
     @ti.func
     def _apply_cell(self, b, k, s):
         ec, el = 0.0, 0.0
-        for t in range(TAPS):
+        for t in range(self.taps):
             i, j = self.idx[k, s, t][0], self.idx[k, s, t][1]
             ec += self.w[k, s, t] * self.field.X[0, 0, b, i, j]
             el += self.w[k, s, t] * self.field.X[1, 0, b, i, j]

@@ -116,7 +116,7 @@ class Simulation:
         self.coupling = None
         if self.neural:
             from .coupling import FieldToBody
-            self.coupling = FieldToBody(self.field, self.body, self.grid)
+            self.coupling = FieldToBody(self.field, self.body, self.grid, blur=cfg.control.readout_blur)
         self.last_maps = None
         self.last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped

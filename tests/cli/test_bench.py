@@ -32,6 +32,20 @@ def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
         assert (tmp_path / "runs" / f"flat__{r['controller']}__s0.mcap").stat().st_size > 0
 
 
+def test_bench_sets_change_every_run_before_the_scenario_and_a_bad_one_is_named(tmp_path):
+    sets = ["control.readout_blur=8", "terrain.height=0.07"]
+    jobs = bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=sets)
+    assert {j["scenario"] for j in jobs} == {"flat", "bumps"}
+    assert all(j["overrides"][:2] == sets for j in jobs)
+    cfgs = {(j["scenario"], j["controller"]): workers.job_config(j) for j in jobs}
+    assert all(c.control.readout_blur == 8 for c in cfgs.values())
+    assert cfgs["flat", "open_loop"].terrain.height == 0.07  # the variant's, where the scenario is silent
+    assert cfgs["bumps", "open_loop"].terrain.height == 0.02  # the scenario's own wins
+    assert cfgs["flat", "sine"].control.mode == "prescribed"  # and the controller's
+    with pytest.raises(ValueError, match="control.readout_blurr: not a known key"):
+        bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=["control.readout_blurr=8"])
+
+
 def test_a_crashing_run_becomes_a_failed_row(tmp_path):
     job = bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)[0]
     job["overrides"] = job["overrides"] + ["body.jacobi_omega=1.9"]  # blows up

@@ -156,6 +156,35 @@ def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
     assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
 
 
+def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
+    """control.readout_blur: the device's commands are the NumPy map of E blurred along
+    the body (a row-normalised Gaussian, cut at 3 sd), clipped; a constant stays
+    constant, a single cell spreads with the given sd; 0 is the plain map."""
+    from experiments.coupling import FieldToBody, axial_blur
+    from fields import FieldParams, NeuralField
+    from mechanics.body import Body
+    from sensors import GridMap
+
+    blur = axial_blur(150, 10.0)
+    assert np.allclose(blur.sum(axis=1), 1.0) and np.array_equal(axial_blur(150, 0.0), np.eye(150))
+    spread = blur[75]
+    assert abs(np.sqrt((spread * (np.arange(150) - 75) ** 2).sum()) - 10.0) < 0.3  # sd, less the 3-sd cut
+    assert np.count_nonzero(spread) == 61
+    p = BodyParams()
+    grid = GridMap(150, 8, p.rings, p.strands)
+    f, b = NeuralField(FieldParams(n_circ=8)), Body(build(p))
+    f.set_descending(1.3, 0.7)
+    f.step(300)
+    coupling = FieldToBody(f, b, grid, blur=10.0)
+    coupling.apply()
+    for name, cmd in (("circumferential", b.cmd_c), ("longitudinal", b.cmd_l)):
+        E = f.read(name, "E")
+        expect = np.clip(np.stack([grid.to_body_axial @ blur @ e @ grid.to_body_circ.T for e in E]), 0, 1)
+        assert np.abs(cmd.to_numpy() - expect).max() < 1e-12
+        assert np.abs(expect - np.clip(grid.to_body(E), 0, 1)).max() > 0.1  # the blur changed it
+    assert coupling.taps > 4 and FieldToBody(f, b, grid).taps == 4
+
+
 def test_a_snapshot_holds_what_the_single_reads_return():
     from mechanics.body import Body
 
