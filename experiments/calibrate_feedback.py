@@ -1,14 +1,15 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
     python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
-        [--terrains flat,bumps,...] [--out FILE.json]
+        [--terrains flat,bumps,...] [--set KEY=VALUE ...] [--out FILE.json]
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground (or the named
 terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
 prints the forward speed (body lengths per minute, negative: backward) per terrain and the ratio of the rough terrains'
-speed to flat. The gains chosen for ``bench``'s "feedback" controller come from here
-(see the issue notes and README for the table this printed).
+speed to flat. ``--set``: config overrides for every run (a variant of the controller,
+e.g. ``control.readout_blur=10``). The gains chosen for ``bench``'s "feedback" controller
+come from here (see the issue notes and README for the table this printed).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import json
 import os
 import tempfile
 
+from . import config
 from .bench import load_scenarios, overrides_of
 from .workers import execute
 
@@ -43,8 +45,14 @@ def main(argv=None) -> int:
                     help="a set of sensors.* gains to try (repeatable; default: the contact_Ia x strain_Ia grid)")
     ap.add_argument("--terrains", default=",".join(TERRAINS),
                     help="comma-separated terrain scenarios (the first is the reference for 'worst/first')")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config override for every run, before the scenario's (repeatable)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
+    try:
+        config.load(None, args.set)
+    except config.ConfigError as e:
+        ap.error(f"--set: {e}")
     scenarios = load_scenarios("terrain")
     terrains = tuple(t.strip() for t in args.terrains.split(",") if t.strip())
     unknown = [t for t in terrains if t not in scenarios]
@@ -56,7 +64,7 @@ def main(argv=None) -> int:
     for k, (gains, terrain) in enumerate(itertools.product(gain_sets(args.gains), terrains)):
         sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=0, duration=args.duration, arch="cpu",
-                         precision="f32", overrides=overrides_of(scenarios[terrain], "open_loop") + sets
+                         precision="f32", overrides=args.set + overrides_of(scenarios[terrain], "open_loop") + sets
                          + ["fields.noise_std=0.005"],
                          mcap=os.path.join(tmp, f"run{k}.mcap"), gains=gains))
     results = execute(jobs, workers=2, progress=lambda m: None)
