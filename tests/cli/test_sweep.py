@@ -117,3 +117,22 @@ def test_the_base_config_of_a_sweep_file_is_used(tmp_path):
     default = wormfield("run", "--quiet", "--duration", "0.5", "--set", "descending.w_iae=1.35", "--set",
                         'simulation.precision="f32"', "--out", str(tmp_path / "two.mcap"))
     assert summary_of(default.stdout)["heading_change_deg"] != s["heading_change_deg"]  # the base mattered
+
+
+def test_the_committed_sweep_files_are_valid_and_their_results_match_their_grids():
+    """benchmarks/sweeps/*.toml (issue 6's slope and turning studies): each parses with
+    every combination's config valid, and the results.csv its header comment names
+    holds one row per run of its grid."""
+    import glob
+    import os
+    import re
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    files = sorted(glob.glob(os.path.join(root, "benchmarks", "sweeps", "*.toml")))
+    assert len(files) >= 6
+    for path in files:
+        spec = sweep.read_sweep(path)
+        out = re.search(r"--out (\S+)", open(path).read()).group(1)
+        rows = rows_of(os.path.join(root, out, "results.csv"))
+        assert len(rows) == len(spec["runs"]), path
+        assert all(r["error"] == "" for r in rows), path
