@@ -325,7 +325,6 @@ class Metrics:
         self.squeeze = RecentRows(keep, sim.rings)
         self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
         self.first = None  # the first record's row
-        self.count = 0  # records added
         self.record_dt = float("nan")  # s between the first two records
 
     def trajectory(self) -> np.ndarray:
@@ -336,6 +335,11 @@ class Metrics:
     def trajectory_times(self) -> np.ndarray:
         """The times of ``trajectory``'s rows, s."""
         return self.path.rows()[:, 0]
+
+    @property
+    def count(self) -> int:
+        """Records added."""
+        return self.recent.count
 
     @property
     def initial_heading(self) -> float:
@@ -350,15 +354,14 @@ class Metrics:
             last = self.recent.row(-1)[self.HEADING]
             head = last + math.remainder(head - last, 2 * math.pi)
         row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w]], float)
-        self.recent.add(row)
-        self.path.add(row[:4])
-        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
-        self.squeeze.add(obs.act_c[w].mean(axis=1))
         if self.first is None:
             self.first = row
         elif self.count == 1:
             self.record_dt = row[self.T] - self.first[self.T]
-        self.count += 1
+        self.recent.add(row)
+        self.path.add(row[:4])
+        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
+        self.squeeze.add(obs.act_c[w].mean(axis=1))
         speed = 0.0
         if self.count > 1:
             prev = self.recent.row(-2)
