@@ -99,10 +99,10 @@ def main() -> int:
         row = []
         for name in ("flat", a.scenario):
             sim = sim_of(name, "sine")
-            c = sim.cfg.control
+            c, dt = sim.cfg.control, sim.cfg.simulation.control_dt
             x0 = sim.body.positions()[0].mean(axis=0)
-            for k in range(int(round(a.duration / c_dt(sim)))):
-                circ, _ = prescribed.wave(sim.rings, sim.sectors, k * c_dt(sim), c.amplitude, c.wavelength, c.frequency)
+            for k in range(int(round(a.duration / dt))):
+                circ, _ = prescribed.wave(sim.rings, sim.sectors, k * dt, c.amplitude, c.wavelength, c.frequency)
                 if threshold is not None:
                     circ = np.where(circ > threshold * c.amplitude, c.amplitude, 0.0)
                 if dead:
@@ -112,10 +112,6 @@ def main() -> int:
             row.append(sim.body.positions()[0].mean(axis=0)[0] - x0[0])
         print(f"   {label:>34}: flat {row[0]:+.4f}, {a.scenario} {row[1]:+.4f}")
     return 0
-
-
-def c_dt(sim) -> float:
-    return sim.cfg.simulation.control_dt
 
 
 if __name__ == "__main__":

@@ -61,6 +61,7 @@ def record_split(cfg, sim) -> None:
 
     import taichi as ti
 
+    from experiments.perf import _rate
     from experiments.run import Recording
     from experiments.simulation import Metrics
 
@@ -90,14 +91,10 @@ def record_split(cfg, sim) -> None:
     print(f"per record ({every} control steps), ms: " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
           + f"; in all {sum(parts.values()):.2f}")
 
-    def ms(step, n=200):
+    def ms(step):
+        """Milliseconds a call of ``step``, timed as perf's rows are (``_rate``)."""
         step()
-        ti.sync()
-        t0 = time.perf_counter()
-        for _ in range(n):
-            step()
-        ti.sync()
-        return 1e3 * (time.perf_counter() - t0) / n
+        return 1e3 / _rate(lambda n: [step() for _ in range(n)], 8, 0.5)
 
     print(f"one control step's kernel halves launched alone, from the final state, ms: "
           f"body ({sim.substeps} substeps) {ms(lambda: sim.body.step(sim.substeps)):.3f}, "
