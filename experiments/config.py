@@ -100,6 +100,8 @@ class Descending:
     turn: float = 0.0  # -1 (right) to 1 (left)
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
     turn_gain: float = 0.3  # how far a full turn or pitch command scales one side's inhibition
+    turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
+    turn_squeeze: float = -0.6  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
 
@@ -161,7 +163,8 @@ RANGES = {
     "control.longitudinal": (0, 1, False), "control.readout_blur": (0, 100, False),
     "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
-    "descending.turn_gain": (0, 1, False),
+    "descending.turn_gain": (0, 1, False), "descending.turn_circ": (-1, 1, False),
+    "descending.turn_squeeze": (-1, 1, False),
     "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
     "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),

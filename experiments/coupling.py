@@ -52,7 +52,16 @@ class FieldToBody:
         mem = FieldGroup()  # one SNode tree (fields/alloc.py)
         self.idx = mem.field(ti.i32, (rings, sectors, self.taps), n=2, fill=idx)
         self.w = mem.field(float, (rings, sectors, self.taps), fill=w.astype(body._dtype))
+        self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body._dtype))
         mem.finalize()
+
+    def set_squeeze(self, gains) -> None:
+        """Per worm and sector, the factor on the circumferential commands (the turn's
+        weaker side, ``descending.side_gains``); shape (batch, sectors), in [0, 1]."""
+        g = np.broadcast_to(np.asarray(gains, np.float64), self.squeeze.shape)
+        if not np.all((g >= 0) & (g <= 1)):
+            raise ValueError("squeeze gains must lie in [0, 1]")
+        self.squeeze.from_numpy(np.ascontiguousarray(g, self.body._dtype))
 
     def advance(self, field_steps: int, substeps: int, control_steps: int = 1) -> None:
         """``control_steps`` control steps in one kernel launch, each of them the field's
@@ -88,7 +97,8 @@ class FieldToBody:
 
     @ti.kernel
     def apply(self):
-        """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1)."""
+        """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1), the
+        circumferential one times its sector's squeeze gain."""
         self._apply()
 
     @ti.func
@@ -109,5 +119,5 @@ class FieldToBody:
             i, j = self.idx[k, s, t][0], self.idx[k, s, t][1]
             ec += self.w[k, s, t] * self.field.X[0, 0, b, i, j]
             el += self.w[k, s, t] * self.field.X[1, 0, b, i, j]
-        self.body.cmd_c[b, k, s] = ti.min(ti.max(ec, 0.0), 1.0)
+        self.body.cmd_c[b, k, s] = ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, s]
         self.body.cmd_l[b, k, s] = ti.min(ti.max(el, 0.0), 1.0)

@@ -4,16 +4,30 @@ A schedule is a list of knots ``{t, w_iae, w_ipe, turn, pitch}`` (keys left out 
 constant of the ``[descending]`` section); between knots the value holds ("step") or
 is interpolated ("linear"). Around the body, column j at angle theta_j (from +y, the
 left side, through +z, the top) gets both inhibitory weights scaled by
-``1 - turn_gain (turn cos theta_j + pitch sin theta_j)``: a positive turn lowers the
-inhibition on the left side, whose bands of activity widen in both groups. Measured
-(tests/physics/test_closed_loop.py): the body turns left, toward the side of less
-inhibition; the longitudinal group's extra contraction on that side outweighs the
-circumferential group's extra lengthening. A positive pitch does the same to the top.
+``1 - turn_gain (turn cos theta_j + pitch sin theta_j)`` in the longitudinal group, and
+the same with ``turn_gain * turn_circ`` in the circumferential group: a positive turn
+lowers the longitudinal inhibition on the left side, whose bands of contraction widen,
+and the body turns left (tests/physics/test_closed_loop.py). With ``turn_circ = 1`` the
+circumferential group's bands widen on the left too, squeezing and so lengthening that
+side, against the turn; ``turn_circ = -1`` widens them on the right instead, so that
+both groups bend the body the same way. A positive pitch does the same to the top.
+
+At the readout (``squeeze``), the turn also weakens the circumferential commands on one
+side, by ``|turn_squeeze * turn|`` at that side's middle, fading to none on the other:
+on the turn's side for a positive ``turn_squeeze``, as the prescribed sine's ``bias``
+(mechanics/prescribed.py), on the far side for a negative one. Which way the worm then
+turns depends on the commands' shape (sensors/CALIBRATION.md, "Fifth session"): the
+sine, and the neural worm with a blurred readout, turn toward the side squeezed less;
+the neural worm's square pulses turn it away. Unlike the field's own turn, which leaves
+the bands' width alone until the weights around the body differ by about 15 % and then
+turns the worm sharply, this response grows with the command.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from mechanics.prescribed import sector_angles
 
 from .config import Descending
 
@@ -44,11 +58,20 @@ def column_angles(n_circ: int) -> np.ndarray:
     return 2 * np.pi * (np.arange(n_circ) + 0.5) / n_circ
 
 
-def per_column(s: dict, turn_gain: float, n_circ: int):
-    """(w_iae, w_ipe), each of shape (n_circ,), for the signals ``s``."""
+def squeeze(s: dict, turn_squeeze: float, sectors: int) -> np.ndarray:
+    """(sectors,): the factor on each body sector's circumferential command, for the
+    signals ``s``."""
+    th = sector_angles(sectors)
+    way = np.sign(turn_squeeze)  # +1: the turn's own side, -1: the far side
+    weak = (abs(s["turn"]) * 0.5 * (1 + way * np.sign(s["turn"]) * np.cos(th))
+            + abs(s["pitch"]) * 0.5 * (1 + way * np.sign(s["pitch"]) * np.sin(th)))
+    return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)
+
+
+def per_column(s: dict, turn_gain: float, n_circ: int, turn_circ: float = 1.0):
+    """(w_iae, w_ipe), each of shape (2, n_circ): the circumferential group's row, then
+    the longitudinal group's, for the signals ``s``."""
     th = column_angles(n_circ)
-    if n_circ == 1:
-        scale = np.ones(1)
-    else:
-        scale = 1.0 - turn_gain * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th))
+    side = s["turn"] * np.cos(th) + s["pitch"] * np.sin(th) if n_circ > 1 else np.zeros(1)
+    scale = 1.0 - turn_gain * np.stack([turn_circ * side, side])
     return s["w_iae"] * scale, s["w_ipe"] * scale

@@ -25,7 +25,7 @@ from mechanics.geometry import FIBER, build, placed
 from sensors import GridMap, SensorFeedback
 
 from .config import Config
-from .descending import per_column, signals_at
+from .descending import per_column, signals_at, squeeze
 from .records import RecentRows, ThinnedRows
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
@@ -191,8 +191,11 @@ class Simulation:
         self.signals = [signals_at(w.descending, self.t) for w in self.worms]
         key = tuple(tuple(s.values()) for s in self.signals)
         if key != self._descending_sent:  # a host -> device copy only when they change
-            cols = [per_column(s, w.descending.turn_gain, cfg.fields.n_circ) for s, w in zip(self.signals, self.worms)]
-            self.field.set_descending(np.stack([c[0] for c in cols]), np.stack([c[1] for c in cols]))
+            cols = [per_column(s, w.descending.turn_gain, cfg.fields.n_circ, w.descending.turn_circ)
+                    for s, w in zip(self.signals, self.worms)]  # per worm: (2 groups, n_circ)
+            self.field.set_descending(np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1))
+            self.coupling.set_squeeze([squeeze(s, w.descending.turn_squeeze, self.sectors)
+                                       for s, w in zip(self.signals, self.worms)])
             self._descending_sent = key
         if cfg.sensors.feedback:
             self._feed_sensors()

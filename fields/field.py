@@ -117,8 +117,8 @@ class NeuralField:
         self.CE = mem.field(float, 2 * B * self.SCE if two_d else 1)
         self.CI = mem.field(float, 4 * B * self.SCI if two_d else 1)
         self.U = mem.field(float, (2, 2, B, N, M))
-        self.wa = mem.field(float, (B, M))
-        self.wp = mem.field(float, (B, M))
+        self.wa = mem.field(float, (2, B, M))  # descending weights per group, worm, column
+        self.wp = mem.field(float, (2, B, M))
         self.seeds = mem.field(ti.u32, B)  # noise seed per worm
         ke, kc = K.gaussian(p.sigma_e, self.Re), K.gaussian(p.sigma_i, self.Ri)
         self.ke, self.kc, self.kce, self.kci = (self._const(k) for k in (ke, kc, kce, kci))
@@ -155,14 +155,15 @@ class NeuralField:
         self.n_steps = 0
 
     def set_descending(self, w_iae, w_ipe) -> None:
-        """Descending signals: floats, or arrays of shape (batch, n_circ)."""
+        """Descending signals: floats, arrays of shape (batch, n_circ) for both actuator
+        groups, or (2, batch, n_circ), the circumferential group first."""
         for name, v, f in (("w_iae", w_iae, self.wa), ("w_ipe", w_ipe, self.wp)):
             a = np.asarray(v, dtype=np.float64)
             try:
-                a = np.broadcast_to(a, (self.B, self.M))
+                a = np.broadcast_to(a, (2, self.B, self.M))
             except ValueError:
-                raise ValueError(f"{name} has shape {a.shape}: must be a scalar or (batch, n_circ) = "
-                                 f"({self.B}, {self.M})") from None
+                raise ValueError(f"{name} has shape {a.shape}: must be a scalar, (batch, n_circ) = "
+                                 f"({self.B}, {self.M}) or (2, batch, n_circ)") from None
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} holds non-finite values")
             f.from_numpy(np.ascontiguousarray(a, self._dtype))
@@ -344,8 +345,8 @@ class NeuralField:
         if ti.static(q == 0):
             h = 1 - g
             cross = 0.5 * (self._ci(h, 0, b, i + d, j) + self._ci(h, 1, b, i + d, j))
-            drive = (self.params.w_ee * ce - self.wa[b, j] * self._ci(g, 0, b, i + 2 * d, j)
-                     - self.wp[b, j] * self._ci(g, 1, b, i, j) - self.params.w_ice * cross)
+            drive = (self.params.w_ee * ce - self.wa[g, b, j] * self._ci(g, 0, b, i + 2 * d, j)
+                     - self.wp[g, b, j] * self._ci(g, 1, b, i, j) - self.params.w_ice * cross)
             out = (-self.X[g, 0, b, i, j] + self.S(drive)) / self.params.tau_e
         else:
             drive = self.params.w_ei * ce - self.params.w_ii * self._ci(g, q - 1, b, i + d, j) + self.U[g, q - 1, b, i, j]

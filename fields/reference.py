@@ -39,8 +39,8 @@ class ReferenceField:
         self.kce = K.circ_kernel(p.sigma_e_circ, p.n_circ, p.truncate)
         self.kci = K.circ_kernel(p.sigma_i_circ, p.n_circ, p.truncate)
         self.ramp = K.ramp(p)[None, :, None]
-        self.w_iae = np.ones((batch, p.n_circ))
-        self.w_ipe = np.ones((batch, p.n_circ))
+        self.w_iae = np.ones((2, batch, p.n_circ))  # per group, worm, column
+        self.w_ipe = np.ones((2, batch, p.n_circ))
         self.U = np.zeros((2, 2) + shape)  # sensor input to (group, Ia/Ip)
         self.X = np.zeros((2, 3) + shape)
         self.reset()
@@ -55,7 +55,7 @@ class ReferenceField:
         self.X[1, 0] = p.initial_amplitude - s
 
     def set_descending(self, w_iae, w_ipe) -> None:
-        shape = (self.batch, self.params.n_circ)
+        shape = (2, self.batch, self.params.n_circ)
         self.w_iae = np.broadcast_to(np.asarray(w_iae, np.float64), shape).copy()
         self.w_ipe = np.broadcast_to(np.asarray(w_ipe, np.float64), shape).copy()
 
@@ -116,8 +116,8 @@ class ReferenceField:
             ke_e = self._circ(self._axial(X[g, 0], self.ke), self.kce)
             terms.append((ke_e,) + self._inhibitory_terms(X[g, 1], X[g, 2]))
         D = np.empty_like(X)
-        wa, wp = self.w_iae[:, None, :], self.w_ipe[:, None, :]
         for g in range(2):
+            wa, wp = self.w_iae[g, :, None, :], self.w_ipe[g, :, None, :]
             ke_e, ka_ia, kp_ip, kc_ia, kc_ip = terms[g]
             cross = 0.5 * (terms[1 - g][3] + terms[1 - g][4])  # C_g = K_c * 0.5 (Ia_h + Ip_h)
             D[g, 0] = (-X[g, 0] + S(p.w_ee * ke_e - wa * ka_ia - wp * kp_ip - p.w_ice * cross)) / p.tau_e

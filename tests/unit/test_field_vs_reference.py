@@ -24,7 +24,8 @@ CASES = [
 
 def drive(f, p, batch):
     rng = np.random.default_rng(1)
-    f.set_descending(rng.uniform(0.6, 1.4, (batch, p.n_circ)), rng.uniform(0.6, 1.4, (batch, p.n_circ)))
+    # per group: the turn sets the two groups' weights apart (experiments/descending.py)
+    f.set_descending(rng.uniform(0.6, 1.4, (2, batch, p.n_circ)), rng.uniform(0.6, 1.4, (2, batch, p.n_circ)))
     f.inject("circumferential", "Ia", 0.1 * rng.normal(size=(batch, p.n_axial, p.n_circ)))
     f.inject("longitudinal", "Ip", 0.1 * rng.normal(size=(batch, p.n_axial, p.n_circ)))
 
