@@ -32,6 +32,7 @@ from .records import RecentRows, ThinnedRows
 PENETRATION_LIMIT = 0.02  # m
 FLY_APART = 3.0  # body lengths from the centre of mass
 SLIP_WINDOW = 100  # records over which the running slip is measured
+SLIP_EVERY = 10  # records between updates of the running slip (its search costs ~0.5 ms)
 
 
 def layout_key(cfg: Config) -> str:
@@ -329,6 +330,7 @@ class Metrics:
         self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
         self.first = None  # the first record's row
         self.record_dt = float("nan")  # s between the first two records
+        self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
 
     def trajectory(self) -> np.ndarray:
         """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
@@ -370,8 +372,10 @@ class Metrics:
             prev = self.recent.row(-2)
             dt = row[self.T] - prev[self.T]
             speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
+        if self.count % SLIP_EVERY == 0:
+            self.running_slip = self.slip(window=SLIP_WINDOW)
         return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=row[self.LENGTH],
-                    slip=self.slip(window=SLIP_WINDOW))
+                    slip=self.running_slip)
 
     def _window(self, window: int | None) -> int:
         """Records a measurement spans: the last ``window``, at most those kept."""

@@ -8,6 +8,11 @@ whole tasks to its threads: a loop over 64 worms is one task, run on one thread
 item (a worm) in each task, so the threads share the items; the idle iterations cost
 about a nanosecond each. On a GPU the stride is 1 (every iteration is a thread).
 
+A small copy is the other way round: each top-level parallel loop costs the CPU backend
+about 0.1 ms to hand out to its threads, against about 0.03 ms for a whole launch with a
+serial loop (measured: ``python benchmarks/bench_launch.py``), so the copies a record
+makes run serially on the CPU (``serial_copies``).
+
 ``stride`` spreads the worms of the body's and the fused field's kernels; ``Runs`` shares
 out the many rows and chunks of the wide field schedule's stages. ``mechanics``, a
 pure-numerics sibling, imports this from here.
@@ -23,6 +28,12 @@ def stride(items_per_task: int = 1) -> int:
     ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""
     arch = ti.lang.impl.current_cfg().arch
     return max(1, CPU_TASK_ITERATIONS // items_per_task) if arch in (ti.x64, ti.arm64) else 1
+
+
+def serial_copies() -> bool:
+    """Whether the small copy kernels (a record's reads) run their loops serially: on
+    the CPU, where a parallel loop's dispatch costs more than the copy; not on a GPU."""
+    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
 
 
 @ti.data_oriented

@@ -88,6 +88,7 @@ class Body:
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
         self.stride = parallel.stride()  # iterations per worm of the parallel loop
+        self.serial_copies = parallel.serial_copies()
         # braid shape for the fiber bending springs: segment length, the chord a segment
         # spans around the body, and the chord two segments span, at rest
         self.fiber_chord = 2 * p.radius * math.sin(math.pi / (2 * p.strands))
@@ -241,15 +242,18 @@ class Body:
                   fn: ti.types.ndarray(dtype=ti.f64, ndim=3), ft: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   cc: ti.types.ndarray(dtype=ti.f64, ndim=3), cl: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   work: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        ti.loop_config(serialize=self.serial_copies)  # each loop is a dispatch (fields/parallel.py)
         for b, i in ti.ndrange(self.batch, self.N):
             contact[b, i] = self.in_contact[b, i]
             for d in ti.static(range(3)):
                 x[b, i, d] = self.x[b, i][d]
                 fn[b, i, d] = self.f_normal[b, i][d]
                 ft[b, i, d] = self.f_friction[b, i][d]
+        ti.loop_config(serialize=self.serial_copies)
         for b, k, s in ti.ndrange(self.batch, self.rings, self.sectors):
             cc[b, k, s] = self.cmd_c[b, k, s]
             cl[b, k, s] = self.cmd_l[b, k, s]
+        ti.loop_config(serialize=self.serial_copies)
         for b in range(self.batch):
             work[b] = self.work[b]
 
