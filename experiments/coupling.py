@@ -5,15 +5,25 @@ that group's actuator command, without a host round trip (the host path,
 The resampling is the same linear map as ``GridMap.to_body``, after an optional blur of
 E along the body (``blur``); each body cell takes at most 2 x 2 field cells without the
 blur, stored as (index, weight) lists.
+
+Open loop the field never reads the body, so it runs a block of control steps ahead
+(``run_ahead``): in one launch the body takes the commands the field queued in the
+launch before while the field computes the next block's, two CPU tasks per worm. One
+worm then keeps two cores busy (``python benchmarks/profile_run.py``, part 2, times the
+launch of a record interval; ``wormfield perf``'s coupled rows, the whole run).
 """
 
 import numpy as np
 import taichi as ti
 
+from fields import parallel
 from fields.alloc import FieldGroup
 
 from sensors import GridMap
 
+
+AHEAD_MOST = 16  # control steps the field may run ahead of the body
+QUEUE = 2 * AHEAD_MOST  # the body takes from one end while the field adds at the other
 
 
 def axial_blur(n_axial: int, sd: float) -> np.ndarray:
@@ -53,7 +63,14 @@ class FieldToBody:
         self.idx = mem.field(ti.i32, (rings, sectors, self.taps), n=2, fill=idx)
         self.w = mem.field(float, (rings, sectors, self.taps), fill=w.astype(body._dtype))
         self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body._dtype))
+        # running the field ahead of the body (run_ahead): the queued commands, a ring of
+        # QUEUE control steps, and the field's state at the body's time
+        self.queue_c = mem.field(float, (body.batch, QUEUE, rings, sectors))
+        self.queue_l = mem.field(float, (body.batch, QUEUE, rings, sectors))
+        self.held = mem.field(float, (2, 3, field.B, field.N, field.M))
         mem.finalize()
+        self.serial_copies = parallel.serial_copies()
+        self.ahead, self.head, self._ahead_field_steps = 0, 0, 0  # control steps queued; the body's next slot
 
     def set_squeeze(self, gains) -> None:
         """Per worm and sector, the factor on the circumferential commands (the turn's
@@ -64,36 +81,113 @@ class FieldToBody:
         self.squeeze.from_numpy(np.ascontiguousarray(g, self.body._dtype))
 
     def advance(self, field_steps: int, substeps: int, control_steps: int = 1) -> None:
-        """``control_steps`` control steps in one kernel launch, each of them the field's
-        steps, its E onto the actuator commands, the body's substeps: the same as
-        ``field.step``, ``apply``, ``body.step`` one after the other, control step after
-        control step (three launches each; a launch costs about 45 us of host time here,
-        Taichi 1.7.4). Each worm runs all of it in one CPU task (the worms are
-        independent), so nothing waits between the stages. Only for the field's fused
-        schedule, and only where the host has nothing to do between the control steps
-        (no sensors to read, the same descending signals)."""
+        """``control_steps`` control steps, each the field's steps, its E onto the actuator
+        commands, the body's substeps: the same as ``field.step``, ``apply``, ``body.step``
+        one after the other, control step after control step, in two launches (the
+        field's, then the body's: ``run_ahead``) of up to ``AHEAD_MOST`` control steps
+        each. Nothing is left ahead. Only for the field's fused schedule."""
+        if self.ahead:
+            raise RuntimeError("the field runs ahead of the body: rewind() first")
+        while control_steps > 0:
+            n = min(control_steps, AHEAD_MOST)
+            self.run_ahead(0, n, field_steps, substeps)
+            self.run_ahead(n, 0, field_steps, substeps)
+            control_steps -= n
+
+    def run_ahead(self, body_count: int, field_count: int, field_steps: int, substeps: int) -> None:
+        """One kernel launch: the body takes the ``body_count`` control steps the field
+        ran ahead of it (all of them: ``body_count == ahead``), their queued commands,
+        while the field runs ``field_count`` control steps further ahead under the
+        descending signals set now, their commands queued. Each worm's body and field
+        are two CPU tasks, so one worm keeps two threads busy (the body's substeps and
+        the field's steps take about the same time). Bit for bit the same as the steps
+        one after the other: the field's steps never read the body (open loop). While
+        the field runs ahead, ``held`` keeps its state at the body's time (the record's)."""
         if self.field.schedule != "fused":
-            raise ValueError("FieldToBody.advance needs the field's fused schedule; "
-                             "use field.step, apply and body.step")
-        if control_steps < 1:
-            raise ValueError(f"control_steps = {control_steps}: must be >= 1")
-        self._control_steps(control_steps, field_steps, self.field.n_steps, substeps, *self.body.friction_args())
-        self.field.n_steps += control_steps * field_steps
-        for _ in range(control_steps):  # the same sum as one control step at a time
+            raise ValueError("FieldToBody needs the field's fused schedule; use field.step, apply and body.step")
+        if body_count != self.ahead:
+            raise ValueError(f"body_count = {body_count}: the body takes all {self.ahead} control steps queued")
+        if not 0 <= field_count <= AHEAD_MOST:
+            raise ValueError(f"field_count = {field_count}: must be in [0, {AHEAD_MOST}]")
+        self._run_ahead(body_count, self.head, field_count, (self.head + self.ahead) % QUEUE, field_steps,
+                        self.field.n_steps, substeps, *self.body.friction_args())
+        self.field.n_steps += field_count * field_steps
+        for _ in range(body_count):  # the same sum as one control step at a time
             self.body.time += substeps * self.body.dt
+        self.head = (self.head + body_count) % QUEUE
+        self.ahead, self._ahead_field_steps = field_count, field_steps
+
+    def rewind(self) -> None:
+        """Drop what the field ran ahead: its state back to ``held``, the body's time."""
+        if self.ahead:
+            self._restore()
+            self.field.n_steps -= self.ahead * self._ahead_field_steps
+            self.ahead = 0
+
+    def reset(self) -> None:
+        """Nothing queued (after the field's and the body's own reset)."""
+        self.ahead, self.head = 0, 0
+
+    def field_state(self) -> np.ndarray:
+        """The field's whole state at the body's time, (2, 3, batch, n_axial, n_circ):
+        ``held`` while the field runs ahead, else the field's own."""
+        if not self.ahead:
+            return self.field.read_all()
+        out = np.empty((2, 3, self.field.B, self.field.N, self.field.M), self.body._dtype)
+        self._read_held(out)
+        return out
 
     @ti.kernel
-    def _control_steps(self, count: ti.i32, field_steps: ti.i32, step0: ti.i32, substeps: ti.i32, dt: float,
-                       mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
-        stride = self.body.stride  # the parallel loop over worms, as the body's and the field's own
-        for t in range(self.body.batch * stride):
+    def _run_ahead(self, body_count: ti.i32, body_at: ti.i32, field_count: ti.i32, field_at: ti.i32,
+                   field_steps: ti.i32, step0: ti.i32, substeps: ti.i32, dt: float,
+                   mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
+        stride = self.body.stride  # the parallel loop over tasks, as the body's and the field's own
+        for t in range(2 * self.body.batch * stride):
             if t % stride == 0:
+                task = t // stride
                 for b in range(self.body.batch):  # an index of known range (see fields/field.py)
-                    if b == t // stride:
-                        for k in range(count):
-                            self.field._advance_worm(b, field_steps, step0 + k * field_steps)
-                            self._apply_worm(b)
-                            self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
+                    if b == task // 2:
+                        if task % 2 == 0:
+                            for k in range(body_count):
+                                self._take_commands(b, (body_at + k) % QUEUE)
+                                self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
+                        elif field_count > 0:
+                            self._hold_worm(b)
+                            for k in range(field_count):
+                                self.field._advance_worm(b, field_steps, step0 + k * field_steps)
+                                self._queue_commands(b, (field_at + k) % QUEUE)
+
+    @ti.func
+    def _hold_worm(self, b):
+        for g, q, i, j in ti.ndrange(2, 3, self.field.N, self.field.M):
+            self.held[g, q, b, i, j] = self.field.X[g, q, b, i, j]
+
+    @ti.func
+    def _take_commands(self, b, slot):
+        for k in range(self.rings):
+            for s in range(self.sectors):
+                self.body.cmd_c[b, k, s] = self.queue_c[b, slot, k, s]
+                self.body.cmd_l[b, k, s] = self.queue_l[b, slot, k, s]
+
+    @ti.func
+    def _queue_commands(self, b, slot):
+        for k in range(self.rings):
+            for s in range(self.sectors):
+                c, l = self._commands(b, k, s)
+                self.queue_c[b, slot, k, s] = c
+                self.queue_l[b, slot, k, s] = l
+
+    @ti.kernel
+    def _restore(self):
+        ti.loop_config(serialize=self.serial_copies)
+        for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
+            self.field.X[g, q, b, i, j] = self.held[g, q, b, i, j]
+
+    @ti.kernel
+    def _read_held(self, out: ti.types.ndarray(ndim=5)):
+        ti.loop_config(serialize=self.serial_copies)  # a record's copy (fields/parallel.py)
+        for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
+            out[g, q, b, i, j] = self.held[g, q, b, i, j]
 
     @ti.kernel
     def apply(self):
@@ -114,10 +208,14 @@ class FieldToBody:
 
     @ti.func
     def _apply_cell(self, b, k, s):
+        self.body.cmd_c[b, k, s], self.body.cmd_l[b, k, s] = self._commands(b, k, s)
+
+    @ti.func
+    def _commands(self, b, k, s):
+        """Ring k, sector s's two commands from worm b's E now."""
         ec, el = 0.0, 0.0
         for t in range(self.taps):
             i, j = self.idx[k, s, t][0], self.idx[k, s, t][1]
             ec += self.w[k, s, t] * self.field.X[0, 0, b, i, j]
             el += self.w[k, s, t] * self.field.X[1, 0, b, i, j]
-        self.body.cmd_c[b, k, s] = ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, s]
-        self.body.cmd_l[b, k, s] = ti.min(ti.max(el, 0.0), 1.0)
+        return ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, s], ti.min(ti.max(el, 0.0), 1.0)

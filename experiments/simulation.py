@@ -127,6 +127,7 @@ class Simulation:
         self.body.reset(self.start_positions)
         if self.field is not None:
             self.field.reset(seed=self.seeds)
+            self.coupling.reset()
         self.sensors.reset()
         self.t, self.steps = 0.0, 0
         self.act_c = np.zeros((self.batch, self.rings, self.sectors))
@@ -140,31 +141,48 @@ class Simulation:
 
     def advance(self, count: int) -> None:
         """``count`` control steps. In the neural mode (the field's fused schedule) without
-        sensory feedback, each run of control steps under the same descending signals is
-        one kernel launch (``FieldToBody.advance``); else one control step at a time."""
+        sensory feedback, the field runs ahead of the body (``_advance_ahead``); else one
+        control step at a time."""
         if self.neural and self.field.schedule == "fused" and not self.cfg.sensors.feedback:
-            done = 0
-            while done < count:
-                self._neural_inputs()
-                n = self._steps_under_the_same_signals(count - done)
-                self.coupling.advance(self.field_steps, self.substeps, n)  # field, commands, body
-                done += n
-                self.steps += n
-                self.t = self.steps * self.cfg.simulation.control_dt
+            self._advance_ahead(count)
             return
         for _ in range(count):
             self._one_control_step()
 
-    def _steps_under_the_same_signals(self, most: int) -> int:
-        """How many control steps from now (at most ``most``) the descending signals stay
-        as they are now."""
+    def _advance_ahead(self, count: int) -> None:
+        """Open loop the field never reads the body, so it runs one block of control
+        steps ahead: each launch the body takes the block the field computed in the
+        launch before, while the field computes the next (``FieldToBody.run_ahead``), on
+        two threads even for one worm. A block is at most ``AHEAD_MOST`` control steps
+        under the same descending signals, as many as this call asked for: the next call
+        is expected to ask as many again (the run's records are evenly spaced); when it
+        asks fewer, what ran ahead is dropped and run again (``rewind``)."""
+        from .coupling import AHEAD_MOST
+
+        c, asked = self.coupling, count
+        while count > 0:
+            if c.ahead > count:
+                c.rewind()
+            if c.ahead == 0:
+                c.run_ahead(0, self._field_block(self.steps, min(count, AHEAD_MOST)), self.field_steps, self.substeps)
+            taken = c.ahead
+            count -= taken
+            ahead = self._field_block(self.steps + taken, min(count or asked, AHEAD_MOST))
+            c.run_ahead(taken, ahead, self.field_steps, self.substeps)
+            self.steps += taken
+            self.t = self.steps * self.cfg.simulation.control_dt
+        self.signals = [signals_at(w.descending, self.t) for w in self.worms]  # the body's, for the record
+
+    def _field_block(self, start: int, most: int) -> int:
+        """The field's descending signals set as at control step ``start``; how many
+        control steps from there (at most ``most``) they stay the same."""
+        dt = self.cfg.simulation.control_dt
+        at = [signals_at(w.descending, start * dt) for w in self.worms]
+        self._send_descending(at)
         if not any(w.descending.schedule for w in self.worms):
             return most
-        dt = self.cfg.simulation.control_dt
-        now = [signals_at(w.descending, self.t) for w in self.worms]
         for n in range(1, most):
-            t = (self.steps + n) * dt
-            if [signals_at(w.descending, t) for w in self.worms] != now:
+            if [signals_at(w.descending, (start + n) * dt) for w in self.worms] != at:
                 return n
         return most
 
@@ -188,18 +206,23 @@ class Simulation:
 
     def _neural_inputs(self) -> None:
         """The descending signals and the sensors' injection, into the field."""
-        cfg = self.cfg
         self.signals = [signals_at(w.descending, self.t) for w in self.worms]
-        key = tuple(tuple(s.values()) for s in self.signals)
-        if key != self._descending_sent:  # a host -> device copy only when they change
-            cols = [per_column(s, w.descending.turn_gain, cfg.fields.n_circ, w.descending.turn_circ)
-                    for s, w in zip(self.signals, self.worms)]  # per worm: (2 groups, n_circ)
+        self._send_descending(self.signals)
+        if self.cfg.sensors.feedback:
+            self._feed_sensors()
+
+    def _send_descending(self, signals: list) -> None:
+        """The field's weights around the body and the readout's squeeze for ``signals``
+        (one dict per worm): a host -> device copy only when they change."""
+        key = tuple(tuple(s.values()) for s in signals)
+        if key != self._descending_sent:
+            n_circ = self.cfg.fields.n_circ
+            cols = [per_column(s, w.descending.turn_gain, n_circ, w.descending.turn_circ)
+                    for s, w in zip(signals, self.worms)]  # per worm: (2 groups, n_circ)
             self.field.set_descending(np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1))
             self.coupling.set_squeeze([squeeze(s, w.descending.turn_squeeze, self.sectors)
-                                       for s, w in zip(self.signals, self.worms)])
+                                       for s, w in zip(signals, self.worms)])
             self._descending_sent = key
-        if cfg.sensors.feedback:
-            self._feed_sensors()
 
     def _prescribed_commands(self) -> None:
         c = self.cfg.control
@@ -262,7 +285,7 @@ class Simulation:
         once per record however many worms are recorded."""
         if self._maps_of is not obs:
             contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
-            self._maps = (self.field.read_all() if self.field is not None else None,
+            self._maps = (self.coupling.field_state() if self.field is not None else None,
                           self.grid.to_field(np.nan_to_num(obs.axial_strain)), self.grid.to_field(contact))
             self._maps_of = obs
         return self._maps

@@ -26,9 +26,10 @@ def test_same_config_and_seed_give_the_same_run():
     assert np.array_equal(a, b)
 
 
-def test_one_launch_control_step_equals_the_three_launches():
-    """The coupled control step's single kernel (field steps, E -> commands, substeps)
-    computes what field.step, apply and body.step compute one after the other, bit for bit."""
+def test_coupled_control_step_equals_the_three_launches():
+    """The coupled control step's kernels (the field's steps with E -> commands, then the
+    body's substeps: ``FieldToBody.advance``) compute what field.step, apply and body.step
+    compute one after the other, bit for bit."""
     c = cfg("sensors.feedback=true", "sensors.strain_Ip=-1.0", duration=1.0)
     one, three = Simulation(c), Simulation(c)
     assert one.field.schedule == "fused"
@@ -42,34 +43,44 @@ def test_one_launch_control_step_equals_the_three_launches():
     assert np.abs(one.body.positions() - one.start_positions).max() > 1e-4  # it moved
 
 
-def test_control_steps_in_one_launch_equal_one_at_a_time():
-    """Open loop, runs of control steps under the same descending signals go in one
-    launch (``Simulation.advance``): bit for bit the field, commands and body stepped one
-    control step at a time with three launches each, across a switch of the signals
-    (at 0.255 s, mid-run) and with the field's noise (which counts the field's steps)."""
+def test_the_field_running_ahead_equals_one_control_step_at_a_time():
+    """Open loop the field runs a block of control steps ahead of the body
+    (``Simulation.advance``): bit for bit the field, commands and body stepped one control
+    step at a time with three launches each, across a switch of the signals (at 0.255 s,
+    mid-run), with the field's noise (which counts the field's steps), and with calls
+    of uneven counts (a call that asks fewer steps than ran ahead drops and reruns them).
+    The record reads the field at the body's time (``held``)."""
     schedule = "descending.schedule=[{t = 0.0, w_iae = 1.25, w_ipe = 0.55}, {t = 0.255, w_iae = 1.0, w_ipe = 0.8}]"
     c = cfg(schedule, "fields.noise_std=0.01", duration=1.0)
-    grouped, single = Simulation(c), Simulation(c)
-    launches, advance = [], grouped.coupling.advance
+    ahead, single = Simulation(c), Simulation(c)
+    launches, run_ahead = [], ahead.coupling.run_ahead
 
-    def counted(field_steps, substeps, control_steps=1):
-        launches.append(control_steps)
-        advance(field_steps, substeps, control_steps)
+    def counted(body_count, field_count, field_steps, substeps):
+        launches.append((body_count, field_count))
+        run_ahead(body_count, field_count, field_steps, substeps)
 
-    grouped.coupling.advance = counted
-    grouped.advance(37)
-    grouped.advance(13)
-    for _ in range(50):
+    ahead.coupling.run_ahead = counted
+    counts = (10, 10, 10, 7, 13, 3)
+    for n in counts:
+        ahead.advance(n)
+    for _ in range(sum(counts)):
         single._neural_commands()
         single.body.step(single.substeps)
         single.steps += 1
         single.t = single.steps * c.simulation.control_dt
-    assert launches == [26, 11, 13]  # the switch: control step 26 is the first to start after 0.255 s
-    assert grouped.t == single.t and grouped.body.time == single.body.time
-    assert grouped.field.n_steps == single.field.n_steps
-    assert np.array_equal(grouped.body.positions(), single.body.positions())
-    assert np.array_equal(grouped.field.read_all(), single.field.read_all())
-    assert np.array_equal(grouped.body.actuator_work(), single.body.actuator_work())
+    # the prologue, then body and field together; the switch: control step 26 is the first
+    # to start after 0.255 s, so the field's block from 20 stops there; 7 < 10 queued: rerun
+    assert launches[:5] == [(0, 10), (10, 10), (10, 6), (6, 4), (4, 10)], launches
+    assert (0, 7) in launches and all(b > 0 and f > 0 for b, f in launches[1:3])
+    assert ahead.t == single.t and ahead.body.time == single.body.time
+    assert ahead.coupling.ahead > 0  # the last block ran ahead
+    assert np.array_equal(ahead.body.positions(), single.body.positions())
+    assert np.array_equal(ahead.coupling.field_state(), single.field.read_all())
+    assert np.array_equal(ahead.body.actuator_work(), single.body.actuator_work())
+    assert [s["w_iae"] for s in ahead.signals] == [s["w_iae"] for s in single.signals]
+    ahead.coupling.rewind()
+    assert ahead.field.n_steps == single.field.n_steps
+    assert np.array_equal(ahead.field.read_all(), single.field.read_all())
 
 
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
