@@ -1,12 +1,12 @@
 """What the body reports, from node positions (NumPy): strains per sector on the body
-grid, centre of mass, heading and length. Positions (batch, N, 3) m, ring by ring from
+grid, centre of mass, heading, roll and length. Positions (batch, N, 3) m, ring by ring from
 the head."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .geometry import LONG, RING, BodyGeometry
+from .geometry import LONG, RING, BodyGeometry, ring_angles
 
 
 def spring_lengths(g: BodyGeometry, x: np.ndarray) -> np.ndarray:
@@ -53,6 +53,23 @@ def heading(g: BodyGeometry, x) -> np.ndarray:
     c = ring_centres(g, x)
     d = c[:, 0] - c[:, -1]
     return np.arctan2(d[:, 1], d[:, 0])
+
+
+def roll(g: BodyGeometry, x) -> np.ndarray:
+    """(batch,) rad: the body's roll about its tail -> head axis, right-handed, 0 as
+    built (its top, +z at rest, up). The top: each ring's nodes summed from its centre,
+    weighted by the sine of their angle at rest (``theta`` from +y through +z), which
+    at rest points along +z; its part across the axis, against the vertical."""
+    rings, sectors = g.grid
+    theta = np.stack([ring_angles(g.params, k) for k in range(rings)])  # (rings, sectors)
+    xr = x.reshape(x.shape[0], rings, sectors, 3)
+    top = (np.sin(theta)[None, :, :, None] * (xr - xr.mean(axis=2, keepdims=True))).sum(axis=(1, 2))
+    c = ring_centres(g, x)
+    axis = c[:, 0] - c[:, -1]
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    top -= (top * axis).sum(-1, keepdims=True) * axis
+    up = np.array([0.0, 0.0, 1.0])
+    return np.arctan2((top * np.cross(axis, up)).sum(-1), top @ up)
 
 
 def body_length(g: BodyGeometry, x) -> np.ndarray:

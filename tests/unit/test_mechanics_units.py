@@ -200,3 +200,23 @@ def test_a_snapshot_holds_what_the_single_reads_return():
     for key, want in (("x", b.positions()), ("in_contact", contact), ("f_normal", fn), ("f_friction", ft),
                       ("cmd_c", b.cmd_c.to_numpy()), ("cmd_l", b.cmd_l.to_numpy()), ("work", b.actuator_work())):
         assert np.array_equal(s[key], want), key
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, -75.0, 150.0])
+def test_roll_reads_a_rotation_about_the_body_axis(angle_deg):
+    """observe.roll: the rest body rotated rigidly about its axis by a known angle (and
+    turned in the plane, which must not matter) reads that angle, right-handed about
+    tail -> head."""
+    from mechanics import observe
+
+    g = build(BodyParams())
+    x = g.rest_positions.copy()
+    centre = x.mean(axis=0)
+    a = math.radians(angle_deg)
+    # the head is at +x: a right-handed roll about +x turns +z toward -y
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    h = math.radians(40.0)
+    rz = np.array([[math.cos(h), -math.sin(h), 0], [math.sin(h), math.cos(h), 0], [0, 0, 1]])
+    y = (x - centre) @ rx.T @ rz.T + centre
+    assert abs(observe.roll(g, x[None])[0]) < 1e-12
+    assert observe.roll(g, y[None])[0] == pytest.approx(a, abs=1e-12)
