@@ -22,7 +22,7 @@ from fields.alloc import FieldGroup
 from sensors import GridMap
 
 
-AHEAD_MOST = 16  # control steps the field may run ahead of the body
+AHEAD_MOST = 10  # control steps the field may run ahead of the body: a default record interval
 QUEUE = 2 * AHEAD_MOST  # the body takes from one end while the field adds at the other
 
 
@@ -71,6 +71,13 @@ class FieldToBody:
         mem.finalize()
         self.serial_copies = parallel.serial_copies()
         self.ahead, self.head, self._ahead_field_steps = 0, 0, 0  # control steps queued; the body's next slot
+
+    @property
+    def state_bytes(self) -> int:
+        """Bytes of Taichi memory the coupling holds per batch: the queued commands, the
+        held field state and the squeeze (the resampling's tables left out)."""
+        size = np.dtype(self.body._dtype).itemsize
+        return size * sum(int(np.prod(f.shape)) for f in (self.queue_c, self.queue_l, self.held, self.squeeze))
 
     def set_squeeze(self, gains) -> None:
         """Per worm and sector, the factor on the circumferential commands (the turn's

@@ -212,7 +212,7 @@ def batch_rows(quick: bool = False, sizes=(1, 8, 64)) -> list[dict]:
             n += every
         wall = time.perf_counter() - t0
         worm_s = B * n * cfg.simulation.control_dt / wall
-        rows.append(dict(batch=B, worm_seconds_per_s=worm_s, state_bytes=sim.body.state_bytes + sim.field.state_bytes))
+        rows.append(dict(batch=B, worm_seconds_per_s=worm_s, state_bytes=sim.body.state_bytes + sim.field.state_bytes + sim.coupling.state_bytes))
     for r in rows:
         r["vs_one"] = r["worm_seconds_per_s"] / rows[0]["worm_seconds_per_s"]
     return rows

@@ -9,8 +9,8 @@ item (a worm) in each task, so the threads share the items; the idle iterations 
 about a nanosecond each. On a GPU the stride is 1 (every iteration is a thread).
 
 A small copy is the other way round: each top-level parallel loop costs the CPU backend
-about 0.1 ms to hand out to its threads, against about 0.03 ms for a whole launch with a
-serial loop (measured: ``python benchmarks/bench_launch.py``), so the copies a record
+0.1 to 0.2 ms to hand out to its threads, against 0.03 to 0.04 ms for a whole launch
+with a serial loop (measured: ``python benchmarks/bench_launch.py``), so the copies a record
 makes run serially on the CPU (``serial_copies``).
 
 ``stride`` spreads the worms of the body's and the fused field's kernels; ``Runs`` shares
