@@ -81,7 +81,7 @@ class FieldToBody:
 
     def set_squeeze(self, gains) -> None:
         """Per worm and sector, the factor on the circumferential commands (the turn's
-        weaker side, ``descending.side_gains``); shape (batch, sectors), in [0, 1]."""
+        weaker side, ``experiments.descending.squeeze``); shape (batch, sectors), in [0, 1]."""
         g = np.broadcast_to(np.asarray(gains, np.float64), self.squeeze.shape)
         if not np.all((g >= 0) & (g <= 1)):
             raise ValueError("squeeze gains must lie in [0, 1]")
@@ -206,12 +206,6 @@ class FieldToBody:
     def _apply(self):
         for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):
             self._apply_cell(b, k, s)
-
-    @ti.func
-    def _apply_worm(self, b):
-        for k in range(self.rings):
-            for s in range(self.sectors):
-                self._apply_cell(b, k, s)
 
     @ti.func
     def _apply_cell(self, b, k, s):

@@ -7,10 +7,10 @@ left side, through +z, the top) gets both inhibitory weights scaled by
 ``1 - turn_gain (turn cos theta_j + pitch sin theta_j)`` in the longitudinal group, and
 the same with ``turn_gain * turn_circ`` in the circumferential group: a positive turn
 lowers the longitudinal inhibition on the left side, whose bands of contraction widen,
-and the body turns left (tests/physics/test_closed_loop.py). With ``turn_circ = 1`` the
-circumferential group's bands widen on the left too, squeezing and so lengthening that
-side, against the turn; ``turn_circ = -1`` widens them on the right instead, so that
-both groups bend the body the same way. A positive pitch does the same to the top.
+and the body turns left (tests/physics/test_closed_loop.py). With ``turn_circ = 1`` (both
+groups alike, as before it existed) a small command turned the worm slightly the wrong
+way; 0, the default, leaves the circumferential group's weights alone
+(sensors/CALIBRATION.md, "Fifth session"). A positive pitch does the same to the top.
 
 At the readout (``squeeze``), the turn also weakens the circumferential commands on one
 side, by ``|turn_squeeze * turn|`` at that side's middle, fading to none on the other:
