@@ -157,6 +157,19 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(turn):
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
+def test_the_turn_grows_with_the_command_on_both_sides():
+    """The turn's calibration (descending.turn_circ 0, turn_squeeze -0.6;
+    sensors/CALIBRATION.md): a command of 0.9 turns the worm further than 0.45, to the
+    left and to the right. In 12 s the two differ by about 2 degrees either side, noise
+    off (0.45: 3.7 and -2.3 deg; 0.9: 5.6 and -4.2)."""
+    change = {}
+    for turn in (0.45, 0.9, -0.45, -0.9):
+        _, m = final_positions(cfg(f"descending.turn={turn}", duration=12.0))
+        change[turn] = m.summary()["heading_change_deg"]
+    assert 0 < change[0.45] < change[0.9] - 1.0, change
+    assert 0 > change[-0.45] > change[-0.9] + 1.0, change
+
+
 def test_prescribed_wave_baseline_crawls():
     _, m = final_positions(cfg('control.mode="prescribed"', duration=5.0))
     assert m.summary()["forward_m"] > 0.05
