@@ -90,15 +90,15 @@ class FieldToBody:
     def advance(self, field_steps: int, substeps: int, control_steps: int = 1) -> None:
         """``control_steps`` control steps, each the field's steps, its E onto the actuator
         commands, the body's substeps: the same as ``field.step``, ``apply``, ``body.step``
-        one after the other, control step after control step, in two launches (the
-        field's, then the body's: ``run_ahead``) of up to ``AHEAD_MOST`` control steps
-        each. Nothing is left ahead. Only for the field's fused schedule."""
+        one after the other, control step after control step, each worm in one CPU task,
+        in launches of up to ``AHEAD_MOST`` control steps (the feedback path: the host
+        reads the sensors between control steps). Nothing is left ahead. Only for the
+        field's fused schedule."""
         if self.ahead:
             raise RuntimeError("the field runs ahead of the body: rewind() first")
         while control_steps > 0:
             n = min(control_steps, AHEAD_MOST)
-            self.run_ahead(0, n, field_steps, substeps)
-            self.run_ahead(n, 0, field_steps, substeps)
+            self._launch(n, n, field_steps, substeps, chained=True)
             control_steps -= n
 
     def run_ahead(self, body_count: int, field_count: int, field_steps: int, substeps: int) -> None:
@@ -110,19 +110,22 @@ class FieldToBody:
         the field's steps take about the same time). Bit for bit the same as the steps
         one after the other: the field's steps never read the body (open loop). While
         the field runs ahead, ``held`` keeps its state at the body's time (the record's)."""
-        if self.field.schedule != "fused":
-            raise ValueError("FieldToBody needs the field's fused schedule; use field.step, apply and body.step")
         if body_count != self.ahead:
             raise ValueError(f"body_count = {body_count}: the body takes all {self.ahead} control steps queued")
         if not 0 <= field_count <= AHEAD_MOST:
             raise ValueError(f"field_count = {field_count}: must be in [0, {AHEAD_MOST}]")
-        self._run_ahead(body_count, self.head, field_count, (self.head + self.ahead) % QUEUE, field_steps,
-                        self.field.n_steps, substeps, *self.body.friction_args())
+        self._launch(body_count, field_count, field_steps, substeps, chained=False)
+        self.ahead, self._ahead_field_steps = field_count, field_steps
+
+    def _launch(self, body_count: int, field_count: int, field_steps: int, substeps: int, chained: bool) -> None:
+        if self.field.schedule != "fused":
+            raise ValueError("FieldToBody needs the field's fused schedule; use field.step, apply and body.step")
+        self._run_ahead(int(chained), body_count, self.head, field_count, (self.head + self.ahead) % QUEUE,
+                        field_steps, self.field.n_steps, substeps, *self.body.friction_args())
         self.field.n_steps += field_count * field_steps
         for _ in range(body_count):  # the same sum as one control step at a time
             self.body.time += substeps * self.body.dt
         self.head = (self.head + body_count) % QUEUE
-        self.ahead, self._ahead_field_steps = field_count, field_steps
 
     def rewind(self) -> None:
         """Drop what the field ran ahead: its state back to ``held``, the body's time."""
@@ -145,24 +148,31 @@ class FieldToBody:
         return out
 
     @ti.kernel
-    def _run_ahead(self, body_count: ti.i32, body_at: ti.i32, field_count: ti.i32, field_at: ti.i32,
-                   field_steps: ti.i32, step0: ti.i32, substeps: ti.i32, dt: float,
+    def _run_ahead(self, chained: ti.i32, body_count: ti.i32, body_at: ti.i32, field_count: ti.i32,
+                   field_at: ti.i32, field_steps: ti.i32, step0: ti.i32, substeps: ti.i32, dt: float,
                    mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
+        """Two tasks per worm: the body's (even), the field's (odd), each over its own
+        control steps. ``chained``: the body's task runs the field's step before each of
+        its own, from the queue slot it has just filled, and the field's task idles (the
+        control steps in series, nothing ahead). One call site each for the field's and
+        the body's steps: each is inlined once (they take most of the compile time)."""
         stride = self.body.stride  # the parallel loop over tasks, as the body's and the field's own
         for t in range(2 * self.body.batch * stride):
             if t % stride == 0:
                 task = t // stride
                 for b in range(self.body.batch):  # an index of known range (see fields/field.py)
                     if b == task // 2:
-                        if task % 2 == 0:
-                            for k in range(body_count):
-                                self._take_commands(b, (body_at + k) % QUEUE)
-                                self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
-                        elif field_count > 0:
+                        body_task = task % 2 == 0
+                        runs_field = (chained == 1 and body_task) or (chained == 0 and not body_task)
+                        if chained == 0 and not body_task and field_count > 0:
                             self._hold_worm(b)
-                            for k in range(field_count):
+                        for k in range(ti.max(body_count, field_count)):
+                            if runs_field and k < field_count:
                                 self.field._advance_worm(b, field_steps, step0 + k * field_steps)
                                 self._queue_commands(b, (field_at + k) % QUEUE)
+                            if body_task and k < body_count:
+                                self._take_commands(b, (body_at + k) % QUEUE)
+                                self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
     def _hold_worm(self, b):

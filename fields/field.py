@@ -589,6 +589,7 @@ class NeuralField:
 
     @ti.kernel
     def _set_inhibitory_inputs(self, ia: ti.types.ndarray(ndim=3), ip: ti.types.ndarray(ndim=3)):
+        ti.loop_config(serialize=ti.static(parallel.serial_copies()))  # a small copy (parallel.py)
         for b, i, j in ti.ndrange(self.B, self.N, self.M):
             for g in ti.static(range(2)):
                 self.U[g, 0, b, i, j] = ia[b, i, j]
@@ -596,6 +597,7 @@ class NeuralField:
 
     @ti.kernel
     def _get_pop(self, g: ti.i32, q: ti.i32, out: ti.types.ndarray(ndim=3)):
+        ti.loop_config(serialize=ti.static(parallel.serial_copies()))
         for b, i, j in ti.ndrange(self.B, self.N, self.M):
             out[b, i, j] = self.X[g, q, b, i, j]
 
