@@ -118,6 +118,8 @@ class FieldToBody:
         self.ahead, self._ahead_field_steps = field_count, field_steps
 
     def _launch(self, body_count: int, field_count: int, field_steps: int, substeps: int, chained: bool) -> None:
+        """One launch of ``_run_ahead``, then the host's counters: the field's steps, the
+        body's time, the queue's head."""
         if self.field.schedule != "fused":
             raise ValueError("FieldToBody needs the field's fused schedule; use field.step, apply and body.step")
         self._run_ahead(int(chained), body_count, self.head, field_count, (self.head + self.ahead) % QUEUE,

@@ -27,9 +27,9 @@ def test_same_config_and_seed_give_the_same_run():
 
 
 def test_coupled_control_step_equals_the_three_launches():
-    """The coupled control step's kernels (the field's steps with E -> commands, then the
-    body's substeps: ``FieldToBody.advance``) compute what field.step, apply and body.step
-    compute one after the other, bit for bit."""
+    """The coupled control step's launch (each worm's field steps with E -> commands,
+    then its body substeps, in one task: ``FieldToBody.advance``) computes what
+    field.step, apply and body.step compute one after the other, bit for bit."""
     c = cfg("sensors.feedback=true", "sensors.strain_Ip=-1.0", duration=1.0)
     one, three = Simulation(c), Simulation(c)
     assert one.field.schedule == "fused"
