@@ -143,11 +143,7 @@ class FieldToBody:
     def field_state(self) -> np.ndarray:
         """The field's whole state at the body's time, (2, 3, batch, n_axial, n_circ):
         ``held`` while the field runs ahead, else the field's own."""
-        if not self.ahead:
-            return self.field.read_all()
-        out = np.empty((2, 3, self.field.B, self.field.N, self.field.M), self.body._dtype)
-        self._read_held(out)
-        return out
+        return parallel.read(self.held) if self.ahead else self.field.read_all()
 
     @ti.kernel
     def _run_ahead(self, chained: ti.i32, body_count: ti.i32, body_at: ti.i32, field_count: ti.i32,
@@ -201,12 +197,6 @@ class FieldToBody:
         ti.loop_config(serialize=self.serial_copies)
         for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
             self.field.X[g, q, b, i, j] = self.held[g, q, b, i, j]
-
-    @ti.kernel
-    def _read_held(self, out: ti.types.ndarray(ndim=5)):
-        ti.loop_config(serialize=self.serial_copies)  # a record's copy (fields/parallel.py)
-        for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
-            out[g, q, b, i, j] = self.held[g, q, b, i, j]
 
     @ti.kernel
     def apply(self):

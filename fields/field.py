@@ -193,15 +193,7 @@ class NeuralField:
 
     def read_all(self) -> np.ndarray:
         """The whole state, shape (2, 3, batch, n_axial, n_circ)."""
-        out = np.empty((2, 3, self.B, self.N, self.M), self._dtype)
-        self._read_all(out)  # one serial copy on the CPU: a record's read (fields/parallel.py)
-        return out
-
-    @ti.kernel
-    def _read_all(self, out: ti.types.ndarray(ndim=5)):
-        ti.loop_config(serialize=ti.static(parallel.serial_copies()))
-        for g, q, b, i, j in ti.ndrange(2, 3, self.B, self.N, self.M):
-            out[g, q, b, i, j] = self.X[g, q, b, i, j]
+        return parallel.read(self.X)  # one serial copy on the CPU: a record's read
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` field steps of ``params.dt`` each."""

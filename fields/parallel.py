@@ -18,6 +18,7 @@ out the many rows and chunks of the wide field schedule's stages. ``mechanics``,
 pure-numerics sibling, imports this from here.
 """
 
+import numpy as np
 import taichi as ti
 
 CPU_TASK_ITERATIONS = 512
@@ -34,6 +35,21 @@ def serial_copies() -> bool:
     """Whether the small copy kernels (a record's reads) run their loops serially: on
     the CPU, where a parallel loop's dispatch costs more than the copy; not on a GPU."""
     return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+
+
+def read(src) -> np.ndarray:
+    """A Taichi field's values as a new NumPy array, in one launch whose copy loop is
+    serial on the CPU (``serial_copies``; Taichi's own ``to_numpy`` runs a parallel one)."""
+    out = np.empty(src.shape, dtype=ti.lang.util.to_numpy_type(src.dtype))
+    _read_into(src, out)
+    return out
+
+
+@ti.kernel
+def _read_into(src: ti.template(), out: ti.types.ndarray()):
+    ti.loop_config(serialize=ti.static(serial_copies()))
+    for I in ti.grouped(ti.ndrange(*src.shape)):
+        out[I] = src[I]
 
 
 @ti.data_oriented

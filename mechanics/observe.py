@@ -62,9 +62,9 @@ def roll(g: BodyGeometry, x) -> np.ndarray:
     at rest points along +z; its part across the axis, against the vertical."""
     rings, sectors = g.grid
     theta = np.stack([ring_angles(g.params, k) for k in range(rings)])  # (rings, sectors)
-    xr = x.reshape(x.shape[0], rings, sectors, 3)
-    top = (np.sin(theta)[None, :, :, None] * (xr - xr.mean(axis=2, keepdims=True))).sum(axis=(1, 2))
     c = ring_centres(g, x)
+    xr = x.reshape(x.shape[0], rings, sectors, 3)
+    top = (np.sin(theta)[None, :, :, None] * (xr - c[:, :, None])).sum(axis=(1, 2))
     axis = c[:, 0] - c[:, -1]
     axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
     top -= (top * axis).sum(-1, keepdims=True) * axis
