@@ -1,13 +1,14 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
     python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
-        [--terrains flat,bumps,...] [--set KEY=VALUE ...] [--out FILE.json]
+        [--terrains flat,bumps,...] [--seeds N] [--set KEY=VALUE ...] [--out FILE.json]
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground (or the named
 terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
-prints the forward speed (body lengths per minute, negative: backward) per terrain and the ratio of the rough terrains'
-speed to flat. ``--set``: config overrides for every run (a variant of the controller,
+prints the forward speed (body lengths per minute, negative: backward; the mean over
+``--seeds`` seeds, 0 to N - 1) per terrain, the ratio of the worst other terrain's speed
+to the first's, and on how many terrains the set is faster than the open loop. ``--set``: config overrides for every run (a variant of the controller,
 e.g. ``control.readout_blur=10``). The gains chosen for ``bench``'s "feedback" controller
 come from here (see the issue notes and README for the table this printed).
 """
@@ -47,8 +48,11 @@ def main(argv=None) -> int:
                     help="comma-separated terrain scenarios (the first is the reference for 'worst/first')")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a config override for every run, before the scenario's (repeatable)")
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per run, 0 to N - 1 (speeds: their mean)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
+    if args.seeds < 1:
+        ap.error(f"--seeds = {args.seeds}: must be at least 1")
     try:
         config.load(None, args.set)
     except config.ConfigError as e:
@@ -61,9 +65,10 @@ def main(argv=None) -> int:
                  f"the terrain scenarios are {', '.join(sorted(scenarios))}")
     tmp = tempfile.mkdtemp()
     jobs = []
-    for k, (gains, terrain) in enumerate(itertools.product(gain_sets(args.gains), terrains)):
+    runs = itertools.product(gain_sets(args.gains), terrains, range(args.seeds))
+    for k, (gains, terrain, seed) in enumerate(runs):
         sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
-        jobs.append(dict(scenario=terrain, controller="open_loop", seed=0, duration=args.duration, arch="cpu",
+        jobs.append(dict(scenario=terrain, controller="open_loop", seed=seed, duration=args.duration, arch="cpu",
                          precision="f32", overrides=args.set + overrides_of(scenarios[terrain], "open_loop") + sets
                          + ["fields.noise_std=0.005"],
                          mcap=os.path.join(tmp, f"run{k}.mcap"), gains=gains))
@@ -71,13 +76,16 @@ def main(argv=None) -> int:
     table = {}
     for job, r in zip(jobs, results):
         name = ",".join(f"{k}={v}" for k, v in job["gains"].items()) or "open loop"
-        table.setdefault(name, {})[job["scenario"]] = r["speed_bl_min"]
-    ref = terrains[0]
-    print(f"{'gains':>30} " + " ".join(f"{t:>14}" for t in terrains) + f"  worst/{ref}")
+        table.setdefault(name, {}).setdefault(job["scenario"], []).append(r["speed_bl_min"])
+    table = {name: {t: sum(v) / len(v) for t, v in speeds.items()} for name, speeds in table.items()}
+    ref, base = terrains[0], table["open loop"]
+    print(f"{'gains':>30} " + " ".join(f"{t:>14}" for t in terrains) + f"  worst/{ref}  beats open loop")
     for name, speeds in table.items():
         rest = [speeds[t] for t in terrains[1:]] or [speeds[ref]]
         worst = min(rest) / speeds[ref] if speeds[ref] > 0 else float("nan")
-        print(f"{name:>30} " + " ".join(f"{speeds[t]:14.2f}" for t in terrains) + f"  {worst:10.2f}")
+        beats = sum(speeds[t] > base[t] for t in terrains)
+        print(f"{name:>30} " + " ".join(f"{speeds[t]:14.2f}" for t in terrains) + f"  {worst:10.2f}  "
+              f"{beats} of {len(terrains)}")
     if args.out:
         with open(args.out, "w") as fh:
             json.dump(table, fh, indent=1)

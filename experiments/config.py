@@ -102,6 +102,7 @@ class Descending:
     turn_gain: float = 0.3  # how far a full turn or pitch command scales one side's inhibition
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
     turn_squeeze: float = -0.6  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
+    turn_frame: str = "body"  # "body": the sides are the body's sectors; "ground": turned by the roll the contacts sense
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
 
@@ -176,7 +177,7 @@ RANGES = {
 CHOICES = {
     "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
-    "descending.interpolation": ("step", "linear"),
+    "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")

@@ -3,8 +3,11 @@ that group's actuator command, without a host round trip (the host path,
 ``sensors.GridMap.to_body`` + ``Body.set_activation``, costs ~0.5 ms a control step).
 
 The resampling is the same linear map as ``GridMap.to_body``, after an optional blur of
-E along the body (``blur``); each body cell takes at most 2 x 2 field cells without the
-blur, stored as (index, weight) lists.
+E along the body (``blur``), done as the map is, axis by axis: along the body onto
+each ring (2 field cells a ring without the blur, about 62 with a blur of 10 cells),
+then around it onto each sector (2 columns), from (index, weight) lists. Axis by axis a
+blurred body cell costs its ring's share of the 62 x 8 multiply-adds instead of 62 x 2
+of its own (3 x fewer for the default grids).
 
 Open loop the field never reads the body, so it runs a block of control steps ahead
 (``run_ahead``): in one launch the body takes the commands the field queued in the
@@ -39,6 +42,17 @@ def axial_blur(n_axial: int, sd: float) -> np.ndarray:
     return g / g.sum(axis=1, keepdims=True)
 
 
+def taps_of(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row k of the map ``M`` as (column index, weight) lists, padded with weight 0 to
+    the longest row: (rows, taps) int32, (rows, taps)."""
+    taps = max(1, max(np.count_nonzero(row) for row in M))
+    idx, w = np.zeros((M.shape[0], taps), np.int32), np.zeros((M.shape[0], taps))
+    for k, row in enumerate(M):
+        nz = np.nonzero(row)[0]
+        idx[k, :len(nz)], w[k, :len(nz)] = nz, row[nz]
+    return idx, w
+
+
 @ti.data_oriented
 class FieldToBody:
     def __init__(self, field, body, grid: GridMap, blur: float = 0.0):
@@ -47,21 +61,16 @@ class FieldToBody:
         self.field, self.body = field, body
         A = grid.to_body_axial @ axial_blur(grid.to_body_axial.shape[1], blur)  # (rings, n_axial)
         C = grid.to_body_circ  # (sectors, n_circ)
-        rings, sectors = A.shape[0], C.shape[0]
-        cells = [[[(i, j) for i in np.nonzero(A[k])[0] for j in np.nonzero(C[s])[0]] for s in range(sectors)]
-                 for k in range(rings)]
-        self.taps = max(len(pairs) for row in cells for pairs in row)
-        idx = np.zeros((rings, sectors, self.taps, 2), np.int32)
-        w = np.zeros((rings, sectors, self.taps))
-        for k in range(rings):
-            for s in range(sectors):
-                for t, (i, j) in enumerate(cells[k][s]):
-                    idx[k, s, t] = (i, j)
-                    w[k, s, t] = A[k, i] * C[s, j]
-        self.rings, self.sectors = rings, sectors
+        (a_idx, a_w), (c_idx, c_w) = taps_of(A), taps_of(C)
+        rings, sectors = self.rings, self.sectors = A.shape[0], C.shape[0]
+        self.n_circ = C.shape[1]
+        self.taps = a_idx.shape[1] * c_idx.shape[1]  # the field cells a body cell's command reads
         mem = FieldGroup()  # one SNode tree (fields/alloc.py)
-        self.idx = mem.field(ti.i32, (rings, sectors, self.taps), n=2, fill=idx)
-        self.w = mem.field(float, (rings, sectors, self.taps), fill=w.astype(body._dtype))
+        self.a_idx = mem.field(ti.i32, a_idx.shape, fill=a_idx)
+        self.a_w = mem.field(float, a_w.shape, fill=a_w.astype(body._dtype))
+        self.c_idx = mem.field(ti.i32, c_idx.shape, fill=c_idx)
+        self.c_w = mem.field(float, c_w.shape, fill=c_w.astype(body._dtype))
+        self.ring_e = mem.field(float, (2, body.batch, self.rings, self.n_circ))  # E along the body, onto the rings
         self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body._dtype))
         # running the field ahead of the body (run_ahead): the queued commands, a ring of
         # QUEUE control steps, and the field's state at the body's time
@@ -75,9 +84,11 @@ class FieldToBody:
     @property
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the coupling holds per batch: the queued commands, the
-        held field state and the squeeze (the resampling's tables left out)."""
+        held field state, the squeeze and E on the rings (the resampling's tables left
+        out)."""
         size = np.dtype(self.body._dtype).itemsize
-        return size * sum(int(np.prod(f.shape)) for f in (self.queue_c, self.queue_l, self.held, self.squeeze))
+        return size * sum(int(np.prod(f.shape)) for f in (self.queue_c, self.queue_l, self.held, self.squeeze,
+                                                          self.ring_e))
 
     def set_squeeze(self, gains) -> None:
         """Per worm and sector, the factor on the circumferential commands (the turn's
@@ -187,6 +198,9 @@ class FieldToBody:
     @ti.func
     def _queue_commands(self, b, slot):
         for k in range(self.rings):
+            for j in range(self.n_circ):
+                self._ring_cell(b, k, j)
+        for k in range(self.rings):
             for s in range(self.sectors):
                 c, l = self._commands(b, k, s)
                 self.queue_c[b, slot, k, s] = c
@@ -206,6 +220,8 @@ class FieldToBody:
 
     @ti.func
     def _apply(self):
+        for b, k, j in ti.ndrange(self.body.batch, self.rings, self.n_circ):
+            self._ring_cell(b, k, j)
         for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):
             self._apply_cell(b, k, s)
 
@@ -214,11 +230,22 @@ class FieldToBody:
         self.body.cmd_c[b, k, s], self.body.cmd_l[b, k, s] = self._commands(b, k, s)
 
     @ti.func
-    def _commands(self, b, k, s):
-        """Ring k, sector s's two commands from worm b's E now."""
+    def _ring_cell(self, b, k, j):
+        """Both groups' E of worm b's field column j, along the body onto ring k."""
         ec, el = 0.0, 0.0
-        for t in range(self.taps):
-            i, j = self.idx[k, s, t][0], self.idx[k, s, t][1]
-            ec += self.w[k, s, t] * self.field.X[0, 0, b, i, j]
-            el += self.w[k, s, t] * self.field.X[1, 0, b, i, j]
+        for t in range(self.a_idx.shape[1]):
+            i = self.a_idx[k, t]
+            ec += self.a_w[k, t] * self.field.X[0, 0, b, i, j]
+            el += self.a_w[k, t] * self.field.X[1, 0, b, i, j]
+        self.ring_e[0, b, k, j] = ec
+        self.ring_e[1, b, k, j] = el
+
+    @ti.func
+    def _commands(self, b, k, s):
+        """Ring k, sector s's two commands from worm b's E on the rings (``_ring_cell``)."""
+        ec, el = 0.0, 0.0
+        for t in range(self.c_idx.shape[1]):
+            j = self.c_idx[s, t]
+            ec += self.c_w[s, t] * self.ring_e[0, b, k, j]
+            el += self.c_w[s, t] * self.ring_e[1, b, k, j]
         return ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, s], ti.min(ti.max(el, 0.0), 1.0)

@@ -21,6 +21,13 @@ sine, and the neural worm with a blurred readout, turn toward the side squeezed 
 the neural worm's square pulses turn it away. Unlike the field's own turn, which leaves
 the bands' width alone until the weights around the body differ by about 15 % and then
 turns the worm sharply, this response grows with the command.
+
+The sides are the body's own columns and sectors, and a round body rolls as it turns
+(100 degrees in 40 s at a turn of 0.3, ``benchmarks/probe_roll.py``), which turns a
+turn command into a pitch command. With ``turn_frame = "ground"`` the command is meant
+in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
+(``in_body_frame``, ``sensors.orientation.contact_roll``; when, in
+``experiments.simulation``'s ``_roll_for``).
 """
 
 from __future__ import annotations
@@ -60,12 +67,23 @@ def column_angles(n_circ: int) -> np.ndarray:
 
 def squeeze(s: dict, turn_squeeze: float, sectors: int) -> np.ndarray:
     """(sectors,): the factor on each body sector's circumferential command, for the
-    signals ``s``."""
+    signals ``s``. Turn and pitch together are one direction around the body (as in
+    ``per_column``), so a command rotated with the body (``in_body_frame``) rotates the
+    squeeze with it."""
     th = sector_angles(sectors)
-    way = np.sign(turn_squeeze)  # +1: the turn's own side, -1: the far side
-    weak = (abs(s["turn"]) * 0.5 * (1 + way * np.sign(s["turn"]) * np.cos(th))
-            + abs(s["pitch"]) * 0.5 * (1 + way * np.sign(s["pitch"]) * np.sin(th)))
+    way = np.sign(turn_squeeze)  # +1: the command's own side, -1: the far side
+    weak = 0.5 * (np.hypot(s["turn"], s["pitch"]) + way * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th)))
     return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)
+
+
+def in_body_frame(s: dict, roll: float) -> dict:
+    """The signals ``s`` with their turn and pitch, meant in the ground's frame (turn:
+    toward +y of the unrolled body, pitch: toward +z), turned into the frame of a body
+    rolled by ``roll`` rad (right-handed about its tail -> head axis, as
+    ``sensors.orientation.contact_roll``): the side a rolled body's column at rest angle
+    theta faces is theta + roll."""
+    c, sn = np.cos(roll), np.sin(roll)
+    return dict(s, turn=s["turn"] * c + s["pitch"] * sn, pitch=-s["turn"] * sn + s["pitch"] * c)
 
 
 def per_column(s: dict, turn_gain: float, n_circ: int, turn_circ: float = 1.0):

@@ -23,9 +23,10 @@ from fields.analysis import wave_stats
 from mechanics import observe, prescribed, terrain, theory
 from mechanics.geometry import FIBER, build, placed
 from sensors import GridMap, SensorFeedback
+from sensors.orientation import contact_roll
 
 from .config import Config
-from .descending import per_column, signals_at, squeeze
+from .descending import in_body_frame, per_column, signals_at, squeeze
 from .records import RecentRows, ThinnedRows
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
@@ -33,6 +34,10 @@ PENETRATION_LIMIT = 0.02  # m
 FLY_APART = 3.0  # body lengths from the centre of mass
 SLIP_WINDOW = 100  # records over which the running slip is measured
 SLIP_EVERY = 10  # records between updates of the running slip (its search costs ~0.5 ms)
+# descending.turn_frame = "ground": the contacts' roll is read every FRAME_EVERY control
+# steps, and the field's block of steps from there on takes the roll read one reading
+# earlier, so that the field can run that far ahead of the body (``_roll_for``)
+FRAME_EVERY = 10
 
 
 def layout_key(cfg: Config) -> str:
@@ -118,6 +123,7 @@ class Simulation:
         if self.neural:
             from .coupling import FieldToBody
             self.coupling = FieldToBody(self.field, self.body, self.grid, blur=cfg.control.readout_blur)
+        self.ground_frame = np.array([w.descending.turn_frame == "ground" for w in self.worms])
         self.last_maps = None
         self.last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
@@ -134,6 +140,7 @@ class Simulation:
         self.act_l = np.zeros_like(self.act_c)
         self.signals = [signals_at(w.descending, 0.0) for w in self.worms]  # per worm
         self._descending_sent = None
+        self.rolls = {}  # control step -> (batch,) rad: the contacts' roll read then
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
@@ -161,6 +168,7 @@ class Simulation:
 
         c, asked = self.coupling, count
         while count > 0:
+            self._sense_roll()
             if c.ahead > count:
                 c.rewind()
             if c.ahead == 0:
@@ -177,8 +185,10 @@ class Simulation:
         """The field's descending signals set as at control step ``start``; how many
         control steps from there (at most ``most``) they stay the same."""
         dt = self.cfg.simulation.control_dt
+        if self.ground_frame.any():  # a block takes one roll reading: it ends where the next one is due
+            most = min(most, FRAME_EVERY - start % FRAME_EVERY)
         at = [signals_at(w.descending, start * dt) for w in self.worms]
-        self._send_descending(at)
+        self._send_descending(at, start)
         if not any(w.descending.schedule for w in self.worms):
             return most
         for n in range(1, most):
@@ -187,6 +197,7 @@ class Simulation:
         return most
 
     def _one_control_step(self) -> None:
+        self._sense_roll()
         if self.neural and self.field.schedule == "fused":
             self._neural_inputs()
             self.coupling.advance(self.field_steps, self.substeps)  # field, commands, body: one launch
@@ -207,13 +218,18 @@ class Simulation:
     def _neural_inputs(self) -> None:
         """The descending signals and the sensors' injection, into the field."""
         self.signals = [signals_at(w.descending, self.t) for w in self.worms]
-        self._send_descending(self.signals)
+        self._send_descending(self.signals, self.steps)
         if self.cfg.sensors.feedback:
             self._feed_sensors()
 
-    def _send_descending(self, signals: list) -> None:
+    def _send_descending(self, signals: list, start: int) -> None:
         """The field's weights around the body and the readout's squeeze for ``signals``
-        (one dict per worm): a host -> device copy only when they change."""
+        (one dict per worm), for the field's steps from control step ``start`` on (the
+        ground-frame worms' turn and pitch rotated into the body's frame by the roll
+        their contacts sensed): a host -> device copy only when they change."""
+        if self.ground_frame.any():
+            roll = self._roll_for(start)
+            signals = [in_body_frame(s, r) if g else s for s, g, r in zip(signals, self.ground_frame, roll)]
         key = tuple(tuple(s.values()) for s in signals)
         if key != self._descending_sent:
             n_circ = self.cfg.fields.n_circ
@@ -223,6 +239,23 @@ class Simulation:
             self.coupling.set_squeeze([squeeze(s, w.descending.turn_squeeze, self.sectors)
                                        for s, w in zip(signals, self.worms)])
             self._descending_sent = key
+
+    def _sense_roll(self) -> None:
+        """With a ground-frame turn, at every FRAME_EVERY-th control step, the roll the
+        contacts sense now (``sensors.orientation.contact_roll``; a worm touching nothing
+        keeps its last reading). Called where the body has just reached ``self.steps``."""
+        if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
+            return
+        roll = contact_roll(self.geometry, self.body.in_contact.to_numpy())
+        if self.rolls:
+            roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
+        self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}
+        self.rolls[self.steps] = np.nan_to_num(roll)
+
+    def _roll_for(self, start: int) -> np.ndarray:
+        """(batch,) rad: the roll the field's steps from control step ``start`` take, read
+        at the start of the FRAME_EVERY steps before theirs (the first block's: at 0)."""
+        return self.rolls[max(start // FRAME_EVERY - 1, 0) * FRAME_EVERY]
 
     def _prescribed_commands(self) -> None:
         c = self.cfg.control

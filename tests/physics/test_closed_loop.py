@@ -83,6 +83,57 @@ def test_the_field_running_ahead_equals_one_control_step_at_a_time():
     assert np.array_equal(ahead.field.read_all(), single.field.read_all())
 
 
+def rolled_start(sim, degrees):
+    """Start ``sim`` from its start positions rolled rigidly about the body's axis,
+    right-handed about tail -> head (+x), the lowest node still on the ground."""
+    x = sim.start_positions
+    a = np.radians(degrees)
+    centre = x.mean(axis=0)
+    rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+    y = (x - centre) @ rx.T + centre
+    y[:, 2] += x[:, 2].min() - y[:, 2].min()
+    sim.start_positions = y
+    sim.reset()
+
+
+def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
+    """descending.turn_frame = "ground": the contacts' roll is read every FRAME_EVERY
+    control steps and the field's block after the next takes it, so running ahead
+    (blocks cut where a reading is due, calls of uneven counts) is bit for bit one
+    control step at a time; the body starts rolled by 40 degrees, so the turn is
+    rotated."""
+    from experiments.simulation import FRAME_EVERY
+
+    c = cfg('descending.turn_frame="ground"', "descending.turn=0.9", duration=1.0)
+    ahead, single = Simulation(c), Simulation(c)
+    for sim in (ahead, single):
+        rolled_start(sim, 40.0)
+    launches, run_ahead = [], ahead.coupling.run_ahead
+
+    def counted(body_count, field_count, field_steps, substeps):
+        launches.append((body_count, field_count))
+        run_ahead(body_count, field_count, field_steps, substeps)
+
+    ahead.coupling.run_ahead = counted
+    counts = (10, 7, 13, 10, 3, 12)
+    for n in counts:
+        ahead.advance(n)
+    sent = []
+    for _ in range(sum(counts)):
+        single._sense_roll()
+        single._neural_commands()
+        sent.append(single._descending_sent)
+        single.body.step(single.substeps)
+        single.steps += 1
+        single.t = single.steps * c.simulation.control_dt
+    assert all(f <= FRAME_EVERY for _, f in launches) and (7, 3) in launches, launches  # from 17: 3 to the reading at 20
+    assert np.array_equal(ahead.body.positions(), single.body.positions())
+    assert np.array_equal(ahead.coupling.field_state(), single.field.read_all())
+    roll = single.rolls[max(single.rolls)][0]
+    assert abs(np.degrees(roll) - 40.0) < 15.0, np.degrees(roll)  # the reading: about the 40 degrees
+    assert len(set(sent)) >= 2  # the command was sent rotated (unrolled at step 0's block, then by the reading)
+
+
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
     """Reading the sensors and injecting zeros must not change anything."""
     open_loop, _ = final_positions(cfg(duration=2.0))

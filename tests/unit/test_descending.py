@@ -4,7 +4,7 @@ inhibitory weights per group and column, and the readout's squeeze per body sect
 import numpy as np
 import pytest
 
-from experiments.descending import column_angles, per_column, squeeze
+from experiments.descending import column_angles, in_body_frame, per_column, squeeze
 
 SIGNALS = dict(w_iae=1.25, w_ipe=0.55, turn=0.0, pitch=0.0)
 
@@ -44,3 +44,24 @@ def test_the_squeeze_stays_a_factor_in_0_1():
     s = dict(SIGNALS, turn=1.0, pitch=1.0)
     g = squeeze(s, -1.0, 8)
     assert g.min() >= 0.0 and g.max() <= 1.0
+
+
+def test_a_command_in_the_ground_frame_follows_the_roll_around_the_body():
+    """``in_body_frame``: a body rolled by a whole number of columns (sectors) gives its
+    columns the weights (squeeze) that the unrolled body's columns facing the same way
+    get: column j of a body rolled by k columns faces where column j + k faced."""
+    s = dict(SIGNALS, turn=0.6, pitch=-0.2)
+    for n, k in ((8, 2), (8, -3), (12, 3)):
+        roll = 2 * np.pi * k / n
+        rolled = in_body_frame(s, roll)
+        wa, wp = per_column(rolled, 0.3, n, turn_circ=0.5)
+        wa0, wp0 = per_column(s, 0.3, n, turn_circ=0.5)
+        j = np.arange(n)
+        np.testing.assert_allclose(wa, wa0[:, (j + k) % n], atol=1e-12)
+        np.testing.assert_allclose(wp, wp0[:, (j + k) % n], atol=1e-12)
+        np.testing.assert_allclose(squeeze(rolled, -0.6, n), squeeze(s, -0.6, n)[(j + k) % n], atol=1e-12)
+    assert in_body_frame(s, 0.0) == s
+    # the squeeze's size depends on the command's size only, not on its direction
+    g = squeeze(dict(SIGNALS, turn=0.6), -0.6, 12)
+    np.testing.assert_allclose(np.sort(squeeze(in_body_frame(dict(SIGNALS, turn=0.6), 2 * np.pi / 12), -0.6, 12)),
+                               np.sort(g), atol=1e-12)

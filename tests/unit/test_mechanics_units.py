@@ -220,3 +220,27 @@ def test_roll_reads_a_rotation_about_the_body_axis(angle_deg):
     y = (x - centre) @ rx.T @ rz.T + centre
     assert abs(observe.roll(g, x[None])[0]) < 1e-12
     assert observe.roll(g, y[None])[0] == pytest.approx(a, abs=1e-12)
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, -75.0, 150.0, 100.0])
+def test_the_contacts_read_the_roll_to_within_half_a_strand_spacing(angle_deg):
+    """sensors.orientation.contact_roll, a second reading of observe.roll: the rest body
+    rolled rigidly and lying on the ground touches it with the nodes lowest in each
+    ring (here: within a tenth of the radius of the lowest); their rest angles say the
+    roll to within half the angle between strands (15 degrees for 12; the rings'
+    alternate offsets halve it again, hence the bound is loose), with the same sign."""
+    from mechanics import observe
+    from sensors.orientation import contact_roll
+
+    p = BodyParams()
+    g = build(p)
+    x = g.rest_positions.copy()
+    centre = x.mean(axis=0)
+    a = math.radians(angle_deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    y = (x - centre) @ rx.T + centre
+    touching = y[:, 2] < y[:, 2].min() + 0.1 * p.radius
+    sensed = contact_roll(g, touching[None])[0]
+    err = math.remainder(sensed - observe.roll(g, y[None])[0], 2 * math.pi)
+    assert abs(err) <= 0.5 * (2 * math.pi / p.strands) + 1e-9, math.degrees(err)
+    assert np.isnan(contact_roll(g, np.zeros((1, len(y)), bool))[0])  # touching nothing: no reading

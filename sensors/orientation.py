@@ -1,0 +1,35 @@
+"""The body's roll about its long axis, as its contact sensors see it.
+
+A round tube on flat ground has nothing that holds its roll, and a worm that turns rolls
+(sensors/CALIBRATION.md, "Fifth session": 100 degrees in 40 s at a turn of 0.3). The
+turn's sides are the body's own sectors, so a rolled body turns a turn command partly
+into a pitch command. The contacts say which side is down: the circular mean of the
+rest angles of the nodes touching the ground points at the ground, -90 degrees (-z) in
+an unrolled body. The estimate is as coarse as the sectors (30 degrees apart in the
+default body) but needs nothing a robot would not have (``descending.turn_frame``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mechanics.geometry import BodyGeometry, ring_angles
+
+
+def node_angles(g: BodyGeometry) -> np.ndarray:
+    """(nodes,) rad: each node's angle around the body at rest, from +y (the left side)
+    through +z (the top), in the nodes' order."""
+    rings, _ = g.grid
+    return np.concatenate([ring_angles(g.params, k) for k in range(rings)])
+
+
+def contact_roll(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:
+    """(batch,) rad in (-pi, pi]: the roll, right-handed about the tail -> head axis as
+    ``mechanics.observe.roll``, from ``in_contact`` (batch, nodes), the nodes touching
+    the ground; NaN for a worm with no node touching."""
+    th = node_angles(g)
+    c = np.asarray(in_contact, dtype=np.float64)
+    down = np.arctan2(c @ np.sin(th), c @ np.cos(th))  # the rest angle now facing the ground
+    roll = np.angle(np.exp(1j * (-0.5 * np.pi - down)))  # rolled by r: angle a sits at a + r
+    roll[c.sum(axis=1) == 0] = np.nan
+    return roll
