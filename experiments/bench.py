@@ -41,12 +41,13 @@ from . import config
 CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
-    # the neural field with local axial strain fed, with a negative gain, into the
-    # posterior inhibitory fields: a stretched segment inhibits less from behind
-    # (sensors/CALIBRATION.md: of the sets tried, the one that beat the open loop by the
-    # most on flat, bumps and rough ground; strain into Ia at +0.5, the first choice,
-    # slowed it everywhere; contact gains into Ia stalled the wave)
-    "feedback": ["sensors.feedback=true", "sensors.strain_Ip=-1.0"],
+    # the neural field with ground contact fed into the posterior inhibitory fields (a
+    # segment touching the ground inhibits more from behind) and local axial strain, with
+    # a negative gain, into the anterior ones (a stretched segment inhibits less ahead):
+    # of the sets tried with the blurred readout, over three seeds, the only ones faster
+    # than the open loop on all eleven terrain scenarios (sensors/CALIBRATION.md, "Sixth
+    # session"; without the blur strain_Ip -1.0 was chosen, which slid back up slopes)
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.6", "sensors.strain_Ia=-0.3"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }

@@ -89,8 +89,10 @@ class Control:
     bias: float = 0.0  # prescribed "turn": -1 (right) to 1 (left)
     longitudinal: float = 0.0  # prescribed: longitudinal group's share of the amplitude
     # neural: E of each group blurred along the body before it becomes the commands, a
-    # Gaussian of this standard deviation in field cells (0: none; issue 6, the slopes)
-    readout_blur: float = 0.0
+    # Gaussian of this standard deviation in field cells (0: none). The field's pulses are
+    # square; graded commands let the worm climb slopes and crawl at a seventh of the cost
+    # (sensors/CALIBRATION.md, fourth and sixth sessions)
+    readout_blur: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -101,8 +103,8 @@ class Descending:
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
     turn_gain: float = 0.3  # how far a full turn or pitch command scales one side's inhibition
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
-    turn_squeeze: float = -0.6  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
-    turn_frame: str = "body"  # "body": the sides are the body's sectors; "ground": turned by the roll the contacts sense
+    turn_squeeze: float = 0.25  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
+    turn_frame: str = "body"  # "body": the body's own sectors; "ground": turned by the roll the contacts sense
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
 

@@ -220,14 +220,16 @@ class FieldToBody:
 
     @ti.func
     def _apply(self):
-        for b, k, j in ti.ndrange(self.body.batch, self.rings, self.n_circ):
-            self._ring_cell(b, k, j)
-        for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):
-            self._apply_cell(b, k, s)
-
-    @ti.func
-    def _apply_cell(self, b, k, s):
-        self.body.cmd_c[b, k, s], self.body.cmd_l[b, k, s] = self._commands(b, k, s)
+        # worm by worm, its rings then its sectors, in the loops _queue_commands runs: the
+        # same code, so that the same sums come out to the last bit (the blur's 60-odd
+        # taps are summed in an order the compiler picks, fast math being on)
+        for b in range(self.body.batch):
+            for k in range(self.rings):
+                for j in range(self.n_circ):
+                    self._ring_cell(b, k, j)
+            for k in range(self.rings):
+                for s in range(self.sectors):
+                    self.body.cmd_c[b, k, s], self.body.cmd_l[b, k, s] = self._commands(b, k, s)
 
     @ti.func
     def _ring_cell(self, b, k, j):

@@ -51,6 +51,12 @@ def layout_key(cfg: Config) -> str:
     return json.dumps(d, sort_keys=True, default=str)
 
 
+def steers(d) -> bool:
+    """Whether the descending signals ``d`` ever turn or pitch (only then does the turn's
+    frame matter, and a ground-frame worm read its roll)."""
+    return bool(d.turn or d.pitch or any(e.get("turn") or e.get("pitch") for e in d.schedule))
+
+
 def make_terrain(t) -> terrain.Terrain:
     if t.kind == "flat":
         return terrain.flat()
@@ -123,7 +129,7 @@ class Simulation:
         if self.neural:
             from .coupling import FieldToBody
             self.coupling = FieldToBody(self.field, self.body, self.grid, blur=cfg.control.readout_blur)
-        self.ground_frame = np.array([w.descending.turn_frame == "ground" for w in self.worms])
+        self.ground_frame = np.array([w.descending.turn_frame == "ground" and steers(w.descending) for w in self.worms])
         self.last_maps = None
         self.last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
