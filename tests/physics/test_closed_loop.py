@@ -45,6 +45,18 @@ def test_coupled_control_step_equals_the_three_launches():
     assert np.abs(one.body.positions() - one.start_positions).max() > 1e-4  # it moved
 
 
+def counted_launches(sim) -> list:
+    """The (body_count, field_count) of each of ``sim``'s run-ahead launches from now on."""
+    launches, run_ahead = [], sim.coupling.run_ahead
+
+    def counted(body_count, field_count, field_steps, substeps):
+        launches.append((body_count, field_count))
+        run_ahead(body_count, field_count, field_steps, substeps)
+
+    sim.coupling.run_ahead = counted
+    return launches
+
+
 def test_the_field_running_ahead_equals_one_control_step_at_a_time():
     """Open loop the field runs a block of control steps ahead of the body
     (``Simulation.advance``): bit for bit the field, commands and body stepped one control
@@ -55,13 +67,7 @@ def test_the_field_running_ahead_equals_one_control_step_at_a_time():
     schedule = "descending.schedule=[{t = 0.0, w_iae = 1.25, w_ipe = 0.55}, {t = 0.255, w_iae = 1.0, w_ipe = 0.8}]"
     c = cfg(schedule, "fields.noise_std=0.01", duration=1.0)
     ahead, single = Simulation(c), Simulation(c)
-    launches, run_ahead = [], ahead.coupling.run_ahead
-
-    def counted(body_count, field_count, field_steps, substeps):
-        launches.append((body_count, field_count))
-        run_ahead(body_count, field_count, field_steps, substeps)
-
-    ahead.coupling.run_ahead = counted
+    launches = counted_launches(ahead)
     counts = (10, 10, 10, 7, 13, 3)
     for n in counts:
         ahead.advance(n)
@@ -110,13 +116,7 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     ahead, single = Simulation(c), Simulation(c)
     for sim in (ahead, single):
         rolled_start(sim, 40.0)
-    launches, run_ahead = [], ahead.coupling.run_ahead
-
-    def counted(body_count, field_count, field_steps, substeps):
-        launches.append((body_count, field_count))
-        run_ahead(body_count, field_count, field_steps, substeps)
-
-    ahead.coupling.run_ahead = counted
+    launches = counted_launches(ahead)
     counts = (10, 7, 13, 10, 3, 12)
     for n in counts:
         ahead.advance(n)
