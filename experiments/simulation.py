@@ -261,7 +261,11 @@ class Simulation:
     def _roll_for(self, start: int) -> np.ndarray:
         """(batch,) rad: the roll the field's steps from control step ``start`` take, read
         at the start of the FRAME_EVERY steps before theirs (the first block's: at 0)."""
-        return self.rolls[max(start // FRAME_EVERY - 1, 0) * FRAME_EVERY]
+        at = max(start // FRAME_EVERY - 1, 0) * FRAME_EVERY
+        if at not in self.rolls:
+            raise RuntimeError(f"no roll read at control step {at} for the field's steps from {start}: "
+                               "a ground-frame turn needs the body stepped through advance()")
+        return self.rolls[at]
 
     def _prescribed_commands(self) -> None:
         c = self.cfg.control
