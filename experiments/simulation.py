@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fields import parallel
 from fields.analysis import wave_stats
 from mechanics import observe, prescribed, terrain, theory
 from mechanics.geometry import FIBER, build, placed
@@ -252,7 +253,7 @@ class Simulation:
         keeps its last reading). Called where the body has just reached ``self.steps``."""
         if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
             return
-        roll = contact_roll(self.geometry, self.body.in_contact.to_numpy())
+        roll = contact_roll(self.geometry, parallel.read(self.body.in_contact))  # a serial copy
         if self.rolls:
             roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
         self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}

@@ -69,6 +69,12 @@ def ring_angles(p: BodyParams, k: int) -> np.ndarray:
     return 2 * math.pi * (np.arange(n) + 0.5 * (k % 2)) / n
 
 
+def node_angles(p: BodyParams) -> np.ndarray:
+    """(rings, strands) rad: each node's angle around the body at rest, from +y (the
+    left side) through +z (the top); flattened, in the nodes' order."""
+    return np.stack([ring_angles(p, k) for k in range(p.rings)])
+
+
 def build(p: BodyParams) -> BodyGeometry:
     n, R = p.strands, p.rings
     pos = np.empty((R * n, 3))

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import LONG, RING, BodyGeometry, ring_angles
+from .geometry import LONG, RING, BodyGeometry, node_angles
 
 
 def spring_lengths(g: BodyGeometry, x: np.ndarray) -> np.ndarray:
@@ -61,7 +61,7 @@ def roll(g: BodyGeometry, x) -> np.ndarray:
     weighted by the sine of their angle at rest (``theta`` from +y through +z), which
     at rest points along +z; its part across the axis, against the vertical."""
     rings, sectors = g.grid
-    theta = np.stack([ring_angles(g.params, k) for k in range(rings)])  # (rings, sectors)
+    theta = node_angles(g.params)  # (rings, sectors)
     c = ring_centres(g, x)
     xr = x.reshape(x.shape[0], rings, sectors, 3)
     top = (np.sin(theta)[None, :, :, None] * (xr - c[:, :, None])).sum(axis=(1, 2))

@@ -13,21 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from mechanics.geometry import BodyGeometry, ring_angles
-
-
-def node_angles(g: BodyGeometry) -> np.ndarray:
-    """(nodes,) rad: each node's angle around the body at rest, from +y (the left side)
-    through +z (the top), in the nodes' order."""
-    rings, _ = g.grid
-    return np.concatenate([ring_angles(g.params, k) for k in range(rings)])
+from mechanics.geometry import BodyGeometry, node_angles
 
 
 def contact_roll(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:
     """(batch,) rad in (-pi, pi]: the roll, right-handed about the tail -> head axis as
     ``mechanics.observe.roll``, from ``in_contact`` (batch, nodes), the nodes touching
     the ground; NaN for a worm with no node touching."""
-    th = node_angles(g)
+    th = node_angles(g.params).ravel()
     c = np.asarray(in_contact, dtype=np.float64)
     down = np.arctan2(c @ np.sin(th), c @ np.cos(th))  # the rest angle now facing the ground
     roll = np.angle(np.exp(1j * (-0.5 * np.pi - down)))  # rolled by r: angle a sits at a + r
