@@ -391,8 +391,17 @@ class NeuralField:
     # the stages of _convolve_worm (benchmarks/bench_field_stages.py times them one by one)
     @ti.func
     def _pad_worm(self, b):
+        # the halo rows through the boundary's source index; the body's rows as a plain
+        # copy, which LLVM can vectorise (the source index's gather and test cannot be)
         for g, q in ti.ndrange(2, 3):
-            for r in range(self.NP):
+            for r in range(self.H):
+                for j in range(self.M):
+                    self._pad_cell(g, q, b, r, j)
+            base = ((g * 3 + q) * self.B + b) * self.SP + self.H * self.M
+            for i in range(self.N):
+                for j in range(self.M):
+                    self.P[base + i * self.M + j] = self.X[g, q, b, i, j]
+            for r in range(self.H + self.N, self.NP):
                 for j in range(self.M):
                     self._pad_cell(g, q, b, r, j)
 
