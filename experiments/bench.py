@@ -43,11 +43,11 @@ CONTROLLERS = {
     "open_loop": [],
     # the neural field with ground contact fed into the posterior inhibitory fields (a
     # segment touching the ground inhibits more from behind) and local axial strain, with
-    # a negative gain, into the anterior ones (a stretched segment inhibits less ahead):
-    # of the sets tried with the blurred readout, over three seeds, the only ones faster
-    # than the open loop on all eleven terrain scenarios (sensors/CALIBRATION.md, "Sixth
-    # session"; without the blur strain_Ip -1.0 was chosen, which slid back up slopes)
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.6", "sensors.strain_Ia=-0.3"],
+    # negative gains, into both (a stretched segment inhibits less): of the sets tried
+    # with the field margin, over two seeds, the only one faster than the open loop on
+    # all eleven terrain scenarios (sensors/CALIBRATION.md, "Seventh session")
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.9", "sensors.strain_Ia=-0.6",
+                 "sensors.strain_Ip=-0.6"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }

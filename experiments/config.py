@@ -42,6 +42,7 @@ seed = 0
 
 [control]
 mode = "neural"
+field_margin = 30    # field cells beyond each end of the body: the field's edges lie off it
 
 [descending]
 w_iae = 1.25         # anterior > posterior inhibition: waves run to the tail, the body forward
@@ -50,7 +51,7 @@ turn = 0.0
 pitch = 0.0
 
 [fields]
-n_axial = 150
+n_axial = 210        # 150 on the body, 30 beyond each end (control.field_margin)
 n_circ = 8
 
 [terrain]
@@ -93,6 +94,10 @@ class Control:
     # square; graded commands let the worm climb slopes and crawl at a seventh of the cost
     # (sensors/CALIBRATION.md, fourth and sixth sessions)
     readout_blur: float = 10.0
+    # neural: field cells beyond each end of the body (fields.n_axial counts them), so
+    # that the field's edges, where its ramp stills it and each wave is born weak, lie off
+    # the body and the end rings are squeezed as fully as the rest (sensors/grid.py)
+    field_margin: int = 0
 
 
 @dataclass(frozen=True)
@@ -164,6 +169,7 @@ RANGES = {
     "control.amplitude": (0, 1, False), "control.wavelength": (0, 100, True),
     "control.frequency": (-100, 100, False), "control.bias": (-1, 1, False),
     "control.longitudinal": (0, 1, False), "control.readout_blur": (0, 100, False),
+    "control.field_margin": (0, 10 ** 6, False),
     "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
     "descending.turn_gain": (0, 1, False), "descending.turn_circ": (-1, 1, False),
@@ -286,6 +292,10 @@ def _check_consistency(cfg: Config) -> None:
     if abs(fsteps - round(fsteps)) > 1e-6 or round(fsteps) < 1:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number (>= 1) of "
                           f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
+    m, n = cfg.control.field_margin, cfg.fields.n_axial
+    if 2 * m >= n - 1:
+        raise ConfigError(f"control.field_margin = {m}: must leave at least two of fields.n_axial = {n} "
+                          f"cells on the body (at most {max(0, (n - 2) // 2)})")
 
 
 def read_toml(path: str, what: str) -> dict:

@@ -22,7 +22,9 @@ import numpy as np
 from fields import FieldParams
 
 FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
-               ("2-D 150x8 (default run)", dict(n_axial=150, n_circ=8)),
+               # the default run's field: 150 cells on the body and control.field_margin 30
+               # beyond each end (experiments/config.py)
+               ("2-D 210x8 (default run)", dict(n_axial=210, n_circ=8)),
                ("2-D 150x32", dict(n_axial=150, n_circ=32)),
                ("2-D 512x64", dict(n_axial=512, n_circ=64))]
 

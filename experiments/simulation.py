@@ -124,7 +124,8 @@ class Simulation:
         self.substeps = int(round(s.control_dt / s.substep))
         self.field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
         self.field = NeuralField(cfg.fields, batch=batch) if self.neural else None
-        self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors)
+        self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors,
+                            margin=cfg.control.field_margin)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
         self.coupling = None
         if self.neural:

@@ -35,6 +35,7 @@ def test_run_default_prints_a_summary():
     (["--set", "descending.turn=3"], "descending.turn = 3.0: must be >= -1 and <= 1"),
     (["--set", "fields.sigma_e=-1"], "FieldParams.sigma_e = -1.0"),
     (["--set", "body.strands=5"], "BodyParams.strands = 5"),
+    (["--set", "control.field_margin=105"], "control.field_margin = 105: must leave at least two"),
     (["--set", "nonsense"], "must be section.key=value"),
     (["/nonexistent.toml"], "not found"),
 ])
@@ -50,7 +51,7 @@ def test_check_prints_the_resolved_config(tmp_path):
     p.write_text("[descending]\nturn = 0.5\n[terrain]\nkind = \"slope\"\nslope_deg = 10.0\n")
     r = wormfield("check", str(p))
     assert r.returncode == 0, r.stderr
-    assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 150" in r.stdout
+    assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 210" in r.stdout
     # what check prints is itself a valid config
     q = tmp_path / "resolved.toml"
     q.write_text(r.stdout)
