@@ -21,10 +21,12 @@ import numpy as np
 
 from fields import FieldParams
 
+from . import config
+
+_DEFAULT = config.load().fields  # the default run's field (with its margins beyond the body)
 FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
-               # the default run's field: 150 cells on the body and control.field_margin 30
-               # beyond each end (experiments/config.py)
-               ("2-D 210x8 (default run)", dict(n_axial=210, n_circ=8)),
+               (f"2-D {_DEFAULT.n_axial}x{_DEFAULT.n_circ} (default run)",
+                dict(n_axial=_DEFAULT.n_axial, n_circ=_DEFAULT.n_circ)),
                ("2-D 150x32", dict(n_axial=150, n_circ=32)),
                ("2-D 512x64", dict(n_axial=512, n_circ=64))]
 
