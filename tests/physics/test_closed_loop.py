@@ -256,3 +256,30 @@ def test_descending_schedule_switches_direction():
     from experiments.descending import signals_at
     assert signals_at(d, 0.1)["w_iae"] == 1.25 and signals_at(d, 0.3)["w_iae"] == 0.55
     assert signals_at(d, 0.3)["turn"] == c.descending.turn  # keys left out keep the constant
+
+
+@pytest.mark.parametrize("n_axial, margin", [(150, 0), (210, 30)])
+def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
+    """With the field's edges on the body's ends (margin 0) its ramp and each wave's weak
+    birth at the head never command the head ring above 0.5; with the default margin of
+    30 cells beyond each end the head ring is squeezed as the waves pass (the readout of
+    the default run, blurred E of the 1-D field at the default signals, through the grid
+    map): at most 0.21 without the margin, above 0.5 for 21 % of the time with it (21 %
+    in the coupled run too, sensors/CALIBRATION.md, "Seventh session"). Bounds: never
+    against more than 10 % of the time."""
+    from experiments.coupling import axial_blur
+    from fields import FieldParams, NeuralField
+    from sensors import GridMap
+
+    c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin={margin}"])
+    f = NeuralField(FieldParams(n_axial=n_axial, n_circ=1))
+    f.set_descending(c.descending.w_iae, c.descending.w_ipe)
+    grid = GridMap(n_axial, 1, 28, 12, margin=margin)
+    readout = grid.to_body_axial @ axial_blur(n_axial, c.control.readout_blur)
+    f.step(2000)  # 400 tau_e: the pattern formed
+    head = []
+    for _ in range(400):  # 400 samples over 800 tau_e: about four waves past the head
+        f.step(10)
+        head.append((readout @ f.read("circumferential", "E")[0, :, 0])[0])
+    above = np.mean(np.array(head) > 0.5)
+    assert (above == 0.0) if margin == 0 else (above > 0.1), above
