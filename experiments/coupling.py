@@ -178,7 +178,7 @@ class FieldToBody:
                         for k in range(ti.max(body_count, field_count)):
                             if runs_field and k < field_count:
                                 self.field._advance_worm(b, field_steps, step0 + k * field_steps)
-                                self._queue_commands(b, (field_at + k) % QUEUE)
+                                self._readout_worm(b, (field_at + k) % QUEUE, True)
                             if body_task and k < body_count:
                                 self._take_commands(b, (body_at + k) % QUEUE)
                                 self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
@@ -196,15 +196,23 @@ class FieldToBody:
                 self.body.cmd_l[b, k, s] = self.queue_l[b, slot, k, s]
 
     @ti.func
-    def _queue_commands(self, b, slot):
+    def _readout_worm(self, b, slot, queued: ti.template()):
+        """Worm b's E onto its rings, then its commands: into the queue's ``slot``
+        (``queued``) or the body's commands. One code for both paths, so that the same
+        sums come out to the last bit (the blur's 60-odd taps are summed in an order the
+        compiler picks, fast math being on)."""
         for k in range(self.rings):
             for j in range(self.n_circ):
                 self._ring_cell(b, k, j)
         for k in range(self.rings):
             for s in range(self.sectors):
                 c, l = self._commands(b, k, s)
-                self.queue_c[b, slot, k, s] = c
-                self.queue_l[b, slot, k, s] = l
+                if ti.static(queued):
+                    self.queue_c[b, slot, k, s] = c
+                    self.queue_l[b, slot, k, s] = l
+                else:
+                    self.body.cmd_c[b, k, s] = c
+                    self.body.cmd_l[b, k, s] = l
 
     @ti.kernel
     def _restore(self):
@@ -216,20 +224,8 @@ class FieldToBody:
     def apply(self):
         """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1), the
         circumferential one times its sector's squeeze gain."""
-        self._apply()
-
-    @ti.func
-    def _apply(self):
-        # worm by worm, its rings then its sectors, in the loops _queue_commands runs: the
-        # same code, so that the same sums come out to the last bit (the blur's 60-odd
-        # taps are summed in an order the compiler picks, fast math being on)
-        for b in range(self.body.batch):
-            for k in range(self.rings):
-                for j in range(self.n_circ):
-                    self._ring_cell(b, k, j)
-            for k in range(self.rings):
-                for s in range(self.sectors):
-                    self.body.cmd_c[b, k, s], self.body.cmd_l[b, k, s] = self._commands(b, k, s)
+        for b in range(self.body.batch):  # worm by worm, as the run-ahead kernel reads out
+            self._readout_worm(b, 0, False)
 
     @ti.func
     def _ring_cell(self, b, k, j):

@@ -23,8 +23,8 @@ the bands' width alone until the weights around the body differ by about 15 % an
 turns the worm sharply, this response grows with the command.
 
 The sides are the body's own columns and sectors, and a round body rolls as it turns
-(``benchmarks/probe_roll.py``: in 40 s, 10 and 26 degrees at turns of 0.3 and 0.9 with
-the default blurred readout, 100 at 0.3 with the square pulses), which turns a turn
+(``benchmarks/probe_roll.py``: in 40 s, about 21 degrees at a turn of 0.3 and up to 48
+at 0.9 with the defaults, 100 at 0.3 with the square pulses), which turns a turn
 command partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in
