@@ -286,7 +286,7 @@ class Simulation:
     def _feed_sensors(self) -> None:
         state = self.body.snapshot()  # one launch
         x = state["x"]
-        contact = state["in_contact"].reshape(self.batch, self.rings, self.sectors)
+        contact = observe.contact_fraction(self.geometry, state["in_contact"])
         self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
         inj = self.sensors.injection(self.last_maps)
         if inj is not None:
@@ -329,7 +329,7 @@ class Simulation:
         """The whole batch's field state and sensor maps of ``obs``, copied and mapped
         once per record however many worms are recorded."""
         if self._maps_of is not obs:
-            contact = obs.in_contact.reshape(self.batch, self.rings, self.sectors).astype(np.float64)
+            contact = observe.contact_fraction(self.geometry, obs.in_contact)
             self._maps = (self.coupling.field_state() if self.field is not None else None,
                           self.grid.to_field(np.nan_to_num(obs.axial_strain)), self.grid.to_field(contact))
             self._maps_of = obs

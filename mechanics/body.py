@@ -21,7 +21,9 @@ One substep, per worm:
    (a one-way sweep's residual is chiral and rolls the tube; see mechanics/CALIBRATION.md)
 3. contact with the terrain: project out along the ground normal, then Coulomb friction
 4. v = (x - x_prev) / dt
-5. damping of the relative velocity along every spring (conserves momentum)
+5. damping of the relative velocity along every spring (conserves momentum), by Jacobi:
+   every spring reads the velocities of step 4 (in series, one spring after another, the
+   order made a worm's motion differ from its mirror image's: mechanics/CALIBRATION.md)
 
 Schedule: one launch advances any number of substeps, parallel over the worms of the
 batch (one worm per CPU task: ``fields/parallel.py``), each worm's springs in series
@@ -103,6 +105,7 @@ class Body:
         self.x_prev = mem.field(float, (B, self.N), n=3)
         self.x_alt = mem.field(float, (B, self.N), n=3)  # the fibers' mirrored sweep
         self.v = mem.field(float, (B, self.N), n=3)
+        self.v_undamped = mem.field(float, (B, self.N), n=3)  # what the damping pass reads
         self.f_normal = mem.field(float, (B, self.N), n=3)
         self.f_friction = mem.field(float, (B, self.N), n=3)
         self.in_contact = mem.field(ti.i32, (B, self.N))
@@ -138,7 +141,11 @@ class Body:
         self.fiber_mirror = self._const_int(g.fiber_mirror)
         self.kind = self._const_int(g.kinds)
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
+        # an actuated spring's activation: interpolated around the body at its own angle
+        # (geometry._sector_position), between sector_of and the next
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
+        self.sector_next = self._const_int((np.maximum(g.sector_of, 0) + 1) % self.sectors)
+        self.sector_frac = self._const(g.sector_frac)
         t = self.terrain
         self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self._dtype))
         # friction multiplier, on the same grid
@@ -273,7 +280,7 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.f_normal, self.f_friction, self.in_contact,
+        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.in_contact,
                     self.axis, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
                     self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
@@ -308,6 +315,12 @@ class Body:
         return scale
 
     @ti.func
+    def _at_spring(self, a: ti.template(), b, c):
+        """Body-grid array ``a`` (an activation or its change) at spring c's angle."""
+        k, f = self.ring_of[c], self.sector_frac[c]
+        return (1.0 - f) * a[b, k, self.sector_of[c]] + f * a[b, k, self.sector_next[c]]
+
+    @ti.func
     def _rest_length(self, b, c):
         """Rest length under the activations: the rings (and their bending springs) shrink
         with the circumferential activation, the longitudinal springs with theirs, and
@@ -315,11 +328,11 @@ class Body:
         r = self.rest[c]
         k = self.kind[c]
         if k == RING or k == RING_BEND:
-            r *= 1.0 - self.squeeze * self.act_c[b, self.ring_of[c], self.sector_of[c]]
+            r *= 1.0 - self.squeeze * self._at_spring(self.act_c, b, c)
         elif k == LONG:
-            r *= 1.0 - self.contract * self.act_l[b, self.ring_of[c], self.sector_of[c]]
+            r *= 1.0 - self.contract * self._at_spring(self.act_l, b, c)
         elif k == FIBER_BEND:
-            rho = 1.0 - self.squeeze * self.act_c[b, self.ring_of[c], self.sector_of[c]]
+            rho = 1.0 - self.squeeze * self._at_spring(self.act_c, b, c)
             dz = ti.sqrt(ti.max(self.fiber_len ** 2 - (rho * self.fiber_chord) ** 2, 0.0))
             r = ti.sqrt(4.0 * dz * dz + (rho * self.bend_chord) ** 2)
         return r
@@ -356,7 +369,7 @@ class Body:
         length = d.norm()
         if length > 1e-12:
             n = d / length
-            dv = 0.5 * (1.0 - keep) * (self.v[b, i] - self.v[b, j]).dot(n)
+            dv = 0.5 * (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n)
             self.v[b, i] = self.v[b, i] - dv * n
             self.v[b, j] = self.v[b, j] + dv * n
 
@@ -424,9 +437,9 @@ class Body:
             tension = ((self.x[b, i] - self.x[b, j]).norm() - rest) * self.work_stiffness[c]
             shrink = 0.0  # how much the rest length fell this substep
             if k == LONG:
-                shrink = self.rest[c] * self.contract * self.dact_l[b, self.ring_of[c], self.sector_of[c]]
+                shrink = self.rest[c] * self.contract * self._at_spring(self.dact_l, b, c)
             else:
-                shrink = self.rest[c] * self.squeeze * self.dact_c[b, self.ring_of[c], self.sector_of[c]]
+                shrink = self.rest[c] * self.squeeze * self._at_spring(self.dact_c, b, c)
             w = ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
         return w
 
@@ -513,6 +526,7 @@ class Body:
                 self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):
                 self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
+                self.v_undamped[b, i] = self.v[b, i]
             for c in range(self.S):
                 self._damp_spring(b, c, keep)
         for i in range(self.N):

@@ -44,7 +44,10 @@ class BodyGeometry:
     kinds: np.ndarray  # (S,) int: FIBER, FIBER_BEND, RING, RING_BEND, LONG
     rest_lengths: np.ndarray  # (S,) m
     ring_of: np.ndarray  # (S,) int: the body-grid ring whose activation sets its rest length (-1: none)
-    sector_of: np.ndarray  # (S,) int: its sector around the body (-1: none)
+    sector_of: np.ndarray  # (S,) int: the sector at or before its angle around the body (-1: none)
+    sector_frac: np.ndarray  # (S,) float in [0, 1): how far on toward the next sector its angle lies
+    node_sector: np.ndarray  # (N,) int: the sector at or before each node's angle
+    node_sector_frac: np.ndarray  # (N,) float in [0, 1): ... how far on toward the next
     triangles: np.ndarray  # (T, 3) int, for drawing the surface
     fiber_mirror: np.ndarray  # (F,) int: for the k-th fiber of the solve order, the position of its mirror image (y -> -y)
     head_nodes: np.ndarray  # (h,) int: the nodes whose centre is the head (the body axis's front)
@@ -105,9 +108,16 @@ def build(p: BodyParams) -> BodyGeometry:
             rows.append((a, node((k, j + 1)), RING, k, j))
             rows.append((a, node((k, j + 2)), RING_BEND, k, (j + 1) % n))
     rows = np.array(rows, dtype=np.int64)
+    theta = node_angles(p).ravel()
+    actuated = rows[:, 4] >= 0  # a spring's angle: its ends' circular mean
+    sector, spring_frac = _sector_position(np.angle(np.exp(1j * theta[rows[:, 0]]) + np.exp(1j * theta[rows[:, 1]])), n)
+    rows[:, 4] = np.where(actuated, sector, -1)
+    spring_frac = np.where(actuated, spring_frac, 0.0)
+    node_sector, node_frac = _sector_position(theta, n)
     # Gauss-Seidel order: the softest springs first, the fibers last, so that after every
     # pass the nearly inextensible fibers are the constraints left satisfied.
-    rows = rows[np.argsort(np.array(SOLVE_RANK)[rows[:, 2]], kind="stable")]
+    order = np.argsort(np.array(SOLVE_RANK)[rows[:, 2]], kind="stable")
+    rows, spring_frac = rows[order], spring_frac[order]
     springs = rows[:, :2]
     rest = np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1)
 
@@ -115,19 +125,34 @@ def build(p: BodyParams) -> BodyGeometry:
     return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / len(pos),
                         springs=springs.astype(np.int32), kinds=rows[:, 2].astype(np.int32),
                         rest_lengths=rest, ring_of=rows[:, 3].astype(np.int32),
-                        sector_of=rows[:, 4].astype(np.int32), triangles=tris,
+                        sector_of=rows[:, 4].astype(np.int32), sector_frac=spring_frac,
+                        node_sector=node_sector, node_sector_frac=node_frac, triangles=tris,
                         fiber_mirror=_fiber_mirror(springs, rows[:, 2], n),
                         head_nodes=np.arange(n, dtype=np.int32),
                         tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32))
 
 
+def _sector_position(theta: np.ndarray, n: int):
+    """(sector at or before, fraction on toward the next) of angles ``theta``, sector s
+    centred at 2 pi (s + 0.5) / n, the angle of the field's columns and of the commands
+    (sensors/grid.py). Half the rings' nodes and ring springs, and the longitudinal and
+    fiber bending springs of the others, lie half-way between two sectors: labelled
+    with one of them (as until the eighth session) the squeeze pattern on those rings
+    was turned half a sector one way, and the body turned left and right unequally."""
+    pos = np.round(np.mod(theta * n / (2 * np.pi) - 0.5, n), 9)  # rounded: exact halves stay halves
+    s0 = np.floor(pos)
+    return (s0.astype(np.int32) % n), (pos - s0)
+
+
 def _fiber_mirror(springs: np.ndarray, kinds: np.ndarray, n: int) -> np.ndarray:
-    """The mirror y -> -y (theta -> -theta) maps node (k, j) to (k, -j - k mod 2) and each
-    fiber onto one of the other family; returns, for the fibers in solve order, the
-    position of each one's image among them."""
+    """For the fibers in solve order, the position among them of each one's mirror image:
+    under y -> -y (theta -> pi - theta, left <-> right), which maps node (k, j) to
+    (k, n / 2 - j - k mod 2) (n is even) and each fiber onto one of the other family. Not
+    z -> -z (theta -> -theta), the mirror until the eighth session: its two sweeps both
+    begin on the left side, and their average is not the mirror image of itself."""
     fibers = springs[kinds == FIBER]
     k, j = fibers // n, fibers % n
-    mirrored = k * n + (-j - (k % 2)) % n
+    mirrored = k * n + (n // 2 - j - (k % 2)) % n
     index = {tuple(sorted(f)): m for m, f in enumerate(fibers.tolist())}
     return np.array([index[tuple(sorted(f))] for f in mirrored.tolist()], dtype=np.int32)
 
@@ -143,7 +168,8 @@ def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
     zero = np.zeros(6, np.int32)
     return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / 4, springs=springs, kinds=kinds,
                         rest_lengths=np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1),
-                        ring_of=zero, sector_of=zero, triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
+                        ring_of=zero, sector_of=zero, sector_frac=np.zeros(len(zero)),
+                        node_sector=np.zeros(4, np.int32), node_sector_frac=np.zeros(4), triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
                         fiber_mirror=np.array([2, 1, 0, 3], np.int32),  # (y -> -y swaps edges 0-1.. as listed)
                         head_nodes=np.array([0, 1], np.int32), tail_nodes=np.array([2, 3], np.int32))
 

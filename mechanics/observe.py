@@ -14,13 +14,37 @@ def spring_lengths(g: BodyGeometry, x: np.ndarray) -> np.ndarray:
     return np.linalg.norm(x[:, g.springs[:, 0]] - x[:, g.springs[:, 1]], axis=-1)
 
 
-def _on_grid(g: BodyGeometry, x, kind):
+def on_grid(g: BodyGeometry, values: np.ndarray, ring: np.ndarray, sector: np.ndarray,
+            frac: np.ndarray) -> np.ndarray:
+    """(batch, rings, sectors) from per-item ``values`` (batch, items) at rings ``ring``
+    and angles between ``sector`` and the next (``frac`` on toward it): each cell the
+    weighted mean of the items near it, linear in angle (geometry._sector_position);
+    NaN where none is."""
     rings, sectors = g.grid
+    B, cells = values.shape[0], rings * sectors
+    at = np.concatenate([ring * sectors + sector, ring * sectors + (sector + 1) % sectors])
+    w = np.concatenate([1.0 - frac, frac])
+    flat = (np.arange(B)[:, None] * cells + at[None, :]).ravel()
+    total = np.bincount(flat, weights=np.tile(w, B) * np.concatenate([values, values], axis=1).ravel(),
+                        minlength=B * cells)
+    weight = np.bincount(at, weights=w, minlength=cells)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(weight > 0, total.reshape(B, cells) / weight, np.nan).reshape(B, rings, sectors)
+
+
+def _on_grid(g: BodyGeometry, x, kind):
     sel = g.kinds == kind
     strain = spring_lengths(g, x)[:, sel] / g.rest_lengths[sel] - 1.0
-    out = np.full((x.shape[0], rings, sectors), np.nan)
-    out[:, g.ring_of[sel], g.sector_of[sel]] = strain
-    return out
+    return on_grid(g, strain, g.ring_of[sel], g.sector_of[sel], g.sector_frac[sel])
+
+
+def contact_fraction(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:
+    """(batch, rings, sectors) in [0, 1]: the share of the nodes near each cell that touch
+    the ground, from ``in_contact`` (batch, N)."""
+    rings, sectors = g.grid
+    ring = np.arange(g.n_nodes) // sectors
+    return on_grid(g, np.asarray(in_contact, np.float64).reshape(-1, g.n_nodes), ring, g.node_sector,
+                   g.node_sector_frac)
 
 
 def circumferential_strain(g: BodyGeometry, x) -> np.ndarray:

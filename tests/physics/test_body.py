@@ -44,7 +44,10 @@ def test_braid_kinematics_uniform_squeeze_keeps_fiber_length():
 
 def test_resting_on_flat_ground_carries_its_weight_without_drift():
     b = Body(G)
-    settle(b, 4.0)  # the tube flattens a little under its weight first
+    # the tube flattens a little under its weight first, and rolls: its upright rest is
+    # unstable, and it settles rolled by 8.7 deg to one side, 13 mm sideways; the side is
+    # the rounding's, since body and solver are mirror-symmetric (mechanics/CALIBRATION.md)
+    settle(b, 10.0)
     start = observe.centre_of_mass(b.positions())[0]
     settle(b, 10.0)
     _, fn, ft = b.contacts()
@@ -168,19 +171,20 @@ def test_energy_never_increases_with_damping_and_no_actuation():
 
 
 def test_no_tunnelling_through_a_step():
-    """The body crawls into a step of a quarter of its diameter; no node ends up inside."""
+    """The body, its head at the face of a step of a quarter of its diameter, crawls onto
+    it; no node ends up inside."""
     step = terrain.step(height=P.radius / 2, at_x=0.75)
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), step)
     b.reset(placed(G, step, x=0.0))
     worst = 0.0
-    for k in range(600):  # 6 s
+    for k in range(800):  # 8 s
         circ, long = prescribed.wave(P.rings, P.strands, 0.01 * k, 1.0, 0.67, 1.0)
         b.set_activation(circ, long)
         b.step(10)
         x = b.positions()[0]
         gap = x[:, 2] - P.node_radius - step.height(x[:, 0], x[:, 1])
         worst = min(worst, gap.min())
-    assert b.positions()[0][:, 0].max() > 0.75  # the head reached the step
+    assert b.positions()[0][:, 0].max() > 0.8  # the head is on the step (0.82 m at 8 s)
     assert worst > -2e-3  # never deeper than 2 mm inside the ground (one step's correction)
 
 
@@ -336,3 +340,27 @@ def test_the_interleaved_mirrored_fiber_sweeps_equal_two_sweeps_in_numpy():
     forward = sweep(x0.copy(), range(len(fibers)))
     mirrored = sweep(x0.copy(), G.fiber_mirror)
     np.testing.assert_allclose(b.positions()[0], 0.5 * (forward + mirrored), rtol=0, atol=1e-14)
+
+
+def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
+    """Body, commands and flat ground are symmetric under y -> -y, so a worm given the
+    prescribed turn of bias -0.3 must move as the mirror image of one given +0.3: node
+    (k, j) <-> (k, n/2 - j - k mod 2), y negated. This holds only if each actuated spring
+    takes its command at its own angle (half the rings' springs lie between two sectors,
+    geometry._sector_position) and the fibers' two sweeps are mirror images under
+    y -> -y. Tolerance: 1 um against a sideways drift of centimetres; the two runs differ
+    only by rounding (f64), which the contacts' stick and slip amplify."""
+    n = P.strands
+    k, j = np.arange(G.n_nodes) // n, np.arange(G.n_nodes) % n
+    image = k * n + (n // 2 - j - k % 2) % n
+    b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
+    start = placed(G, terrain.flat())
+    b.reset(np.stack([start, start]))
+    for step in range(300):
+        turns = [prescribed.turn(P.rings, n, 0.01 * step, 1.0, 0.67, 1.0, bias) for bias in (0.3, -0.3)]
+        b.set_activation(np.stack([t[0] for t in turns]), np.stack([t[1] for t in turns]))
+        b.step(10)
+    left, right = b.positions()
+    mirrored = right[image] * np.array([1.0, -1.0, 1.0])
+    assert observe.centre_of_mass(left[None])[0][1] - start[:, 1].mean() > 0.01  # it turned left
+    assert np.abs(left - mirrored).max() < 1e-6
