@@ -14,10 +14,14 @@ Springs (every one a distance constraint, see ``Spring`` kinds):
   thin sections lifted while wide ones carry the weight); its rest length follows the
   braid's shape at the commanded local radius, so it resists kinks and sagging, not the
   squeeze itself;
-- RING: circumferential actuator between neighbours of one ring (sector j: j to j+1);
+- RING: circumferential actuator between neighbours of one ring;
 - RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
 - LONG: longitudinal return spring / actuator between (k, j) and (k + 2, j), straight
-  along the body; its sector is j, its ring position k + 1.
+  along the body; its ring position k + 1.
+
+An actuated spring takes its activation at its own angle around the body, between the
+two sectors nearest it (``sector_of``, ``sector_frac``), and a node's contact counts the
+same way; sector s is centred at 2 pi (s + 0.5) / strands.
 """
 
 from __future__ import annotations

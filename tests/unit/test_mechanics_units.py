@@ -26,6 +26,27 @@ def test_lattice_counts_and_rest_lengths():
     assert g.triangles.max() < g.n_nodes
 
 
+def test_actuated_springs_and_nodes_take_their_sector_by_their_angle():
+    """sector s centred at 2 pi (s + 0.5) / n: a spring's (sector_of + sector_frac) puts
+    it at its ends' mean angle, a node's at its own; half of each lie between two
+    sectors (frac 0.5), the rest on one (0)."""
+    from mechanics.geometry import node_angles
+
+    p = BodyParams()
+    g, n = build(p), p.strands
+    theta = node_angles(p).ravel()
+    actuated = g.sector_of >= 0
+    ends = np.exp(1j * theta[g.springs[actuated]])
+    midpoint = np.angle(ends.sum(axis=1))
+    at = 2 * np.pi * (g.sector_of[actuated] + g.sector_frac[actuated] + 0.5) / n
+    assert np.allclose(np.exp(1j * at), np.exp(1j * midpoint), atol=1e-12)
+    node_at = 2 * np.pi * (g.node_sector + g.node_sector_frac + 0.5) / n
+    assert np.allclose(np.exp(1j * node_at), np.exp(1j * theta), atol=1e-12)
+    assert set(np.unique(g.sector_frac[actuated])) == {0.0, 0.5}
+    assert np.mean(g.node_sector_frac == 0.5) == 0.5
+    assert np.all(g.sector_of[g.kinds == FIBER] == -1)
+
+
 def test_braid_angle_of_the_default_body():
     assert BodyParams().braid_angle_deg == pytest.approx(45.0, abs=1.0)
 
@@ -177,6 +198,32 @@ def test_a_field_margin_puts_the_body_between_the_margins():
     assert np.array_equal(GridMap(150, 8, rings, 12, margin=0).to_body_axial, plain.to_body_axial)
     with pytest.raises(ValueError, match="margin = 75"):
         GridMap(150, 8, rings, 12, margin=75)
+
+
+@pytest.mark.parametrize("n_circ", [8, 12, 7])
+def test_the_mirrored_feedback_keeps_top_and_bottom_and_drops_left_and_right(n_circ):
+    """sensors.around: a reading y + z around the body (cos a + sin a at angle a from +y,
+    the left side, through +z) is injected as itself ("local"), as its part symmetric
+    under y -> -y, z ("mirror": exactly where every column's image is a column, even
+    n_circ; linear interpolation between the two nearest columns otherwise, within
+    1 - cos(pi / n) of the 'half-way' column's reading), and as each ring's mean, 0
+    ("mean"). Gains 1 into Ip, strain only."""
+    from sensors import GridMap, SensorFeedback, SensorParams
+
+    a = 2 * np.pi * (np.arange(n_circ) + 0.5) / n_circ  # the same angles for sectors and columns
+    grid = GridMap(40, n_circ, 10, n_circ)
+    reading = np.broadcast_to(np.cos(a) + np.sin(a), (2, 10, n_circ))
+
+    def injected(around):
+        fb = SensorFeedback(SensorParams(feedback=True, strain_Ip=1.0, around=around), grid, 2, 0.01)
+        return fb.injection(fb.read(reading, np.zeros((2, 10, n_circ), bool)))[1]
+
+    assert np.allclose(injected("local"), np.cos(a) + np.sin(a), atol=1e-12)
+    tol = 1e-12 if n_circ % 2 == 0 else 1 - np.cos(np.pi / n_circ)
+    assert np.allclose(injected("mirror"), np.sin(a), atol=tol)
+    assert np.allclose(injected("mean"), 0.0, atol=1e-12)
+    with pytest.raises(ValueError, match="around = 'ring'"):
+        SensorParams(around="ring")
 
 
 def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
