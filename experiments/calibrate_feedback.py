@@ -1,13 +1,13 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
     python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
-        [--terrains flat,bumps,...] [--seeds N] [--set KEY=VALUE ...] [--out FILE.json]
+        [--terrains flat,bumps,...] [--seeds N] [--first-seed K] [--set KEY=VALUE ...] [--out FILE.json]
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground (or the named
 terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
 prints the forward speed (body lengths per minute, negative: backward; the mean over
-``--seeds`` seeds, 0 to N - 1) per terrain, the ratio of the worst other terrain's speed
+``--seeds`` seeds, K to K + N - 1, K = ``--first-seed``, default 0) per terrain, the ratio of the worst other terrain's speed
 to the first's, and on how many terrains the set is faster than the open loop.
 ``--set``: config overrides for every run (a variant of the controller, e.g.
 ``control.readout_blur=0``). The gains chosen for ``bench``'s "feedback" controller
@@ -49,11 +49,15 @@ def main(argv=None) -> int:
                     help="comma-separated terrain scenarios (the first is the reference for 'worst/first')")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="a config override for every run, before the scenario's (repeatable)")
-    ap.add_argument("--seeds", type=int, default=1, help="seeds per run, 0 to N - 1 (speeds: their mean)")
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per run, K to K + N - 1 (speeds: their mean)")
+    ap.add_argument("--first-seed", type=int, default=0, metavar="K",
+                    help="the first seed (seeds the suite's committed results did not use, to check a choice)")
     ap.add_argument("--out")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error(f"--seeds = {args.seeds}: must be at least 1")
+    if args.first_seed < 0:
+        ap.error(f"--first-seed = {args.first_seed}: must be at least 0")
     try:
         config.load(None, args.set)
     except config.ConfigError as e:
@@ -66,7 +70,7 @@ def main(argv=None) -> int:
                  f"the terrain scenarios are {', '.join(sorted(scenarios))}")
     tmp = tempfile.mkdtemp()
     jobs = []
-    runs = itertools.product(gain_sets(args.gains), terrains, range(args.seeds))
+    runs = itertools.product(gain_sets(args.gains), terrains, range(args.first_seed, args.first_seed + args.seeds))
     for k, (gains, terrain, seed) in enumerate(runs):
         sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=seed, duration=args.duration, arch="cpu",

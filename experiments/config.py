@@ -25,7 +25,7 @@ else:  # pragma: no cover
 
 from fields.params import FieldParams
 from mechanics.params import BodyParams, ContactParams
-from sensors.params import SensorParams
+from sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
 
@@ -186,6 +186,7 @@ CHOICES = {
     "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
+    "sensors.around": AROUND,
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")

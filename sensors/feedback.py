@@ -12,7 +12,7 @@ from collections import deque
 
 import numpy as np
 
-from .grid import GridMap
+from .grid import GridMap, mirror_weights
 from .params import SensorParams
 
 
@@ -30,6 +30,7 @@ class SensorFeedback:
             raise ValueError(f"seed = {seed!r}: must be an integer or one integer per worm ({batch})")
         self.seeds = seeds
         self.queue = deque()
+        self.mirror = mirror_weights(grid.to_body_circ.shape[1])
         self.reset()
 
     def reset(self) -> None:
@@ -54,6 +55,10 @@ class SensorFeedback:
         if not self.params.feedback:
             return None
         p = self.params
+        if p.around == "mean":
+            maps = {k: np.broadcast_to(m.mean(axis=2, keepdims=True), m.shape) for k, m in maps.items()}
+        elif p.around == "mirror":
+            maps = {k: 0.5 * (m + m @ self.mirror.T) for k, m in maps.items()}
         ia = p.strain_Ia * maps["axial_strain"] + p.contact_Ia * maps["contact"]
         ip = p.strain_Ip * maps["axial_strain"] + p.contact_Ip * maps["contact"]
         self.queue.append((ia, ip))

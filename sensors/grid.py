@@ -50,6 +50,19 @@ def _circ_weights(n_from: int, n_to: int):
     return W
 
 
+def mirror_weights(n: int) -> np.ndarray:
+    """(n, n): column j of a field row <- the row at the mirror image of j's angle under
+    y -> -y (angle a -> pi - a), periodic linear between columns (an odd n's images fall
+    half-way between two)."""
+    pos = (n / 2 - 1 - np.arange(n)) % n  # in column units: a = 2 pi (j + 0.5) / n
+    lo = np.floor(pos).astype(int)
+    f = pos - lo
+    W = np.zeros((n, n))
+    W[np.arange(n), lo % n] += 1 - f
+    W[np.arange(n), (lo + 1) % n] += f
+    return W
+
+
 class GridMap:
     """Linear maps field grid <-> body grid, built once."""
 

@@ -6,6 +6,9 @@ import math
 from dataclasses import dataclass
 
 
+AROUND = ("local", "mean", "mirror")
+
+
 @dataclass(frozen=True)
 class SensorParams:
     feedback: bool = False  # off: nothing is injected (the run equals an open-loop one)
@@ -17,6 +20,12 @@ class SensorParams:
     contact_Ip: float = 0.0
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
     noise: float = 0.0  # std of normal noise on every reading
+    # around the body, what each field cell is given: "local", its own readings; "mirror",
+    # the mean of its own and its mirror image's across the body's vertical midplane
+    # (left <-> right), so that the feedback keeps its top/bottom pattern but cannot steer
+    # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, eighth
+    # session: "mirror" kept the most on rough ground, "mean" lost the feedback's gains)
+    around: str = "local"
 
     def __post_init__(self):
         for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "delay", "noise"):
@@ -26,3 +35,5 @@ class SensorParams:
         for name in ("delay", "noise"):
             if getattr(self, name) < 0:
                 raise ValueError(f"SensorParams.{name} = {getattr(self, name)!r}: must be >= 0")
+        if self.around not in AROUND:
+            raise ValueError(f"SensorParams.around = {self.around!r}: must be one of {', '.join(map(repr, AROUND))}")
