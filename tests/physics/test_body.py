@@ -364,3 +364,16 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     mirrored = right[image] * np.array([1.0, -1.0, 1.0])
     assert observe.centre_of_mass(left[None])[0][1] - start[:, 1].mean() > 0.01  # it turned left
     assert np.abs(left - mirrored).max() < 1e-6
+
+
+def test_a_free_body_under_a_uniform_squeeze_does_not_roll():
+    """A one-way Gauss-Seidel sweep's residual is chiral and spins the tube (about 20
+    rad/s in 2 s: mechanics/CALIBRATION.md); the mirrored second sweep cancels it. In the
+    air, no gravity, full squeeze for 4 s: roll below 1e-6 deg (a left/right-symmetric
+    solver leaves rounding only, 6e-10 deg; the top/bottom mirror of the seventh
+    session, 1.2e-3)."""
+    b = Body(G, gravity=(0.0, 0.0, 0.0))
+    b.reset(ALOFT)
+    b.set_activation(*prescribed.uniform(P.rings, P.strands, 1.0))
+    settle(b, 4.0)
+    assert abs(np.degrees(observe.roll(G, b.positions())[0])) < 1e-6
