@@ -24,7 +24,7 @@ class SensorParams:
     # the mean of its own and its mirror image's across the body's vertical midplane
     # (left <-> right), so that the feedback keeps its top/bottom pattern but cannot steer
     # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, eighth
-    # session: "mirror" kept the most on rough ground, "mean" lost the feedback's gains)
+    # session: both slower than "local" on rough ground, "mean" on every terrain)
     around: str = "local"
 
     def __post_init__(self):
