@@ -43,10 +43,10 @@ CONTROLLERS = {
     "open_loop": [],
     # the neural field with ground contact fed into the posterior inhibitory fields (a
     # segment touching the ground inhibits more from behind) and local axial strain, with
-    # negative gains, into both (a stretched segment inhibits less): of the sets tried
-    # with the field margin, over two seeds, the only one faster than the open loop on
-    # all eleven terrain scenarios (sensors/CALIBRATION.md, "Seventh session")
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=0.9", "sensors.strain_Ia=-0.6",
+    # negative gains, into both (a stretched segment inhibits less): of the sets tried on
+    # the mirror-symmetric body, over four seeds, the one faster than the open loop on
+    # the terrains where the margins are thin (sensors/CALIBRATION.md, "Eighth session")
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.strain_Ia=-0.75",
                  "sensors.strain_Ip=-0.6"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],

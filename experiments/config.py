@@ -106,7 +106,11 @@ class Descending:
     w_ipe: float = 0.55
     turn: float = 0.0  # -1 (right) to 1 (left)
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
-    turn_gain: float = 0.3  # how far a full turn or pitch command scales one side's inhibition
+    # how far a full turn or pitch command scales one side's inhibition: 0.2, of the gains
+    # swept on the mirror-symmetric body, the one whose radius shrinks with the command
+    # by more than the seeds' spread (benchmarks/sweeps/turning_symmetric.toml; 0.45 and
+    # up at 0.9 stop the wave)
+    turn_gain: float = 0.2
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
     turn_squeeze: float = 0.25  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
     turn_frame: str = "body"  # "body": the body's own sectors; "ground": turned by the roll the contacts sense
