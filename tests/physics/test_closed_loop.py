@@ -202,9 +202,9 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(turn):
     """The body turns toward the named side, and keeps more than half its straight speed:
     the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
     keeps each ring's squeeze coherent; the other way round an uneven drive broke the
-    rings into static stripes along the body and the worm stopped. In 12 s: 9.6 and
-    -9.7 degrees, against 0.03 straight (the default's drift, noise off); the bound, 5,
-    is about half the turn and many times the drift."""
+    rings into static stripes along the body and the worm stopped. In 12 s: 6.6 and
+    -6.6 degrees, against -0.06 straight (the default's drift, noise off); the bound, 5,
+    is three quarters of the turn and many times the drift."""
     _, m = final_positions(cfg(f"descending.turn={turn}", duration=12.0))
     change = m.summary()["heading_change_deg"]
     _, straight = final_positions(cfg(duration=12.0))
@@ -214,25 +214,26 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(turn):
 
 
 def test_the_turn_grows_with_the_command_on_both_sides():
-    """The turn's calibration (descending.turn_gain 0.3, turn_squeeze 0.25, with the
-    blurred readout and the field margin; sensors/CALIBRATION.md, "Sixth session" and
-    "Seventh session"): a command of 0.9 turns the worm further than 0.45, to the left
-    and to the right. In 12 s the two differ by about 2.7 and 3.1 degrees, noise off
-    (0.45: 4.9 and -4.6 deg; 0.9: 7.6 and -7.7)."""
+    """The turn's calibration (descending.turn_gain 0.2, turn_squeeze 0.25, with the
+    blurred readout and the field margin; benchmarks/sweeps/turning_symmetric.toml): a
+    command of 0.9 turns the worm further than 0.45, to the left and to the right (in
+    12 s, noise off, 4.0 and 7.3 degrees). Body, field and readout are mirror-symmetric,
+    so without noise a right turn is a left one's mirror image: the headings' sum is
+    rounding (f64; mechanics/CALIBRATION.md, "Left and right")."""
     change = {}
     for turn in (0.45, 0.9, -0.45, -0.9):
         _, m = final_positions(cfg(f"descending.turn={turn}", duration=12.0))
         change[turn] = m.summary()["heading_change_deg"]
     assert 0 < change[0.45] < change[0.9] - 1.0, change
-    assert 0 > change[-0.45] > change[-0.9] + 1.0, change
+    assert abs(change[0.45] + change[-0.45]) < 1e-6 and abs(change[0.9] + change[-0.9]) < 1e-6, change
 
 
 @pytest.mark.parametrize("frame, least, most", [("ground", 4.0, 12.0), ("body", -1.0, 1.6)])
 def test_a_rolled_body_turns_as_told_only_in_the_grounds_frame(frame, least, most):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
     a left turn of 0.9 in the body's frame lowers the inhibition on the side that now
-    faces up, mostly a pitch command: 0.8 degrees in 12 s (7.6 unrolled). In the
-    ground's frame the contacts' roll turns it back into a turn: 9.6 degrees, near the
+    faces up, mostly a pitch command: -0.5 degrees in 12 s (7.3 unrolled). In the
+    ground's frame the contacts' roll turns it back into a turn: 6.9 degrees, near the
     unrolled worm's (bounds: from about half the unrolled turn to about 1.6 times it)."""
     from mechanics import observe
 
