@@ -23,9 +23,10 @@ the bands' width alone until the weights around the body differ by about 15 % an
 turns the worm sharply, this response grows with the command.
 
 The sides are the body's own columns and sectors, and a round body rolls as it turns
-(``benchmarks/probe_roll.py``: in 40 s, about 21 degrees at a turn of 0.3 and up to 48
-at 0.9 with the defaults, 100 at 0.3 with the square pulses), which turns a turn
-command partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
+(``benchmarks/probe_roll.py``: in 40 s, within 2 degrees at a turn of 0.3 and 6 at 0.9
+with the defaults since the body was made mirror-symmetric in the eighth session, 21
+and 48 before it, 100 at 0.3 with the square pulses), which turns a turn command
+partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in
 ``experiments.simulation``). It keeps a rolled body turning as told, but the squeeze's
