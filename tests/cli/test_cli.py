@@ -36,6 +36,7 @@ def test_run_default_prints_a_summary():
     (["--set", "fields.sigma_e=-1"], "FieldParams.sigma_e = -1.0"),
     (["--set", "body.strands=5"], "BodyParams.strands = 5"),
     (["--set", "control.field_margin=105"], "control.field_margin = 105: must leave at least two"),
+    (["--set", "sensors.around=\"left\""], "sensors.around = 'left': must be one of 'local', 'mean', 'mirror'"),
     (["--set", "nonsense"], "must be section.key=value"),
     (["/nonexistent.toml"], "not found"),
 ])
