@@ -42,12 +42,13 @@ CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
     # the neural field with ground contact fed into the posterior inhibitory fields (a
-    # segment touching the ground inhibits more from behind) and local axial strain, with
-    # negative gains, into both (a stretched segment inhibits less): of the sets tried on
-    # the mirror-symmetric body, over four seeds, the one faster than the open loop on
-    # the terrains where the margins are thin (sensors/CALIBRATION.md, "Eighth session")
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.strain_Ia=-0.75",
-                 "sensors.strain_Ip=-0.6"],
+    # segment touching the ground inhibits more from behind, less from ahead) and local
+    # axial strain, with negative gains, into both (a stretched segment inhibits less):
+    # of the sets tried on the mirror-symmetric body, the fastest on 2 cm rough ground
+    # over seeds 0 to 8 that keeps the 20 degree slope (sensors/CALIBRATION.md, "Eighth
+    # session")
+    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3",
+                 "sensors.strain_Ia=-0.75", "sensors.strain_Ip=-0.6"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }
