@@ -34,7 +34,8 @@ def on_grid(g: BodyGeometry, values: np.ndarray, ring: np.ndarray, sector: np.nd
 
 def _on_grid(g: BodyGeometry, x, kind):
     sel = g.kinds == kind
-    strain = spring_lengths(g, x)[:, sel] / g.rest_lengths[sel] - 1.0
+    ends = g.springs[sel]  # only this kind's lengths (a sixth of all springs for LONG)
+    strain = np.linalg.norm(x[:, ends[:, 0]] - x[:, ends[:, 1]], axis=-1) / g.rest_lengths[sel] - 1.0
     return on_grid(g, strain, g.ring_of[sel], g.sector_of[sel], g.sector_frac[sel])
 
 
