@@ -142,7 +142,8 @@ class Body:
         self.kind = self._const_int(g.kinds)
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
         # an actuated spring's activation: interpolated around the body at its own angle
-        # (geometry._sector_position), between sector_of and the next
+        # (geometry._sector_position), between sector_of and the next (stored: no modulo
+        # per spring and substep)
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
         self.sector_next = self._const_int((np.maximum(g.sector_of, 0) + 1) % self.sectors)
         self.sector_frac = self._const(g.sector_frac)

@@ -42,8 +42,7 @@ def _on_grid(g: BodyGeometry, x, kind):
 def contact_fraction(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:
     """(batch, rings, sectors) in [0, 1]: the share of the nodes near each cell that touch
     the ground, from ``in_contact`` (batch, N)."""
-    rings, sectors = g.grid
-    ring = np.arange(g.n_nodes) // sectors
+    ring = np.arange(g.n_nodes) // g.grid[1]  # nodes ring by ring, a sector's worth each
     return on_grid(g, np.asarray(in_contact, np.float64).reshape(-1, g.n_nodes), ring, g.node_sector,
                    g.node_sector_frac)
 

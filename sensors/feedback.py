@@ -31,7 +31,7 @@ class SensorFeedback:
             raise ValueError(f"seed = {seed!r}: must be an integer or one integer per worm ({batch})")
         self.seeds = seeds
         self.queue = deque()
-        self.mirror = mirror_weights(grid.to_body_circ.shape[1])
+        self.mirror = mirror_weights(grid.n_circ)
         self.reset()
 
     def reset(self) -> None:

@@ -33,34 +33,31 @@ def _axial_weights(n_from: int, n_to: int, from_cells: bool, margin: int = 0):
     return W
 
 
-def _circ_weights(n_from: int, n_to: int):
-    """Periodic interpolation matrix (n_to, n_from) around the body."""
-    W = np.zeros((n_to, n_from))
-    if n_from == 1:
-        W[:, 0] = 1.0
-        return W
-    if n_to == 1:  # one column: the mean around the body
-        W[0, :] = 1.0 / n_from
-        return W
-    pos = (np.arange(n_to) + 0.5) * n_from / n_to - 0.5  # in source column units
+def _periodic_rows(pos: np.ndarray, n_from: int) -> np.ndarray:
+    """(len(pos), n_from): row r interpolates linearly, periodically, at ``pos[r]`` in
+    source column units."""
+    W = np.zeros((len(pos), n_from))
     lo = np.floor(pos).astype(int)
     f = pos - lo
-    W[np.arange(n_to), lo % n_from] += 1 - f
-    W[np.arange(n_to), (lo + 1) % n_from] += f
+    W[np.arange(len(pos)), lo % n_from] += 1 - f
+    W[np.arange(len(pos)), (lo + 1) % n_from] += f
     return W
+
+
+def _circ_weights(n_from: int, n_to: int):
+    """Periodic interpolation matrix (n_to, n_from) around the body."""
+    if n_from == 1:
+        return np.ones((n_to, 1))
+    if n_to == 1:  # one column: the mean around the body
+        return np.full((1, n_from), 1.0 / n_from)
+    return _periodic_rows((np.arange(n_to) + 0.5) * n_from / n_to - 0.5, n_from)
 
 
 def mirror_weights(n: int) -> np.ndarray:
     """(n, n): column j of a field row <- the row at the mirror image of j's angle under
     y -> -y (angle a -> pi - a), periodic linear between columns (an odd n's images fall
     half-way between two)."""
-    pos = (n / 2 - 1 - np.arange(n)) % n  # in column units: a = 2 pi (j + 0.5) / n
-    lo = np.floor(pos).astype(int)
-    f = pos - lo
-    W = np.zeros((n, n))
-    W[np.arange(n), lo % n] += 1 - f
-    W[np.arange(n), (lo + 1) % n] += f
-    return W
+    return _periodic_rows((n / 2 - 1 - np.arange(n)) % n, n)  # a = 2 pi (j + 0.5) / n
 
 
 class GridMap:
@@ -69,7 +66,7 @@ class GridMap:
     def __init__(self, n_axial: int, n_circ: int, rings: int, sectors: int, margin: int = 0):
         if not 0 <= margin < (n_axial - 1) / 2:
             raise ValueError(f"margin = {margin!r}: must be in [0, (n_axial - 1) / 2) = [0, {(n_axial - 1) / 2:g})")
-        self.margin = margin
+        self.margin, self.n_circ = margin, n_circ
         self.to_body_axial = _axial_weights(n_axial, rings, from_cells=True, margin=margin)
         self.to_field_axial = _axial_weights(rings, n_axial, from_cells=False, margin=margin)
         self.to_body_circ = _circ_weights(n_circ, sectors)
