@@ -1,13 +1,14 @@
 """Where a fused field step's time goes, stage by stage, on one CPU thread.
 
-    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32] [--lanes N]
+    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32] [--repeats 7] [--lanes N] [--update-lanes N]
 
 Times each stage of ``NeuralField``'s fused schedule (padding, the convolutions along
 and around the body, the halo copy, the per-cell update) in a kernel of its own that
 repeats it, and the whole step, all for one worm on one thread (so that the threads'
-start-up does not blur small stages): microseconds per field step; and the first
-compile of the whole step (Taichi's offline cache off). ``--lanes`` sets
-``fields.field.LANES`` (outputs per convolution chunk) for the comparison that chose it.
+start-up does not blur small stages): microseconds per field step, the best of ``--repeats`` timings; and the first
+compile of the whole step (Taichi's offline cache off). ``--lanes`` and
+``--update-lanes`` set ``fields.field.LANES`` (outputs per convolution chunk) and
+``UPDATE_LANES`` (cells per update chunk) for the comparisons that chose them.
 """
 
 import argparse
@@ -23,7 +24,9 @@ def main() -> int:
     ap.add_argument("--n-axial", type=int, default=150)
     ap.add_argument("--n-circ", type=int, default=8)
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
+    ap.add_argument("--repeats", type=int, default=7, help="timings of 100 steps; the best is printed")
     ap.add_argument("--lanes", type=int, default=None, help="outputs per convolution chunk (default: LANES)")
+    ap.add_argument("--update-lanes", type=int, default=None, help="cells per update chunk (default: UPDATE_LANES)")
     a = ap.parse_args()
 
     import taichi as ti
@@ -35,6 +38,8 @@ def main() -> int:
 
     if a.lanes is not None:
         fields.field.LANES = a.lanes  # read when the field is built and its kernels compiled
+    if a.update_lanes is not None:
+        fields.field.UPDATE_LANES = a.update_lanes
 
     f = NeuralField(FieldParams(n_axial=a.n_axial, n_circ=a.n_circ), schedule="fused")
     f.set_descending(1.3, 0.7)
@@ -54,22 +59,43 @@ def main() -> int:
         return kernel
 
     def update(b):
-        f._cells_worm(b, 0)
-        f._cells_worm(b, 1, 0)
+        f._begin_worm(b)
+        f._update_worm(b, 0)
 
     stages = [("pad", repeated(f._pad_worm)), ("along the body", repeated(f._along_worm))]
     if f.M > 1:
         stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
-    stages += [("per-cell update", repeated(ti.func(update))), ("whole step", lambda n: f._advance_fused(n, 0))]
-    print(f"field {f.N} x {f.M}, {a.precision}, {fields.field.LANES} lanes: first compile of the step "
+    def drives(b):
+        for g in range(2):
+            for i in range(f.N):
+                for j in range(f.M):
+                    f._drives_cell(g, b, i, j)
+
+    def sigmoids(b):
+        for g, q in ti.ndrange(2, 3):
+            for r in range(f.NR):
+                for c in range(f.NC):
+                    f._update_chunk(0, g, q, b, r, c)
+
+    stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(ti.func(drives))),
+               ("  the sigmoids", repeated(ti.func(sigmoids))), ("whole step", lambda n: f._advance_fused(n, 0))]
+    print(f"field {f.N} x {f.M}, {a.precision}, {fields.field.LANES} lanes, {f.UL} per update chunk: first compile of the step "
           f"{compile_s:.2f} s; one worm, one thread: us per step")
     for name, k in stages:
         k(1)
         ti.sync()
-        n, t0 = 200, time.perf_counter()
-        k(n)
-        ti.sync()
-        print(f"  {name:>16} {1e6 * (time.perf_counter() - t0) / n:8.1f}")
+        best = float("inf")
+        for _ in range(a.repeats):  # the best of several: the machine's neighbours only slow it
+            # from a live pattern each time: a stage repeated on its own drifts the state,
+            # and values decaying into denormals slowed the next timings by half
+            f.reset()
+            f.step(10)
+            ti.sync()
+            n, t0 = 100, time.perf_counter()
+            k(n)
+            ti.sync()
+            best = min(best, (time.perf_counter() - t0) / n)
+        print(f"  {name:>16} {1e6 * best:8.1f}")
     return 0
 
 

@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from fields import FieldParams
+from fields import kernels as K
 
 from . import config
 
@@ -29,22 +30,6 @@ FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
                 dict(n_axial=_DEFAULT.n_axial, n_circ=_DEFAULT.n_circ)),
                ("2-D 150x32", dict(n_axial=150, n_circ=32)),
                ("2-D 512x64", dict(n_axial=512, n_circ=64))]
-
-
-def convolution_macs(p: FieldParams) -> int:
-    """Multiply-adds of the convolutions of one step, as the kernels compute them (the
-    symmetric taps folded: one multiply per tap pair)."""
-    from fields import kernels as K
-
-    ne = p.n_axial + 2 * p.offset
-    axial = p.n_circ * (p.n_axial * (p.radius_e + 1) + 2 * ne * (p.radius_i + 1))
-    circ = 0
-    if p.n_circ > 1:
-        rce = len(K.circ_kernel(p.sigma_e_circ, p.n_circ, p.truncate)) // 2
-        rci = len(K.circ_kernel(p.sigma_i_circ, p.n_circ, p.truncate)) // 2
-        circ = p.n_circ * (p.n_axial * (rce + 1) + 2 * ne * (rci + 1))
-    stages = 2 if p.integrator == "heun" else 1
-    return 2 * stages * (axial + circ)  # two groups
 
 
 def machine_mac_rate(precision: str, seconds: float = 0.5) -> float:
@@ -99,7 +84,7 @@ def field_rows(quick: bool = False) -> list[dict]:
         rows.append(dict(case=name, schedule=f.schedule, compile_s=compile_s,
                          taichi_steps_s=taichi_rate, reference_steps_s=ref_rate,
                          ratio=taichi_rate / ref_rate,
-                         gmac_s=taichi_rate * convolution_macs(p) / 1e9))
+                         gmac_s=taichi_rate * K.convolution_macs(p) / 1e9))
     return rows
 
 

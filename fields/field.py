@@ -12,16 +12,22 @@ activities; time in tau_e. One step:
    by the offset gives ``K_a * Ia`` (read ``offset`` rows toward the tail),
    ``K_c * Ia`` (unshifted) and the other group's cross-inhibition: 3 convolutions per
    group instead of 6;
-4. the update (forward Euler or Heun), cell by cell;
+4. the update (forward Euler or Heun): the sigmoids' arguments cell by cell, then the
+   sigmoids and the step in chunks of UPDATE_LANES cells (``_update_chunk``);
 5. optional noise on E, from a counter-based hash (reproducible under any threading).
 
 Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
-  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Grids up to
-  FUSED_MAX_CELLS cells, or any batch of two or more (150 x 32 ran 2,634 steps/s fused
-  against 1,856 wide on the 2-core development CPU).
+  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Worms whose
+  step takes up to FUSED_MAX_MACS multiply-adds, or any batch of two or more.
 - ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
-  out over the CPU's threads (``parallel.Runs``): large grids (512 x 64: 451 against 308).
+  out over the CPU's threads (``parallel.Runs``): one worm on a large grid. Each of its
+  ten parallel loops a step costs the CPU backend a dispatch to its threads, so on the
+  2-core development CPU it caught up with the fused schedule only at about 40 million
+  multiply-adds a step (``python benchmarks/bench_schedules.py``, two runs, steps/s fused
+  against wide: 512 x 64, 8.3 M, 415 / 409 against 323 / 315; 1024 x 64, 16.3 M, 192 /
+  192 against 116 / 157; 512 x 128, 22.3 M, 137 / 142 against 141 / 112; 1024 x 128,
+  43.9 M, 57 / 56 against 68 / 53). More cores, or a GPU, favour it sooner (not measured).
 
 The convolutions read and write flat 1-D copies, LANES consecutive outputs at a time
 (``_conv_chunk``), code that LLVM turns into SIMD instructions; the comments there and at
@@ -34,17 +40,23 @@ import math
 import numpy as np
 import taichi as ti
 
+from . import fastexp
 from . import kernels as K
 from . import parallel
 from .alloc import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
-FUSED_MAX_CELLS = 8192  # "auto": fused when one worm's grid is at most this many cells...
+FUSED_MAX_MACS = 40_000_000  # "auto": fused when one worm's step is at most this many multiply-adds...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
 # outputs of one convolution chunk. 8 ran the default field 14 % faster in f32 (10,675
 # against 9,134 steps/s) but took 7.8 s to compile it instead of 3.0 (the unrolled code is
 # lanes x taps long), which made the test suite's first run several times longer
 LANES = 4
+# cells of one update chunk (_update_chunk). 16 ran 150 x 32 at 2,866 / 2,841 steps/s
+# against 4,018 / 4,006 with 8, and 512 x 64 at 311 / 381 against 417 / 410; 1-D and the
+# default 210 x 8 alike (``python benchmarks/bench_schedules.py --grids 150x1 210x8 150x32
+# 512x64 --update-lanes 16``, fused column; two runs each)
+UPDATE_LANES = 8
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
 
@@ -65,7 +77,8 @@ class NeuralField:
         self.batch = B = batch
         N, M = p.n_axial, p.n_circ
         if schedule == "auto":
-            schedule = "fused" if (N * M <= FUSED_MAX_CELLS or B >= FUSED_MIN_BATCH) else "wide"
+            fused = K.convolution_macs(p) <= FUSED_MAX_MACS or B >= FUSED_MIN_BATCH
+            schedule = "fused" if fused else "wide"
         self.schedule = schedule
         # convolution taps as a static unroll with the weights compiled in (what lets LLVM
         # vectorise the chunks, _conv_chunk); the loop form stays for kernels wider than
@@ -75,6 +88,10 @@ class NeuralField:
         self.Re, self.Ri, self.d, self.H = p.radius_e, p.radius_i, p.offset, p.halo
         self.NE = N + 2 * self.d  # rows of the extended inhibitory convolutions
         self.NP = N + 2 * self.H  # rows of the padded copies
+        self.NK = N if M == 1 else M  # cells of an update run: the body in 1-D, a row in 2-D
+        self.NR = 1 if M == 1 else N
+        self.UL = min(UPDATE_LANES, 1 << (self.NK.bit_length() - 1))
+        self.NC = (self.NK + self.UL - 1) // self.UL
         self.heun = p.integrator == "heun"
         self.noisy = p.noise_std > 0
         self.soft = p.boundary == "soft" and p.n_ramp > 0
@@ -117,6 +134,7 @@ class NeuralField:
         self.CE = mem.field(float, 2 * B * self.SCE if two_d else 1)
         self.CI = mem.field(float, 4 * B * self.SCI if two_d else 1)
         self.U = mem.field(float, (2, 2, B, N, M))
+        self.DR = mem.field(float, 6 * B * N * M)  # the sigmoids' arguments, block (g*3+q)*B+b
         self.wa = mem.field(float, (2, B, M))  # descending weights per group, worm, column
         self.wp = mem.field(float, (2, B, M))
         self.seeds = mem.field(ti.u32, B)  # noise seed per worm
@@ -211,14 +229,14 @@ class NeuralField:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory this field holds."""
         size = np.dtype(self._dtype).itemsize
-        fields = [self.X, self.X0, self.D1, self.P, self.TE, self.TI, self.HE, self.HI, self.CE, self.CI,
+        fields = [self.X, self.X0, self.D1, self.DR, self.P, self.TE, self.TI, self.HE, self.HI, self.CE, self.CI,
                   self.U, self.wa, self.wp]
         return size * sum(int(np.prod(f.shape)) for f in fields)
 
     # --- per-cell stages (shared by both schedules) ---------------------------------------
     @ti.func
     def S(self, x):
-        return (self.params.sig_gain / (1.0 + self.params.sig_a * ti.exp(-self.params.sig_slope * x))
+        return (self.params.sig_gain / (1.0 + self.params.sig_a * fastexp.exp(-self.params.sig_slope * x))
                 - self.params.sig_shift)
 
     @ti.func
@@ -337,28 +355,38 @@ class NeuralField:
         return v
 
     @ti.func
-    def _rhs(self, g, q: ti.template(), b, i, j):
-        """d/dt of population q of group g at one cell, from the convolutions."""
+    def _drive(self, g, q: ti.template(), b, i, j):
+        """The sigmoid's argument of population q of group g at one cell."""
         d = self.d
         ce = self._ce(g, b, i, j)
-        out = 0.0
+        drive = 0.0
         if ti.static(q == 0):
             h = 1 - g
             cross = 0.5 * (self._ci(h, 0, b, i + d, j) + self._ci(h, 1, b, i + d, j))
             drive = (self.params.w_ee * ce - self.wa[g, b, j] * self._ci(g, 0, b, i + 2 * d, j)
                      - self.wp[g, b, j] * self._ci(g, 1, b, i, j) - self.params.w_ice * cross)
-            out = (-self.X[g, 0, b, i, j] + self.S(drive)) / self.params.tau_e
         else:
             drive = self.params.w_ei * ce - self.params.w_ii * self._ci(g, q - 1, b, i + d, j) + self.U[g, q - 1, b, i, j]
-            out = (-self.X[g, q, b, i, j] + self.S(drive)) / self.params.tau_i
-        return out
+        return drive
 
     @ti.func
-    def _update_cell(self, stage, g, q: ti.template(), b, i, j):
-        """Euler: X += dt f(X). Heun stage 0: D1 = f(X0), X = X0 + dt D1; stage 1:
-        X = X0 + dt/2 (D1 + f(X))."""
+    def _drives_cell(self, g, b, i, j):
+        """The three sigmoids' arguments of group g at one cell, into DR."""
+        for q in ti.static(range(3)):
+            self.DR[self._dr(g, q, b) + i * self.M + j] = self._drive(g, q, b, i, j)
+
+    @ti.func
+    def _dr(self, g, q, b):
+        """Start of the block of DR that holds population q of group g of worm b."""
+        return ((g * 3 + q) * self.B + b) * self.N * self.M
+
+    @ti.func
+    def _advance_cell(self, stage, g, q, b, i, j, s):
+        """d/dt X = (-X + s) / tau with s = S(drive). Euler: X += dt f(X). Heun stage 0:
+        D1 = f(X0), X = X0 + dt D1; stage 1: X = X0 + dt/2 (D1 + f(X))."""
         dt = self.params.dt
-        f = self._rhs(g, q, b, i, j)
+        tau = self.params.tau_e if q == 0 else self.params.tau_i
+        f = (-self.X[g, q, b, i, j] + s) / tau
         if ti.static(not self.heun):
             self.X[g, q, b, i, j] = self.X[g, q, b, i, j] + dt * f
         else:
@@ -367,6 +395,33 @@ class NeuralField:
                 self.X[g, q, b, i, j] = self.X0[g, q, b, i, j] + dt * f
             else:
                 self.X[g, q, b, i, j] = self.X0[g, q, b, i, j] + 0.5 * dt * (self.D1[g, q, b, i, j] + f)
+
+    @ti.func
+    def _cell(self, r, k):
+        """Body cell (i, j) of cell k of update run r: a run is the body in 1-D, a row in 2-D."""
+        i, j = r, k
+        if ti.static(self.M == 1):
+            i, j = k, 0
+        return i, j
+
+    @ti.func
+    def _update_chunk(self, stage, g, q, b, r, c):
+        """The update of population q of group g at cells c * UL .. + UL of run r (fewer
+        in a run's last chunk), from the arguments in DR. A whole chunk's sigmoids are
+        computed lane by lane in a small vector, which LLVM turns into SIMD instructions
+        (fastexp.py)."""
+        k0, base = c * self.UL, self._dr(g, q, b) + r * self.NK
+        if k0 + self.UL <= self.NK:
+            s = ti.Vector([0.0] * self.UL)
+            for l in ti.static(range(self.UL)):
+                s[l] = self.S(self.DR[base + k0 + l])
+            for l in ti.static(range(self.UL)):
+                i, j = self._cell(r, k0 + l)
+                self._advance_cell(stage, g, q, b, i, j, s[l])
+        else:
+            for k in range(k0, self.NK):
+                i, j = self._cell(r, k)
+                self._advance_cell(stage, g, q, b, i, j, self.S(self.DR[base + k]))
 
     @ti.func
     def _noise_cell(self, step, g, b, i, j):
@@ -433,21 +488,29 @@ class NeuralField:
                     self._circ_i_chunk(g, q, b, c)
 
     @ti.func
-    def _cells_worm(self, b, kind: ti.template(), stage=0):
-        """Per-cell stages of one worm: kind 0 ramp+save, kind 1 the update of ``stage``
-        (Heun's 0 or 1)."""
+    def _begin_worm(self, b):
+        """The start of a step: the soft boundary's ramp, and Heun's copy of the state."""
         for g in range(2):
             for i in range(self.N):
                 for j in range(self.M):
-                    if ti.static(kind == 0):
-                        if ti.static(self.soft):
-                            self._ramp_cell(g, b, i, j)
-                        if ti.static(self.heun):
-                            for q in range(3):
-                                self._save_cell(g, q, b, i, j)
-                    else:
-                        for q in ti.static(range(3)):
-                            self._update_cell(stage, g, q, b, i, j)
+                    if ti.static(self.soft):
+                        self._ramp_cell(g, b, i, j)
+                    if ti.static(self.heun):
+                        for q in range(3):
+                            self._save_cell(g, q, b, i, j)
+
+    @ti.func
+    def _update_worm(self, b, stage):
+        """The update of ``stage`` (Heun's 0 or 1) of every cell: the sigmoids' arguments
+        cell by cell, then the sigmoids and the step chunk by chunk."""
+        for g in range(2):
+            for i in range(self.N):
+                for j in range(self.M):
+                    self._drives_cell(g, b, i, j)
+        for g, q in ti.ndrange(2, 3):
+            for r in range(self.NR):
+                for c in range(self.NC):
+                    self._update_chunk(stage, g, q, b, r, c)
 
     @ti.kernel
     def _advance_fused(self, n: ti.i32, step0: ti.i32):
@@ -471,12 +534,12 @@ class NeuralField:
     @ti.func
     def _advance_worm(self, b, n, step0):
         for s in range(n):
-            self._cells_worm(b, 0)
+            self._begin_worm(b)
             # Heun's two stages in a loop rather than written out: the convolutions are
             # inlined once (their unrolled chunks take most of the compile time)
             for stage in range(2 if ti.static(self.heun) else 1):
                 self._convolve_worm(b)
-                self._cells_worm(b, 1, stage)
+                self._update_worm(b, stage)
             if ti.static(self.noisy):
                 for g in range(2):
                     for i in range(self.N):
@@ -553,8 +616,13 @@ class NeuralField:
             for k in range(lo, hi):
                 g, b, i = self._split(k, self.N)
                 for j in range(self.M):
-                    for q in ti.static(range(3)):
-                        self._update_cell(stage, g, q, b, i, j)
+                    self._drives_cell(g, b, i, j)
+        items = ti.static(6 * self.B * self.NR * self.NC)  # chunks of every run
+        for t in range(ti.static(self.spread.iterations(items))):
+            lo, hi = self.spread.run(t, items)
+            for k in range(lo, hi):
+                gq, b, rc = self._split(k, self.NR * self.NC)
+                self._update_chunk(stage, gq // 3, gq % 3, b, rc // self.NC, rc % self.NC)
 
     @ti.kernel
     def _k_noise(self, step: ti.i32):

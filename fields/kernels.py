@@ -1,6 +1,6 @@
 """Host-side (NumPy) pieces shared by the Taichi field and the reference: the sigmoid,
-the convolution kernels, the soft-boundary ramp, the boundary index map, the initial
-pattern and the counter-based noise. Built once per field; pure functions.
+the convolution kernels and their multiply-adds, the soft-boundary ramp, the boundary
+index map, the initial pattern and the counter-based noise. Built once per field; pure functions.
 
 Convention for the axial kernels: ``(K * X)(x) = sum_u K(u) X(x - u)``, with ``u`` in
 cells and row 0 at the head. ``K_a`` has its mass at ``u = -offset``: Ia at ``y``
@@ -86,6 +86,20 @@ def initial_pattern(p: FieldParams) -> np.ndarray:
         c = p.initial_position * (p.n_axial - 1)
         s = np.exp(-0.5 * ((x - c) / p.initial_width) ** 2)
     return p.initial_amplitude * s
+
+
+def convolution_macs(p: FieldParams) -> int:
+    """Multiply-adds of the convolutions of one step, as the kernels compute them (the
+    symmetric taps folded: one multiply per tap pair)."""
+    ne = p.n_axial + 2 * p.offset
+    axial = p.n_circ * (p.n_axial * (p.radius_e + 1) + 2 * ne * (p.radius_i + 1))
+    circ = 0
+    if p.n_circ > 1:
+        rce = len(circ_kernel(p.sigma_e_circ, p.n_circ, p.truncate)) // 2
+        rci = len(circ_kernel(p.sigma_i_circ, p.n_circ, p.truncate)) // 2
+        circ = p.n_circ * (p.n_axial * (rce + 1) + 2 * ne * (rci + 1))
+    stages = 2 if p.integrator == "heun" else 1
+    return 2 * stages * (axial + circ)  # two groups
 
 
 # --- counter-based normal noise, bit-identical in NumPy and Taichi -------------------
