@@ -11,6 +11,9 @@
 - body: substeps per second and simulated seconds per wall second, default and 4x finer;
 - coupled: the default run with and without logging (overhead, log size);
 - batch: worm-seconds per wall second of B worms against B = 1, and state per worm.
+
+The field's and the body's rates are the best of five timings, the field's two sides
+timed in turn (``_rates``); the coupled and batch rows time whole runs once.
 """
 
 from __future__ import annotations
@@ -44,21 +47,39 @@ def machine_mac_rate(precision: str, seconds: float = 0.5) -> float:
     return n * 1024 ** 3 / (time.perf_counter() - t0)
 
 
-def _rate(step, n_min: int, seconds: float) -> float:
-    """Steps per second of ``step(n)``, timed over at least ``seconds``."""
+def _timed(step, n: int) -> float:
     import taichi as ti
 
-    n, t0 = n_min, time.perf_counter()
+    t0 = time.perf_counter()
     step(n)
     ti.sync()
-    elapsed = time.perf_counter() - t0
-    while elapsed < seconds:  # grow the count until the timing is long enough
+    return time.perf_counter() - t0
+
+
+def _count(step, n_min: int, seconds: float) -> int:
+    """Steps of ``step`` that take at least ``seconds``."""
+    n = n_min
+    while _timed(step, n) < seconds:
         n *= 2
-        t0 = time.perf_counter()
-        step(n)
-        ti.sync()
-        elapsed = time.perf_counter() - t0
-    return n / elapsed
+    return n
+
+
+def _rates(steps, n_mins, seconds: float, windows: int = 5) -> list[float]:
+    """Steps per second of each of ``steps`` (callables ``step(n)``): the best of
+    ``windows`` timings of each, taken in turn (a, b, a, b, ...) so that the two sides of
+    a ratio see the same spells of the machine, all together about ``seconds`` a side.
+    The best, not the mean: this machine's neighbours only ever slow a timing, by up to
+    half for seconds at a time."""
+    counts = [_count(step, n_min, seconds / windows) for step, n_min in zip(steps, n_mins)]
+    best = [float("inf")] * len(steps)
+    for _ in range(windows):
+        for k, (step, n) in enumerate(zip(steps, counts)):
+            best[k] = min(best[k], _timed(step, n))
+    return [n / t for n, t in zip(counts, best)]
+
+
+def _rate(step, n_min: int, seconds: float) -> float:
+    return _rates([step], [n_min], seconds)[0]
 
 
 def field_rows(quick: bool = False) -> list[dict]:
@@ -77,10 +98,9 @@ def field_rows(quick: bool = False) -> list[dict]:
         f.step(1)
         ti.sync()
         compile_s = time.perf_counter() - t0
-        taichi_rate = _rate(f.step, 8, seconds)
         r = ReferenceField(p)
         r.set_descending(1.3, 0.7)
-        ref_rate = _rate(r.step, 1, seconds)
+        taichi_rate, ref_rate = _rates([f.step, r.step], [8, 1], seconds)
         rows.append(dict(case=name, schedule=f.schedule, compile_s=compile_s,
                          taichi_steps_s=taichi_rate, reference_steps_s=ref_rate,
                          ratio=taichi_rate / ref_rate,
