@@ -41,19 +41,14 @@ def main() -> int:
     def S(v, exp: ti.template()):
         return p.sig_gain / (1.0 + p.sig_a * exp(-p.sig_slope * v)) - p.sig_shift
 
-    @ti.kernel
-    def library(reps: ti.i32):
-        for _ in range(1):
-            for _r in range(reps):
-                for c in range(n):
-                    y[c] = S(x[c], ti.exp)
-
-    @ti.kernel
-    def polynomial(reps: ti.i32):
-        for _ in range(1):
-            for _r in range(reps):
-                for c in range(n):
-                    y[c] = S(x[c], fastexp.exp)
+    def one_at_a_time(exp):
+        @ti.kernel
+        def kernel(reps: ti.i32):
+            for _ in range(1):
+                for _r in range(reps):
+                    for c in range(n):
+                        y[c] = S(x[c], exp)
+        return kernel
 
     @ti.kernel
     def polynomial_chunks(reps: ti.i32):
@@ -68,7 +63,7 @@ def main() -> int:
 
     ref = K.sigmoid(x.to_numpy().astype(np.float64), p)
     print(f"sigmoid, {a.precision}, one thread: ns per value (best of {a.repeats}), largest error")
-    for name, kernel in (("ti.exp", library), ("polynomial", polynomial),
+    for name, kernel in (("ti.exp", one_at_a_time(ti.exp)), ("polynomial", one_at_a_time(fastexp.exp)),
                          (f"polynomial, {lanes} lanes", polynomial_chunks)):
         kernel(1)
         ti.sync()
