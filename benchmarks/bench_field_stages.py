@@ -1,14 +1,18 @@
 """Where a fused field step's time goes, stage by stage, on one CPU thread.
 
-    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32] [--repeats 7] [--lanes N] [--update-lanes N]
+    python benchmarks/bench_field_stages.py [--n-axial 150] [--n-circ 8] [--precision f32]
+        [--repeats 7] [--lanes N] [--update-lanes N]
 
 Times each stage of ``NeuralField``'s fused schedule (padding, the convolutions along
-and around the body, the halo copy, the per-cell update) in a kernel of its own that
-repeats it, and the whole step, all for one worm on one thread (so that the threads'
-start-up does not blur small stages): microseconds per field step, the best of ``--repeats`` timings; and the first
-compile of the whole step (Taichi's offline cache off). ``--lanes`` and
-``--update-lanes`` set ``fields.field.LANES`` (outputs per convolution chunk) and
-``UPDATE_LANES`` (cells per update chunk) for the comparisons that chose them.
+and around the body, the halo copy, the per-cell update and its two passes) in a kernel
+of its own that repeats it, and the whole step, all for one worm on one thread (so that
+the threads' start-up does not blur small stages): microseconds per field step, the
+best of ``--repeats`` timings, each from a live pattern; and the first compile of the
+whole step (Taichi's offline cache off). ``--lanes`` and ``--update-lanes`` set
+``fields.field.LANES`` (outputs per convolution chunk) and ``UPDATE_LANES`` (cells per
+update chunk) for the comparisons that chose them. On the 2-core development VM the
+whole step's figure moved by a third from run to run; ``wormfield perf`` and
+``benchmarks/bench_schedules.py`` time the step steadier.
 """
 
 import argparse

@@ -2,8 +2,8 @@
 
 Taichi's ``ti.exp`` on the CPU is a call to the C library, one cell at a time: the
 per-cell update of the field spent about two thirds of its time in it. Written out as
-plain arithmetic (Cody-Waite range reduction and a Taylor polynomial), LANES cells of a
-chunk become one vector computation (``NeuralField._update_chunk``): a sigmoid took 0.82
+plain arithmetic (Cody-Waite range reduction and a Taylor polynomial), the UPDATE_LANES
+cells of a chunk become one vector computation (``NeuralField._update_chunk``): a sigmoid took 0.82
 ns with 8 lanes against 3.29 with ``ti.exp`` on the development CPU in f32 (3.11 against
 4.47 in f64), but 5.72 when not vectorised, so the few scalar tail cells of a run cost
 more than ``ti.exp`` would (``python benchmarks/bench_sigmoid.py [--precision f64]``).

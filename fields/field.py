@@ -88,10 +88,13 @@ class NeuralField:
         self.Re, self.Ri, self.d, self.H = p.radius_e, p.radius_i, p.offset, p.halo
         self.NE = N + 2 * self.d  # rows of the extended inhibitory convolutions
         self.NP = N + 2 * self.H  # rows of the padded copies
-        self.NK = N if M == 1 else M  # cells of an update run: the body in 1-D, a row in 2-D
-        self.NR = 1 if M == 1 else N
+        # the update's runs of cells (_update_chunk): the body in 1-D, each row in 2-D, in
+        # chunks of UL cells, a power of two (the lanes fill SIMD registers) no longer
+        # than a run, the last chunk of a run shorter
+        self.NK = N if M == 1 else M  # cells of a run
+        self.NR = 1 if M == 1 else N  # runs
         self.UL = min(UPDATE_LANES, 1 << (self.NK.bit_length() - 1))
-        self.NC = (self.NK + self.UL - 1) // self.UL
+        self.NC = (self.NK + self.UL - 1) // self.UL  # chunks of a run
         self.heun = p.integrator == "heun"
         self.noisy = p.noise_std > 0
         self.soft = p.boundary == "soft" and p.n_ramp > 0
