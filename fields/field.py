@@ -18,8 +18,9 @@ activities; time in tau_e. One step:
 
 Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
-  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. Worms whose
-  step takes up to FUSED_MAX_MACS multiply-adds, or any batch of two or more.
+  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. On the CPU
+  worms whose step takes up to FUSED_MAX_MACS multiply-adds, or any batch of two or
+  more (on a GPU, where neither has been timed, grids up to FUSED_MAX_CELLS_GPU cells).
 - ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
   out over the CPU's threads (``parallel.Runs``): one worm on a large grid. Each of its
   ten parallel loops a step costs the CPU backend a dispatch to its threads, so on the
@@ -46,7 +47,8 @@ from . import parallel
 from .alloc import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
-FUSED_MAX_MACS = 40_000_000  # "auto": fused when one worm's step is at most this many multiply-adds...
+FUSED_MAX_MACS = 40_000_000  # "auto" on the CPU: fused when one worm's step is at most this many multiply-adds...
+FUSED_MAX_CELLS_GPU = 8192  # ...on a GPU, when its grid is at most this many cells...
 FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
 # outputs of one convolution chunk. 8 ran the default field 14 % faster in f32 (10,675
 # against 9,134 steps/s) but took 7.8 s to compile it instead of 3.0 (the unrolled code is
@@ -77,7 +79,11 @@ class NeuralField:
         self.batch = B = batch
         N, M = p.n_axial, p.n_circ
         if schedule == "auto":
-            fused = K.convolution_macs(p) <= FUSED_MAX_MACS or B >= FUSED_MIN_BATCH
+            if parallel.on_cpu():
+                small = K.convolution_macs(p) <= FUSED_MAX_MACS
+            else:  # not measured on a GPU: the rule from before, by cells
+                small = N * M <= FUSED_MAX_CELLS_GPU
+            fused = small or B >= FUSED_MIN_BATCH
             schedule = "fused" if fused else "wide"
         self.schedule = schedule
         # convolution taps as a static unroll with the weights compiled in (what lets LLVM

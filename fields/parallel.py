@@ -24,17 +24,21 @@ import taichi as ti
 CPU_TASK_ITERATIONS = 512
 
 
+def on_cpu() -> bool:
+    """Whether Taichi runs on the CPU."""
+    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+
+
 def stride(items_per_task: int = 1) -> int:
     """Iterations per item of a spread parallel loop, for the arch Taichi runs on:
     ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""
-    arch = ti.lang.impl.current_cfg().arch
-    return max(1, CPU_TASK_ITERATIONS // items_per_task) if arch in (ti.x64, ti.arm64) else 1
+    return max(1, CPU_TASK_ITERATIONS // items_per_task) if on_cpu() else 1
 
 
 def serial_copies() -> bool:
     """Whether the small copy kernels (a record's reads) run their loops serially: on
     the CPU, where a parallel loop's dispatch costs more than the copy; not on a GPU."""
-    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+    return on_cpu()
 
 
 def read(src) -> np.ndarray:
@@ -66,9 +70,8 @@ class Runs:
     items of a large field. On a GPU each item is its own thread."""
 
     def __init__(self):
-        cfg = ti.lang.impl.current_cfg()
-        self.cpu = cfg.arch in (ti.x64, ti.arm64)
-        self.threads = max(1, int(cfg.cpu_max_num_threads)) if self.cpu else 1
+        self.cpu = on_cpu()
+        self.threads = max(1, int(ti.lang.impl.current_cfg().cpu_max_num_threads)) if self.cpu else 1
 
     def iterations(self, count: int) -> int:
         return self.threads * CPU_TASK_ITERATIONS if self.cpu else count
