@@ -136,8 +136,12 @@ class NeuralField:
         self.HC = max(self.Rce, self.Rci) if M > 1 else 0
         self.L = M + 2 * self.HC
         two_d = M > 1
-        self.SHE, self.SHI = self.L * N, self.L * self.NE
-        self.SCE, self.SCI = _whole_chunks(M * N), _whole_chunks(M * self.NE)
+        # a column's cells lie CSE (E) or CSI (Ia, Ip) apart: its rows, and 16 more when
+        # the rows are a multiple of 32, which would put a convolution's taps, whole
+        # columns apart, into a few of the L1 cache's sets
+        self.CSE, self.CSI = _column_stride(N), _column_stride(self.NE)
+        self.SHE, self.SHI = self.L * self.CSE, self.L * self.CSI
+        self.SCE, self.SCI = _whole_chunks(M * self.CSE), _whole_chunks(M * self.CSI)
         self.HE = mem.field(float, 2 * B * self.SHE + LANES if two_d else 1)
         self.HI = mem.field(float, 4 * B * self.SHI + LANES if two_d else 1)
         self.CE = mem.field(float, 2 * B * self.SCE if two_d else 1)
@@ -158,7 +162,7 @@ class NeuralField:
         # a column around it)
         self._taps = tuple([float(v) for v in k[len(k) // 2:]] for k in (ke, kc, kce, kci))
         self._kfield = (self.ke, self.kc, self.kce, self.kci)
-        self._step = (M, M, N, self.NE)
+        self._step = (M, M, self.CSE, self.CSI)
         self.noise_scale = p.noise_std * math.sqrt(p.dt)
         mem.finalize()
         self.set_descending(1.0, 1.0)
@@ -310,44 +314,44 @@ class NeuralField:
                          self.TI, ((g * 2 + q) * self.B + b) * self.SOI + o)
 
     @ti.func
-    def _halo_row(self, src: ti.template(), s, dst: ti.template(), h0, rows: ti.template()):
-        """Row of M cells at src[s:] into column order: dst[h0 + c * rows] for the L
+    def _halo_row(self, src: ti.template(), s, dst: ti.template(), h0, stride: ti.template()):
+        """Row of M cells at src[s:] into column order: dst[h0 + c * stride] for the L
         haloed columns c, the HC on either side wrapped around the body."""
         # in three runs, without a modulo per cell (an integer division costs about as
         # much as the convolution around the body); HC < M / 2 (kernels.circ_kernel)
         for c in range(self.HC):
-            dst[h0 + c * rows] = src[s + c - self.HC + self.M]
+            dst[h0 + c * stride] = src[s + c - self.HC + self.M]
         for c in range(self.HC, self.HC + self.M):
-            dst[h0 + c * rows] = src[s + c - self.HC]
+            dst[h0 + c * stride] = src[s + c - self.HC]
         for c in range(self.HC + self.M, self.L):
-            dst[h0 + c * rows] = src[s + c - self.HC - self.M]
+            dst[h0 + c * stride] = src[s + c - self.HC - self.M]
 
     @ti.func
     def _halo_e_row(self, g, b, i):
         k = g * self.B + b
-        self._halo_row(self.TE, k * self.SOE + i * self.M, self.HE, k * self.SHE + i, self.N)
+        self._halo_row(self.TE, k * self.SOE + i * self.M, self.HE, k * self.SHE + i, self.CSE)
 
     @ti.func
     def _halo_i_row(self, g, q, b, e):
         k = (g * 2 + q) * self.B + b
-        self._halo_row(self.TI, k * self.SOI + e * self.M, self.HI, k * self.SHI + e, self.NE)
+        self._halo_row(self.TI, k * self.SOI + e * self.M, self.HI, k * self.SHI + e, self.CSI)
 
     @ti.func
     def _circ_e_chunk(self, g, b, c):
         k, o = g * self.B + b, c * LANES
-        self._conv_chunk(2, self.HE, k * self.SHE + self.HC * self.N + o, self.CE, k * self.SCE + o)
+        self._conv_chunk(2, self.HE, k * self.SHE + self.HC * self.CSE + o, self.CE, k * self.SCE + o)
 
     @ti.func
     def _circ_i_chunk(self, g, q, b, c):
         k, o = (g * 2 + q) * self.B + b, c * LANES
-        self._conv_chunk(3, self.HI, k * self.SHI + self.HC * self.NE + o, self.CI, k * self.SCI + o)
+        self._conv_chunk(3, self.HI, k * self.SHI + self.HC * self.CSI + o, self.CI, k * self.SCI + o)
 
     @ti.func
     def _ce(self, g, b, i, j):
         """(K_e * E) of group g at body cell (i, j)."""
         v = 0.0
         if ti.static(self.M > 1):
-            v = self.CE[(g * self.B + b) * self.SCE + j * self.N + i]
+            v = self.CE[(g * self.B + b) * self.SCE + j * self.CSE + i]
         else:
             v = self.TE[(g * self.B + b) * self.SOE + i]
         return v
@@ -358,7 +362,7 @@ class NeuralField:
         k = (g * 2 + q) * self.B + b
         v = 0.0
         if ti.static(self.M > 1):
-            v = self.CI[k * self.SCI + j * self.NE + e]
+            v = self.CI[k * self.SCI + j * self.CSI + e]
         else:
             v = self.TI[k * self.SOI + e]
         return v
@@ -698,6 +702,10 @@ def _bounded(k, n: ti.template()):
     addresses consecutive (no overflow), and the convolution chunks fall back to scalar
     code (1.4 against 16 GMAC/s in a throwaway timing)."""
     return ti.min(ti.max(k, 0), n - 1)
+
+
+def _column_stride(rows: int) -> int:
+    return rows + 16 if rows % 32 == 0 else rows
 
 
 def _whole_chunks(n: int) -> int:

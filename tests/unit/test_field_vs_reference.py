@@ -16,7 +16,7 @@ from tests.tolerances import TOL
 
 CASES = [
     dict(),  # the seed's 1-D field, soft boundary
-    dict(n_axial=60, n_circ=8, boundary="mirror"),
+    dict(n_axial=64, n_circ=8, boundary="mirror"),  # 64 rows: the padded column stride
     dict(n_axial=60, n_circ=5, boundary="circular", integrator="heun"),
     dict(n_axial=60, n_circ=3, boundary="zero", noise_std=0.05),
 ]
