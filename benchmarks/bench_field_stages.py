@@ -69,20 +69,8 @@ def main() -> int:
     stages = [("pad", repeated(f._pad_worm)), ("along the body", repeated(f._along_worm))]
     if f.M > 1:
         stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
-    def drives(b):
-        for g in range(2):
-            for i in range(f.N):
-                for j in range(f.M):
-                    f._drives_cell(g, b, i, j)
-
-    def sigmoids(b):
-        for g, q in ti.ndrange(2, 3):
-            for r in range(f.NR):
-                for c in range(f.NC):
-                    f._update_chunk(0, g, q, b, r, c)
-
-    stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(ti.func(drives))),
-               ("  the sigmoids", repeated(ti.func(sigmoids))), ("whole step", lambda n: f._advance_fused(n, 0))]
+    stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(f._drives_worm)),
+               ("  the sigmoids", repeated(f._chunks_worm, 0)), ("whole step", lambda n: f._advance_fused(n, 0))]
     print(f"field {f.N} x {f.M}, {a.precision}, {fields.field.LANES} lanes, {f.UL} per update chunk: first compile of the step "
           f"{compile_s:.2f} s; one worm, one thread: us per step")
     for name, k in stages:

@@ -517,10 +517,19 @@ class NeuralField:
     def _update_worm(self, b, stage):
         """The update of ``stage`` (Heun's 0 or 1) of every cell: the sigmoids' arguments
         cell by cell, then the sigmoids and the step chunk by chunk."""
+        self._drives_worm(b)
+        self._chunks_worm(b, stage)
+
+    # the update's two passes (benchmarks/bench_field_stages.py times them apart)
+    @ti.func
+    def _drives_worm(self, b):
         for g in range(2):
             for i in range(self.N):
                 for j in range(self.M):
                     self._drives_cell(g, b, i, j)
+
+    @ti.func
+    def _chunks_worm(self, b, stage):
         for g, q in ti.ndrange(2, 3):
             for r in range(self.NR):
                 for c in range(self.NC):
