@@ -3,7 +3,8 @@
 Scenarios are TOML files in ``experiments/scenarios/``: a ``[scenario]`` table (suite,
 description, and for turning the command) and a ``[config]`` table of config sections
 that override the embedded default. Each scenario runs with three controllers, each
-over seeds (the seed drives a little field noise, so that seeds differ), on the sweeps'
+over seeds (the seed drives a little field noise, so that seeds differ, and draws the
+random ground of a rough scenario, so that its seeds cross different ground), on the sweeps'
 machinery (``experiments/workers.py``): runs that share a layout batched into one
 simulation, units in processes of their own or as Ray tasks; every run writes its MCAP
 file.
@@ -16,7 +17,7 @@ over weight times distance), time to the scenario's goal (a point, or ``goal_m``
 initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
 success (stable, not flipped, not stuck (a tenth of a body length forward), the goal
 reached); the mean and spread over seeds in the tables. A scenario may set its own
-``duration`` (s). ``--set KEY=VALUE`` changes every run, to compare a variant (a body,
+``duration`` (s) and ``seeds`` (how many, where the default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body,
 the field, the readout) across the whole suite.
 """
 
@@ -54,7 +55,8 @@ CONTROLLERS = {
 }
 SUITES = ("turning", "terrain", "all")
 QUICK_SCENARIOS = ("flat", "bumps")
-SCENARIO_KEYS = ("suite", "description", "turn", "duration", "goal_m", "goal_xy", "goal_radius")
+SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "goal_m", "goal_xy", "goal_radius")
+SEEDS = 2  # seeds per scenario and controller, unless the scenario or --seeds says otherwise
 GOAL_M = 0.2  # m along the initial heading: the default goal, 0.29 body lengths
 NOISE = "fields.noise_std=0.005"
 
@@ -77,6 +79,9 @@ def load_scenarios(suite: str) -> dict:
         for key in meta:
             if key not in SCENARIO_KEYS:
                 raise ValueError(f"{path}: scenario.{key} is not a known key; allowed: {', '.join(SCENARIO_KEYS)}")
+        seeds = meta.get("seeds", SEEDS)
+        if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
+            raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
         if suite in ("all", meta["suite"]):
             out[name] = data
     return out
@@ -103,26 +108,40 @@ def goal_of(scenario: dict) -> dict:
     return {"forward_m": float(meta.get("goal_m", GOAL_M))}
 
 
+def seed_sets(seed: int) -> list[str]:
+    """A run's seed as config overrides: it draws the random ground too (``terrain.seed``;
+    only rough ground has one), so that a rough scenario's seeds cross different ground
+    rather than the same patch with other field noise (the patch decides more: over
+    ground seeds 1 to 6 the open loop's speed on 2 cm rough ground ran from 1.08 to 3.09
+    BL/min, sensors/CALIBRATION.md, "Tenth session"). First in a run's overrides, so
+    that a ``--set terrain.seed=K`` or a scenario's own seed holds the ground fixed."""
+    return [f"terrain.seed={seed}"]
+
+
 def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
          arch: str = "cpu", precision: str = "f32", sets=()) -> list[dict]:
     """The jobs: every scenario x controller x seed, each ``duration`` simulated seconds
-    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``). ``sets``:
+    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``), over ``seeds``
+    seeds (default: the scenario's ``seeds``, else ``SEEDS``; 1 with ``quick``). ``sets``:
     config overrides ("key=value") for every run, a variant of the body, the field or
     the readout to compare; the scenario's and the controller's own settings come after
     them. A bad one is a ``ConfigError`` before any run."""
     sets = list(sets)
+    if seeds is not None and seeds < 1:
+        raise ValueError(f"seeds = {seeds}: must be at least 1")
     config.load(None, sets)  # the variant alone must be a valid config
     scenarios = load_scenarios(suite)
     if quick:
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
-    seeds = seeds or (1 if quick else 2)
     jobs = []
     for name, sc in scenarios.items():
         length = duration or (8.0 if quick else float(sc["scenario"].get("duration", 20.0)))
+        count = seeds or (1 if quick else sc["scenario"].get("seeds", SEEDS))
         for ctrl in CONTROLLERS:
-            for seed in range(seeds):
+            for seed in range(count):
                 jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=length, arch=arch,
-                                 precision=precision, overrides=sets + overrides_of(sc, ctrl) + [NOISE], goal=goal_of(sc),
+                                 precision=precision, overrides=seed_sets(seed) + sets + overrides_of(sc, ctrl) + [NOISE],
+                                 goal=goal_of(sc),
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 

@@ -1,13 +1,15 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
     python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
-        [--terrains flat,bumps,...] [--seeds N] [--first-seed K] [--set KEY=VALUE ...] [--out FILE.json]
+        [--terrains flat,bumps,...] [--seeds N] [--first-seed K] [--set KEY=VALUE ...]
+        [--out FILE.json]
 
 Runs the neural controller on flat ground, bumps and 1 cm rough ground (or the named
 terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
 prints the forward speed (body lengths per minute, negative: backward; the mean over
-``--seeds`` seeds, K to K + N - 1, K = ``--first-seed``, default 0) per terrain, the ratio of the worst other terrain's speed
+``--seeds`` seeds, K to K + N - 1, K = ``--first-seed``, default 0; a seed draws the
+rough ground too, as in the suite) per terrain, the ratio of the worst other terrain's speed
 to the first's, and on how many terrains the set is faster than the open loop.
 ``--set``: config overrides for every run (a variant of the controller, e.g.
 ``control.readout_blur=0``). The gains chosen for ``bench``'s "feedback" controller
@@ -23,7 +25,7 @@ import os
 import tempfile
 
 from . import config
-from .bench import load_scenarios, overrides_of
+from .bench import load_scenarios, overrides_of, seed_sets
 from .workers import execute
 
 TERRAINS = ("flat", "bumps", "rough_1cm")
@@ -74,7 +76,8 @@ def main(argv=None) -> int:
     for k, (gains, terrain, seed) in enumerate(runs):
         sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=seed, duration=args.duration, arch="cpu",
-                         precision="f32", overrides=args.set + overrides_of(scenarios[terrain], "open_loop") + sets
+                         precision="f32",
+                         overrides=seed_sets(seed) + args.set + overrides_of(scenarios[terrain], "open_loop") + sets
                          + ["fields.noise_std=0.005"],
                          mcap=os.path.join(tmp, f"run{k}.mcap"), gains=gains))
     results = execute(jobs, workers=2, progress=lambda m: None)
@@ -91,9 +94,11 @@ def main(argv=None) -> int:
         beats = sum(speeds[t] > base[t] for t in terrains)
         print(f"{name:>30} " + " ".join(f"{speeds[t]:14.2f}" for t in terrains) + f"  {worst:10.2f}  "
               f"{beats} of {len(terrains)}")
-    if args.out:
+    if args.out:  # the means above, and every run's speed, heading change and flip
+        runs = [dict(gains=job["gains"], terrain=job["scenario"], seed=job["seed"], speed_bl_min=r["speed_bl_min"],
+                     heading_change_deg=r["heading_change_deg"], flipped=r["flipped"]) for job, r in zip(jobs, results)]
         with open(args.out, "w") as fh:
-            json.dump(table, fh, indent=1)
+            json.dump(dict(speeds=table, runs=runs), fh, indent=1)
     return 0
 
 

@@ -44,10 +44,14 @@ FRAME_EVERY = 10
 def layout_key(cfg: Config) -> str:
     """Runs with equal keys can share one batched simulation: their configs agree in
     everything but the descending signals, the seed and the output path (the body, the
-    field grid, the terrain, the sensors, the time steps and the duration are shared)."""
+    field grid, the terrain, the sensors, the time steps and the duration are shared).
+    The terrain's seed counts only where it draws the ground (rough), so that the suite's
+    seeds of a flat scenario, which set it too, still share one simulation."""
     d = cfg.to_dict()
     d.pop("descending")
     d["simulation"].pop("seed")
+    if cfg.terrain.kind != "rough":
+        d["terrain"].pop("seed")
     d["log"].pop("out")
     return json.dumps(d, sort_keys=True, default=str)
 

@@ -6,6 +6,7 @@ import math
 import pytest
 
 from experiments import bench, workers
+from experiments.simulation import make_terrain
 
 
 def test_scenarios_load_and_bad_suite_is_named():
@@ -36,7 +37,7 @@ def test_bench_sets_change_every_run_before_the_scenario_and_a_bad_one_is_named(
     sets = ["control.readout_blur=8", "terrain.height=0.07"]
     jobs = bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=sets)
     assert {j["scenario"] for j in jobs} == {"flat", "bumps"}
-    assert all(j["overrides"][:2] == sets for j in jobs)
+    assert all(j["overrides"][1:3] == sets for j in jobs)  # after the seed's own
     cfgs = {(j["scenario"], j["controller"]): workers.job_config(j) for j in jobs}
     assert all(c.control.readout_blur == 8 for c in cfgs.values())
     assert cfgs["flat", "open_loop"].terrain.height == 0.07  # the variant's, where the scenario is silent
@@ -44,6 +45,24 @@ def test_bench_sets_change_every_run_before_the_scenario_and_a_bad_one_is_named(
     assert cfgs["flat", "sine"].control.mode == "prescribed"  # and the controller's
     with pytest.raises(ValueError, match="control.readout_blurr: not a known key"):
         bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=["control.readout_blurr=8"])
+
+
+def test_a_seed_draws_the_rough_ground_and_a_scenario_sets_its_seeds(tmp_path):
+    jobs = bench.plan("terrain", quick=False, out=str(tmp_path), seeds=None, duration=1.0)
+    rough = [j for j in jobs if j["scenario"] == "rough_2cm" and j["controller"] == "sine"]
+    assert len(rough) == bench.load_scenarios("terrain")["rough_2cm"]["scenario"]["seeds"] > bench.SEEDS
+    assert len([j for j in jobs if j["scenario"] == "flat" and j["controller"] == "sine"]) == bench.SEEDS
+    grounds = [workers.job_config(j).terrain for j in rough[:2]]
+    assert [g.seed for g in grounds] == [0, 1]
+    a, b = (make_terrain(g).heights for g in grounds)
+    assert a.shape == b.shape and abs(a - b).max() > 0.01  # other ground, not other noise only
+    flat = [j for j in jobs if j["scenario"] == "flat" and j["controller"] == "sine"]
+    assert len(workers.units(flat, batch=8)) == 1  # the seed's terrain.seed does not split flat ground
+    assert len(workers.units(rough, batch=8)) == len(rough)  # other ground: a simulation each
+    fixed = bench.plan("terrain", quick=False, out=str(tmp_path), seeds=2, duration=1.0, sets=["terrain.seed=5"])
+    assert {workers.job_config(j).terrain.seed for j in fixed} == {5}  # --set holds the ground
+    with pytest.raises(ValueError, match="seeds = 0: must be at least 1"):
+        bench.plan("terrain", quick=False, out=str(tmp_path), seeds=0, duration=1.0)
 
 
 def test_a_crashing_run_becomes_a_failed_row(tmp_path):
