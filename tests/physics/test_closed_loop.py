@@ -161,6 +161,38 @@ def test_a_batched_simulation_equals_single_runs():
     assert not np.array_equal(x[0], x[2])
 
 
+def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monkeypatch):
+    """Body, field, sensors and the contact are symmetric under y -> -y, so the feedback
+    worm (the suite's gains) on rough ground and on the same ground mirrored must move
+    as mirror images: node (k, j) <-> (k, n/2 - j - k mod 2), y negated, as in
+    test_body's left and right turns. The ground is no help: the tube slides sideways by
+    centimetres within the second. Tolerance 1e-5 m: the runs differ by rounding only,
+    which stick/slip switches amplify (a nudge of 1e-12 m of the start grows to about 2e-7
+    m in such a run; sensors/CALIBRATION.md, "Tenth session"). A sensor readout turned
+    by a tenth of a sector fails it (3e-3 m)."""
+    import dataclasses
+
+    from experiments import simulation
+
+    make_terrain = simulation.make_terrain
+    c = cfg("sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3", "sensors.strain_Ia=-0.75",
+            "sensors.strain_Ip=-0.6", 'terrain.kind="rough"', "terrain.rms=0.02", "terrain.seed=4", duration=1.0)
+    plain, _ = final_positions(c)
+
+    def mirrored(t):
+        g = make_terrain(t)
+        assert abs(2 * g.origin[1] + g.spacing * (g.heights.shape[1] - 1)) < 1e-9  # its grid: symmetric about y = 0
+        return dataclasses.replace(g, heights=g.heights[:, ::-1].copy())
+
+    monkeypatch.setattr(simulation, "make_terrain", mirrored)
+    image_run, _ = final_positions(c)
+    n = c.body.strands
+    k, j = np.arange(plain.shape[1]) // n, np.arange(plain.shape[1]) % n
+    image = k * n + (n // 2 - j - k % 2) % n
+    assert plain[0, :, 1].mean() < -0.01 or plain[0, :, 1].mean() > 0.01  # it went sideways
+    assert np.abs(plain[0] - image_run[0, image] * np.array([1.0, -1.0, 1.0])).max() < 1e-5
+
+
 def test_a_batch_refuses_configs_of_different_layouts():
     with pytest.raises(ValueError, match="worm 1: its config differs"):
         Simulation(cfg(), worms=[cfg(), cfg("terrain.kind=\"bumps\"")])
