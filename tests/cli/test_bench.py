@@ -16,6 +16,16 @@ def test_scenarios_load_and_bad_suite_is_named():
         bench.load_scenarios("swimming")
 
 
+@pytest.mark.parametrize("line, message", [("seeds = 0", "scenario.seeds = 0: must be a whole number of at least 1"),
+                                           ("seeds = 2.5", "scenario.seeds = 2.5: must be a whole number"),
+                                           ("seed = 3", "scenario.seed is not a known key; allowed: suite, ")])
+def test_a_bad_scenario_key_or_seed_count_is_named(tmp_path, monkeypatch, line, message):
+    (tmp_path / "odd.toml").write_text(f'[scenario]\nsuite = "terrain"\n{line}\n')
+    monkeypatch.setattr(bench, "scenario_dir", lambda: str(tmp_path))
+    with pytest.raises(ValueError, match=message):
+        bench.load_scenarios("all")
+
+
 def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
     jobs = [j for j in bench.plan("terrain", quick=True, out=str(tmp_path), seeds=1, duration=1.0)
             if j["scenario"] == "flat"]
