@@ -3,11 +3,11 @@
 Scenarios are TOML files in ``experiments/scenarios/``: a ``[scenario]`` table (suite,
 description, and for turning the command) and a ``[config]`` table of config sections
 that override the embedded default. Each scenario runs with three controllers, each
-over seeds (the seed drives a little field noise, so that seeds differ, and draws the
-random ground of a rough scenario, so that its seeds cross different ground), on the sweeps'
-machinery (``experiments/workers.py``): runs that share a layout batched into one
-simulation, units in processes of their own or as Ray tasks; every run writes its MCAP
-file.
+over seeds (the seed drives a little field noise, so that seeds differ, and draws a
+rough scenario's random ground, so that its seeds cross different ground), on the
+sweeps' machinery (``experiments/workers.py``): runs that share a layout batched into
+one simulation, units in processes of their own or as Ray tasks; every run writes its
+MCAP file.
 
 Metrics per run: distance, and speed along the initial heading (body lengths per minute,
 negative when the worm goes backward or slides back), slip against the theory,
@@ -17,8 +17,9 @@ over weight times distance), time to the scenario's goal (a point, or ``goal_m``
 initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
 success (stable, not flipped, not stuck (a tenth of a body length forward), the goal
 reached); the mean and spread over seeds in the tables. A scenario may set its own
-``duration`` (s) and ``seeds`` (how many, where the default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body,
-the field, the readout) across the whole suite.
+``duration`` (s) and ``seeds`` (how many, where the default 2 is too few: random
+ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
+the readout) across the whole suite.
 """
 
 from __future__ import annotations

@@ -9,8 +9,8 @@ terrain scenarios of the suite, the first taken as the reference) for a grid of
 contact and strain gains into Ia (and the open loop), two processes at a time, and
 prints the forward speed (body lengths per minute, negative: backward; the mean over
 ``--seeds`` seeds, K to K + N - 1, K = ``--first-seed``, default 0; a seed draws the
-rough ground too, as in the suite) per terrain, the ratio of the worst other terrain's speed
-to the first's, and on how many terrains the set is faster than the open loop.
+rough ground too, as in the suite) per terrain, the ratio of the worst other terrain's
+speed to the first's, and on how many terrains the set is faster than the open loop.
 ``--set``: config overrides for every run (a variant of the controller, e.g.
 ``control.readout_blur=0``). The gains chosen for ``bench``'s "feedback" controller
 come from here (see the issue notes and README for the table this printed).

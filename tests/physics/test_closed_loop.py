@@ -165,8 +165,8 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     """Body, field, sensors and the contact are symmetric under y -> -y, so the feedback
     worm (the suite's gains) on rough ground and on the same ground mirrored must move
     as mirror images: node (k, j) <-> (k, n/2 - j - k mod 2), y negated, as in
-    test_body's left and right turns. The ground is no help: the tube slides sideways by
-    centimetres within the second. Tolerance 1e-5 m: the runs differ by rounding only,
+    test_body's left and right turns. Not a still case: the ground slides the tube
+    sideways by centimetres within the second. Tolerance 1e-5 m: the runs differ by rounding only,
     which stick/slip switches amplify (a nudge of 1e-12 m of the start grows to about 2e-7
     m in such a run; sensors/CALIBRATION.md, "Tenth session"). A sensor readout turned
     by a tenth of a sector fails it (3e-3 m)."""
