@@ -133,7 +133,7 @@ class Terrain:
     angle_deg: float = 90.0  # "bend": how far the channel turns (to the left)
     friction_scale: float = 0.25  # "patch": friction there, times the contact's mu
     length: float = 0.6  # m, "patch": its extent along x, from at_x
-    seed: int = 0  # "rough"
+    seed: int = 0  # "rough": draws the ground (`wormfield bench` sets it to each run's seed)
 
 
 @dataclass(frozen=True)
