@@ -32,8 +32,7 @@ from mechanics.body import Body
 from mechanics.geometry import build, placed
 from mechanics.params import BodyParams, ContactParams
 P = BodyParams(); G = build(P); n = P.strands
-k, j = np.arange(G.n_nodes) // n, np.arange(G.n_nodes) % n
-image = k * n + (n // 2 - j - k % 2) % n
+image = G.mirror_nodes
 b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
 start = placed(G, terrain.flat())
 b.reset(np.stack([start, start]))

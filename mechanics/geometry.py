@@ -70,6 +70,15 @@ class BodyGeometry:
         """The body grid (rings, sectors) on which activations and strains live."""
         return self.params.rings, self.params.strands
 
+    @property
+    def mirror_nodes(self) -> np.ndarray:
+        """(N,) int: each node's mirror image under y -> -y. Node (k, j) sits at angle
+        2 pi (j + (k mod 2) / 2) / n from +y, its image at pi minus that: node
+        (k, n/2 - j - k mod 2)."""
+        n = self.params.strands
+        k, j = np.arange(self.n_nodes) // n, np.arange(self.n_nodes) % n
+        return k * n + (n // 2 - j - k % 2) % n
+
 
 def ring_angles(p: BodyParams, k: int) -> np.ndarray:
     n = p.strands

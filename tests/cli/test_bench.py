@@ -61,12 +61,12 @@ def test_a_seed_draws_the_rough_ground_and_a_scenario_sets_its_seeds(tmp_path):
     jobs = bench.plan("terrain", quick=False, out=str(tmp_path), seeds=None, duration=1.0)
     rough = [j for j in jobs if j["scenario"] == "rough_2cm" and j["controller"] == "sine"]
     assert len(rough) == bench.load_scenarios("terrain")["rough_2cm"]["scenario"]["seeds"] > bench.SEEDS
-    assert len([j for j in jobs if j["scenario"] == "flat" and j["controller"] == "sine"]) == bench.SEEDS
+    flat = [j for j in jobs if j["scenario"] == "flat" and j["controller"] == "sine"]
+    assert len(flat) == bench.SEEDS
     grounds = [workers.job_config(j).terrain for j in rough[:2]]
     assert [g.seed for g in grounds] == [0, 1]
     a, b = (make_terrain(g).heights for g in grounds)
     assert a.shape == b.shape and abs(a - b).max() > 0.01  # other ground, not other noise only
-    flat = [j for j in jobs if j["scenario"] == "flat" and j["controller"] == "sine"]
     assert len(workers.units(flat, batch=8)) == 1  # the seed's terrain.seed does not split flat ground
     assert len(workers.units(rough, batch=8)) == len(rough)  # other ground: a simulation each
     fixed = bench.plan("terrain", quick=False, out=str(tmp_path), seeds=2, duration=1.0, sets=["terrain.seed=5"])

@@ -350,9 +350,7 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     geometry._sector_position) and the fibers' two sweeps are mirror images under
     y -> -y. Tolerance: 1 um against a sideways drift of centimetres; the two runs differ
     only by rounding (f64), which the contacts' stick and slip amplify."""
-    n = P.strands
-    k, j = np.arange(G.n_nodes) // n, np.arange(G.n_nodes) % n
-    image = k * n + (n // 2 - j - k % 2) % n
+    n, image = P.strands, G.mirror_nodes
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
     start = placed(G, terrain.flat())
     b.reset(np.stack([start, start]))

@@ -9,6 +9,7 @@ import pytest
 from experiments import config
 from experiments.run import simulate, simulate_batch
 from experiments.simulation import Simulation
+from mechanics.geometry import build
 
 
 def cfg(*overrides, duration=6.0):
@@ -186,9 +187,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
 
     monkeypatch.setattr(simulation, "make_terrain", mirrored)
     image_run, _ = final_positions(c)
-    n = c.body.strands
-    k, j = np.arange(plain.shape[1]) // n, np.arange(plain.shape[1]) % n
-    image = k * n + (n // 2 - j - k % 2) % n
+    image = build(c.body).mirror_nodes
     assert plain[0, :, 1].mean() < -0.01 or plain[0, :, 1].mean() > 0.01  # it went sideways
     assert np.abs(plain[0] - image_run[0, image] * np.array([1.0, -1.0, 1.0])).max() < 1e-5
 
