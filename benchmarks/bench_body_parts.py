@@ -13,7 +13,6 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -21,16 +20,16 @@ def main() -> int:
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     a = ap.parse_args()
 
-    from experiments import runtime
+    from wormfield import runtime
 
     runtime.init("cpu", a.precision)
     import taichi as ti
 
-    from experiments.perf import _rate
-    from mechanics import terrain
-    from mechanics.body import Body
-    from mechanics.geometry import build, placed
-    from mechanics.params import BodyParams
+    from wormfield.experiments.perf import _rate
+    from wormfield.mechanics import terrain
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build, placed
+    from wormfield.mechanics.params import BodyParams
 
     @ti.data_oriented
     class NoDamping(Body):

@@ -1,5 +1,5 @@
 """How Taichi 1.7.4's CPU backend shares the outermost loop of a kernel among its threads,
-and the remedy of fields/parallel.py:
+and the remedy of wormfield/device.py:
 
     python benchmarks/bench_cpu_spread.py
 
@@ -14,7 +14,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 WORK = 40_000_000  # sin evaluations in all, split over the items
 
@@ -22,15 +21,15 @@ WORK = 40_000_000  # sin evaluations in all, split over the items
 def main() -> int:
     import taichi as ti
 
-    from experiments import runtime
-    from fields import parallel
+    from wormfield import runtime
+    from wormfield import device
 
     runtime.init(arch="cpu", precision="f32")
-    print(f"threads: {os.cpu_count()}, spread stride {parallel.stride()}")
+    print(f"threads: {os.cpu_count()}, spread stride {device.stride()}")
     print(f"{'items':>6} {'plain wall s':>12} {'busy':>5} {'spread wall s':>13} {'busy':>5}")
     for items in (2, 8, 64, 256, 1024):
         y = ti.field(float, shape=items)
-        stride = parallel.stride()
+        stride = device.stride()
 
         @ti.kernel
         def plain(n: ti.i32):

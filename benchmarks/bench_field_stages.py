@@ -20,7 +20,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -37,8 +36,8 @@ def main() -> int:
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, cpu_max_num_threads=1,
             log_level=ti.WARN, offline_cache=False)
-    import fields.field
-    from fields import FieldParams, NeuralField
+    import wormfield.fields.field
+    from wormfield.fields import FieldParams, NeuralField
 
     if a.lanes is not None:
         fields.field.LANES = a.lanes  # read when the field is built and its kernels compiled

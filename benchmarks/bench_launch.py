@@ -4,7 +4,7 @@
 
 An empty kernel; a copy of a default body's 336 contact flags into a NumPy array, with
 one serial loop and with one parallel loop; the same with three parallel loops (a
-record's copy before ``fields/parallel.serial_copies``). The parallel loop's hand-out to
+record's copy before ``fields/device.serial_copies``). The parallel loop's hand-out to
 the CPU backend's threads, not the copy, is what costs: the reason the record's copies
 run serially on the CPU.
 """
@@ -14,7 +14,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -25,7 +24,7 @@ def main() -> int:
     import numpy as np
     import taichi as ti
 
-    from experiments import runtime
+    from wormfield import runtime
 
     runtime.init("cpu", "f32")
     n = 336  # nodes of the default body

@@ -18,7 +18,6 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def rss_mib() -> float:
@@ -42,8 +41,8 @@ def main() -> int:
         tracemalloc.start(8)
     snapshots = []
 
-    from experiments import config, runtime
-    from experiments.run import Recording, simulate
+    from wormfield import config, runtime
+    from wormfield.run import Recording, simulate
 
     runtime.init(arch="cpu", precision=a.precision)
     duration = a.minutes * 60.0

@@ -15,7 +15,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -29,9 +28,9 @@ def main() -> int:
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, log_level=ti.ERROR,
             unrolling_limit=0)  # wide kernels around the body unroll many taps: no warning
-    import fields.field
-    from fields import FieldParams, NeuralField
-    from fields import kernels as K
+    import wormfield.fields.field
+    from wormfield.fields import FieldParams, NeuralField
+    from wormfield.fields import kernels as K
 
     if a.update_lanes is not None:
         fields.field.UPDATE_LANES = a.update_lanes  # read when a field is built

@@ -14,7 +14,6 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -29,9 +28,9 @@ def main() -> int:
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, cpu_max_num_threads=1,
             log_level=ti.WARN)
-    from fields import fastexp
-    from fields import kernels as K
-    from fields.params import FieldParams
+    from wormfield.fields import fastexp
+    from wormfield.fields import kernels as K
+    from wormfield.fields.params import FieldParams
 
     p, n, lanes = FieldParams(), 65536, a.lanes
     x, y = ti.field(float, n), ti.field(float, n)

@@ -19,7 +19,6 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 SWEEP = """
 [sweep]
@@ -46,7 +45,7 @@ def main() -> int:
     ap.add_argument("--out", help="write the table as JSON here")
     a = ap.parse_args()
 
-    from experiments import sweep
+    from wormfield.experiments import sweep
 
     tmp = tempfile.mkdtemp()
     try:

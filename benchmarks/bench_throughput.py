@@ -20,10 +20,10 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
 
-    from experiments import config, runtime
+    from wormfield import config, runtime
 
     runtime.init("cpu", "f32")
-    from experiments.simulation import Simulation
+    from wormfield.simulation import Simulation
 
     cfg = config.load(None, ['simulation.precision="f32"', *a.set])
     every = cfg.log.every

@@ -21,16 +21,15 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
 
 BODY_ONLY = """
 import numpy as np
-from experiments import runtime
+from wormfield import runtime
 runtime.init(arch="cpu", precision="f64")
-from mechanics import observe, prescribed, terrain
-from mechanics.body import Body
-from mechanics.geometry import build, placed
-from mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics import observe, prescribed, terrain
+from wormfield.mechanics.body import Body
+from wormfield.mechanics.geometry import build, placed
+from wormfield.mechanics.params import BodyParams, ContactParams
 P = BodyParams(); G = build(P); n = P.strands
 image = G.mirror_nodes
 b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
@@ -56,8 +55,8 @@ def main() -> int:
     # in its own process: f64 there, f32 in the bench's runs (Taichi's precision is per process)
     subprocess.run([sys.executable, "-c", f"SECONDS = {a.seconds!r}\n" + BODY_ONLY], cwd=ROOT, check=True)
 
-    from experiments.bench import load_scenarios, overrides_of
-    from experiments.workers import execute
+    from wormfield.experiments.bench import load_scenarios, overrides_of
+    from wormfield.experiments.workers import execute
 
     scenarios = load_scenarios("turning")
     tmp = tempfile.mkdtemp()

@@ -14,7 +14,6 @@ import math
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 CASES = {"straight": [], "turn 0.3": ["descending.turn=0.3"], "turn 0.9": ["descending.turn=0.9"],
          "sine straight": ['control.mode="prescribed"']}
@@ -27,12 +26,12 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
 
-    from experiments import config, runtime
+    from wormfield import config, runtime
 
     runtime.init("cpu", "f32")
-    from experiments.bench import NOISE
-    from experiments.simulation import Simulation
-    from mechanics import observe
+    from wormfield.experiments.bench import NOISE
+    from wormfield.simulation import Simulation
+    from wormfield.mechanics import observe
 
     times = [k * a.every for k in range(int(a.duration / a.every) + 1)]
     print("roll (deg) at t (s): " + " ".join(f"{t:6.0f}" for t in times))

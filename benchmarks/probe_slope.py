@@ -22,7 +22,6 @@ import argparse
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -34,11 +33,11 @@ def main() -> int:
 
     import numpy as np
 
-    from experiments import config, runtime
-    from experiments.bench import load_scenarios, overrides_of
-    from experiments.simulation import Simulation
-    from fields.analysis import wave_stats
-    from mechanics import prescribed
+    from wormfield import config, runtime
+    from wormfield.experiments.bench import load_scenarios, overrides_of
+    from wormfield.simulation import Simulation
+    from wormfield.fields.analysis import wave_stats
+    from wormfield.mechanics import prescribed
 
     runtime.init("cpu", "f32")
     scenarios = load_scenarios("terrain")

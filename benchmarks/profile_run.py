@@ -20,7 +20,6 @@ import pstats
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main() -> int:
@@ -32,9 +31,9 @@ def main() -> int:
 
     import taichi as ti
 
-    from experiments import config, runtime
-    from experiments.run import simulate
-    from experiments.simulation import Simulation
+    from wormfield import config, runtime
+    from wormfield.run import simulate
+    from wormfield.simulation import Simulation
 
     runtime.init("cpu", a.precision, kernel_profiler=True)
     cfg = config.load(None, [f"simulation.duration={a.duration}", f'simulation.precision="{a.precision}"'])
@@ -61,9 +60,9 @@ def record_split(cfg, sim) -> None:
 
     import taichi as ti
 
-    from experiments.perf import _rate
-    from experiments.run import Recording
-    from experiments.simulation import Metrics
+    from wormfield.experiments.perf import _rate
+    from wormfield.run import Recording
+    from wormfield.metrics import Metrics
 
     sim.reset()
     metrics = Metrics(sim)

@@ -1,3 +1,3 @@
-"""Experiments: config, runtime, the coupled simulation, the command line."""
-
-__version__ = "0.1.0"
+"""What is built on the simulator: the benchmark suite and its scenarios (``bench``),
+sweeps (``sweep``) and the work units both run on, locally or on Ray (``workers``), the
+performance table (``perf``) and the paper's figures (``figures``)."""

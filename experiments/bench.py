@@ -38,7 +38,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from . import config
+from .. import config
 
 CONTROLLERS = {
     # the neural field, no sensing
@@ -63,7 +63,7 @@ NOISE = "fields.noise_std=0.005"
 
 
 def scenario_dir() -> str:
-    return str(resources.files("experiments") / "scenarios")
+    return str(resources.files("wormfield.experiments") / "scenarios")
 
 
 def load_scenarios(suite: str) -> dict:
@@ -101,7 +101,7 @@ def overrides_of(scenario: dict, controller: str) -> list[str]:
 
 
 def goal_of(scenario: dict) -> dict:
-    """The run's goal (``workers.time_to_goal``): a point of the scenario, or a distance
+    """The run's goal (``wormfield.metrics.time_to_goal``): a point of the scenario, or a distance
     along the initial heading (``goal_m``, default ``GOAL_M``)."""
     meta = scenario.get("scenario", {})
     if "goal_xy" in meta:

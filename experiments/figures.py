@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fields import FieldParams
-from fields.analysis import wave_stats
+from wormfield.fields import FieldParams
+from wormfield.fields.analysis import wave_stats
 
 # Fig. 6's schedule of descending signals: (time in tau_e, difference, sum) knots,
 # linear in between. Waves first run toward the head (backward crawling), swing to the
@@ -32,7 +32,7 @@ def schedule(t: np.ndarray, knots=FIG6_KNOTS):
 def run_fig6(params: FieldParams | None = None, every: int = 5):
     """Kymographs of both groups under the Fig. 6 schedule. Returns times (T,), E of the
     circumferential and longitudinal groups (T, n_axial), and w_iae, w_ipe (T,)."""
-    from fields import NeuralField
+    from wormfield.fields import NeuralField
 
     p = params or FieldParams()
     f = NeuralField(p)
@@ -91,7 +91,7 @@ def run_phase(params: FieldParams | None = None, diffs=None, sums=None,
               settle: float = 250.0, record: float = 150.0):
     """Temporal frequency and waves on the body over a (difference, sum) grid, all grid
     points as one batch of worms. Returns diffs, sums, freq[s, d], waves[s, d]."""
-    from fields import NeuralField
+    from wormfield.fields import NeuralField
 
     p = params or FieldParams()
     diffs = np.linspace(-0.9, 0.9, 13) if diffs is None else np.asarray(diffs)

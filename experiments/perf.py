@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from fields import FieldParams
-from fields import kernels as K
+from wormfield.fields import FieldParams
+from wormfield.fields import kernels as K
 
-from . import config
+from .. import config
 
 _DEFAULT = config.load().fields  # the default run's field (with its margins beyond the body)
 FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
@@ -85,8 +85,8 @@ def _rate(step, n_min: int, seconds: float) -> float:
 def field_rows(quick: bool = False) -> list[dict]:
     import taichi as ti
 
-    from fields import NeuralField
-    from fields.reference import ReferenceField
+    from wormfield.fields import NeuralField
+    from wormfield.fields.reference import ReferenceField
 
     seconds = 0.3 if quick else 1.5
     rows = []
@@ -126,10 +126,10 @@ def body_rows(quick: bool = False) -> list[dict]:
     flat ground, and simulated seconds per wall second at its default substep."""
     import taichi as ti
 
-    from mechanics import prescribed
-    from mechanics.body import Body
-    from mechanics.geometry import build
-    from mechanics.params import BodyParams
+    from wormfield.mechanics import prescribed
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build
+    from wormfield.mechanics.params import BodyParams
 
     seconds = 0.5 if quick else 2.0
     rows = []
@@ -163,9 +163,9 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     import os
     import tempfile
 
-    from . import config, runtime
-    from .run import Recording, simulate
-    from .simulation import Simulation
+    from .. import config, runtime
+    from ..run import Recording, simulate
+    from ..simulation import Simulation
 
     duration = 3.0 if quick else 10.0
     rt = runtime.current()
@@ -203,8 +203,8 @@ def format_coupled_rows(rows) -> str:
 def batch_rows(quick: bool = False, sizes=(1, 8, 64)) -> list[dict]:
     """Throughput of B independent default worms advanced together (the batch axis of
     field and body), in worm-seconds simulated per wall second, against B = 1."""
-    from . import config, runtime
-    from .simulation import Simulation
+    from .. import config, runtime
+    from ..simulation import Simulation
 
     rt = runtime.current()
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']

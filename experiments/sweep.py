@@ -32,7 +32,7 @@ import os
 
 import numpy as np
 
-from .config import ConfigError, load, read_toml
+from ..config import ConfigError, load, read_toml
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
 METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",

@@ -27,7 +27,7 @@ import numpy as np
 
 
 def job_config(job: dict):
-    from . import config
+    from .. import config
 
     sets = job["overrides"] + [f"simulation.seed={job['seed']}", f'simulation.arch="{job["arch"]}"',
                                f'simulation.precision="{job["precision"]}"']
@@ -38,7 +38,7 @@ def job_config(job: dict):
 
 def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
     """The jobs in groups that share a layout, cut into units of at most ``batch``."""
-    from .simulation import layout_key
+    from ..simulation import layout_key
 
     if not isinstance(batch, int) or batch < 1:
         raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
@@ -48,45 +48,30 @@ def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
     return [members[i:i + batch] for members in groups.values() for i in range(0, len(members), batch)]
 
 
-def time_to_goal(metrics, goal: dict, body_length: float) -> float:
-    """Simulated seconds until the centre of mass first reached the goal: ``{"xy": [x, y],
-    "radius": r}`` (within r of a point, m) or ``{"forward_m": d}`` (d along the initial
-    heading; default a tenth of a body length); nan if it never did."""
-    traj = metrics.trajectory()
-    times = metrics.trajectory_times()
-    if "xy" in goal:
-        reached = np.hypot(traj[:, 0] - goal["xy"][0], traj[:, 1] - goal["xy"][1]) <= goal["radius"]
-    else:
-        h0 = metrics.initial_heading
-        forward = (traj[:, 0] - traj[0, 0]) * math.cos(h0) + (traj[:, 1] - traj[0, 1]) * math.sin(h0)
-        reached = forward >= goal.get("forward_m", 0.1 * body_length)
-    return float(times[np.argmax(reached)] - times[0]) if reached.any() else float("nan")
-
-
 def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_s: float) -> dict:
     """One run's row: distance, signed speed along the initial heading, slip, heading
     change, turning radius, cost of transport, time to the job's goal, success (stable,
     not flipped, not stuck (a tenth of a body length on), the goal reached)."""
+    from ..metrics import rolled_over, stuck, succeeded, time_to_goal
+
     s = metrics.summary()
-    x = sim.body.positions()[worm].reshape(sim.rings, sim.sectors, 3)
-    top, bottom = sim.sectors // 4, 3 * sim.sectors // 4  # sectors at +z and -z at rest
-    flipped = bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
+    flipped = rolled_over(sim.body.positions()[worm], sim.rings, sim.sectors)
     L = cfg.body.length
     turn_rad = math.radians(s["heading_change_deg"])
     xy = metrics.trajectory()[:, :2]
     path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
     radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
     to_goal = time_to_goal(metrics, job.get("goal") or {}, L)
-    stuck = not s["forward_m"] > 0.1 * L
+    is_stuck = stuck(s["forward_m"], L)
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
-                stable=error is None, flipped=flipped, stuck=stuck, error=error or "",
+                stable=error is None, flipped=flipped, stuck=is_stuck, error=error or "",
                 forward_m=s["forward_m"], distance_m=s["distance_m"],
                 # speed along the initial heading, signed: backward or sliding back is negative
                 speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
                 slip=s["slip"],
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
-                success=bool(error is None and not flipped and not stuck and not math.isnan(to_goal)),
+                success=succeeded(error is None, flipped, is_stuck, to_goal),
                 trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
 
 
@@ -101,8 +86,8 @@ def failed_row(job: dict, error: str) -> dict:
 def run_unit(unit: list[dict]) -> list[dict]:
     """Run one unit as one batched simulation in this process (Taichi is set up here,
     once per process); every run writes its MCAP file. A row per job, in order."""
-    from . import runtime
-    from .run import Recording, simulate_batch
+    from .. import runtime
+    from ..run import Recording, simulate_batch
 
     runtime.init(arch=unit[0]["arch"], precision=unit[0]["precision"])
     cfgs = [job_config(j) for j in unit]
@@ -116,10 +101,6 @@ def run_unit(unit: list[dict]) -> list[dict]:
             rec.close(sim, error)
     share = (time.perf_counter() - t0) / len(unit)  # each run's share of the unit's wall time
     return [result_row(j, c, sim, m, e, b, share) for b, (j, c, m, e) in enumerate(zip(unit, cfgs, metrics, errors))]
-
-
-def _root() -> str:
-    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _report(progress, done: int, total: int, r: dict) -> None:
@@ -138,7 +119,6 @@ def execute(jobs: list[dict], workers: int = 2, batch: int = 1, progress=print, 
     ``on_result(job, row)`` is called as each run's row arrives; rows come back in job
     order."""
     pending = units(jobs, batch)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([_root()] + os.environ.get("PYTHONPATH", "").split(os.pathsep)))
     running, results = [], []
     while pending or running:
         while pending and len(running) < workers:
@@ -146,8 +126,8 @@ def execute(jobs: list[dict], workers: int = 2, batch: int = 1, progress=print, 
             # output to files, not pipes: a unit's rows outgrow a pipe's buffer, and a
             # worker blocked on a full pipe that nobody reads until it exits never exits
             out_file, err_file = tempfile.TemporaryFile("w+"), tempfile.TemporaryFile("w+")
-            proc = subprocess.Popen([sys.executable, "-m", "experiments.workers"], stdin=subprocess.PIPE,
-                                    stdout=out_file, stderr=err_file, text=True, env=env)
+            proc = subprocess.Popen([sys.executable, "-m", "wormfield.experiments.workers"], stdin=subprocess.PIPE,
+                                    stdout=out_file, stderr=err_file, text=True)
             proc.stdin.write(json.dumps(unit))
             proc.stdin.close()
             running.append((unit, proc, out_file, err_file))
@@ -204,8 +184,7 @@ def execute_ray(jobs: list[dict], batch: int = 1, address: str | None = None, cp
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
-                     runtime_env={"env_vars": {"PYTHONPATH": _root()}})
+            ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
     task = ray.remote(num_cpus=1, max_calls=1, max_retries=retries)(run_unit)
     refs = {task.remote(unit): unit for unit in units(jobs, batch)}
     pending, results = list(refs), []

@@ -1,6 +1,6 @@
 """Neural fields: the seed paper's continuum Wilson-Cowan controller (eq. 6).
 
-Pure numerics; Taichi must be set up first (``experiments.runtime.init``).
+Pure numerics; Taichi must be set up first (``wormfield.runtime.init``).
 ``FieldParams`` and ``ReferenceField`` need no Taichi; ``NeuralField`` is imported lazily
 so that importing this package never touches Taichi.
 """

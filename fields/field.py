@@ -18,11 +18,11 @@ activities; time in tau_e. One step:
 
 Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
-  batch (one worm per CPU task: ``parallel.py``), each worm's grid serial. On the CPU
+  batch (one worm per CPU task: ``wormfield/device.py``), each worm's grid serial. On the CPU
   worms whose step takes up to FUSED_MAX_MACS multiply-adds, or any batch of two or
   more (on a GPU, where neither has been timed, grids up to FUSED_MAX_CELLS_GPU cells).
 - ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
-  out over the CPU's threads (``parallel.Runs``): one worm on a large grid. Each of its
+  out over the CPU's threads (``device.Runs``): one worm on a large grid. Each of its
   ten parallel loops a step costs the CPU backend a dispatch to its threads, so on the
   2-core development CPU it caught up with the fused schedule only at about 40 million
   multiply-adds a step (``python benchmarks/bench_schedules.py``, two runs before the
@@ -44,8 +44,8 @@ import taichi as ti
 
 from . import fastexp
 from . import kernels as K
-from . import parallel
-from .alloc import FieldGroup
+from wormfield import device
+from wormfield.device import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_MACS = 40_000_000  # "auto" on the CPU: fused when one worm's step is at most this many multiply-adds...
@@ -63,8 +63,6 @@ UPDATE_LANES = 8
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
 
 
-def _np_float():
-    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
 
 
 @ti.data_oriented
@@ -80,7 +78,7 @@ class NeuralField:
         self.batch = B = batch
         N, M = p.n_axial, p.n_circ
         if schedule == "auto":
-            if parallel.on_cpu():
+            if device.on_cpu():
                 small = K.convolution_macs(p) <= FUSED_MAX_MACS
             else:  # not measured on a GPU: the rule from before, by cells
                 small = N * M <= FUSED_MAX_CELLS_GPU
@@ -105,14 +103,14 @@ class NeuralField:
         self.heun = p.integrator == "heun"
         self.noisy = p.noise_std > 0
         self.soft = p.boundary == "soft" and p.n_ramp > 0
-        self._dtype = _np_float()
-        self.stride = parallel.stride()  # iterations per worm of the fused parallel loop
-        self.spread = parallel.Runs()  # the wide one's stages: a run of items per thread
+        self.dtype = device.np_float()
+        self.stride = device.stride()  # iterations per worm of the fused parallel loop
+        self.spread = device.Runs()  # the wide one's stages: a run of items per thread
 
         kce, kci = K.circ_kernel(p.sigma_e_circ, M, p.truncate), K.circ_kernel(p.sigma_i_circ, M, p.truncate)
         self.Rce, self.Rci = len(kce) // 2, len(kci) // 2
         shape = (2, 3, B, N, M)
-        self._mem = mem = FieldGroup()  # all fields in one SNode tree (alloc.py)
+        self._mem = mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
         self.X = mem.field(float, shape)
         self.X0 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
         self.D1 = mem.field(float, shape if self.heun else (1, 1, 1, 1, 1))
@@ -170,7 +168,7 @@ class NeuralField:
         self.reset()
 
     def _const(self, a: np.ndarray):
-        return self._mem.field(float, len(a), fill=a.astype(self._dtype))
+        return self._mem.field(float, len(a), fill=a.astype(self.dtype))
 
     # --- public interface --------------------------------------------------------------
     def reset(self, seed=0) -> None:
@@ -178,7 +176,7 @@ class NeuralField:
         ``seed``: the noise seed of every worm, or one per worm (a worm's noise depends on
         its own seed only, so worm b of a batch matches a single run with its seed)."""
         p = self.params
-        x = np.zeros((2, 3, self.B, self.N, self.M), self._dtype)
+        x = np.zeros((2, 3, self.B, self.N, self.M), self.dtype)
         s = K.initial_pattern(p)[None, :, None]
         x[0, 0], x[1, 0] = s, p.initial_amplitude - s
         self.X.from_numpy(x)
@@ -198,7 +196,7 @@ class NeuralField:
                                  f"({self.B}, {self.M}) or (2, batch, n_circ)") from None
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} holds non-finite values")
-            f.from_numpy(np.ascontiguousarray(a, self._dtype))
+            f.from_numpy(np.ascontiguousarray(a, self.dtype))
 
     def inject(self, group: str, pop: str, values) -> None:
         """Sensor input added inside the sigmoid of ``pop`` ("Ia" or "Ip") of ``group``,
@@ -206,26 +204,26 @@ class NeuralField:
         g = _index(GROUPS, group, "group")
         q = _index(("Ia", "Ip"), pop, "population (sensor input goes to Ia or Ip)")
         a = np.broadcast_to(np.asarray(values, np.float64), (self.B, self.N, self.M))
-        self._set_input(g, q, np.ascontiguousarray(a, self._dtype))
+        self._set_input(g, q, np.ascontiguousarray(a, self.dtype))
 
     def inject_inhibitory(self, ia, ip) -> None:
         """``inject`` of ``ia`` into Ia and ``ip`` into Ip of both groups, in one launch
         (the sensors' path, every control step with feedback on)."""
         shape = (self.B, self.N, self.M)
-        a, p = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, np.float64), shape), self._dtype)
+        a, p = (np.ascontiguousarray(np.broadcast_to(np.asarray(v, np.float64), shape), self.dtype)
                 for v in (ia, ip))
         self._set_inhibitory_inputs(a, p)
 
     def read(self, group: str, pop: str) -> np.ndarray:
         """A population as an array of shape (batch, n_axial, n_circ); row 0 = head."""
         g, q = _index(GROUPS, group, "group"), _index(POPULATIONS, pop, "population")
-        out = np.empty((self.B, self.N, self.M), self._dtype)
+        out = np.empty((self.B, self.N, self.M), self.dtype)
         self._get_pop(g, q, out)
         return out
 
     def read_all(self) -> np.ndarray:
         """The whole state, shape (2, 3, batch, n_axial, n_circ)."""
-        return parallel.read(self.X)  # one serial copy on the CPU: a record's read
+        return device.read(self.X)  # one serial copy on the CPU: a record's read
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` field steps of ``params.dt`` each."""
@@ -242,7 +240,7 @@ class NeuralField:
     @property
     def state_bytes(self) -> int:
         """Bytes of Taichi memory this field holds."""
-        size = np.dtype(self._dtype).itemsize
+        size = np.dtype(self.dtype).itemsize
         fields = [self.X, self.X0, self.D1, self.DR, self.P, self.TE, self.TI, self.HE, self.HI, self.CE, self.CI,
                   self.U, self.wa, self.wp]
         return size * sum(int(np.prod(f.shape)) for f in fields)
@@ -542,8 +540,8 @@ class NeuralField:
     @ti.func
     def _fused_steps(self, n, step0):
         """``n`` steps of every worm (a parallel loop: also run inside the coupled control
-        step's kernel, experiments/coupling.py)."""
-        # the only parallel loop: worms are independent, one worm per CPU task (parallel.py).
+        step's kernel, wormfield/coupling.py)."""
+        # the only parallel loop: worms are independent, one worm per CPU task (wormfield/device.py).
         # The worm index comes from a serial loop over the batch, not from t // stride: an
         # index whose range LLVM knows lets it vectorise the convolution chunks (with
         # t // stride, clamped or not, a batch of 2 or more ran at a quarter of the speed
@@ -552,10 +550,10 @@ class NeuralField:
             if t % self.stride == 0:
                 for b in range(self.B):
                     if b == t // self.stride:
-                        self._advance_worm(b, n, step0)
+                        self.advance_worm(b, n, step0)
 
     @ti.func
-    def _advance_worm(self, b, n, step0):
+    def advance_worm(self, b, n, step0):
         for s in range(n):
             self._begin_worm(b)
             # Heun's two stages in a loop rather than written out: the convolutions are
@@ -571,7 +569,7 @@ class NeuralField:
 
     # --- wide schedule: one launch per stage, parallel over rows or chunks of all worms --
     # Each stage's items (rows of cells, serial along the row, or convolution chunks) are
-    # shared out in equal runs, one run per CPU thread (parallel.py); an item's
+    # shared out in equal runs, one run per CPU thread (wormfield/device.py); an item's
     # (block, worm, row) comes from its flat index.
     @ti.func
     def _split(self, k, rows):
@@ -681,7 +679,7 @@ class NeuralField:
 
     @ti.kernel
     def _set_inhibitory_inputs(self, ia: ti.types.ndarray(ndim=3), ip: ti.types.ndarray(ndim=3)):
-        ti.loop_config(serialize=ti.static(parallel.serial_copies()))  # a small copy (parallel.py)
+        ti.loop_config(serialize=ti.static(device.serial_copies()))  # a small copy (wormfield/device.py)
         for b, i, j in ti.ndrange(self.B, self.N, self.M):
             for g in ti.static(range(2)):
                 self.U[g, 0, b, i, j] = ia[b, i, j]
@@ -689,7 +687,7 @@ class NeuralField:
 
     @ti.kernel
     def _get_pop(self, g: ti.i32, q: ti.i32, out: ti.types.ndarray(ndim=3)):
-        ti.loop_config(serialize=ti.static(parallel.serial_copies()))
+        ti.loop_config(serialize=ti.static(device.serial_copies()))
         for b, i, j in ti.ndrange(self.B, self.N, self.M):
             out[b, i, j] = self.X[g, q, b, i, j]
 

@@ -17,7 +17,7 @@ import json
 
 import numpy as np
 
-from fields.params import GROUPS, POPULATIONS
+from wormfield.fields.params import GROUPS, POPULATIONS
 
 from .reader import RunFile
 

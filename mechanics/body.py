@@ -26,7 +26,7 @@ One substep, per worm:
    order made a worm's motion differ from its mirror image's: mechanics/CALIBRATION.md)
 
 Schedule: one launch advances any number of substeps, parallel over the worms of the
-batch (one worm per CPU task: ``fields/parallel.py``), each worm's springs in series
+batch (one worm per CPU task: ``wormfield/device.py``), each worm's springs in series
 (Gauss-Seidel needs the order; no atomics). Writes
 are plain stores (``a[i] = a[i] + d``), never ``a[i] += d``: Taichi compiles ``+=`` on a
 field to an atomic add even in a serial loop, about 8x slower here.
@@ -37,8 +37,8 @@ import math
 import numpy as np
 import taichi as ti
 
-from fields import parallel
-from fields.alloc import FieldGroup
+from wormfield import device
+from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
 from .params import ContactParams
@@ -56,8 +56,6 @@ def _bytes(f) -> int:
     return n * (8 if f.dtype in (ti.f64, ti.i64) else 4)
 
 
-def _np_float():
-    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
 
 
 @ti.data_oriented
@@ -89,8 +87,8 @@ class Body:
         self.node_radius = p.node_radius
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
-        self.stride = parallel.stride()  # iterations per worm of the parallel loop
-        self.serial_copies = parallel.serial_copies()
+        self.stride = device.stride()  # iterations per worm of the parallel loop
+        self.serial_copies = device.serial_copies()
         # braid shape for the fiber bending springs: segment length, the chord a segment
         # spans around the body, and the chord two segments span, at rest
         self.fiber_chord = 2 * p.radius * math.sin(math.pi / (2 * p.strands))
@@ -98,8 +96,8 @@ class Body:
         self.bend_chord = 2 * p.radius * math.sin(math.pi / p.strands)
         self.n_fibers = int((g.kinds == FIBER).sum())
         assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
-        self._dtype = _np_float()
-        self._mem = mem = FieldGroup()  # all fields in one SNode tree (fields/alloc.py)
+        self.dtype = device.np_float()
+        self._mem = mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
 
         self.x = mem.field(float, (B, self.N), n=3)
         self.x_prev = mem.field(float, (B, self.N), n=3)
@@ -148,9 +146,9 @@ class Body:
         self.sector_next = self._const_int((np.maximum(g.sector_of, 0) + 1) % self.sectors)
         self.sector_frac = self._const(g.sector_frac)
         t = self.terrain
-        self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self._dtype))
+        self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self.dtype))
         # friction multiplier, on the same grid
-        self.mu_map = mem.field(float, t.friction.shape, fill=t.friction.astype(self._dtype))
+        self.mu_map = mem.field(float, t.friction.shape, fill=t.friction.astype(self.dtype))
         self.hf_nx, self.hf_ny = t.heights.shape
         self.hf_origin = (float(t.origin[0]), float(t.origin[1]))
         self.hf_spacing = float(t.spacing)
@@ -161,7 +159,7 @@ class Body:
         self.reset()
 
     def _const(self, a):
-        return self._mem.field(float, len(a), fill=np.asarray(a, self._dtype))
+        return self._mem.field(float, len(a), fill=np.asarray(a, self.dtype))
 
     def _const_int(self, a):
         return self._mem.field(ti.i32, len(a), fill=np.asarray(a, np.int32))
@@ -174,8 +172,8 @@ class Body:
         x = np.broadcast_to(x, (self.batch, self.N, 3))
         if not np.all(np.isfinite(x)):
             raise ValueError("positions hold non-finite values")
-        self.x.from_numpy(np.ascontiguousarray(x, self._dtype))
-        self.x_prev.from_numpy(np.ascontiguousarray(x, self._dtype))
+        self.x.from_numpy(np.ascontiguousarray(x, self.dtype))
+        self.x_prev.from_numpy(np.ascontiguousarray(x, self.dtype))
         for f in (self.v, self.f_normal, self.f_friction):
             f.fill(0.0)
         self.in_contact.fill(0)
@@ -188,7 +186,7 @@ class Body:
 
     def set_velocities(self, v) -> None:
         v = np.broadcast_to(np.asarray(v, np.float64), (self.batch, self.N, 3))
-        self.v.from_numpy(np.ascontiguousarray(v, self._dtype))
+        self.v.from_numpy(np.ascontiguousarray(v, self.dtype))
 
     def set_activation(self, circumferential=None, longitudinal=None) -> None:
         """Commanded activations in [0, 1] on the body grid, shape (batch, rings, sectors)
@@ -206,7 +204,7 @@ class Body:
                                  f"sectors) = ({self.batch}, {self.rings}, {self.sectors})") from None
             if not np.all(np.isfinite(a)) or a.min() < 0 or a.max() > 1:
                 raise ValueError(f"{name} activation: values must be in [0, 1]")
-            f.from_numpy(np.ascontiguousarray(a, self._dtype))
+            f.from_numpy(np.ascontiguousarray(a, self.dtype))
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` substeps of ``dt``."""
@@ -250,7 +248,7 @@ class Body:
                   fn: ti.types.ndarray(dtype=ti.f64, ndim=3), ft: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   cc: ti.types.ndarray(dtype=ti.f64, ndim=3), cl: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   work: ti.types.ndarray(dtype=ti.f64, ndim=1)):
-        ti.loop_config(serialize=self.serial_copies)  # each loop is a dispatch (fields/parallel.py)
+        ti.loop_config(serialize=self.serial_copies)  # each loop is a dispatch (wormfield/device.py)
         for b, i in ti.ndrange(self.batch, self.N):
             contact[b, i] = self.in_contact[b, i]
             for d in ti.static(range(3)):
@@ -483,16 +481,16 @@ class Body:
     @ti.func
     def _substeps(self, n, dt, mu_s, mu_k, fwd, bwd, side):
         """``n`` substeps of every worm (also run inside the coupled control step's kernel,
-        experiments/coupling.py). Worms are independent: the parallel loop, one worm per
-        CPU task (fields/parallel.py)."""
+        wormfield/coupling.py). Worms are independent: the parallel loop, one worm per
+        CPU task (wormfield/device.py)."""
         for t in range(self.batch * self.stride):
             if t % self.stride == 0:
                 for b in range(self.batch):  # an index of known range (see fields/field.py)
                     if b == t // self.stride:
-                        self._advance_worm(b, n, dt, mu_s, mu_k, fwd, bwd, side)
+                        self.advance_worm(b, n, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
-    def _advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):
+    def advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):
         head = ti.Vector([0.0, 0.0, 0.0])
         tail = ti.Vector([0.0, 0.0, 0.0])
         for j in range(self.n_end):

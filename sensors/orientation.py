@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mechanics.geometry import BodyGeometry, node_angles
+from wormfield.mechanics.geometry import BodyGeometry, node_angles
 
 
 def contact_roll(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:

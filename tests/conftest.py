@@ -2,16 +2,15 @@
 since Taichi's precision is fixed once per process)."""
 
 import os
-import sys
 
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
 
 
 @pytest.fixture(scope="session", autouse=True)
 def taichi_cpu_f64():
-    from experiments import runtime
+    from wormfield import runtime
     return runtime.init(arch="cpu", precision="f64")
+
+
+# the repository's root: where the tests find files of the checkout (never put on sys.path)
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

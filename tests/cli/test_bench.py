@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from experiments import bench, workers
-from experiments.simulation import make_terrain
+from wormfield.experiments import bench, workers
+from wormfield.simulation import make_terrain
 
 
 def test_scenarios_load_and_bad_suite_is_named():

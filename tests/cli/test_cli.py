@@ -11,9 +11,8 @@ from tests.conftest import ROOT
 
 
 def wormfield(*args, timeout=300):
-    env = dict(os.environ, PYTHONPATH=ROOT)
-    return subprocess.run([sys.executable, "-m", "experiments.cli", *args], capture_output=True, text=True,
-                          cwd=ROOT, env=env, timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "wormfield.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=timeout)
 
 
 def summary_of(out: str) -> dict:

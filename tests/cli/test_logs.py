@@ -11,10 +11,10 @@ import time
 import numpy as np
 import pytest
 
-from experiments import config
-from experiments.run import simulate
-from logs.reader import RecordingError, read_run
-from logs.recorder import Recorder
+from wormfield import config
+from wormfield.run import simulate
+from wormfield.logs.reader import RecordingError, read_run
+from wormfield.logs.recorder import Recorder
 from tests.cli.test_cli import wormfield
 from tests.conftest import ROOT
 
@@ -87,9 +87,8 @@ def test_what_is_logged_equals_what_the_simulation_held(tmp_path):
 
 def test_a_killed_run_replays_all_but_its_last_second(tmp_path):
     out = tmp_path / "killed.mcap"
-    env = dict(os.environ, PYTHONPATH=ROOT)
-    proc = subprocess.Popen([sys.executable, "-m", "experiments.cli", "run", "--duration", "120", "--out", str(out)],
-                            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "wormfield.cli", "run", "--duration", "120", "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     reached, t0 = 0.0, time.time()
     buf = ""
     while time.time() - t0 < 120:

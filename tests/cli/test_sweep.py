@@ -5,8 +5,8 @@ import csv
 
 import pytest
 
-from experiments import sweep
-from experiments.config import ConfigError
+from wormfield.experiments import sweep
+from wormfield.config import ConfigError
 from tests.cli.test_cli import summary_of, wormfield
 
 SWEEP = """
@@ -81,14 +81,11 @@ def test_ray_backend_gives_the_local_metrics(tmp_path):
     """2 x 2 values x 2 seeds through local processes and through Ray tasks on a local
     Ray instance: the same rows (the unstable runs included), metric for metric."""
     ray = pytest.importorskip("ray")
-    from tests.conftest import ROOT
-
     f = tmp_path / "s.toml"
     f.write_text(SWEEP_2x2x2)
     r = wormfield("sweep", str(f), "--out", str(tmp_path / "local"))
     assert r.returncode == 0, r.stderr
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": {"PYTHONPATH": ROOT}})
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         sweep.run_sweep(sweep.read_sweep(str(f)), str(tmp_path / "ray"), backend="ray", progress=lambda m: None)
     finally:

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from mechanics import observe, prescribed, terrain, theory
-from mechanics.body import DT_MAX, Body
-from mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
-from mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics import observe, prescribed, terrain, theory
+from wormfield.mechanics.body import DT_MAX, Body
+from wormfield.mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
+from wormfield.mechanics.params import BodyParams, ContactParams
 
 P = BodyParams()
 G = build(P)
@@ -285,7 +285,7 @@ def test_bad_activation_is_refused():
 
 def test_worms_of_a_batch_are_independent_and_equal_to_single_runs():
     """Three worms with different commands in one batch (on the CPU each worm is a task
-    of its own, fields/parallel.py) end where three single-worm bodies end: bit for bit,
+    of its own, wormfield/device.py) end where three single-worm bodies end: bit for bit,
     since each worm's arithmetic is the same serial sequence."""
     squeeze = [0.2, 0.6, 1.0]
     batch = Body(G, batch=3)

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from experiments import config
-from experiments.run import simulate, simulate_batch
-from experiments.simulation import Simulation
-from mechanics.geometry import build
+from wormfield import config
+from wormfield.run import simulate, simulate_batch
+from wormfield.simulation import Simulation
+from wormfield.mechanics.geometry import build
 
 
 def cfg(*overrides, duration=6.0):
@@ -111,7 +111,7 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     (blocks cut where a reading is due, calls of uneven counts) is bit for bit one
     control step at a time; the body starts rolled by 40 degrees, so the turn is
     rotated."""
-    from experiments.simulation import FRAME_EVERY
+    from wormfield.simulation import FRAME_EVERY
 
     c = cfg('descending.turn_frame="ground"', "descending.turn=0.9", duration=1.0)
     ahead, single = Simulation(c), Simulation(c)
@@ -173,7 +173,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     by a tenth of a sector fails it (3e-3 m)."""
     import dataclasses
 
-    from experiments import simulation
+    from wormfield import simulation
 
     make_terrain = simulation.make_terrain
     c = cfg("sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3", "sensors.strain_Ia=-0.75",
@@ -266,7 +266,7 @@ def test_a_rolled_body_turns_as_told_only_in_the_grounds_frame(frame, least, mos
     faces up, mostly a pitch command: -0.5 degrees in 12 s (7.3 unrolled). In the
     ground's frame the contacts' roll turns it back into a turn: 6.9 degrees, near the
     unrolled worm's (bounds: from about half the unrolled turn to about 1.6 times it)."""
-    from mechanics import observe
+    from wormfield.mechanics import observe
 
     sim = Simulation(cfg("descending.turn=0.9", f'descending.turn_frame="{frame}"', duration=12.0))
     rolled_start(sim, 90.0)
@@ -285,7 +285,7 @@ def test_descending_schedule_switches_direction():
     c = config.load(None, ["simulation.duration=0.5"])
     d = config.from_dict({"descending": {"schedule": [{"t": 0.0, "w_iae": 1.25, "w_ipe": 0.55},
                                                       {"t": 0.2, "w_iae": 0.55, "w_ipe": 1.25}]}}).descending
-    from experiments.descending import signals_at
+    from wormfield.descending import signals_at
     assert signals_at(d, 0.1)["w_iae"] == 1.25 and signals_at(d, 0.3)["w_iae"] == 0.55
     assert signals_at(d, 0.3)["turn"] == c.descending.turn  # keys left out keep the constant
 
@@ -299,9 +299,9 @@ def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
     map): at most 0.21 without the margin, above 0.5 for 21 % of the time with it (21 %
     in the coupled run too, sensors/CALIBRATION.md, "Seventh session"). Bounds: never
     against more than 10 % of the time."""
-    from experiments.coupling import axial_blur
-    from fields import FieldParams, NeuralField
-    from sensors import GridMap
+    from wormfield.coupling import axial_blur
+    from wormfield.fields import FieldParams, NeuralField
+    from wormfield.sensors import GridMap
 
     c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin={margin}"])
     f = NeuralField(FieldParams(n_axial=n_axial, n_circ=1))

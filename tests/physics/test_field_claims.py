@@ -7,8 +7,8 @@ up to 0.9; below a sum of about 1.8 the travelling waves slow and stall."""
 import numpy as np
 import pytest
 
-from fields import FieldParams, NeuralField
-from fields.analysis import kymograph, kymographs, phase_relation, wave_stats
+from wormfield.fields import FieldParams, NeuralField
+from wormfield.fields.analysis import kymograph, kymographs, phase_relation, wave_stats
 
 P = FieldParams()
 SETTLE, RECORD = 250.0, 150.0  # time units (tau_e) to let the pattern form, then to measure

@@ -1,10 +1,10 @@
-"""The descending signals spread around the body (experiments/descending.py): the field's
+"""The descending signals spread around the body (wormfield/descending.py): the field's
 inhibitory weights per group and column, and the readout's squeeze per body sector."""
 
 import numpy as np
 import pytest
 
-from experiments.descending import column_angles, in_body_frame, per_column, squeeze
+from wormfield.descending import column_angles, in_body_frame, per_column, squeeze
 
 SIGNALS = dict(w_iae=1.25, w_ipe=0.55, turn=0.0, pitch=0.0)
 

@@ -5,19 +5,16 @@ import json
 import subprocess
 import sys
 
-from tests.conftest import ROOT
-
 SCRIPT = r"""
 import json, sys
 import numpy as np
-sys.path.insert(0, sys.argv[1])
-from experiments import runtime
-runtime.init("cpu", sys.argv[2])
+from wormfield import runtime
+runtime.init("cpu", sys.argv[1])
 import taichi as ti
-from fields import fastexp
+from wormfield.fields import fastexp
 
-dtype = np.float64 if sys.argv[2] == "f64" else np.float32
-clamp = fastexp.CLAMP_F64 if sys.argv[2] == "f64" else fastexp.CLAMP_F32
+dtype = np.float64 if sys.argv[1] == "f64" else np.float32
+clamp = fastexp.CLAMP_F64 if sys.argv[1] == "f64" else fastexp.CLAMP_F32
 x = np.concatenate([np.linspace(-3, 3, 20001), np.linspace(-clamp, clamp, 200001)]).astype(dtype)
 
 
@@ -47,7 +44,7 @@ print(json.dumps(dict(worst_vs_bound=float((rel / bound).max()), near_zero_ulps=
 def _run(precision, tmp_path):
     script = tmp_path / "fastexp_check.py"  # a file: Taichi reads a kernel's source
     script.write_text(SCRIPT)
-    res = subprocess.run([sys.executable, str(script), ROOT, precision], capture_output=True, text=True, check=True)
+    res = subprocess.run([sys.executable, str(script), precision], capture_output=True, text=True, check=True)
     r = json.loads(res.stdout.strip().splitlines()[-1])
     assert r["worst_vs_bound"] <= 1.0, r
     assert r["near_zero_ulps"] < 4  # |x| <= 3 (n <= 4): a few ulps

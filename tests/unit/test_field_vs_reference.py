@@ -9,9 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from fields import FieldParams, NeuralField
-from fields.reference import ReferenceField
-from tests.conftest import ROOT
+from wormfield.fields import FieldParams, NeuralField
+from wormfield.fields.reference import ReferenceField
 from tests.tolerances import TOL
 
 CASES = [
@@ -24,7 +23,7 @@ CASES = [
 
 def drive(f, p, batch):
     rng = np.random.default_rng(1)
-    # per group: the turn sets the two groups' weights apart (experiments/descending.py)
+    # per group: the turn sets the two groups' weights apart (wormfield/descending.py)
     f.set_descending(rng.uniform(0.6, 1.4, (2, batch, p.n_circ)), rng.uniform(0.6, 1.4, (2, batch, p.n_circ)))
     f.inject("circumferential", "Ia", 0.1 * rng.normal(size=(batch, p.n_axial, p.n_circ)))
     f.inject("longitudinal", "Ip", 0.1 * rng.normal(size=(batch, p.n_axial, p.n_circ)))
@@ -44,11 +43,10 @@ def test_taichi_equals_reference_f64(case, schedule):
 
 F32_SCRIPT = r"""
 import json, sys, numpy as np
-sys.path.insert(0, sys.argv[1])
-from experiments import runtime
+from wormfield import runtime
 runtime.init("cpu", "f32")
-from fields import FieldParams, NeuralField
-from fields.reference import ReferenceField
+from wormfield.fields import FieldParams, NeuralField
+from wormfield.fields.reference import ReferenceField
 out = {}
 for name, case in (("1d", {}), ("2d", dict(n_axial=60, n_circ=8))):
     p = FieldParams(**case)
@@ -62,7 +60,7 @@ print(json.dumps(out))
 
 
 def test_taichi_equals_reference_f32():
-    res = subprocess.run([sys.executable, "-c", F32_SCRIPT, ROOT], capture_output=True, text=True, check=True)
+    res = subprocess.run([sys.executable, "-c", F32_SCRIPT], capture_output=True, text=True, check=True)
     err = json.loads(res.stdout.strip().splitlines()[-1])
     for name, e in err.items():
         assert e < TOL["field_vs_reference_f32"], (name, e)
@@ -82,7 +80,7 @@ def test_reference_literal_equals_shortcut(case):
 def test_loop_form_of_the_taps_equals_reference(schedule, monkeypatch):
     """Kernels wider than UNROLL_MAX_TAPS use a loop over a weight field instead of the
     unrolled taps: the same arithmetic."""
-    import fields.field as F
+    import wormfield.fields.field as F
 
     monkeypatch.setattr(F, "UNROLL_MAX_TAPS", 0)
     p = FieldParams(**CASES[1])

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from fields import FieldParams
-from fields import kernels as K
+from wormfield.fields import FieldParams
+from wormfield.fields import kernels as K
 from tests.tolerances import TOL
 
 
@@ -79,7 +79,7 @@ def test_bad_parameters_name_themselves(key, value):
 def test_coarse_to_fine_spatial_frequency_equals_the_full_search():
     """The two-pass search of fields.analysis.spatial_frequency against the plain argmax
     over all 2,000 trial frequencies, on noisy two-component kymographs."""
-    from fields import analysis as A
+    from wormfield.fields import analysis as A
 
     rng = np.random.default_rng(0)
     for _ in range(100):

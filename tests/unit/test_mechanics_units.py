@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from mechanics import prescribed, terrain, theory
-from mechanics.geometry import FIBER, LONG, RING, build, placed
-from mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics import prescribed, terrain, theory
+from wormfield.mechanics.geometry import FIBER, LONG, RING, build, placed
+from wormfield.mechanics.params import BodyParams, ContactParams
 
 
 def test_lattice_counts_and_rest_lengths():
@@ -30,7 +30,7 @@ def test_actuated_springs_and_nodes_take_their_sector_by_their_angle():
     """sector s centred at 2 pi (s + 0.5) / n: a spring's (sector_of + sector_frac) puts
     it at its ends' mean angle, a node's at its own; half of each lie between two
     sectors (frac 0.5), the rest on one (0)."""
-    from mechanics.geometry import node_angles
+    from wormfield.mechanics.geometry import node_angles
 
     p = BodyParams()
     g, n = build(p), p.strands
@@ -156,10 +156,10 @@ def test_contact_parameters_validated():
 
 
 def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
-    from experiments.coupling import FieldToBody
-    from fields import FieldParams, NeuralField
-    from mechanics.body import Body
-    from sensors import GridMap
+    from wormfield.coupling import FieldToBody
+    from wormfield.fields import FieldParams, NeuralField
+    from wormfield.mechanics.body import Body
+    from wormfield.sensors import GridMap
 
     p = BodyParams()
     g = build(p)
@@ -182,7 +182,7 @@ def test_a_field_margin_puts_the_body_between_the_margins():
     so a field linear in its cell index reaches ring k as m - 0.5 + k (n - 2 m) / (rings - 1)
     exactly (linear interpolation of a linear profile); rings to field: linear inside the
     body, the end rings' values over the margins; m = 0 is the plain map."""
-    from sensors import GridMap
+    from wormfield.sensors import GridMap
 
     n, m, rings = 190, 20, 28
     grid = GridMap(n, 1, rings, 12, margin=m)
@@ -208,7 +208,7 @@ def test_the_mirrored_feedback_keeps_top_and_bottom_and_drops_left_and_right(n_c
     n_circ; linear interpolation between the two nearest columns otherwise, within
     1 - cos(pi / n) of the 'half-way' column's reading), and as each ring's mean, 0
     ("mean"). Gains 1 into Ip, strain only."""
-    from sensors import GridMap, SensorFeedback, SensorParams
+    from wormfield.sensors import GridMap, SensorFeedback, SensorParams
 
     a = 2 * np.pi * (np.arange(n_circ) + 0.5) / n_circ  # the same angles for sectors and columns
     grid = GridMap(40, n_circ, 10, n_circ)
@@ -230,10 +230,10 @@ def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
     """control.readout_blur: the device's commands are the NumPy map of E blurred along
     the body (a row-normalised Gaussian, cut at 3 sd), clipped; a constant stays
     constant, a single cell spreads with the given sd; 0 is the plain map."""
-    from experiments.coupling import FieldToBody, axial_blur
-    from fields import FieldParams, NeuralField
-    from mechanics.body import Body
-    from sensors import GridMap
+    from wormfield.coupling import FieldToBody, axial_blur
+    from wormfield.fields import FieldParams, NeuralField
+    from wormfield.mechanics.body import Body
+    from wormfield.sensors import GridMap
 
     blur = axial_blur(150, 10.0)
     assert np.allclose(blur.sum(axis=1), 1.0) and np.array_equal(axial_blur(150, 0.0), np.eye(150))
@@ -256,7 +256,7 @@ def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
 
 
 def test_a_snapshot_holds_what_the_single_reads_return():
-    from mechanics.body import Body
+    from wormfield.mechanics.body import Body
 
     g = build(BodyParams())
     b = Body(g, batch=2)
@@ -277,7 +277,7 @@ def test_roll_reads_a_rotation_about_the_body_axis(angle_deg):
     """observe.roll: the rest body rotated rigidly about its axis by a known angle (and
     turned in the plane, which must not matter) reads that angle, right-handed about
     tail -> head."""
-    from mechanics import observe
+    from wormfield.mechanics import observe
 
     g = build(BodyParams())
     x = g.rest_positions.copy()
@@ -299,8 +299,8 @@ def test_the_contacts_read_the_roll_to_within_half_a_strand_spacing(angle_deg):
     ring (here: within a tenth of the radius of the lowest); their rest angles say the
     roll to within half the angle between strands (15 degrees for 12; the rings'
     alternate offsets halve it again, hence the bound is loose), with the same sign."""
-    from mechanics import observe
-    from sensors.orientation import contact_roll
+    from wormfield.mechanics import observe
+    from wormfield.sensors.orientation import contact_roll
 
     p = BodyParams()
     g = build(p)

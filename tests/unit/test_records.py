@@ -1,13 +1,13 @@
-"""The bounded record stores (experiments/records.py) and the run metrics built on them:
+"""The bounded record stores (wormfield/records.py) and the run metrics built on them:
 the same numbers as keeping every record, in memory fixed when the run starts."""
 
 import numpy as np
 import pytest
 
-from experiments import config
-from experiments.records import RecentRows, ThinnedRows
-from experiments.run import simulate
-from experiments.simulation import Metrics
+from wormfield import config
+from wormfield.records import RecentRows, ThinnedRows
+from wormfield.run import simulate
+from wormfield.metrics import Metrics
 
 
 @pytest.mark.parametrize("count", [0, 1, 4, 5, 6, 13, 40])

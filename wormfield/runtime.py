@@ -1,6 +1,6 @@
 """The one place that sets Taichi up: arch and precision, once per process.
 
-    from experiments import runtime
+    from wormfield import runtime
     runtime.init(arch="cpu", precision="f64")
 
 A second call with the same arguments is a no-op; with different ones it raises, since

@@ -1,6 +1,6 @@
 """Calibrate the turn mapping (``descending.turn_gain``) with the suite's machinery:
 
-    python -m experiments.calibrate_turning [--duration S] [--gains 0.05,0.1,0.3] [--set KEY=VALUE] [--out FILE.json]
+    python benchmarks/calibrate_turning.py [--duration S] [--gains 0.05,0.1,0.3] [--set KEY=VALUE] [--out FILE.json]
 
 The neural controller, open loop on flat ground, for each turn gain and the suite's
 turn commands (0, +-0.3, +-0.6, +-0.9): forward speed (body lengths per minute), heading
@@ -17,8 +17,8 @@ import json
 import os
 import tempfile
 
-from .bench import NOISE
-from .workers import execute
+from wormfield.experiments.bench import NOISE
+from wormfield.experiments.workers import execute
 
 COMMANDS = (0.0, 0.3, 0.6, 0.9, -0.3, -0.6, -0.9)
 

@@ -23,9 +23,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from fields.params import FieldParams
-from mechanics.params import BodyParams, ContactParams
-from sensors.params import AROUND, SensorParams
+from wormfield.fields.params import FieldParams
+from wormfield.mechanics.params import BodyParams, ContactParams
+from wormfield.sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
 

@@ -1,6 +1,6 @@
 """Calibrate the body's stiffnesses: sag under its own weight against slip when crawling.
 
-    python -m experiments.calibrate_body [--set key=value ...]
+    python benchmarks/calibrate_body.py [--set key=value ...]
 
 For each candidate (the default, and the variations in CANDIDATES) it measures:
 - sag: how far the top of the tube drops under its weight after 5 s at rest (fraction of
@@ -29,8 +29,8 @@ CANDIDATES = [
 
 
 def sag(params) -> float:
-    from mechanics.body import Body
-    from mechanics.geometry import build
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build
 
     g = build(params)
     b = Body(g)
@@ -40,10 +40,10 @@ def sag(params) -> float:
 
 
 def crawl(params, dt=1e-3, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
-    from mechanics import observe, prescribed, theory
-    from mechanics.body import Body
-    from mechanics.geometry import build
-    from mechanics.params import ContactParams
+    from wormfield.mechanics import observe, prescribed, theory
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build
+    from wormfield.mechanics.params import ContactParams
 
     g = build(params)
     b = Body(g, ContactParams(mu_static=mu, mu_kinetic=0.8 * mu), dt=dt)
@@ -75,10 +75,10 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="BodyParams field for an extra candidate, e.g. ring_compliance=5e-4")
     args = ap.parse_args(argv)
-    from experiments import runtime
+    from wormfield import runtime
 
     runtime.init("cpu", "f64")
-    from mechanics.params import BodyParams
+    from wormfield.mechanics.params import BodyParams
 
     cands = list(CANDIDATES)
     if args.set:

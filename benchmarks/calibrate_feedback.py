@@ -1,6 +1,6 @@
 """Calibrate the sensor feedback gains with the benchmark machinery:
 
-    python -m experiments.calibrate_feedback [--duration S] [--gains KEY=V[,KEY=V]]
+    python benchmarks/calibrate_feedback.py [--duration S] [--gains KEY=V[,KEY=V]]
         [--terrains flat,bumps,...] [--seeds N] [--first-seed K] [--set KEY=VALUE ...]
         [--out FILE.json]
 
@@ -24,9 +24,9 @@ import json
 import os
 import tempfile
 
-from . import config
-from .bench import load_scenarios, overrides_of, seed_sets
-from .workers import execute
+from wormfield import config
+from wormfield.experiments.bench import load_scenarios, overrides_of, seed_sets
+from wormfield.experiments.workers import execute
 
 TERRAINS = ("flat", "bumps", "rough_1cm")
 CONTACT_IA = (0.0, 0.3, 0.6)

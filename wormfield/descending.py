@@ -29,7 +29,7 @@ and 48 before it, 100 at 0.3 with the square pulses), which turns a turn command
 partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in
-``experiments.simulation``). It keeps a rolled body turning as told, but the squeeze's
+``wormfield.simulation``). It keeps a rolled body turning as told, but the squeeze's
 fat side, held on the turn's side of the ground, rolls the body on like a barrel
 (sensors/CALIBRATION.md, "Sixth session"), hence "body" is the default.
 """
@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mechanics.prescribed import sector_angles
+from wormfield.mechanics.prescribed import sector_angles
 
 from .config import Descending
 

@@ -1,7 +1,7 @@
 """Calibrate the neural field's open parameters (kernel widths, offset) against the paper's
 claims, with the NumPy reference (no Taichi needed):
 
-    python -m experiments.calibrate_field [--quick] [--out FILE.json]
+    python benchmarks/calibrate_field.py [--quick] [--out FILE.json]
 
 For each candidate (sigma_e, sigma_i, offset) it runs a grid of descending signals
 (sum S = w_iae + w_ipe, difference D = w_iae - w_ipe) from the default initial pattern and
@@ -19,9 +19,9 @@ import json
 
 import numpy as np
 
-from fields.analysis import wave_stats
-from fields.params import FieldParams
-from fields.reference import ReferenceField
+from wormfield.fields.analysis import wave_stats
+from wormfield.fields.params import FieldParams
+from wormfield.fields.reference import ReferenceField
 
 ALIVE_AMPLITUDE = 0.3  # a frame's interior must span this much of E's range to count
 

@@ -19,22 +19,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fields import parallel
-from fields.analysis import wave_stats
-from mechanics import observe, prescribed, terrain, theory
-from mechanics.geometry import FIBER, build, placed
-from sensors import GridMap, SensorFeedback
-from sensors.orientation import contact_roll
+from wormfield import device
+from wormfield.mechanics import observe, prescribed, terrain
+from wormfield.mechanics.geometry import FIBER, build, placed
+from wormfield.sensors import GridMap, SensorFeedback
+from wormfield.sensors.orientation import contact_roll
 
 from .config import Config
 from .descending import in_body_frame, per_column, signals_at, squeeze
-from .records import RecentRows, ThinnedRows
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
 PENETRATION_LIMIT = 0.02  # m
 FLY_APART = 3.0  # body lengths from the centre of mass
-SLIP_WINDOW = 100  # records over which the running slip is measured
-SLIP_EVERY = 10  # records between updates of the running slip (its search costs ~0.5 ms)
 # descending.turn_frame = "ground": the contacts' roll is read every FRAME_EVERY control
 # steps, and the field's block of steps from there on takes the roll read one reading
 # earlier, so that the field can run that far ahead of the body (``_roll_for``)
@@ -102,8 +98,8 @@ class Simulation:
     ``worms[b]`` computes."""
 
     def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None):
-        from fields import NeuralField
-        from mechanics.body import Body
+        from wormfield.fields import NeuralField
+        from wormfield.mechanics.body import Body
 
         self.cfg = cfg
         s = cfg.simulation
@@ -258,7 +254,7 @@ class Simulation:
         keeps its last reading). Called where the body has just reached ``self.steps``."""
         if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
             return
-        roll = contact_roll(self.geometry, parallel.read(self.body.in_contact))  # a serial copy
+        roll = contact_roll(self.geometry, device.read(self.body.in_contact))  # a serial copy
         if self.rolls:
             roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
         self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}
@@ -316,7 +312,7 @@ class Simulation:
         {(group, population): (n_axial, n_circ)} (none in the prescribed mode) and the
         sensor maps {name: (n_axial, n_circ)}: the noise-free readings, and with feedback
         on the readings the field got and what was injected."""
-        from fields import GROUPS, POPULATIONS
+        from wormfield.fields import GROUPS, POPULATIONS
 
         X, strain, contact = self._batch_maps(obs)
         pops = {}
@@ -370,151 +366,3 @@ class Simulation:
                           f"below the ground at x = {xb[i, 0]:.3f} m, y = {xb[i, 1]:.3f} m "
                           f"(limit {PENETRATION_LIMIT * 1000:.0f} mm)")
         return out
-
-
-class Metrics:
-    """Accumulates records into one worm's summary numbers.
-
-    Memory is fixed when a run starts (``experiments/records.py``): the last
-    ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate) are kept whole, with
-    the strain and squeeze kymographs that the wave speed and the slip need (the
-    summary's wave speed and slip are over that window, the whole run when it is
-    shorter); the whole run's trajectory (time, centre of mass) in at most
-    ``TRAJECTORY_RECORDS`` evenly spaced rows; and the first record.
-    Cost of transport: the actuators' positive work (``Body.actuator_work``) over the
-    weight times the distance travelled."""
-
-    KYMOGRAPH_RECORDS = 3000
-    TRAJECTORY_RECORDS = 4096
-    # the columns of a record's row
-    T, COM, HEADING, LENGTH, WORK = 0, slice(1, 4), 4, 5, 6
-
-    def __init__(self, sim: Simulation, worm: int = 0):
-        self.sim = sim
-        self.worm = worm
-        self.g = sim.geometry
-        s = sim.cfg.simulation
-        records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
-        keep = min(self.KYMOGRAPH_RECORDS, records)
-        self.recent = RecentRows(keep, 7)
-        self.strain = RecentRows(keep, sim.rings)
-        self.squeeze = RecentRows(keep, sim.rings)
-        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
-        self.first = None  # the first record's row
-        self.record_dt = float("nan")  # s between the first two records
-        self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
-
-    def trajectory(self) -> np.ndarray:
-        """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
-        had more than ``TRAJECTORY_RECORDS``, evenly spaced ones and the last."""
-        return self.path.rows()[:, 1:]
-
-    def trajectory_times(self) -> np.ndarray:
-        """The times of ``trajectory``'s rows, s."""
-        return self.path.rows()[:, 0]
-
-    @property
-    def count(self) -> int:
-        """Records added."""
-        return self.recent.count
-
-    @property
-    def initial_heading(self) -> float:
-        return float(self.first[self.HEADING])
-
-    def add(self, obs: Observation) -> dict:
-        w = self.worm
-        x = obs.positions[w:w + 1]
-        com = observe.centre_of_mass(x)[0]
-        head = float(observe.heading(self.g, x)[0])
-        if self.count:  # unwrap
-            last = self.recent.row(-1)[self.HEADING]
-            head = last + math.remainder(head - last, 2 * math.pi)
-        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w]], float)
-        if self.first is None:
-            self.first = row
-        elif self.count == 1:
-            self.record_dt = row[self.T] - self.first[self.T]
-        self.recent.add(row)
-        self.path.add(row[:4])
-        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
-        self.squeeze.add(obs.act_c[w].mean(axis=1))
-        speed = 0.0
-        if self.count > 1:
-            prev = self.recent.row(-2)
-            dt = row[self.T] - prev[self.T]
-            speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
-        if self.count % SLIP_EVERY == 0:
-            self.running_slip = self.slip(window=SLIP_WINDOW)
-        return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=row[self.LENGTH],
-                    slip=self.running_slip)
-
-    def _window(self, window: int | None) -> int:
-        """Records a measurement spans: the last ``window``, at most those kept."""
-        return min(window or len(self.recent), len(self.recent))
-
-    def wave_speed(self, window: int | None = None) -> float:
-        """Speed of the squeeze wave along the undeformed body, m/s (+ toward the tail),
-        measured from the activation kymograph of the last ``window`` records (default:
-        all those kept)."""
-        n = self._window(window)
-        if n < 8:
-            return float("nan")
-        st = wave_stats(self.squeeze.last(n), self.record_dt, margin=0.05)
-        if st.amplitude < 0.1:
-            return 0.0
-        return st.phase_velocity * self.g.params.ring_spacing
-
-    def slip(self, window: int | None = None) -> float:
-        """1 - distance / the theory's no-slip distance, over the last ``window`` records
-        (default: all those kept): the theory's speed is the measured wave speed times the
-        measured mean strain."""
-        n = self._window(window)
-        if n < 8:
-            return float("nan")
-        V = self.wave_speed(n)
-        predicted = theory.predicted_speed(self.strain.last(n)[:, 2:-2], abs(V))
-        actual = self.forward_distance(n) / (self.recent.row(-1)[self.T] - self.recent.row(-n)[self.T])
-        return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
-
-    def forward_distance(self, window: int | None = None) -> float:
-        """Distance of the centre of mass along the heading at the start (of the run, or of
-        the last ``window`` records, at most those kept), m."""
-        start = self.recent.row(-self._window(window)) if window else self.first
-        h0 = start[self.HEADING]
-        d = (self.recent.row(-1)[self.COM] - start[self.COM])[:2]
-        return float(d[0] * math.cos(h0) + d[1] * math.sin(h0))
-
-    def _travel(self) -> float:
-        """Straight-line distance of the centre of mass from the first record to the last, m."""
-        return float(np.linalg.norm((self.recent.row(-1)[self.COM] - self.first[self.COM])[:2])) if self.count else 0.0
-
-    def _change(self, column: int) -> float:
-        """Last record's value less the first's."""
-        return float(self.recent.row(-1)[column] - self.first[column]) if self.count else 0.0
-
-    def summary(self) -> dict:
-        n = self.count
-        duration = self._change(self.T)
-        dist = self._travel()
-        L = self.g.params.length
-        return dict(
-            simulated_s=duration,
-            distance_m=dist,
-            forward_m=self.forward_distance() if n else 0.0,
-            speed_body_lengths_per_min=(dist / L) / duration * 60 if duration > 0 else 0.0,
-            heading_change_deg=math.degrees(self._change(self.HEADING)),
-            wave_speed_m_s=self.wave_speed(),
-            slip=self.slip(),
-            actuator_work_j=self._change(self.WORK),
-            cost_of_transport=self.cost_of_transport(),
-        )
-
-    def cost_of_transport(self) -> float:
-        """The actuators' positive work over weight times distance (dimensionless; nan
-        when the worm moved less than a millimetre)."""
-        dist = self._travel()
-        if dist < 1e-3:
-            return float("nan")
-        weight = self.sim.body.total_mass * self.sim.cfg.world.gravity
-        return self._change(self.WORK) / (weight * dist)

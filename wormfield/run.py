@@ -10,7 +10,8 @@ import time
 
 from . import runtime
 from .config import Config
-from .simulation import Metrics, Simulation
+from .metrics import Metrics
+from .simulation import Simulation
 
 
 class Progress:
@@ -100,7 +101,7 @@ class Recording:
         self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
 
     def record(self, sim, row) -> None:
-        from logs.recorder import Recorder
+        from wormfield.logs.recorder import Recorder
 
         from . import __version__
         from . import config as config_mod

@@ -19,10 +19,10 @@ launch of a record interval; ``wormfield perf``'s coupled rows, the whole run).
 import numpy as np
 import taichi as ti
 
-from fields import parallel
-from fields.alloc import FieldGroup
+from wormfield import device
+from wormfield.device import FieldGroup
 
-from sensors import GridMap
+from wormfield.sensors import GridMap
 
 
 AHEAD_MOST = 10  # control steps the field may run ahead of the body: a default record interval
@@ -65,20 +65,20 @@ class FieldToBody:
         rings, sectors = self.rings, self.sectors = A.shape[0], C.shape[0]
         self.n_circ = C.shape[1]
         self.taps = a_idx.shape[1] * c_idx.shape[1]  # the field cells a body cell's command reads
-        mem = FieldGroup()  # one SNode tree (fields/alloc.py)
+        mem = FieldGroup()  # one SNode tree (wormfield/device.py)
         self.a_idx = mem.field(ti.i32, a_idx.shape, fill=a_idx)
-        self.a_w = mem.field(float, a_w.shape, fill=a_w.astype(body._dtype))
+        self.a_w = mem.field(float, a_w.shape, fill=a_w.astype(body.dtype))
         self.c_idx = mem.field(ti.i32, c_idx.shape, fill=c_idx)
-        self.c_w = mem.field(float, c_w.shape, fill=c_w.astype(body._dtype))
+        self.c_w = mem.field(float, c_w.shape, fill=c_w.astype(body.dtype))
         self.ring_e = mem.field(float, (2, body.batch, self.rings, self.n_circ))  # E along the body, onto the rings
-        self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body._dtype))
+        self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body.dtype))
         # running the field ahead of the body (run_ahead): the queued commands, a ring of
         # QUEUE control steps, and the field's state at the body's time
         self.queue_c = mem.field(float, (body.batch, QUEUE, rings, sectors))
         self.queue_l = mem.field(float, (body.batch, QUEUE, rings, sectors))
         self.held = mem.field(float, (2, 3, field.B, field.N, field.M))
         mem.finalize()
-        self.serial_copies = parallel.serial_copies()
+        self.serial_copies = device.serial_copies()
         self.ahead, self.head, self._ahead_field_steps = 0, 0, 0  # control steps queued; the body's next slot
 
     @property
@@ -86,17 +86,17 @@ class FieldToBody:
         """Bytes of Taichi memory the coupling holds per batch: the queued commands, the
         held field state, the squeeze and E on the rings (the resampling's tables left
         out)."""
-        size = np.dtype(self.body._dtype).itemsize
+        size = np.dtype(self.body.dtype).itemsize
         return size * sum(int(np.prod(f.shape)) for f in (self.queue_c, self.queue_l, self.held, self.squeeze,
                                                           self.ring_e))
 
     def set_squeeze(self, gains) -> None:
         """Per worm and sector, the factor on the circumferential commands (the turn's
-        weaker side, ``experiments.descending.squeeze``); shape (batch, sectors), in [0, 1]."""
+        weaker side, ``wormfield.descending.squeeze``); shape (batch, sectors), in [0, 1]."""
         g = np.broadcast_to(np.asarray(gains, np.float64), self.squeeze.shape)
         if not np.all((g >= 0) & (g <= 1)):
             raise ValueError("squeeze gains must lie in [0, 1]")
-        self.squeeze.from_numpy(np.ascontiguousarray(g, self.body._dtype))
+        self.squeeze.from_numpy(np.ascontiguousarray(g, self.body.dtype))
 
     def advance(self, field_steps: int, substeps: int, control_steps: int = 1) -> None:
         """``control_steps`` control steps, each the field's steps, its E onto the actuator
@@ -154,7 +154,7 @@ class FieldToBody:
     def field_state(self) -> np.ndarray:
         """The field's whole state at the body's time, (2, 3, batch, n_axial, n_circ):
         ``held`` while the field runs ahead, else the field's own."""
-        return parallel.read(self.held) if self.ahead else self.field.read_all()
+        return device.read(self.held) if self.ahead else self.field.read_all()
 
     @ti.kernel
     def _run_ahead(self, chained: ti.i32, body_count: ti.i32, body_at: ti.i32, field_count: ti.i32,
@@ -177,11 +177,11 @@ class FieldToBody:
                             self._hold_worm(b)
                         for k in range(ti.max(body_count, field_count)):
                             if runs_field and k < field_count:
-                                self.field._advance_worm(b, field_steps, step0 + k * field_steps)
+                                self.field.advance_worm(b, field_steps, step0 + k * field_steps)
                                 self._readout_worm(b, (field_at + k) % QUEUE, True)
                             if body_task and k < body_count:
                                 self._take_commands(b, (body_at + k) % QUEUE)
-                                self.body._advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
+                                self.body.advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
     def _hold_worm(self, b):

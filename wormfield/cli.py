@@ -25,7 +25,7 @@ def _init(args) -> runtime.Runtime:
 
 
 def cmd_figure(args) -> int:
-    from .figures import FIGURES
+    from .experiments.figures import FIGURES
 
     _init(args)
     out = args.out or f"{args.name}.png"
@@ -35,7 +35,7 @@ def cmd_figure(args) -> int:
 
 
 def cmd_perf(args) -> int:
-    from . import perf
+    from .experiments import perf
 
     rt = _init(args)
     print(f"device: {rt.device} ({platform.processor() or platform.machine()}), precision {rt.precision}",
@@ -88,7 +88,7 @@ def cmd_run(args) -> int:
 
 
 def _read(path):
-    from logs.reader import RecordingError, read_run
+    from wormfield.logs.reader import RecordingError, read_run
 
     try:
         run = read_run(path)
@@ -101,7 +101,7 @@ def _read(path):
 
 
 def cmd_replay(args) -> int:
-    from logs.replay import replay
+    from wormfield.logs.replay import replay
 
     run = _read(args.run)
     if not args.save and not args.spawn:
@@ -128,7 +128,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from . import bench, workers
+    from .experiments import bench, workers
 
     out = args.out or "bench"
     try:
@@ -150,7 +150,8 @@ def cmd_bench(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from . import config, sweep
+    from . import config
+    from .experiments import sweep
 
     try:
         spec = sweep.read_sweep(args.sweep)

@@ -1,0 +1,129 @@
+"""What the numerical packages share about the device Taichi runs on: the float type,
+allocation in one SNode tree (``FieldGroup``), and loops spread over the CPU's threads.
+
+Allocation. Taichi's CPU and CUDA backends hold at most 512 SNode trees per process, and
+``ti.field(dtype, shape=...)`` makes a tree per field: a process that built a dozen
+simulations (some 50 fields each) crashed inside Taichi. A ``FieldGroup`` places all of
+an object's fields in one tree and fills the constant ones once the tree exists: a
+simulation (field, body, coupling) takes three trees, so a process can build about 170.
+Trees are not freed: in Taichi 1.7.4, a field declared after ``SNodeTree.destroy()``
+came out with members of different shapes.
+
+Spreading a short parallel loop over the CPU's threads. Taichi 1.7.4's CPU backend cuts
+the outermost range-for of a kernel into tasks of 512 consecutive iterations, whatever
+``ti.loop_config(block_dim=...)`` asks for, and hands whole tasks to its threads: a loop
+over 64 worms is one task, run on one thread (``python benchmarks/bench_cpu_spread.py``).
+A kernel that loops over ``count * stride()`` iterations and works only at the multiples
+of the stride puts one item (a worm) in each task, so the threads share the items; the
+idle iterations cost about a nanosecond each. On a GPU the stride is 1 (every iteration
+is a thread).
+
+A small copy is the other way round: each top-level parallel loop costs the CPU backend
+more to hand out to its threads than a whole launch with a serial loop
+(``python benchmarks/bench_launch.py``), so the copies a record makes run serially on the
+CPU (``serial_copies``).
+"""
+
+import numpy as np
+import taichi as ti
+
+CPU_TASK_ITERATIONS = 512
+
+
+def on_cpu() -> bool:
+    """Whether Taichi runs on the CPU."""
+    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+
+
+def stride(items_per_task: int = 1) -> int:
+    """Iterations per item of a spread parallel loop, for the arch Taichi runs on:
+    ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""
+    return max(1, CPU_TASK_ITERATIONS // items_per_task) if on_cpu() else 1
+
+
+def serial_copies() -> bool:
+    """Whether the small copy kernels (a record's reads) run their loops serially: on
+    the CPU, where a parallel loop's dispatch costs more than the copy; not on a GPU."""
+    return on_cpu()
+
+
+def read(src) -> np.ndarray:
+    """A Taichi field's values as a new NumPy array, in one launch whose copy loop is
+    serial on the CPU (``serial_copies``; Taichi's own ``to_numpy`` runs a parallel one)."""
+    out = np.empty(src.shape, dtype=ti.lang.util.to_numpy_type(src.dtype))
+    _read_into(src, out)
+    return out
+
+
+@ti.kernel
+def _read_into(src: ti.template(), out: ti.types.ndarray()):
+    ti.loop_config(serialize=ti.static(serial_copies()))
+    for I in ti.grouped(ti.ndrange(*src.shape)):
+        out[I] = src[I]
+
+
+@ti.data_oriented
+class Runs:
+    """Many items (rows, chunks) shared out in equal runs of consecutive items, one run per
+    CPU thread, in a loop of ``iterations(count)`` iterations:
+
+        for t in range(ti.static(runs.iterations(count))):
+            lo, hi = runs.run(t, count)
+            for k in range(lo, hi): ...
+
+    Spreading every item to its own task (``stride``) costs an idle iteration per
+    512-iteration task share, about 1 ns each: 0.1 to 0.5 ms a stage for the thousands of
+    items of a large field. On a GPU each item is its own thread."""
+
+    def __init__(self):
+        self.cpu = on_cpu()
+        self.threads = max(1, int(ti.lang.impl.current_cfg().cpu_max_num_threads)) if self.cpu else 1
+
+    def iterations(self, count: int) -> int:
+        return self.threads * CPU_TASK_ITERATIONS if self.cpu else count
+
+    @ti.func
+    def run(self, t, count: ti.template()):
+        """Items [lo, hi) of iteration t: a thread's run on the CPU (empty for the idle
+        iterations), item t on a GPU."""
+        lo, hi = 0, 0
+        if ti.static(self.cpu):
+            if t % CPU_TASK_ITERATIONS == 0:
+                per = (count + self.threads - 1) // self.threads
+                lo = t // CPU_TASK_ITERATIONS * per
+                hi = ti.min(lo + per, count)
+        else:
+            lo, hi = t, t + 1
+        return lo, hi
+
+
+def np_float():
+    """The NumPy float type of Taichi's default float (``wormfield.runtime.init``'s precision)."""
+    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
+
+
+class FieldGroup:
+    def __init__(self):
+        self._builder = ti.FieldsBuilder()
+        self._fills = []
+        self.tree = None
+
+    def field(self, dtype, shape, n: int | None = None, fill: np.ndarray | None = None):
+        """A scalar field (a vector field of ``n`` components when given) of ``shape``;
+        ``fill``: its values, copied in at ``finalize``."""
+        f = ti.field(dtype) if n is None else ti.Vector.field(n, dtype)
+        shape = tuple(shape) if isinstance(shape, (tuple, list)) else (int(shape),)
+        if shape:
+            self._builder.dense(ti.axes(*range(len(shape))), shape).place(f)
+        else:
+            self._builder.place(f)
+        if fill is not None:
+            self._fills.append((f, fill))
+        return f
+
+    def finalize(self) -> None:
+        """Allocate the tree (the fields are usable from here on) and fill the constants."""
+        self.tree = self._builder.finalize()
+        for f, values in self._fills:
+            f.from_numpy(values)
+        self._fills = []

@@ -1,0 +1,200 @@
+"""A run's measures: ``Metrics`` accumulates one worm's records into its summary, and
+the suite's judgement of a run (rolled over, stuck, the goal reached, success) lives
+here beside it, so that the command line, the suite and a user's own script judge alike.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from wormfield.fields.analysis import wave_stats
+from wormfield.mechanics import observe, theory
+
+from .records import RecentRows, ThinnedRows
+
+SLIP_WINDOW = 100  # records over which the running slip is measured
+SLIP_EVERY = 10  # records between updates of the running slip (its search is costly)
+
+
+class Metrics:
+    """Accumulates records into one worm's summary numbers.
+
+    Memory is fixed when a run starts (``wormfield/records.py``): the last
+    ``KYMOGRAPH_RECORDS`` records (300 s at the default record rate) are kept whole, with
+    the strain and squeeze kymographs that the wave speed and the slip need (the
+    summary's wave speed and slip are over that window, the whole run when it is
+    shorter); the whole run's trajectory (time, centre of mass) in at most
+    ``TRAJECTORY_RECORDS`` evenly spaced rows; and the first record.
+    Cost of transport: the actuators' positive work (``Body.actuator_work``) over the
+    weight times the distance travelled."""
+
+    KYMOGRAPH_RECORDS = 3000
+    TRAJECTORY_RECORDS = 4096
+    # the columns of a record's row
+    T, COM, HEADING, LENGTH, WORK = 0, slice(1, 4), 4, 5, 6
+
+    def __init__(self, sim: Simulation, worm: int = 0):
+        self.sim = sim
+        self.worm = worm
+        self.g = sim.geometry
+        s = sim.cfg.simulation
+        records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
+        keep = min(self.KYMOGRAPH_RECORDS, records)
+        self.recent = RecentRows(keep, 7)
+        self.strain = RecentRows(keep, sim.rings)
+        self.squeeze = RecentRows(keep, sim.rings)
+        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
+        self.first = None  # the first record's row
+        self.record_dt = float("nan")  # s between the first two records
+        self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
+
+    def trajectory(self) -> np.ndarray:
+        """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
+        had more than ``TRAJECTORY_RECORDS``, evenly spaced ones and the last."""
+        return self.path.rows()[:, 1:]
+
+    def trajectory_times(self) -> np.ndarray:
+        """The times of ``trajectory``'s rows, s."""
+        return self.path.rows()[:, 0]
+
+    @property
+    def count(self) -> int:
+        """Records added."""
+        return self.recent.count
+
+    @property
+    def initial_heading(self) -> float:
+        return float(self.first[self.HEADING])
+
+    def add(self, obs: Observation) -> dict:
+        w = self.worm
+        x = obs.positions[w:w + 1]
+        com = observe.centre_of_mass(x)[0]
+        head = float(observe.heading(self.g, x)[0])
+        if self.count:  # unwrap
+            last = self.recent.row(-1)[self.HEADING]
+            head = last + math.remainder(head - last, 2 * math.pi)
+        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w]], float)
+        if self.first is None:
+            self.first = row
+        elif self.count == 1:
+            self.record_dt = row[self.T] - self.first[self.T]
+        self.recent.add(row)
+        self.path.add(row[:4])
+        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
+        self.squeeze.add(obs.act_c[w].mean(axis=1))
+        speed = 0.0
+        if self.count > 1:
+            prev = self.recent.row(-2)
+            dt = row[self.T] - prev[self.T]
+            speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
+        if self.count % SLIP_EVERY == 0:
+            self.running_slip = self.slip(window=SLIP_WINDOW)
+        return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=row[self.LENGTH],
+                    slip=self.running_slip)
+
+    def _window(self, window: int | None) -> int:
+        """Records a measurement spans: the last ``window``, at most those kept."""
+        return min(window or len(self.recent), len(self.recent))
+
+    def wave_speed(self, window: int | None = None) -> float:
+        """Speed of the squeeze wave along the undeformed body, m/s (+ toward the tail),
+        measured from the activation kymograph of the last ``window`` records (default:
+        all those kept)."""
+        n = self._window(window)
+        if n < 8:
+            return float("nan")
+        st = wave_stats(self.squeeze.last(n), self.record_dt, margin=0.05)
+        if st.amplitude < 0.1:
+            return 0.0
+        return st.phase_velocity * self.g.params.ring_spacing
+
+    def slip(self, window: int | None = None) -> float:
+        """1 - distance / the theory's no-slip distance, over the last ``window`` records
+        (default: all those kept): the theory's speed is the measured wave speed times the
+        measured mean strain."""
+        n = self._window(window)
+        if n < 8:
+            return float("nan")
+        V = self.wave_speed(n)
+        predicted = theory.predicted_speed(self.strain.last(n)[:, 2:-2], abs(V))
+        actual = self.forward_distance(n) / (self.recent.row(-1)[self.T] - self.recent.row(-n)[self.T])
+        return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
+
+    def forward_distance(self, window: int | None = None) -> float:
+        """Distance of the centre of mass along the heading at the start (of the run, or of
+        the last ``window`` records, at most those kept), m."""
+        start = self.recent.row(-self._window(window)) if window else self.first
+        h0 = start[self.HEADING]
+        d = (self.recent.row(-1)[self.COM] - start[self.COM])[:2]
+        return float(d[0] * math.cos(h0) + d[1] * math.sin(h0))
+
+    def _travel(self) -> float:
+        """Straight-line distance of the centre of mass from the first record to the last, m."""
+        return float(np.linalg.norm((self.recent.row(-1)[self.COM] - self.first[self.COM])[:2])) if self.count else 0.0
+
+    def _change(self, column: int) -> float:
+        """Last record's value less the first's."""
+        return float(self.recent.row(-1)[column] - self.first[column]) if self.count else 0.0
+
+    def summary(self) -> dict:
+        n = self.count
+        duration = self._change(self.T)
+        dist = self._travel()
+        L = self.g.params.length
+        return dict(
+            simulated_s=duration,
+            distance_m=dist,
+            forward_m=self.forward_distance() if n else 0.0,
+            speed_body_lengths_per_min=(dist / L) / duration * 60 if duration > 0 else 0.0,
+            heading_change_deg=math.degrees(self._change(self.HEADING)),
+            wave_speed_m_s=self.wave_speed(),
+            slip=self.slip(),
+            actuator_work_j=self._change(self.WORK),
+            cost_of_transport=self.cost_of_transport(),
+        )
+
+    def cost_of_transport(self) -> float:
+        """The actuators' positive work over weight times distance (dimensionless; nan
+        when the worm moved less than a millimetre)."""
+        dist = self._travel()
+        if dist < 1e-3:
+            return float("nan")
+        weight = self.sim.body.total_mass * self.sim.cfg.world.gravity
+        return self._change(self.WORK) / (weight * dist)
+
+
+def time_to_goal(metrics, goal: dict, body_length: float) -> float:
+    """Simulated seconds until the centre of mass first reached the goal: ``{"xy": [x, y],
+    "radius": r}`` (within r of a point, m) or ``{"forward_m": d}`` (d along the initial
+    heading; default a tenth of a body length); nan if it never did."""
+    traj = metrics.trajectory()
+    times = metrics.trajectory_times()
+    if "xy" in goal:
+        reached = np.hypot(traj[:, 0] - goal["xy"][0], traj[:, 1] - goal["xy"][1]) <= goal["radius"]
+    else:
+        h0 = metrics.initial_heading
+        forward = (traj[:, 0] - traj[0, 0]) * math.cos(h0) + (traj[:, 1] - traj[0, 1]) * math.sin(h0)
+        reached = forward >= goal.get("forward_m", 0.1 * body_length)
+    return float(times[np.argmax(reached)] - times[0]) if reached.any() else float("nan")
+
+
+def rolled_over(positions: np.ndarray, rings: int, sectors: int) -> bool:
+    """Whether a worm's body (positions (N, 3) m, ring by ring, each ring in increasing
+    angle from +y through +z) lies upside down: its top sectors at rest (+z) now lower on
+    average than its bottom ones."""
+    x = np.asarray(positions).reshape(rings, sectors, 3)
+    top, bottom = sectors // 4, 3 * sectors // 4  # the sectors at +z and -z at rest
+    return bool(x[:, top, 2].mean() < x[:, bottom, 2].mean())
+
+
+def stuck(forward_m: float, body_length: float) -> bool:
+    """Whether a run got less than a tenth of a body length forward."""
+    return not forward_m > 0.1 * body_length
+
+
+def succeeded(stable: bool, flipped: bool, is_stuck: bool, time_to_goal_s: float) -> bool:
+    """The suite's success: stable, not rolled over, not stuck, the goal reached."""
+    return bool(stable and not flipped and not is_stuck and not math.isnan(time_to_goal_s))
