@@ -3,7 +3,7 @@ every simulated minute of the default run recorded to MCAP.
 
     python benchmarks/bench_memory.py [--minutes 30] [--out benchmarks/results/memory.json] [--trace N]
 
-The goal (issue 7): constant memory after the first simulated minute. The JSON holds the
+The goal: constant memory after the first simulated minute. The JSON holds the
 samples (simulated s, wall s, RSS MiB, MCAP size MiB), the growth from minute 1 to the
 end and the trend (a line fitted to the samples from minute 1, MiB per simulated hour). The run's MCAP goes to a temporary folder and is deleted. ``--trace N`` also follows the
 Python heap (tracemalloc: a run about 4x slower, whose RSS then includes tracemalloc's

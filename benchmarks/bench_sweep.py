@@ -1,6 +1,6 @@
 """Runs per hour of a 64-run sweep (8 w_iae x 4 turn commands x 2 seeds, the default
-worm, ``--duration`` simulated seconds each), measured one after the other in this
-session: local unbatched (one run per process, two processes at a time), local batched
+worm, ``--duration`` simulated seconds each), measured one after the other in one
+invocation: local unbatched (one run per process, two processes at a time), local batched
 (units of ``--batch`` runs, two processes at a time), and Ray on this machine (a local
 Ray instance of 2 CPUs, the same units). The rows of the three must agree.
 

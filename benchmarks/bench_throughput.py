@@ -1,5 +1,5 @@
 """Worm-seconds per wall second of B default worms, with config overrides, for side by
-side comparisons of two trees or two settings (issue 7):
+side comparisons of two trees or two settings:
 
     python benchmarks/bench_throughput.py [--batches 1,64] [--seconds 3] [--set KEY=VALUE ...]
     PYTHONPATH=/tmp/base python benchmarks/bench_throughput.py ...   # another tree, e.g. a git worktree

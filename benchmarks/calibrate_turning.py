@@ -6,7 +6,7 @@ The neural controller, open loop on flat ground, for each turn gain and the suit
 turn commands (0, +-0.3, +-0.6, +-0.9): forward speed (body lengths per minute), heading
 change and turning radius (path length over heading change, body lengths). Runs that
 differ only in the descending signals share a layout, so each gain's commands run as one
-batched simulation. The goal (issue 6): the radius shrinks as the command grows, for
+batched simulation. The goal: the radius shrinks as the command grows, for
 both signs, while the worm keeps crawling.
 """
 

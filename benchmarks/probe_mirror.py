@@ -10,7 +10,7 @@ turn of -b must move as the mirror image of one given +b. Two checks:
    tests/physics/test_body.py::test_a_right_turn_is_the_mirror_image_of_a_left_turn);
 2. the suite's sine controller in the turning scenarios (the bench's runs, f32, the
    default config) at 0.3 and 0.9 for ``--duration`` s: heading change and speed.
-Until the eighth session the two sides differed (mechanics/CALIBRATION.md, "Left and
+An earlier version of the body was not symmetric (mechanics/CALIBRATION.md, "Left and
 right").
 """
 

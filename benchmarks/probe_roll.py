@@ -1,4 +1,4 @@
-"""How far the body rolls about its long axis (issue 6, turning):
+"""How far the body rolls about its long axis (turning):
 
     python benchmarks/probe_roll.py [--duration 40] [--every 5] [--set KEY=VALUE ...]
 

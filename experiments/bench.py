@@ -46,9 +46,8 @@ CONTROLLERS = {
     # the neural field with ground contact fed into the posterior inhibitory fields (a
     # segment touching the ground inhibits more from behind, less from ahead) and local
     # axial strain, with negative gains, into both (a stretched segment inhibits less):
-    # of the sets tried on the mirror-symmetric body, the fastest on 2 cm rough ground
-    # over seeds 0 to 8 that keeps the 20 degree slope (sensors/CALIBRATION.md, "Eighth
-    # session")
+    # of the sets tried, the one that beats the open loop on the most terrains and keeps
+    # the 20 degree slope (sensors/CALIBRATION.md, "The feedback gains")
     "feedback": ["sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3",
                  "sensors.strain_Ia=-0.75", "sensors.strain_Ip=-0.6"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
@@ -114,7 +113,7 @@ def seed_sets(seed: int) -> list[str]:
     only rough ground has one), so that a rough scenario's seeds cross different ground
     rather than the same patch with other field noise (the patch decides more: over
     ground seeds 1 to 6 the open loop's speed on 2 cm rough ground ran from 1.08 to 3.09
-    BL/min, sensors/CALIBRATION.md, "Tenth session"). First in a run's overrides, so
+    BL/min, sensors/CALIBRATION.md, "The feedback gains"). First in a run's overrides, so
     that a ``--set terrain.seed=K`` or a scenario's own seed holds the ground fixed."""
     return [f"terrain.seed={seed}"]
 

@@ -1,4 +1,4 @@
-"""MCAP recording of a run (the contract of shared/docs/design.md, documented in
+"""MCAP recording of a run (the contract documented in
 logs/SCHEMA.md). Protobuf-encoded; ``log_time`` = simulation time in ns; ``sequence`` =
 the control step. Crash safety: the chunk in progress is closed and the file flushed
 about once a wall-clock second, so a killed run loses at most its last second; a clean

@@ -150,7 +150,7 @@ def _sector_position(theta: np.ndarray, n: int):
     centred at 2 pi (s + 0.5) / n, the angle of the field's columns and of the commands
     (sensors/grid.py). Half the rings' nodes and ring springs, and the longitudinal and
     fiber bending springs of the others, lie half-way between two sectors: labelled
-    with one of them (as until the eighth session) the squeeze pattern on those rings
+    with one of them (as in an earlier version) the squeeze pattern on those rings
     was turned half a sector one way, and the body turned left and right unequally."""
     pos = np.round(np.mod(theta * n / (2 * np.pi) - 0.5, n), 9)  # rounded: exact halves stay halves
     s0 = np.floor(pos)
@@ -161,7 +161,7 @@ def _fiber_mirror(springs: np.ndarray, kinds: np.ndarray, n: int) -> np.ndarray:
     """For the fibers in solve order, the position among them of each one's mirror image:
     under y -> -y (theta -> pi - theta, left <-> right), which maps node (k, j) to
     (k, n / 2 - j - k mod 2) (n is even) and each fiber onto one of the other family. Not
-    z -> -z (theta -> -theta), the mirror until the eighth session: its two sweeps both
+    z -> -z (theta -> -theta), the mirror of an earlier version: its two sweeps both
     begin on the left side, and their average is not the mirror image of itself."""
     fibers = springs[kinds == FIBER]
     k, j = fibers // n, fibers % n

@@ -1,7 +1,7 @@
 """The body's roll about its long axis, as its contact sensors see it.
 
 A round tube on flat ground has nothing that holds its roll, and a worm that turns rolls
-(sensors/CALIBRATION.md, "Fifth session": 100 degrees in 40 s at a turn of 0.3). The
+(with the field's square pulses as commands, 100 degrees in 40 s at a turn of 0.3). The
 turn's sides are the body's own sectors, so a rolled body turns a turn command partly
 into a pitch command. The contacts say which side is down: the circular mean of the
 rest angles of the nodes touching the ground points at the ground, -90 degrees (-z) in

@@ -23,8 +23,8 @@ class SensorParams:
     # around the body, what each field cell is given: "local", its own readings; "mirror",
     # the mean of its own and its mirror image's across the body's vertical midplane
     # (left <-> right), so that the feedback keeps its top/bottom pattern but cannot steer
-    # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, eighth
-    # session: both slower than "local" on rough ground, "mean" on every terrain)
+    # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, "Readings
+    # around the body": both slower than "local" on rough ground, "mean" on every terrain)
     around: str = "local"
 
     def __post_init__(self):

@@ -58,12 +58,35 @@ def cmd_perf(args) -> int:
     return 0
 
 
+def _scenario_sets(args) -> list[str]:
+    """``--scenario NAME``: the suite's run of that scenario with ``--controller`` and
+    ``--seed`` (its ground, its settings, the suite's field noise and duration)."""
+    if not getattr(args, "scenario", None):
+        if getattr(args, "controller", None):
+            raise UsageError("--controller needs --scenario NAME")
+        return []
+    from .experiments import bench
+
+    scenarios = bench.load_scenarios("all")
+    if args.scenario not in scenarios:
+        raise UsageError(f"--scenario {args.scenario!r}: not a scenario of the suite; "
+                         f"allowed: {', '.join(sorted(scenarios))}")
+    sc = scenarios[args.scenario]
+    sets = bench.seed_sets(args.seed or 0) + bench.overrides_of(sc, args.controller or "open_loop") + [bench.NOISE]
+    if "duration" in sc["scenario"]:
+        sets.append(f"simulation.duration={float(sc['scenario']['duration'])}")
+    return sets
+
+
 def _load_config(args):
     from . import config
 
-    overrides = list(args.set or [])
-    if getattr(args, "arch_override", None):
-        overrides.append(f"simulation.arch={args.arch_override}")
+    overrides = _scenario_sets(args) + list(args.set or [])
+    for option, key in (("arch_override", "arch"), ("precision_override", "precision")):
+        if getattr(args, option, None):
+            overrides.append(f'simulation.{key}="{getattr(args, option)}"')
+    if getattr(args, "seed", None) is not None:
+        overrides.append(f"simulation.seed={args.seed}")
     if getattr(args, "duration", None) is not None:
         overrides.append(f"simulation.duration={args.duration}")
     try:
@@ -81,10 +104,22 @@ def cmd_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .run import run
+    if not args.json:
+        from .run import run
 
-    cfg = _load_config(args)
-    return run(cfg, out=args.out, quiet=args.quiet)
+        return run(_load_config(args), out=args.out, quiet=args.quiet)
+    # everything but the JSON line to stderr, Taichi's banner and native logs included:
+    # file descriptor 1 itself points at stderr from before Taichi is imported
+    sys.stdout.flush()
+    json_out = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)
+    try:
+        from .run import run
+
+        return run(_load_config(args), out=args.out, quiet=args.quiet, json_out=json_out)
+    finally:
+        sys.stdout.flush()
+        json_out.close()
 
 
 def _read(path):
@@ -176,7 +211,10 @@ def _positive(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
+    ap.add_argument("--version", action="version", version=f"wormfield {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
 
     def units(p):  # how the suite and sweeps run their runs (experiments/workers.py)
@@ -196,10 +234,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. "
                    "--set descending.turn=0.5 (repeatable)")
+    p.add_argument("--scenario", metavar="NAME", help="one of the suite's scenarios (wormfield bench), "
+                   "its settings before the config's and --set's")
+    p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
+                   help="with --scenario: the suite's controller (default open_loop)")
     p.add_argument("--out", help="MCAP file to write (default runs/<time>.mcap)")
     p.add_argument("--arch", dest="arch_override", choices=runtime.ARCHES, help="override simulation.arch")
+    p.add_argument("--precision", dest="precision_override", choices=runtime.PRECISIONS,
+                   help="override simulation.precision")
+    p.add_argument("--seed", type=int, help="override simulation.seed (with --scenario: its ground too)")
     p.add_argument("--duration", type=float, help="override simulation.duration (s)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--json", action="store_true",
+                   help="the summary as one JSON object on stdout (everything else on stderr)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("replay", help="replay a run's MCAP file in rerun")
@@ -213,8 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", help="RUN.mcap")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("check", help="validate a config and print it resolved")
-    p.add_argument("config", help="TOML config")
+    p = sub.add_parser("check", help="validate a config and print it resolved (no config: the defaults)")
+    p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.set_defaults(func=cmd_check)
 

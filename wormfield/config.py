@@ -1,8 +1,13 @@
 """Run configuration: TOML into strict, frozen sections.
 
 Every key is known and typed; an unknown key, a wrong type or a value out of range is a
-``ConfigError`` naming the key, the value and what is allowed. ``DEFAULT_TOML`` (the
-embedded default) describes forward crawling on flat ground.
+``ConfigError`` naming the key, the value and what is allowed, whether the config comes
+from TOML (``load``), a dict (``from_dict``) or is built in Python (``Config(...)``: each
+section checks itself when it is made, ``Config`` checks how they fit together).
+
+The dataclasses below are the one source of defaults: ``Config()`` is the embedded
+default that ``wormfield run`` runs with no config (forward crawling on flat ground, the
+neural field over the body surface), and ``wormfield check`` prints it (``to_toml``).
 
 Sections: simulation, control, descending, fields, body, contact, terrain, world,
 sensors, log. ``fields``, ``body`` and ``contact`` take any field of ``FieldParams``,
@@ -14,14 +19,10 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+import tomllib
 
 from wormfield.fields.params import FieldParams
 from wormfield.mechanics.params import BodyParams, ContactParams
@@ -29,48 +30,14 @@ from wormfield.sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
 
-DEFAULT_TOML = """\
-# wormfield default: forward crawling on flat ground, neural field over the body surface
-[simulation]
-duration = 20.0      # s
-control_dt = 0.01    # s, one control step: field steps, body substeps, sensors
-substep = 0.001      # s, body substep
-tau_e = 0.0125       # s, one field time unit (4 field steps per control step)
-arch = "cpu"
-precision = "f64"
-seed = 0
-
-[control]
-mode = "neural"
-field_margin = 30    # field cells beyond each end of the body: the field's edges lie off it
-
-[descending]
-w_iae = 1.25         # anterior > posterior inhibition: waves run to the tail, the body forward
-w_ipe = 0.55
-turn = 0.0
-pitch = 0.0
-
-[fields]
-n_axial = 210        # 150 on the body, 30 beyond each end (control.field_margin)
-n_circ = 8
-
-[terrain]
-kind = "flat"
-
-[sensors]
-feedback = false
-
-[log]
-every = 10
-"""
-
-
 class ConfigError(ValueError):
     """A bad key or value; the message names it and what is allowed."""
 
 
 @dataclass(frozen=True)
 class Simulation:
+    section: ClassVar[str] = "simulation"
+
     duration: float = 20.0
     control_dt: float = 0.01
     substep: float = 0.001
@@ -79,9 +46,14 @@ class Simulation:
     precision: str = "f64"
     seed: int = 0
 
+    def __post_init__(self):
+        check_section(self)
+
 
 @dataclass(frozen=True)
 class Control:
+    section: ClassVar[str] = "control"
+
     mode: str = "neural"  # "neural" or "prescribed"
     pattern: str = "wave"  # prescribed: "uniform", "wave" or "turn"
     amplitude: float = 1.0  # 0 to 1
@@ -92,16 +64,21 @@ class Control:
     # neural: E of each group blurred along the body before it becomes the commands, a
     # Gaussian of this standard deviation in field cells (0: none). The field's pulses are
     # square; graded commands let the worm climb slopes and crawl at a seventh of the cost
-    # (sensors/CALIBRATION.md, fourth and sixth sessions)
+    # (sensors/CALIBRATION.md, "The readout blur")
     readout_blur: float = 10.0
     # neural: field cells beyond each end of the body (fields.n_axial counts them), so
     # that the field's edges, where its ramp stills it and each wave is born weak, lie off
     # the body and the end rings are squeezed as fully as the rest (sensors/grid.py)
-    field_margin: int = 0
+    field_margin: int = 30
+
+    def __post_init__(self):
+        check_section(self)
 
 
 @dataclass(frozen=True)
 class Descending:
+    section: ClassVar[str] = "descending"
+
     w_iae: float = 1.25
     w_ipe: float = 0.55
     turn: float = 0.0  # -1 (right) to 1 (left)
@@ -117,9 +94,14 @@ class Descending:
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
 
+    def __post_init__(self):
+        check_section(self)
+
 
 @dataclass(frozen=True)
 class Terrain:
+    section: ClassVar[str] = "terrain"
+
     kind: str = "flat"  # flat, slope, bumps, step, rough, channel, bend, patch
     slope_deg: float = 0.0  # "slope": the ground rises toward +x (direction_deg = 0)
     direction_deg: float = 0.0
@@ -135,16 +117,29 @@ class Terrain:
     length: float = 0.6  # m, "patch": its extent along x, from at_x
     seed: int = 0  # "rough": draws the ground (`wormfield bench` sets it to each run's seed)
 
+    def __post_init__(self):
+        check_section(self)
+
 
 @dataclass(frozen=True)
 class World:
+    section: ClassVar[str] = "world"
+
     gravity: float = 9.81  # m/s^2, along -z
+
+    def __post_init__(self):
+        check_section(self)
 
 
 @dataclass(frozen=True)
 class Log:
+    section: ClassVar[str] = "log"
+
     every: int = 10  # control steps between records
     out: str = ""  # MCAP path; empty: runs/<time>.mcap
+
+    def __post_init__(self):
+        check_section(self)
 
 
 @dataclass(frozen=True)
@@ -152,13 +147,20 @@ class Config:
     simulation: Simulation = field(default_factory=Simulation)
     control: Control = field(default_factory=Control)
     descending: Descending = field(default_factory=Descending)
-    fields: FieldParams = field(default_factory=FieldParams)
+    fields: FieldParams = field(default_factory=lambda: FieldParams(n_axial=210, n_circ=8))  # 150 on the body
     body: BodyParams = field(default_factory=BodyParams)
     contact: ContactParams = field(default_factory=ContactParams)
     terrain: Terrain = field(default_factory=Terrain)
     world: World = field(default_factory=World)
     sensors: SensorParams = field(default_factory=SensorParams)
     log: Log = field(default_factory=Log)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            value, kind = getattr(self, f.name), type(f.default_factory())
+            if not isinstance(value, kind):
+                raise ConfigError(f"[{f.name}] = {value!r}: must be a {kind.__name__}")
+        _check_consistency(self)
 
     def to_dict(self) -> dict:
         return {f.name: _section_dict(getattr(self, f.name)) for f in dataclasses.fields(self)}
@@ -229,6 +231,18 @@ def _coerce(key: str, value: Any, default: Any):
     return value
 
 
+def check_section(obj) -> None:
+    """Check every key of a section of this module (type, range, choices), naming the key;
+    whole numbers given for float keys become floats."""
+    for f in dataclasses.fields(obj):
+        key, value = f"{obj.section}.{f.name}", getattr(obj, f.name)
+        if f.name == "schedule":
+            value = _schedule(list(value) if isinstance(value, tuple) else value)
+        else:
+            value = _coerce(key, value, f.default)
+        object.__setattr__(obj, f.name, value)  # frozen: the checked value in place
+
+
 def _schedule(value) -> tuple:
     if not isinstance(value, list):
         raise ConfigError(f"descending.schedule = {value!r}: must be a list of tables "
@@ -268,6 +282,8 @@ def _build_section(name: str, data: dict):
             kw[key] = _coerce(f"{name}.{key}", value, getattr(base, key))
     try:
         return dataclasses.replace(base, **kw)
+    except ConfigError:
+        raise
     except ValueError as e:  # the numerical packages' own validation names the field
         raise ConfigError(f"{name}: {e}") from None
 
@@ -282,9 +298,7 @@ def from_dict(data: dict) -> Config:
         if not isinstance(section, dict):
             raise ConfigError(f"[{name}]: must be a table of keys")
         sections[name] = _build_section(name, section)
-    cfg = Config(**sections)
-    _check_consistency(cfg)
-    return cfg
+    return Config(**sections)
 
 
 def _check_consistency(cfg: Config) -> None:
@@ -315,9 +329,10 @@ def read_toml(path: str, what: str) -> dict:
 
 
 def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
-    """The embedded default, updated by the TOML file at ``path`` and ``key=value``
-    overrides (``section.key=value``, the value in TOML syntax, strings bare or quoted)."""
-    data = tomllib.loads(DEFAULT_TOML)
+    """The embedded default (``Config()``), updated by the TOML file at ``path`` and
+    ``key=value`` overrides (``section.key=value``, the value in TOML syntax, strings bare
+    or quoted)."""
+    data = {}
     if path:
         data = _merge(data, read_toml(path, "config file"))
     for item in overrides:

@@ -10,28 +10,26 @@ lowers the longitudinal inhibition on the left side, whose bands of contraction 
 and the body turns left (tests/physics/test_closed_loop.py). With ``turn_circ = 1`` (both
 groups alike, as before it existed) a small command turned the worm slightly the wrong
 way; 0, the default, leaves the circumferential group's weights alone
-(sensors/CALIBRATION.md, "Fifth session"). A positive pitch does the same to the top.
+(sensors/CALIBRATION.md, "The turn's mapping"). A positive pitch does the same to the top.
 
 At the readout (``squeeze``), the turn also weakens the circumferential commands on one
 side, by ``|turn_squeeze * turn|`` at that side's middle, fading to none on the other:
 on the turn's side for a positive ``turn_squeeze``, as the prescribed sine's ``bias``
 (mechanics/prescribed.py), on the far side for a negative one. Which way the worm then
-turns depends on the commands' shape (sensors/CALIBRATION.md, "Fifth session"): the
+turns depends on the commands' shape (sensors/CALIBRATION.md, "The turn's mapping"): the
 sine, and the neural worm with a blurred readout, turn toward the side squeezed less;
 the neural worm's square pulses turn it away. Unlike the field's own turn, which leaves
 the bands' width alone until the weights around the body differ by about 15 % and then
 turns the worm sharply, this response grows with the command.
 
 The sides are the body's own columns and sectors, and a round body rolls as it turns
-(``benchmarks/probe_roll.py``: in 40 s, within 2 degrees at a turn of 0.3 and 6 at 0.9
-with the defaults since the body was made mirror-symmetric in the eighth session, 21
-and 48 before it, 100 at 0.3 with the square pulses), which turns a turn command
+(``python benchmarks/probe_roll.py`` measures it), which turns a turn command
 partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in
 ``wormfield.simulation``). It keeps a rolled body turning as told, but the squeeze's
 fat side, held on the turn's side of the ground, rolls the body on like a barrel
-(sensors/CALIBRATION.md, "Sixth session"), hence "body" is the default.
+(sensors/CALIBRATION.md, "The turn's mapping"), hence "body" is the default.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """Bounded, preallocated stores of a run's records: memory fixed at the start of a run,
-whatever its length (issue 7: a 30-minute run must not grow after its first minute).
+whatever its length (a 30-minute run must not grow after its first minute).
 
 - ``RecentRows``: the last ``capacity`` rows, in a ring;
 - ``ThinnedRows``: the whole run in at most ``capacity`` rows: when full, every other row

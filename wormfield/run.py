@@ -131,7 +131,12 @@ def default_out() -> str:
     return os.path.join("runs", time.strftime("%Y%m%d-%H%M%S") + ".mcap")
 
 
-def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True) -> int:
+def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True,
+        json_out=None) -> int:
+    """``wormfield run``: ``cfg`` to its duration, recorded to ``out``; the summary on
+    stdout, or as one JSON object on the stream ``json_out`` (and the rest on stderr).
+    Returns the exit code: 0 done, 1 unstable."""
+    as_json = json_out is not None
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
@@ -145,11 +150,13 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
     if recording.recorder is not None:
         recording.close(sim, error)
         if summary:
-            print(f"recording      {out}")
+            print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
     result = metrics.summary()
     result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,
-                  device=rt.device, precision=rt.precision, mode=cfg.control.mode)
-    if summary:
+                  device=rt.device, precision=rt.precision, mode=cfg.control.mode, recording=out)
+    if as_json:
+        print(json.dumps(_json_safe(result)), file=json_out, flush=True)
+    elif summary:
         _print_summary(result)
     if error:
         print(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept",
@@ -169,5 +176,9 @@ def _print_summary(s: dict) -> None:
     print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
     print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, cost of transport {f(s['cost_of_transport'], '.2f')}")
     print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
-    print("summary " + json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v)
-                                   for k, v in s.items()}))
+    print("summary " + json.dumps(_json_safe(s)))
+
+
+def _json_safe(s: dict) -> dict:
+    """NaN (a measure that does not apply) as JSON's null."""
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in s.items()}

@@ -95,7 +95,18 @@ class Simulation:
     """A batch of worms: ``batch`` copies of ``cfg`` (B = 1 by default), or one worm per
     config of ``worms``, configs that share ``cfg``'s layout (``layout_key``) and differ
     in their descending signals and seeds. Worm b then computes what a single run of
-    ``worms[b]`` computes."""
+    ``worms[b]`` computes.
+
+    Taichi must be set up first (``wormfield.init``). The public interface:
+    ``advance(n)`` runs n control steps (``cfg.simulation.control_dt`` s each);
+    ``set_descending(worm, w_iae=..., turn=...)`` changes a worm's descending signals
+    while it runs; ``observe()`` copies the batch's state to the host (``Observation``:
+    node positions (batch, N, 3) m in the world frame, z up, nodes ring by ring from the
+    head; contacts, forces, commands, strain); ``logged_maps(obs, worm)`` gives that
+    worm's field populations and sensor maps on the field grid ((n_axial, n_circ), row 0
+    at the head); ``reset()`` starts over. ``t`` (s), ``steps`` and ``batch`` say where
+    it stands; ``geometry``, ``body``, ``field`` and ``sensors`` are the parts.
+    """
 
     def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None):
         from wormfield.fields import NeuralField
@@ -146,9 +157,41 @@ class Simulation:
         self.t, self.steps = 0.0, 0
         self.act_c = np.zeros((self.batch, self.rings, self.sectors))
         self.act_l = np.zeros_like(self.act_c)
-        self.signals = [signals_at(w.descending, 0.0) for w in self.worms]  # per worm
+        self._held = {}  # worm -> the signals set_descending holds
+        self.signals = self._signals_at(0.0)  # per worm
         self._descending_sent = None
         self.rolls = {}  # control step -> (batch,) rad: the contacts' roll read then
+
+    # --- descending signals ---------------------------------------------------------------
+    def set_descending(self, worm: int | None = None, **signals: float) -> None:
+        """Hold worm ``worm``'s descending signals (every worm's when None) at the values
+        given from the next control step on, in place of its config's constants and
+        schedule: any of ``w_iae``, ``w_ipe`` (0 to 10), ``turn`` (-1 right to 1 left) and
+        ``pitch`` (-1 head down to 1 head up); those not given keep following the config.
+        ``reset`` drops what was held. Whatever the field had run ahead under the old
+        signals is run again."""
+        from .config import RANGES
+
+        worms = range(self.batch) if worm is None else [worm]
+        if worm is not None and not (isinstance(worm, int) and 0 <= worm < self.batch):
+            raise ValueError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
+        for name, value in signals.items():
+            if name not in ("w_iae", "w_ipe", "turn", "pitch"):
+                raise ValueError(f"set_descending: {name!r} is not a descending signal; "
+                                 "allowed: w_iae, w_ipe, turn, pitch")
+            lo, hi, _ = RANGES[f"descending.{name}"]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+                raise ValueError(f"set_descending: {name} = {value!r}: must be a number in [{lo}, {hi}]")
+        for b in worms:
+            self._held[b] = {**self._held.get(b, {}), **{k: float(v) for k, v in signals.items()}}
+        if self.coupling is not None:
+            self.coupling.rewind()
+        self.signals = self._signals_at(self.t)
+
+    def _signals_at(self, t: float) -> list[dict]:
+        """Each worm's descending signals at time ``t``: its config's, and what
+        ``set_descending`` holds over them."""
+        return [{**signals_at(w.descending, t), **self._held.get(b, {})} for b, w in enumerate(self.worms)]
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
@@ -187,7 +230,7 @@ class Simulation:
             c.run_ahead(taken, ahead, self.field_steps, self.substeps)
             self.steps += taken
             self.t = self.steps * self.cfg.simulation.control_dt
-        self.signals = [signals_at(w.descending, self.t) for w in self.worms]  # the body's, for the record
+        self.signals = self._signals_at(self.t)  # the body's, for the record
 
     def _field_block(self, start: int, most: int) -> int:
         """The field's descending signals set as at control step ``start``; how many
@@ -195,12 +238,12 @@ class Simulation:
         dt = self.cfg.simulation.control_dt
         if self.ground_frame.any():  # a block takes one roll reading: it ends where the next one is due
             most = min(most, FRAME_EVERY - start % FRAME_EVERY)
-        at = [signals_at(w.descending, start * dt) for w in self.worms]
+        at = self._signals_at(start * dt)
         self._send_descending(at, start)
         if not any(w.descending.schedule for w in self.worms):
             return most
         for n in range(1, most):
-            if [signals_at(w.descending, (start + n) * dt) for w in self.worms] != at:
+            if self._signals_at((start + n) * dt) != at:
                 return n
         return most
 
@@ -225,7 +268,7 @@ class Simulation:
 
     def _neural_inputs(self) -> None:
         """The descending signals and the sensors' injection, into the field."""
-        self.signals = [signals_at(w.descending, self.t) for w in self.worms]
+        self.signals = self._signals_at(self.t)
         self._send_descending(self.signals, self.steps)
         if self.cfg.sensors.feedback:
             self._feed_sensors()

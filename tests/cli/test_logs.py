@@ -1,4 +1,4 @@
-"""Recording and replay (issue 5): the MCAP contract, exact round trip, crash recovery,
+"""Recording and replay: the MCAP contract, exact round trip, crash recovery,
 bad files, and the rerun recording read back with rerun's own API."""
 
 import json

@@ -117,7 +117,7 @@ def test_the_base_config_of_a_sweep_file_is_used(tmp_path):
 
 
 def test_the_committed_sweep_files_are_valid_and_their_results_match_their_grids():
-    """benchmarks/sweeps/*.toml (issue 6's slope and turning studies): each parses with
+    """benchmarks/sweeps/*.toml (the slope and turning studies): each parses with
     every combination's config valid, and the results.csv its header comment names
     holds one row per run of its grid."""
     import glob

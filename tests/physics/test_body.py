@@ -1,4 +1,4 @@
-"""The braided-mesh body against analytical cases and invariants (issue 3).
+"""The braided-mesh body against analytical cases and invariants.
 CPU, f64; substep 1 ms (the default) unless a test says otherwise."""
 
 import math
@@ -368,8 +368,7 @@ def test_a_free_body_under_a_uniform_squeeze_does_not_roll():
     """A one-way Gauss-Seidel sweep's residual is chiral and spins the tube (about 20
     rad/s in 2 s: mechanics/CALIBRATION.md); the mirrored second sweep cancels it. In the
     air, no gravity, full squeeze for 4 s: roll below 1e-6 deg (a left/right-symmetric
-    solver leaves rounding only, 6e-10 deg; the top/bottom mirror of the seventh
-    session, 1.2e-3)."""
+    solver leaves rounding only, 6e-10 deg; a top/bottom mirror instead, 1.2e-3)."""
     b = Body(G, gravity=(0.0, 0.0, 0.0))
     b.reset(ALOFT)
     b.set_activation(*prescribed.uniform(P.rings, P.strands, 1.0))

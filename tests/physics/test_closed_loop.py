@@ -1,4 +1,4 @@
-"""The coupled simulation (issue 4): determinism, feedback plumbing, crawling and
+"""The coupled simulation: determinism, feedback plumbing, crawling and
 turning in the neural mode, the prescribed baseline. CPU f64, short runs."""
 
 import math
@@ -169,7 +169,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     test_body's left and right turns. Not a still case: the ground slides the tube
     sideways by centimetres within the second. Tolerance 1e-5 m: the runs differ by rounding only,
     which stick/slip switches amplify (a nudge of 1e-12 m of the start grows to about 2e-7
-    m in such a run; sensors/CALIBRATION.md, "Tenth session"). A sensor readout turned
+    m in such a run, a throwaway measurement). A sensor readout turned
     by a tenth of a sector fails it (3e-3 m)."""
     import dataclasses
 
@@ -297,7 +297,7 @@ def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
     30 cells beyond each end the head ring is squeezed as the waves pass (the readout of
     the default run, blurred E of the 1-D field at the default signals, through the grid
     map): at most 0.21 without the margin, above 0.5 for 21 % of the time with it (21 %
-    in the coupled run too, sensors/CALIBRATION.md, "Seventh session"). Bounds: never
+    in the coupled run too, sensors/CALIBRATION.md, "The field's margin beyond the body"). Bounds: never
     against more than 10 % of the time."""
     from wormfield.coupling import axial_blur
     from wormfield.fields import FieldParams, NeuralField

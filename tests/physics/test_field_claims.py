@@ -1,4 +1,4 @@
-"""The paper's claims about the controller (issue 2, claims 1-6), measured with
+"""The paper's claims about the controller (claims 1-6), measured with
 fields/analysis.py on real runs of the Taichi field (f64, seed 1-D field, 150 cells).
 
 Operating range (fields/CALIBRATION.md): sum w_iae + w_ipe in [2.0, 2.8], difference

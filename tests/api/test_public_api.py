@@ -1,0 +1,111 @@
+"""The public API: one import package, a validated config with one set of defaults, a
+simulation whose descending signals can be changed while it runs, and the README's
+example run as it is written."""
+
+import os
+import re
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+import wormfield
+from tests.conftest import ROOT
+from wormfield import config
+
+
+def test_config_defaults_are_the_embedded_default():
+    """One source of defaults: what ``Config()`` holds is what ``wormfield run`` runs."""
+    assert wormfield.Config() == config.load()
+    assert config.load().fields.n_axial == 210 and config.Config().control.field_margin == 30
+
+
+@pytest.mark.parametrize("build, key", [
+    (lambda: config.Config(simulation=config.Simulation(duration=-5)), "simulation.duration"),
+    (lambda: config.Simulation(arch="tpu"), "simulation.arch"),
+    (lambda: config.Descending(turn=2.0), "descending.turn"),
+    (lambda: config.Log(every=0), "log.every"),
+    (lambda: config.Config(control=config.Control(field_margin=200)), "control.field_margin"),
+    (lambda: config.Config(simulation=config.Simulation(substep=0.003)), "simulation.control_dt"),
+])
+def test_a_python_built_config_is_checked_and_names_the_key(build, key):
+    with pytest.raises(config.ConfigError, match=re.escape(key)):
+        build()
+
+
+def test_a_held_descending_signal_equals_the_same_signal_from_the_config():
+    """set_descending(turn=0.6) at t = 0 on worm 1 of a batch: worm 1 then runs as a worm
+    whose config says turn = 0.6 (the same arithmetic, so bit for bit), and worm 0, left
+    alone, as the straight default."""
+    wormfield.init()
+    base = config.load(None, ["simulation.duration=0.5"])
+    turned = config.load(None, ["simulation.duration=0.5", "descending.turn=0.6"])
+    sim = wormfield.Simulation(base, batch=2)
+    sim.set_descending(1, turn=0.6)
+    sim.advance(50)
+    ref = wormfield.Simulation(base, worms=[base, turned])
+    ref.advance(50)
+    x, x_ref = sim.observe().positions, ref.observe().positions
+    assert np.array_equal(x, x_ref)
+    assert not np.array_equal(x[0], x[1])  # the turn did something
+    with pytest.raises(ValueError, match="turn"):
+        sim.set_descending(0, turn=3.0)
+    with pytest.raises(ValueError, match="worm"):
+        sim.set_descending(2, turn=0.1)
+
+
+def test_a_signal_changed_mid_run_reruns_what_the_field_ran_ahead():
+    """Open loop the field runs ahead of the body under the signals it had: a change
+    between two ``advance`` calls must apply from there on. Against a schedule that
+    makes the same change at the same time."""
+    wormfield.init()
+    sets = ["simulation.duration=0.4"]
+    scheduled = config.load(None, sets + ["descending.schedule=[{t = 0.0}, {t = 0.2, w_iae = 0.7}]"])
+    a = wormfield.Simulation(config.load(None, sets))
+    a.advance(10)  # the field has run ahead past step 20 by now
+    a.advance(10)
+    a.set_descending(w_iae=0.7)
+    a.advance(20)
+    b = wormfield.Simulation(scheduled)
+    for _ in range(4):
+        b.advance(10)
+    assert np.array_equal(a.observe().positions, b.observe().positions)
+
+
+def test_the_readme_example_runs(tmp_path):
+    """The README's Python example, as written, in a fresh process in a scratch folder."""
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    code = re.search(r"```python\n(import wormfield\n.*?)```", readme, re.S).group(1)
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    from wormfield.logs.reader import read_run
+    run = read_run(str(tmp_path / "two_worms.mcap"))
+    assert abs(run.duration - 3.0) < 1e-9
+
+
+def test_import_works_beside_a_users_own_modules_of_the_same_names(tmp_path):
+    """A notebook's folder with its own fields.py, sensors.py, logs.py, mechanics.py and
+    experiments.py (each would break an import that reached it) does not disturb wormfield."""
+    for name in ("fields", "sensors", "logs", "mechanics", "experiments"):
+        (tmp_path / f"{name}.py").write_text(f"raise ImportError('the user\\'s own {name}.py was imported')\n")
+    code = ("import wormfield, wormfield.simulation, wormfield.cli, wormfield.experiments.bench, "
+            "wormfield.logs.replay; print(wormfield.__version__)")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip().endswith(wormfield.__version__)
+
+
+def test_the_wheel_holds_one_top_level_package(tmp_path):
+    """Built from the checkout: every module of the wheel lies under wormfield/."""
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(tmp_path), ROOT],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (wheel,) = [p for p in os.listdir(tmp_path) if p.endswith(".whl")]
+    names = zipfile.ZipFile(tmp_path / wheel).namelist()
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
+    assert tops == {"wormfield"}
+    for sub in ("fields", "mechanics", "sensors", "logs", "experiments"):
+        assert f"wormfield/{sub}/__init__.py" in names
+    assert "wormfield/experiments/scenarios/flat.toml" in names
