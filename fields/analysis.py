@@ -42,7 +42,7 @@ COARSE = 10  # spatial_frequency's first pass tries every COARSE-th of its 2,000
 def _fit_basis(n_cells: int, margin: float, k_max: float):
     """The trial frequencies, their cos and sin over the interior, and the normal
     equations' sums, which depend on the grid only: cached, since the slip estimate asks
-    for every record of a run (2.4 ms a call to rebuild)."""
+    for every record of a run."""
     x = _interior(np.zeros((1, n_cells)), margin)[1]
     ks = np.linspace(0.5 / len(x), k_max, 2000)
     phase = 2 * np.pi * np.outer(ks, x - x.mean())  # (nk, n)

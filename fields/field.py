@@ -23,13 +23,10 @@ Two schedules of the same per-cell functions:
   more (on a GPU, where neither has been timed, grids up to FUSED_MAX_CELLS_GPU cells).
 - ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
   out over the CPU's threads (``device.Runs``): one worm on a large grid. Each of its
-  ten parallel loops a step costs the CPU backend a dispatch to its threads, so on the
-  2-core development CPU it caught up with the fused schedule only at about 40 million
-  multiply-adds a step (``python benchmarks/bench_schedules.py``, two runs before the
-  padded column stride, steps/s fused against wide: 512 x 64, 8.3 M, 415 / 409 against
-  323 / 315; 1024 x 64, 16.3 M, 192 / 192 against 116 / 157; 512 x 128, 22.3 M, 137 /
-  142 against 141 / 112; 1024 x 128, 43.9 M, 57 / 56 against 68 / 53). More cores, or
-  a GPU, favour it sooner (not measured).
+  ten parallel loops a step costs the CPU backend a dispatch to its threads, so on a
+  2-core CPU it catches up with the fused schedule only at tens of millions of
+  multiply-adds a step (``python benchmarks/bench_schedules.py`` measures where).
+  More cores, or a GPU, favour it sooner.
 
 The convolutions read and write flat 1-D copies, LANES consecutive outputs at a time
 (``_conv_chunk``), code that LLVM turns into SIMD instructions; the comments there and at

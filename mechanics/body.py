@@ -232,7 +232,7 @@ class Body:
 
     def snapshot(self) -> dict:
         """What a record reads, copied to the host in one kernel launch (separate
-        ``to_numpy`` calls cost a launch each, about 45 us of host time apiece): x
+        ``to_numpy`` calls cost a launch each): x
         (positions), in_contact, f_normal, f_friction (as ``contacts``), cmd_c, cmd_l (the
         actuator commands) and work (``actuator_work``); float64 arrays."""
         B, N = self.batch, self.N

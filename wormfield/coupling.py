@@ -1,6 +1,7 @@
 """Field -> body on the device: E of each group, resampled onto the body grid, becomes
 that group's actuator command, without a host round trip (the host path,
-``sensors.GridMap.to_body`` + ``Body.set_activation``, costs ~0.5 ms a control step).
+``sensors.GridMap.to_body`` + ``Body.set_activation``, costs a copy each way every
+control step).
 
 The resampling is the same linear map as ``GridMap.to_body``, after an optional blur of
 E along the body (``blur``), done as the map is, axis by axis: along the body onto

@@ -72,8 +72,8 @@ class Runs:
             for k in range(lo, hi): ...
 
     Spreading every item to its own task (``stride``) costs an idle iteration per
-    512-iteration task share, about 1 ns each: 0.1 to 0.5 ms a stage for the thousands of
-    items of a large field. On a GPU each item is its own thread."""
+    512-iteration task share, which adds up over the thousands of items of a large field.
+    On a GPU each item is its own thread."""
 
     def __init__(self):
         self.cpu = on_cpu()
