@@ -551,6 +551,10 @@ class NeuralField:
 
     @ti.func
     def advance_worm(self, b, n, step0):
+        """``n`` steps of worm ``b`` alone, inside a kernel (serial: one thread runs them),
+        the fused schedule's; ``step0`` is the field's step count at the first (it seeds
+        the noise). The state ``X`` (2 groups, 3 populations, batch, n_axial, n_circ) is
+        read and written in place; the coupling reads worm b's E from it."""
         for s in range(n):
             self._begin_worm(b)
             # Heun's two stages in a loop rather than written out: the convolutions are

@@ -491,6 +491,11 @@ class Body:
 
     @ti.func
     def advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):
+        """``n`` substeps of worm ``b`` alone, inside a kernel (serial: one thread runs
+        them): what ``step`` runs for every worm, and what the coupling's kernel runs
+        between the field's steps. ``dt`` s and the friction coefficients as
+        ``friction_args()`` gives them; the worm's commands ``cmd_c``, ``cmd_l``
+        (batch, rings, sectors), in [0, 1], are read as they stand."""
         head = ti.Vector([0.0, 0.0, 0.0])
         tail = ti.Vector([0.0, 0.0, 0.0])
         for j in range(self.n_end):

@@ -48,7 +48,8 @@ def cmd_perf(args) -> int:
     print(perf.format_body_rows(body) + "\n", flush=True)
     coupled = perf.coupled_rows(quick=args.quick)
     print(perf.format_coupled_rows(coupled) + "\n", flush=True)
-    batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024,) if rt.arch == "gpu" else ()))
+    on_gpu = rt.device not in ("x64", "arm64")
+    batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024, 4096) if on_gpu else ()))
     print(perf.format_batch_rows(batch))
     if args.json:
         with open(args.json, "w") as fh:

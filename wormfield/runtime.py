@@ -4,8 +4,10 @@
     runtime.init(arch="cpu", precision="f64")
 
 A second call with the same arguments is a no-op; with different ones it raises, since
-Taichi fields already allocated would silently keep the old precision. ``arch="gpu"``
-falls back to the CPU with a warning when no GPU backend can start.
+Taichi fields already allocated would silently keep the old precision. ``arch="gpu"`` is
+the best GPU backend Taichi finds (CUDA, then Vulkan, ...) and falls back to the CPU
+with a warning when none can start; ``"cuda"`` and ``"vulkan"`` name one and are an
+error where it cannot start.
 """
 
 from __future__ import annotations
@@ -13,13 +15,13 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
-ARCHES = ("cpu", "gpu")
+ARCHES = ("cpu", "gpu", "cuda", "vulkan")
 PRECISIONS = ("f32", "f64")
 
 
 @dataclass(frozen=True)
 class Runtime:
-    arch: str  # what was asked for: "cpu" or "gpu"
+    arch: str  # what was asked for: one of ARCHES
     precision: str  # "f32" or "f64"
     device: str  # what runs the kernels, e.g. "x64", "cuda"
 
@@ -47,16 +49,16 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
     fp = ti.f64 if precision == "f64" else ti.f32
     common = dict(default_fp=fp, default_ip=ti.i32, debug=debug, log_level=ti.WARN,
                   offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)
-    device = "x64"
-    if arch == "gpu":
-        ti.init(arch=ti.gpu, **common)
-        device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-        if device in ("x64", "arm64"):
-            warnings.warn("arch='gpu' asked for, but no GPU backend is available: running on the CPU",
-                          RuntimeWarning, stacklevel=2)
-    else:
-        ti.init(arch=ti.cpu, **common)
-        device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    ti.init(arch={"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch], **common)
+    device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    on_cpu = device in ("x64", "arm64")
+    if arch == "gpu" and on_cpu:
+        warnings.warn("arch='gpu' asked for, but no GPU backend is available: running on the CPU",
+                      RuntimeWarning, stacklevel=2)
+    elif arch in ("cuda", "vulkan") and on_cpu:
+        ti.reset()
+        raise ValueError(f"arch = {arch!r}: no {arch} device can start here (Taichi fell back to the CPU); "
+                         "use arch 'gpu' for whatever GPU there is, or 'cpu'")
     _current = Runtime(arch=arch, precision=precision, device=device)
     return _current
 
