@@ -10,8 +10,6 @@ part do not move right; only their time is of interest).
 """
 
 import argparse
-import os
-import sys
 
 
 

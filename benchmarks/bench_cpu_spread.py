@@ -11,7 +11,6 @@ more than 512 iterations: the backend hands out blocks of 512 iterations.
 """
 
 import os
-import sys
 import time
 
 

@@ -1,15 +1,12 @@
 """The performance table of ``wormfield perf`` (field against the NumPy/SciPy reference,
-body, coupled run with and without logging, batch), from a checkout without installing:
+body, coupled run with and without logging, batch), as a script:
 
     python benchmarks/bench_field.py [--quick] [--precision f32|f64] [--json FILE]
 """
 
 import argparse
-import os
-import sys
 
-
-from wormfield.cli import main  # noqa: E402
+from wormfield.cli import main
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

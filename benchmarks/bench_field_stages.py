@@ -16,8 +16,6 @@ whole step's figure moved by a third from run to run; ``wormfield perf`` and
 """
 
 import argparse
-import os
-import sys
 import time
 
 

@@ -10,8 +10,6 @@ run serially on the CPU.
 """
 
 import argparse
-import os
-import sys
 import time
 
 

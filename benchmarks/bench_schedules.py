@@ -11,8 +11,6 @@ timings of at least 0.15 s each. ``--update-lanes`` sets ``fields.field.UPDATE_L
 """
 
 import argparse
-import os
-import sys
 import time
 
 

@@ -10,8 +10,6 @@ largest difference from NumPy's sigmoid.
 """
 
 import argparse
-import os
-import sys
 import time
 
 

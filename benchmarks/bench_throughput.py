@@ -2,7 +2,7 @@
 side comparisons of two trees or two settings:
 
     python benchmarks/bench_throughput.py [--batches 1,64] [--seconds 3] [--set KEY=VALUE ...]
-    PYTHONPATH=/tmp/base python benchmarks/bench_throughput.py ...   # another tree, e.g. a git worktree
+    /tmp/base/.venv/bin/python /tmp/base/benchmarks/bench_throughput.py ...   # another tree, installed in its own venv
 
 f32 on the CPU, each batch advanced a record interval (10 control steps) at a time, as a
 run advances, for ``--seconds`` of wall time after a first control step that compiles.

@@ -11,8 +11,6 @@ that rolls by 90 degrees turns a turn command into a pitch command.
 
 import argparse
 import math
-import os
-import sys
 
 
 CASES = {"straight": [], "turn 0.3": ["descending.turn=0.3"], "turn 0.9": ["descending.turn=0.9"],

@@ -19,8 +19,6 @@
 """
 
 import argparse
-import os
-import sys
 
 
 

@@ -17,7 +17,6 @@ import argparse
 import cProfile
 import os
 import pstats
-import sys
 import time
 
 

@@ -227,8 +227,11 @@ class NeuralField:
         n = int(n)
         if n <= 0:
             return
-        if self.schedule == "fused":
+        if self.schedule == "fused" and device.many_steps_per_launch():
             self._advance_fused(n, self.n_steps)
+        elif self.schedule == "fused":
+            for s in range(n):
+                self._advance_fused(1, self.n_steps + s)
         else:
             for s in range(n):
                 self._wide_step(self.n_steps + s)

@@ -97,7 +97,15 @@ class Body:
         self.n_fibers = int((g.kinds == FIBER).sum())
         assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
         self.dtype = device.np_float()
-        self._mem = mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
+        mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
+        # the actuators' positive work since the reset, J (f64: a sum of millions of small
+        # terms). Off the CPU in a tree of its own when the other fields are f32: on
+        # Vulkan an f64 field in a tree of f32 fields corrupted its neighbours
+        self._work_mem = mem if device.on_cpu() or self.dtype == np.float64 else FieldGroup()
+        self.work = self._work_mem.field(ti.f64, B)
+        if self._work_mem is not mem:
+            self._work_mem.finalize()  # before any other tree is filled
+        self._mem = mem
 
         self.x = mem.field(float, (B, self.N), n=3)
         self.x_prev = mem.field(float, (B, self.N), n=3)
@@ -117,11 +125,9 @@ class Body:
         self.act_c = mem.field(float, (B, self.rings, self.sectors))
         self.act_l = mem.field(float, (B, self.rings, self.sectors))
         self.actuator_tau = p.actuator_tau
-        # the change of the activations over the current substep, and the actuators'
-        # positive work since the reset (f64: a sum of millions of small terms), J
+        # the change of the activations over the current substep
         self.dact_c = mem.field(float, (B, self.rings, self.sectors))
         self.dact_l = mem.field(float, (B, self.rings, self.sectors))
-        self.work = mem.field(ti.f64, B)
         self.gravity = mem.field(float, (), n=3)
 
         self.ends = mem.field(ti.i32, self.S, n=2, fill=g.springs.astype(np.int32))
@@ -209,9 +215,12 @@ class Body:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` substeps of ``dt``."""
         n = int(n)
-        if n > 0:
+        if n > 0 and device.many_steps_per_launch():
             self._advance(n, *self.friction_args())
-            self.time += n * self.dt
+        else:
+            for _ in range(max(n, 0)):
+                self._advance(1, *self.friction_args())
+        self.time += max(n, 0) * self.dt
 
     def friction_args(self) -> tuple:
         """The substep and the friction coefficients, as ``_substeps`` takes them."""

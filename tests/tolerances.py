@@ -11,6 +11,11 @@ TOL = {
     # literal (five kernels) vs shortcut (one K_c convolution read at shifted rows): the
     # same sums, f64 rounding only.
     "literal_vs_shortcut": 1e-12,
+    # the body on a GPU against the CPU, f32, 1 s of the prescribed wave: the same sums
+    # compiled by another compiler round differently, and stick / slip grows the
+    # difference (measured 7e-4 m on lavapipe); a wrong kernel is off by centimetres or
+    # not finite
+    "body_gpu_vs_cpu_f32": 5e-3,
     # kernels sum to one up to rounding
     "kernel_sum": 1e-12,
 }

@@ -35,6 +35,16 @@ def on_cpu() -> bool:
     return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
 
 
+def many_steps_per_launch() -> bool:
+    """Whether a kernel may run many dependent steps (field steps, body substeps) in a
+    loop inside one launch. On the CPU it does, to save launches. Off the CPU each step
+    is a launch of its own: on Vulkan (lavapipe) a worm's thread looping over steps in
+    one launch diverged from the same steps launched one by one after a few of them
+    (the field after 8 steps, the body within 10 substeps; ``tests/gpu``), while one
+    step a launch equals the CPU's results."""
+    return on_cpu()
+
+
 def stride(items_per_task: int = 1) -> int:
     """Iterations per item of a spread parallel loop, for the arch Taichi runs on:
     ``items_per_task`` items share one CPU task (small items: fewer, larger tasks)."""

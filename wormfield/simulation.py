@@ -139,6 +139,10 @@ class Simulation:
                             margin=cfg.control.field_margin)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
         self.coupling = None
+        # the field's steps, the readout and the body's substeps of a control step in one
+        # launch (FieldToBody): on the CPU, with the fused schedule; elsewhere one launch
+        # a step (wormfield/device.py, many_steps_per_launch)
+        self.one_launch = self.neural and self.field.schedule == "fused" and device.many_steps_per_launch()
         if self.neural:
             from .coupling import FieldToBody
             self.coupling = FieldToBody(self.field, self.body, self.grid, blur=cfg.control.readout_blur)
@@ -198,10 +202,10 @@ class Simulation:
         self.advance(1)
 
     def advance(self, count: int) -> None:
-        """``count`` control steps. In the neural mode (the field's fused schedule) without
-        sensory feedback, the field runs ahead of the body (``_advance_ahead``); else one
-        control step at a time."""
-        if self.neural and self.field.schedule == "fused" and not self.cfg.sensors.feedback:
+        """``count`` control steps. In the neural mode (the field's fused schedule, on
+        the CPU) without sensory feedback, the field runs ahead of the body
+        (``_advance_ahead``); else one control step at a time."""
+        if self.one_launch and not self.cfg.sensors.feedback:
             self._advance_ahead(count)
             return
         for _ in range(count):
@@ -249,7 +253,7 @@ class Simulation:
 
     def _one_control_step(self) -> None:
         self._sense_roll()
-        if self.neural and self.field.schedule == "fused":
+        if self.one_launch:
             self._neural_inputs()
             self.coupling.advance(self.field_steps, self.substeps)  # field, commands, body: one launch
         else:

@@ -32,7 +32,8 @@ def test_the_readme_results_are_the_result_files():
 
 
 def test_no_tracked_file_speaks_of_rounds_of_work_or_issue_numbers():
-    pattern = re.compile(r"\b(sessions?|issue\s+#?\d+|round of work)\b", re.I)
+    # the words, spelt so that this file does not match them itself
+    pattern = re.compile(r"\b(" + "ses" + r"sions?|" + "iss" + r"ue\s+#?\d+|" + "round" + r" of work)\b", re.I)
     found = []
     for path in _tracked_text_files():
         with open(os.path.join(ROOT, path), errors="replace") as fh:

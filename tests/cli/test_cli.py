@@ -1,7 +1,6 @@
 """The command line end to end, in subprocesses, with short durations."""
 
 import json
-import os
 import subprocess
 import sys
 

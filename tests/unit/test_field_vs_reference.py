@@ -2,7 +2,6 @@
 the reference's two forms against each other, and the field's own consistency."""
 
 import json
-import os
 import subprocess
 import sys
 

@@ -1,0 +1,101 @@
+"""The GPU code path on a Vulkan device (Mesa's lavapipe where there is no GPU: Taichi's
+GPU code generation, loop semantics and memory model on the CPU, slowly). Skipped with
+the reason where no Vulkan device starts; CI installs lavapipe, so it runs there.
+
+The checks run in two processes (Taichi's arch is fixed per process): the same script
+(``vulkan_checks.py``) on the CPU and on Vulkan, both f32, compared here; and the
+default run, 2 s, through the command line on both."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tests.tolerances import TOL
+
+pytestmark = pytest.mark.gpu
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+PROBE = ("import taichi as ti; ti.init(arch=ti.vulkan, log_level=ti.ERROR); "
+         "print('ARCH', ti.lang.impl.current_cfg().arch)")
+
+
+@pytest.fixture(scope="module")
+def vulkan():
+    r = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300)
+    if "ARCH Arch.vulkan" not in r.stdout:
+        pytest.skip("no Vulkan device starts here (apt-get install mesa-vulkan-drivers libvulkan1 for lavapipe)")
+
+
+def _checks(arch: str, tmp: str) -> dict:
+    out = os.path.join(tmp, f"{arch}.npz")
+    r = subprocess.run([sys.executable, os.path.join(HERE, "vulkan_checks.py"), arch, out],
+                       capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return dict(np.load(out))
+
+
+@pytest.fixture(scope="module")
+def runs(vulkan, tmp_path_factory):
+    tmp = str(tmp_path_factory.mktemp("gpu"))
+    return {arch: _checks(arch, tmp) for arch in ("cpu", "vulkan")}
+
+
+def test_the_checks_ran_on_a_vulkan_device(runs):
+    assert str(runs["vulkan"]["device"]) == "vulkan" and str(runs["cpu"]["device"]) in ("x64", "arm64")
+
+
+@pytest.mark.parametrize("schedule", ["fused", "wide"])
+@pytest.mark.parametrize("grid", ["150x1", "60x8"])
+def test_the_field_equals_the_reference_under_both_schedules(runs, schedule, grid):
+    """200 steps of three identical worms: each against the NumPy reference (the f32
+    tolerance of the CPU's own test), and the worms identical to the bit (a GPU thread
+    per worm must not see another's memory)."""
+    X, ref = runs["vulkan"][f"field_{schedule}_{grid}"], runs["vulkan"][f"field_ref_{grid}"]
+    assert np.abs(ref).max() > 0.5  # a live pattern
+    for b in range(X.shape[2]):
+        assert np.abs(X[:, :, b].astype(np.float64) - ref[:, :, 0]).max() < TOL["field_vs_reference_f32"], b
+    assert np.array_equal(X[:, :, 0], X[:, :, 1]) and np.array_equal(X[:, :, 0], X[:, :, 2])
+
+
+def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs):
+    """1 s of the prescribed wave, two identical worms: identical to each other, finite,
+    and within the CPU's f32 run by TOL["body_gpu_vs_cpu_f32"] (the CPU's worm crawls
+    centimetres in that time); the actuators' work within 1 %."""
+    x, x_cpu = runs["vulkan"]["body_x"], runs["cpu"]["body_x"]
+    assert np.isfinite(x).all() and np.array_equal(x[0], x[1])
+    assert np.abs(x - x_cpu).max() < TOL["body_gpu_vs_cpu_f32"]
+    assert abs(runs["vulkan"]["body_work"][0] / runs["cpu"]["body_work"][0] - 1) < 0.01
+
+
+def test_a_batch_equals_its_single_runs(runs):
+    """Two configs batched against each alone, 0.3 s of the coupled simulation: the same
+    arithmetic per worm, so equal to the bit."""
+    v = runs["vulkan"]
+    assert np.array_equal(v["batch_x"][0], v["single_a_x"])
+    assert np.array_equal(v["batch_x"][1], v["single_b_x"])
+
+
+def _run(arch: str, out: str) -> dict:
+    r = subprocess.run([sys.executable, "-m", "wormfield.cli", "run", "--arch", arch, "--precision", "f32",
+                        "--duration", "2", "--json", "--quiet", "--out", out],
+                       capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)
+
+
+def test_the_default_run_goes_the_cpus_distance_and_is_recorded(vulkan, tmp_path):
+    """``wormfield run --arch vulkan --duration 2`` against the same on the CPU, f32:
+    the distance within 2 % (rounding grown by stick and slip; a wrong kernel gives a
+    worm that does not move), and the recording names the device."""
+    from wormfield.logs.reader import read_run
+
+    gpu, cpu = _run("vulkan", str(tmp_path / "gpu.mcap")), _run("cpu", str(tmp_path / "cpu.mcap"))
+    assert gpu["device"] == "vulkan" and cpu["distance_m"] > 0.05
+    assert abs(gpu["distance_m"] / cpu["distance_m"] - 1) < 0.02
+    run = read_run(str(tmp_path / "gpu.mcap"))
+    assert run.metadata["run"]["device"] == "vulkan"
+    assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9

@@ -1,0 +1,63 @@
+"""The GPU code path's checks, run in a process of their own on ``sys.argv[1]`` (an
+arch of ``wormfield.runtime``), f32; writes its arrays to the npz ``sys.argv[2]``.
+``tests/gpu/test_vulkan.py`` runs it once on the CPU and once on Vulkan and compares."""
+
+import sys
+
+import numpy as np
+
+from wormfield import runtime
+
+arch, out = sys.argv[1], sys.argv[2]
+rt = runtime.init(arch=arch, precision="f32")
+
+from wormfield import config  # noqa: E402  (Taichi first: it fixes the arch per process)
+from wormfield.fields import FieldParams, NeuralField  # noqa: E402
+from wormfield.fields.reference import ReferenceField  # noqa: E402
+from wormfield.mechanics import prescribed, terrain  # noqa: E402
+from wormfield.mechanics.body import Body  # noqa: E402
+from wormfield.mechanics.geometry import build, placed  # noqa: E402
+from wormfield.mechanics.params import BodyParams  # noqa: E402
+from wormfield.simulation import Simulation  # noqa: E402
+
+result = {"device": np.array(rt.device)}
+
+# the field, both schedules, three identical worms, against the NumPy reference
+for grid in ((150, 1), (60, 8)):
+    p = FieldParams(n_axial=grid[0], n_circ=grid[1])
+    ref = ReferenceField(p)
+    ref.set_descending(1.4, 0.6)
+    ref.step(200)
+    result[f"field_ref_{grid[0]}x{grid[1]}"] = ref.X
+    for schedule in ("fused", "wide"):
+        f = NeuralField(p, batch=3, schedule=schedule)
+        f.set_descending(1.4, 0.6)
+        f.step(200)  # one call: the fused schedule's steps as it launches them
+        result[f"field_{schedule}_{grid[0]}x{grid[1]}"] = f.read_all()
+
+# the body alone: two identical worms under the prescribed wave for 1 s
+g = build(BodyParams())
+ground = terrain.flat()
+body = Body(g, terrain=ground, batch=2, dt=0.001)
+body.reset(placed(g, ground))
+rings, sectors = g.grid
+for k in range(100):
+    c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
+    body.set_activation(c, l_)
+    body.step(10)
+result["body_x"] = body.positions()
+result["body_work"] = body.actuator_work()
+
+# the coupled simulation: a batch of two configs against each of them alone, 0.3 s
+a = config.load(None, ["simulation.duration=0.3", 'simulation.precision="f32"'])
+b = config.load(None, ["simulation.duration=0.3", 'simulation.precision="f32"', "descending.turn=0.6",
+                       "simulation.seed=1"])
+batch = Simulation(a, worms=[a, b])
+batch.advance(30)
+result["batch_x"] = batch.observe().positions
+for name, cfg in (("single_a_x", a), ("single_b_x", b)):
+    sim = Simulation(cfg)
+    sim.advance(30)
+    result[name] = sim.observe().positions[0]
+
+np.savez(out, **result)
