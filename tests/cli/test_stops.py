@@ -1,0 +1,88 @@
+"""Stopping a run and its output: a signal ends it with its recording finished and the
+exit code a script can read; the output path is checked before anything compiles; an
+existing file is overwritten only when asked."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tests.conftest import ROOT
+from wormfield.logs.reader import read_run
+
+
+def wormfield(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "wormfield.cli", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=timeout)
+
+
+def _start_and_signal(out, signum, after_s: float):
+    """A long run, signalled once its progress line shows ``after_s`` simulated; returns
+    (the process, its stdout, its stderr, the simulated time last shown)."""
+    proc = subprocess.Popen([sys.executable, "-m", "wormfield.cli", "run", "--duration", "120", "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    reached, buf, t0 = 0.0, "", time.time()
+    while time.time() - t0 < 300:
+        ch = proc.stderr.read(1)
+        if not ch:
+            break
+        buf += ch
+        if ch in "\r\n":
+            if " t " in buf and "/120.00" in buf:
+                reached = float(buf.split(" t ")[1].split("/")[0])
+            buf = ""
+            if reached >= after_s:
+                break
+    proc.send_signal(signum)
+    out_text, err_text = proc.communicate(timeout=120)
+    return proc, out_text, buf + err_text, reached
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_ends_the_run_with_its_recording_finished(tmp_path, signum, code):
+    out = tmp_path / "stopped.mcap"
+    proc, stdout, stderr, reached = _start_and_signal(out, signum, after_s=1.0)
+    name = signal.Signals(signum).name
+    assert reached >= 1.0, stderr[-2000:]
+    assert proc.returncode == code, stderr[-2000:]
+    assert f"stopped by {name} at t = " in stdout and "Traceback" not in stderr
+    run = read_run(str(out))
+    assert not run.truncated  # summary and index written
+    assert run.duration >= reached  # everything simulated up to the signal (the line lags)
+    assert any(f"stopped by {name}" in m.message for _, m in run.messages["/log"])
+
+
+def test_an_existing_output_file_is_kept_unless_forced(tmp_path):
+    out = tmp_path / "notes.txt"
+    out.write_text("my notes")
+    r = wormfield("run", "--duration", "0.1", "--quiet", "--out", str(out))
+    assert r.returncode == 2 and "--force" in r.stderr and str(out) in r.stderr
+    assert out.read_text() == "my notes"
+    r = wormfield("run", "--duration", "0.1", "--quiet", "--out", str(out), "--force")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert read_run(str(out)).duration == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("where, reason", [("missing/run.mcap", "does not exist"), (".", "is a directory")])
+def test_a_bad_output_path_is_named_before_anything_runs(tmp_path, where, reason):
+    path = str(tmp_path / where)
+    r = wormfield("run", "--duration", "0.1", "--quiet", "--out", path, timeout=60)
+    assert r.returncode == 2 and reason in r.stderr and "Traceback" not in r.stderr
+    assert "simulated" not in r.stdout
+
+
+def test_a_failed_write_stops_the_run_and_keeps_what_reached_the_disk(tmp_path):
+    """A full disk, played by /dev/full (every write fails with ENOSPC) where it exists."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    r = wormfield("run", "--duration", "5", "--quiet", "--out", "/dev/full", "--force")
+    assert r.returncode == 2 and "No space left on device" in r.stderr and "Traceback" not in r.stderr
+    assert "stopped at t = " in r.stderr
+
+
+def test_check_refuses_a_substep_over_the_bodys_bound():
+    r = wormfield("check", "--set", "simulation.substep=0.005", "--set", "simulation.control_dt=0.01", timeout=60)
+    assert r.returncode == 2 and "simulation.substep" in r.stderr
