@@ -117,6 +117,16 @@ class Recorder:
             self._w.flush()
             self._last_flush = now
 
+    def abandon(self) -> None:
+        """Close the file without finishing it, after a failed write: what was flushed
+        before stays readable as a file cut short."""
+        if not self.closed:
+            self.closed = True
+            try:
+                self._fh.close()
+            except OSError:
+                pass
+
     def close(self) -> None:
         if not self.closed:
             self._w.finish()

@@ -41,13 +41,8 @@ from wormfield import device
 from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
-from .params import ContactParams
+from .params import DT_MAX, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
 from .terrain import Terrain, flat
-
-# With one Gauss-Seidel pass per substep the lattice's stiffest constraints (the fibers)
-# stretch by more than 1 % under full actuation beyond this step; see
-# tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
-DT_MAX = 2e-3  # s
 
 
 def _bytes(f) -> int:

@@ -11,6 +11,11 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+# The body's largest substep: with one Gauss-Seidel pass per substep the lattice's
+# stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
+# it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
+DT_MAX = 2e-3  # s
+
 
 @dataclass(frozen=True)
 class BodyParams:

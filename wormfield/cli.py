@@ -104,11 +104,39 @@ def cmd_check(args) -> int:
     return 0
 
 
+def check_output(path: str, force: bool) -> None:
+    """The run's output file, checked before anything compiles: its folder exists and is
+    writable, it is not a folder, and an existing file is overwritten only with force."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise UsageError(f"--out {path!r}: is a directory; give the path of a file")
+    if not os.path.isdir(folder):
+        raise UsageError(f"--out {path!r}: the directory {folder!r} does not exist")
+    if os.path.exists(path) and not force:
+        raise UsageError(f"--out {path!r}: the file exists; give --force to overwrite it")
+    if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
+        raise UsageError(f"--out {path!r}: not writable here")
+
+
+def _run_config(args):
+    """The run's config, and its output path checked (``check_output``)."""
+    from .run import default_out
+
+    cfg = _load_config(args)
+    out = args.out or cfg.log.out
+    if out:
+        check_output(out, args.force)
+    else:
+        out = default_out()
+    return cfg, out
+
+
 def cmd_run(args) -> int:
     if not args.json:
         from .run import run
 
-        return run(_load_config(args), out=args.out, quiet=args.quiet)
+        cfg, out = _run_config(args)
+        return run(cfg, out=out, quiet=args.quiet)
     # everything but the JSON line to stderr, Taichi's banner and native logs included:
     # file descriptor 1 itself points at stderr from before Taichi is imported
     sys.stdout.flush()
@@ -117,7 +145,8 @@ def cmd_run(args) -> int:
     try:
         from .run import run
 
-        return run(_load_config(args), out=args.out, quiet=args.quiet, json_out=json_out)
+        cfg, out = _run_config(args)
+        return run(cfg, out=out, quiet=args.quiet, json_out=json_out)
     finally:
         sys.stdout.flush()
         json_out.close()
@@ -240,6 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
                    help="with --scenario: the suite's controller (default open_loop)")
     p.add_argument("--out", help="MCAP file to write (default runs/<time>.mcap)")
+    p.add_argument("--force", action="store_true", help="overwrite the --out file if it exists")
     p.add_argument("--arch", dest="arch_override", choices=runtime.ARCHES, help="override simulation.arch")
     p.add_argument("--precision", dest="precision_override", choices=runtime.PRECISIONS,
                    help="override simulation.precision")
@@ -300,12 +330,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Exit codes: 0 done, 1 unstable, 2 bad input, 3 an internal error (a bug), 130 /
+    143 stopped by SIGINT / SIGTERM."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except (UsageError, ValueError) as e:
         print(f"wormfield {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"wormfield {args.command}: stopped by SIGINT", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
+    except Exception:
+        import traceback
+
+        print(f"wormfield {args.command}: internal error: this is a bug; the traceback follows", file=sys.stderr)
+        traceback.print_exc()
+        return 3
 
 
 if __name__ == "__main__":

@@ -303,6 +303,11 @@ def from_dict(data: dict) -> Config:
 
 def _check_consistency(cfg: Config) -> None:
     s = cfg.simulation
+    from wormfield.mechanics.params import DT_MAX
+
+    if s.substep > DT_MAX:
+        raise ConfigError(f"simulation.substep = {s.substep}: must be <= {DT_MAX} s (beyond it the body's "
+                          f"fibers stretch under the squeeze)")
     steps = s.control_dt / s.substep
     if abs(steps - round(steps)) > 1e-6:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number of "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import sys
 import time
 
@@ -39,21 +40,24 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Simulation | None = None):
+def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Simulation | None = None,
+             stop=None):
     """Run ``cfg`` to its duration (on ``sim`` reset, or a new Simulation).
-    ``record(sim, metrics_row)`` is called every ``log.every`` control steps. Returns
-    (simulation, metrics, wall seconds, error message or None)."""
-    sim, metrics, wall, errors = simulate_batch([cfg], [record] if record else None, progress, sim)
+    ``record(sim, metrics_row)`` is called every ``log.every`` control steps; ``stop()``,
+    when given, is asked after each record whether to end early. Returns (simulation,
+    metrics, wall seconds, error message or None)."""
+    sim, metrics, wall, errors = simulate_batch([cfg], [record] if record else None, progress, sim, stop)
     return sim, metrics[0], wall, errors[0]
 
 
 def simulate_batch(cfgs: list, records: list | None = None, progress: Progress | None = None,
-                   sim: Simulation | None = None):
+                   sim: Simulation | None = None, stop=None):
     """Run configs that share a layout (``simulation.layout_key``) as one batch, worm b
     by ``cfgs[b]``, to their common duration. ``records[b](sim, row)``, when given, is
     called at each of worm b's records. A worm that goes unstable is measured and
-    recorded up to then, and the others go on. Returns (simulation, metrics per worm,
-    wall seconds, error message or None per worm)."""
+    recorded up to then, and the others go on. ``stop()``, when given, is asked after
+    each record whether to end there. Returns (simulation, metrics per worm, wall
+    seconds, error message or None per worm)."""
     cfg = cfgs[0]
     if sim is None:
         sim = Simulation(cfg, worms=cfgs)
@@ -84,7 +88,7 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
         sim.advance(n)
         k += n
         rows = take_record()
-        if not rows:  # every worm has failed
+        if not rows or (stop is not None and stop()):  # every worm has failed, or asked to stop
             break
         if progress:
             row = next(iter(rows.values()))
@@ -93,14 +97,65 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
     return sim, metrics, wall, errors
 
 
+# the exit code of a run stopped by a signal: 128 + its number, as a shell reports it
+STOPPED = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+class StopRequest:
+    """SIGINT and SIGTERM while a run lasts: the signal is noted and the run ends at its
+    next record (``simulate``'s ``stop``), so that its recording is finished with
+    everything simulated. A second SIGINT stops at once (KeyboardInterrupt). Outside the
+    main thread (where Python cannot take signals) it never asks to stop."""
+
+    def __init__(self):
+        self.signum, self._old = None, {}
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for s in STOPPED:
+                self._old[s] = signal.signal(s, self._note)
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+        return False
+
+    def _note(self, signum, frame):
+        if self.signum == signal.SIGINT and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    @property
+    def name(self) -> str:
+        return signal.Signals(self.signum).name
+
+
 class Recording:
     """The MCAP recorder of a run (worm ``worm`` of its simulation), opened at the first
-    record (when the simulation, and so the mesh topology, exists)."""
+    record (when the simulation, and so the mesh topology, exists). A failed write (a
+    full disk) is kept in ``failed`` and ends the recording; the run asks ``failed`` and
+    stops (``run``)."""
 
     def __init__(self, cfg: Config, out: str, worm: int = 0):
         self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
+        self.failed = None  # why writing failed, or None
 
     def record(self, sim, row) -> None:
+        if self.failed is None:
+            try:
+                self._record(sim, row)
+            except OSError as e:
+                self.failed = f"writing {self.out}: {e.strerror or e}"
+                if self.recorder is not None:
+                    self.recorder.abandon()
+
+    def _record(self, sim, row) -> None:
         from wormfield.logs.recorder import Recorder
 
         from . import __version__
@@ -119,41 +174,60 @@ class Recording:
         self.recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
                              obs.f_friction[w], pops, sensors, obs.descending[w], row)
 
-    def close(self, sim, error: str | None = None) -> None:
-        if error:
-            self.recorder.log(sim.t, "error", f"unstable: {error}")
-        self.recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
-        self.recorder.close()
+    def close(self, sim, error: str | None = None, stopped: str | None = None) -> None:
+        """Finish the file (summary and index): with the instability ``error`` or the
+        ``stopped`` message logged when there is one. After a failed write, what the
+        writer had flushed stays on disk, readable as a file cut short."""
+        if self.recorder is None or self.recorder.closed:
+            return
+        try:
+            if error:
+                self.recorder.log(sim.t, "error", f"unstable: {error}")
+            if stopped:
+                self.recorder.log(sim.t, "warning", stopped)
+            self.recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
+            self.recorder.close()
+        except OSError as e:
+            self.failed = self.failed or f"writing {self.out}: {e.strerror or e}"
+            self.recorder.abandon()
 
 
 def default_out() -> str:
+    """runs/<date>-<time>.mcap, a new file (a suffix when that second's exists)."""
     os.makedirs("runs", exist_ok=True)
-    return os.path.join("runs", time.strftime("%Y%m%d-%H%M%S") + ".mcap")
+    stem = os.path.join("runs", time.strftime("%Y%m%d-%H%M%S"))
+    path, k = stem + ".mcap", 1
+    while os.path.exists(path):
+        path, k = f"{stem}-{k}.mcap", k + 1
+    return path
 
 
 def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True,
         json_out=None) -> int:
     """``wormfield run``: ``cfg`` to its duration, recorded to ``out``; the summary on
     stdout, or as one JSON object on the stream ``json_out`` (and the rest on stderr).
-    Returns the exit code: 0 done, 1 unstable."""
+    SIGINT or SIGTERM end the run at its next record, with the file finished. Returns
+    the exit code: 0 done, 1 unstable, 2 the recording could not be written, 130 / 143
+    stopped by SIGINT / SIGTERM."""
     as_json = json_out is not None
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
     recording = Recording(cfg, out)
-    record = recording.record
-
-    try:
-        sim, metrics, wall, error = simulate(cfg, record=record, progress=progress)
-    finally:
-        progress.close()
-    if recording.recorder is not None:
-        recording.close(sim, error)
-        if summary:
-            print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
+    with StopRequest() as stop:
+        try:
+            sim, metrics, wall, error = simulate(cfg, record=recording.record, progress=progress,
+                                                 stop=lambda: stop() or recording.failed is not None)
+        finally:
+            progress.close()
+        stopped = f"stopped by {stop.name} at t = {sim.t:.3f} s" if stop() else None
+        recording.close(sim, error, stopped)
+    if summary and recording.recorder is not None:
+        print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
     result = metrics.summary()
     result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,
-                  device=rt.device, precision=rt.precision, mode=cfg.control.mode, recording=out)
+                  device=rt.device, precision=rt.precision, mode=cfg.control.mode, recording=out,
+                  stopped=stopped)
     if as_json:
         print(json.dumps(_json_safe(result)), file=json_out, flush=True)
     elif summary:
@@ -162,6 +236,13 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         print(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept",
               file=sys.stderr)
         return 1
+    if recording.failed:
+        print(f"wormfield run: error: {recording.failed}; the run stopped at t = {sim.t:.3f} s, and what "
+              f"reached the disk is readable as a file cut short", file=sys.stderr)
+        return 2
+    if stopped:
+        print(f"wormfield run: {stopped}; the recording holds everything up to then", file=sys.stderr)
+        return STOPPED[stop.signum]
     return 0
 
 
@@ -176,6 +257,8 @@ def _print_summary(s: dict) -> None:
     print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
     print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, cost of transport {f(s['cost_of_transport'], '.2f')}")
     print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
+    if s.get("stopped"):
+        print(f"status         {s['stopped']}")
     print("summary " + json.dumps(_json_safe(s)))
 
 

@@ -4,7 +4,8 @@ the reason where no Vulkan device starts; CI installs lavapipe, so it runs there
 
 The checks run in two processes (Taichi's arch is fixed per process): the same script
 (``vulkan_checks.py``) on the CPU and on Vulkan, both f32, compared here; and the
-default run, 2 s, through the command line on both."""
+default run, 2 s, through the command line on both. ``WORMFIELD_GPU_ARCH=cuda`` runs
+them on CUDA instead (``benchmarks/gpu_check.sh``)."""
 
 import json
 import os
@@ -18,16 +19,18 @@ from tests.tolerances import TOL
 
 pytestmark = pytest.mark.gpu
 HERE = os.path.dirname(os.path.abspath(__file__))
+ARCH = os.environ.get("WORMFIELD_GPU_ARCH", "vulkan")  # "vulkan" or "cuda"
 
-PROBE = ("import taichi as ti; ti.init(arch=ti.vulkan, log_level=ti.ERROR); "
+PROBE = (f"import taichi as ti; ti.init(arch=ti.{ARCH}, log_level=ti.ERROR); "
          "print('ARCH', ti.lang.impl.current_cfg().arch)")
 
 
 @pytest.fixture(scope="module")
 def vulkan():
     r = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300)
-    if "ARCH Arch.vulkan" not in r.stdout:
-        pytest.skip("no Vulkan device starts here (apt-get install mesa-vulkan-drivers libvulkan1 for lavapipe)")
+    if f"ARCH Arch.{ARCH}" not in r.stdout:
+        pytest.skip(f"no {ARCH} device starts here (for Vulkan without a GPU: apt-get install "
+                    "mesa-vulkan-drivers libvulkan1, Mesa's lavapipe)")
 
 
 def _checks(arch: str, tmp: str) -> dict:
@@ -41,11 +44,11 @@ def _checks(arch: str, tmp: str) -> dict:
 @pytest.fixture(scope="module")
 def runs(vulkan, tmp_path_factory):
     tmp = str(tmp_path_factory.mktemp("gpu"))
-    return {arch: _checks(arch, tmp) for arch in ("cpu", "vulkan")}
+    return {"cpu": _checks("cpu", tmp), "vulkan": _checks(ARCH, tmp)}
 
 
 def test_the_checks_ran_on_a_vulkan_device(runs):
-    assert str(runs["vulkan"]["device"]) == "vulkan" and str(runs["cpu"]["device"]) in ("x64", "arm64")
+    assert str(runs["vulkan"]["device"]) == ARCH and str(runs["cpu"]["device"]) in ("x64", "arm64")
 
 
 @pytest.mark.parametrize("schedule", ["fused", "wide"])
@@ -93,9 +96,9 @@ def test_the_default_run_goes_the_cpus_distance_and_is_recorded(vulkan, tmp_path
     worm that does not move), and the recording names the device."""
     from wormfield.logs.reader import read_run
 
-    gpu, cpu = _run("vulkan", str(tmp_path / "gpu.mcap")), _run("cpu", str(tmp_path / "cpu.mcap"))
-    assert gpu["device"] == "vulkan" and cpu["distance_m"] > 0.05
+    gpu, cpu = _run(ARCH, str(tmp_path / "gpu.mcap")), _run("cpu", str(tmp_path / "cpu.mcap"))
+    assert gpu["device"] == ARCH and cpu["distance_m"] > 0.05
     assert abs(gpu["distance_m"] / cpu["distance_m"] - 1) < 0.02
     run = read_run(str(tmp_path / "gpu.mcap"))
-    assert run.metadata["run"]["device"] == "vulkan"
+    assert run.metadata["run"]["device"] == ARCH
     assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9
