@@ -51,10 +51,18 @@ def test_a_run_follows_the_recording_contract(recorded):
     assert config.from_dict(__import__("tomllib").loads(run.metadata["config"]["toml"])).simulation.duration == 2.0
     topo = json.loads(run.attachments["mesh_topology.json"])
     assert topo["nodes"] == 336 and len(topo["triangles"]) > 0
-    if os.path.exists(os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py")):
-        chk = subprocess.run([sys.executable, os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py"),
-                              str(recorded)], capture_output=True, text=True)
-        assert chk.returncode == 0, chk.stdout
+
+
+CHECKER = os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py")
+
+
+def test_a_run_passes_the_contract_checker(recorded):
+    """The contract's own checker, an implementation independent of this project's
+    reader; it lies beside the checkout (where CI puts it), not in it."""
+    if not os.path.exists(CHECKER):
+        pytest.skip(f"the contract checker is not at {CHECKER}")
+    chk = subprocess.run([sys.executable, CHECKER, str(recorded)], capture_output=True, text=True)
+    assert chk.returncode == 0, chk.stdout
 
 
 def test_what_is_logged_equals_what_the_simulation_held(tmp_path):

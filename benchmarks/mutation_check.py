@@ -1,0 +1,123 @@
+"""Planted bugs, each of which some test must catch (a mutation check of the modules the
+tests stand guard over).
+
+    python benchmarks/mutation_check.py [--only NAME ...] [--list]
+
+Each mutation replaces one piece of source text in the working tree, runs the tests
+named for it (``python -m pytest -x -q TESTS``) and puts the file back, whatever
+happens; a mutation is "caught" when those tests fail. It refuses to run where a file
+to mutate has uncommitted changes (its restoring would lose them). Rerun it after a
+change to the named modules; a mutation whose text is no longer found is reported, so
+the list follows the code. Prints a table and exits 1 if any bug walks through.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# name: (file, text, replacement, tests that must catch it)
+MUTATIONS = {
+    "kinetic friction's sign": (
+        "mechanics/body.py", "p -= slip * ti.min(mu_k * mult * dn / lt, 1.0)",
+        "p += slip * ti.min(mu_k * mult * dn / lt, 1.0)", ["tests/physics/test_friction.py"]),
+    "forward and backward friction swapped": (
+        "mechanics/body.py", "m_ax = fwd if along > 0 else bwd", "m_ax = bwd if along > 0 else fwd",
+        ["tests/physics/test_friction.py"]),
+    "the shifted inhibition read one cell off": (
+        "fields/field.py", "self._ci(g, 0, b, i + 2 * d, j)", "self._ci(g, 0, b, i + 2 * d + 1, j)",
+        ["tests/unit/test_field_vs_reference.py"]),
+    "the Ia injection's sign": (
+        "sensors/feedback.py", 'ia = p.strain_Ia * maps["axial_strain"]', 'ia = -p.strain_Ia * maps["axial_strain"]',
+        ["tests/unit/test_sensors.py"]),
+    "contact read as strain for Ip": (
+        "sensors/feedback.py", 'p.contact_Ip * maps["contact"]', 'p.contact_Ip * maps["axial_strain"]',
+        ["tests/unit/test_sensors.py"]),
+    "the delay one step short": (
+        "sensors/feedback.py", "if len(self.queue) <= self.delay_steps:", "if len(self.queue) < self.delay_steps:",
+        ["tests/unit/test_sensors.py"]),
+    "the end rings' strain not copied": (
+        "mechanics/observe.py", "    e[:, 0], e[:, -1] = e[:, 1], e[:, -2]\n", "",
+        ["tests/unit/test_sensors.py"]),
+    "the turn's side flipped in the field weights": (
+        "wormfield/descending.py", 'side = s["turn"] * np.cos(th)', 'side = -s["turn"] * np.cos(th)',
+        ["tests/unit/test_descending.py"]),
+    "the squeeze not clipped to [0, 1]": (
+        "wormfield/descending.py", "return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)",
+        "return 1.0 - abs(turn_squeeze) * weak", ["tests/unit/test_descending.py"]),
+    "the readout blur not normalised": (
+        "wormfield/coupling.py", "return g / g.sum(axis=1, keepdims=True)", "return g",
+        ["tests/unit/test_mechanics_units.py"]),
+    "a set_descending change not rerun where the field ran ahead": (
+        "wormfield/simulation.py", "        if self.coupling is not None:\n            self.coupling.rewind()\n", "",
+        ["tests/api/test_public_api.py::test_a_signal_changed_mid_run_reruns_what_the_field_ran_ahead"]),
+    "MCAP log_time in microseconds": (
+        "logs/recorder.py", "ns = int(round(t * 1e9))", "ns = int(round(t * 1e6))", ["tests/cli/test_logs.py"]),
+    "the replay's metric times in milliseconds": (
+        "logs/replay.py", '''    for t_ns, m in run.messages.get("/metrics", []):
+        rr.set_time("sim_time", duration=t_ns / 1e9)''', '''    for t_ns, m in run.messages.get("/metrics", []):
+        rr.set_time("sim_time", duration=t_ns / 1e6)''', ["tests/cli/test_replay_values.py"]),
+    "the replay's metric values off": (
+        "logs/replay.py", 'rr.log(f"metrics/{name}", rr.Scalars(value))',
+        'rr.log(f"metrics/{name}", rr.Scalars(1.01 * value))', ["tests/cli/test_replay_values.py"]),
+}
+
+
+def _dirty(path: str) -> bool:
+    r = subprocess.run(["git", "diff", "--quiet", "--", path], cwd=ROOT)
+    return r.returncode != 0
+
+
+def run_one(name: str) -> tuple[str, float]:
+    """('caught' | 'MISSED' | 'text not found', seconds)."""
+    path, old, new, tests = MUTATIONS[name]
+    full = os.path.join(ROOT, path)
+    with open(full) as fh:
+        source = fh.read()
+    if source.count(old) != 1:
+        return "text not found", 0.0
+    t0 = time.perf_counter()
+    try:
+        with open(full, "w") as fh:
+            fh.write(source.replace(old, new))
+        r = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *tests],
+                           cwd=ROOT, capture_output=True, text=True)
+    finally:
+        with open(full, "w") as fh:
+            fh.write(source)
+    return ("caught" if r.returncode != 0 else "MISSED"), time.perf_counter() - t0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="+", metavar="NAME", help="these mutations only (names as --list prints them)")
+    ap.add_argument("--list", action="store_true", help="print the mutations and their tests")
+    args = ap.parse_args()
+    names = args.only or list(MUTATIONS)
+    for n in names:
+        if n not in MUTATIONS:
+            ap.error(f"{n!r}: not a mutation; --list prints them")
+    if args.list:
+        for n in names:
+            print(f"{n}: {MUTATIONS[n][0]} -> {' '.join(MUTATIONS[n][3])}")
+        return 0
+    dirty = sorted({MUTATIONS[n][0] for n in names if _dirty(MUTATIONS[n][0])})
+    if dirty:
+        print(f"uncommitted changes in {', '.join(dirty)}: commit or stash them first", file=sys.stderr)
+        return 2
+    print("| planted bug | file | result | s |\n|---|---|---|---|", flush=True)
+    missed = 0
+    for n in names:
+        result, seconds = run_one(n)
+        missed += result != "caught"
+        print(f"| {n} | {MUTATIONS[n][0]} | {result} | {seconds:.0f} |", flush=True)
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
