@@ -6,7 +6,8 @@ descriptor (no generated code): their schemas travel in the MCAP file like Foxgl
   control step's substeps.
 - ``wormfield.Descending``: w_iae, w_ipe, turn, pitch in force.
 - ``wormfield.Metrics``: t (s), centre of mass (m, world), heading (rad, counter-
-  clockwise from +x), speed (m/s), body length (m), slip (running, dimensionless).
+  clockwise from +x), speed (m/s), body length (m), slip (running, dimensionless), roll
+  (rad about the tail -> head axis from as built, unwrapped).
 """
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
@@ -22,7 +23,7 @@ MESSAGES = {
                    ("turn", "double", False), ("pitch", "double", False)],
     "Metrics": [("t", "double", False), ("com_x", "double", False), ("com_y", "double", False),
                 ("com_z", "double", False), ("heading", "double", False), ("speed", "double", False),
-                ("body_length", "double", False), ("slip", "double", False)],
+                ("body_length", "double", False), ("slip", "double", False), ("roll", "double", False)],
 }
 
 

@@ -102,7 +102,8 @@ class Recorder:
         slip = metrics["slip"]
         self.write("/metrics", Metrics(t=t, com_x=com[0], com_y=com[1], com_z=com[2], heading=metrics["heading"],
                                        speed=metrics["speed"], body_length=metrics["body_length"],
-                                       slip=float("nan") if slip is None else slip), t, step)
+                                       slip=float("nan") if slip is None else slip,
+                                       roll=metrics.get("roll", float("nan"))), t, step)
         self.maybe_flush()
 
     def log(self, t: float, level: str, text: str, step: int = 0) -> None:

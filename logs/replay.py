@@ -7,7 +7,7 @@ Entities, on the timeline ``sim_time`` (seconds of simulation):
   head at the top);
 - ``kymograph/<group>``: E of column 0 over the whole run (static image, rows = axial
   cells, columns = records);
-- ``metrics/<name>``: speed (m/s), heading (rad), slip, body length (m);
+- ``metrics/<name>``: speed (m/s), heading (rad), roll (rad), slip, body length (m);
 plus a default blueprint: the body in 3-D beside the kymographs and the metric plots.
 """
 
@@ -21,7 +21,7 @@ from wormfield.fields.params import GROUPS, POPULATIONS
 
 from .reader import RunFile
 
-METRICS = ("speed", "heading", "slip", "body_length")
+METRICS = ("speed", "heading", "roll", "slip", "body_length")
 
 
 def _image(msg) -> np.ndarray:

@@ -33,7 +33,8 @@ class Metrics:
     KYMOGRAPH_RECORDS = 3000
     TRAJECTORY_RECORDS = 4096
     # the columns of a record's row
-    T, COM, HEADING, LENGTH, WORK = 0, slice(1, 4), 4, 5, 6
+    T, COM, HEADING, LENGTH, WORK, ROLL = 0, slice(1, 4), 4, 5, 6, 7
+    ROLLED_OVER = math.pi / 2  # rad: past this the body lies on its back or side beyond
 
     def __init__(self, sim: Simulation, worm: int = 0):
         self.sim = sim
@@ -42,13 +43,15 @@ class Metrics:
         s = sim.cfg.simulation
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
         keep = min(self.KYMOGRAPH_RECORDS, records)
-        self.recent = RecentRows(keep, 7)
+        self.recent = RecentRows(keep, 8)
         self.strain = RecentRows(keep, sim.rings)
         self.squeeze = RecentRows(keep, sim.rings)
         self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
         self.first = None  # the first record's row
         self.record_dt = float("nan")  # s between the first two records
         self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
+        self.largest_roll = 0.0  # rad, the largest |roll| of any record
+        self.rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER
 
     def trajectory(self) -> np.ndarray:
         """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
@@ -73,10 +76,15 @@ class Metrics:
         x = obs.positions[w:w + 1]
         com = observe.centre_of_mass(x)[0]
         head = float(observe.heading(self.g, x)[0])
-        if self.count:  # unwrap
-            last = self.recent.row(-1)[self.HEADING]
-            head = last + math.remainder(head - last, 2 * math.pi)
-        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w]], float)
+        roll = float(observe.roll(self.g, x)[0])
+        if self.count:  # unwrap both angles: a turn or a roll may pass a full circle
+            last = self.recent.row(-1)
+            head = last[self.HEADING] + math.remainder(head - last[self.HEADING], 2 * math.pi)
+            roll = last[self.ROLL] + math.remainder(roll - last[self.ROLL], 2 * math.pi)
+        self.largest_roll = max(self.largest_roll, abs(roll))
+        if abs(roll) > self.ROLLED_OVER and math.isnan(self.rolled_over_at):
+            self.rolled_over_at = obs.t
+        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll], float)
         if self.first is None:
             self.first = row
         elif self.count == 1:
@@ -92,7 +100,7 @@ class Metrics:
             speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
         if self.count % SLIP_EVERY == 0:
             self.running_slip = self.slip(window=SLIP_WINDOW)
-        return dict(t=obs.t, com=com, heading=head, speed=speed, body_length=row[self.LENGTH],
+        return dict(t=obs.t, com=com, heading=head, roll=roll, speed=speed, body_length=row[self.LENGTH],
                     slip=self.running_slip)
 
     def _window(self, window: int | None) -> int:
@@ -154,6 +162,10 @@ class Metrics:
             slip=self.slip(),
             actuator_work_j=self._change(self.WORK),
             cost_of_transport=self.cost_of_transport(),
+            # roll about the body's axis from as built (+: right-handed about tail -> head)
+            roll_deg=math.degrees(self.recent.row(-1)[self.ROLL]) if n else 0.0,
+            largest_roll_deg=math.degrees(self.largest_roll),
+            rolled_over_at_s=self.rolled_over_at,  # nan: never past 90 degrees
         )
 
     def cost_of_transport(self) -> float:

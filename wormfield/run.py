@@ -256,6 +256,9 @@ def _print_summary(s: dict) -> None:
     print(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
     print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
     print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, cost of transport {f(s['cost_of_transport'], '.2f')}")
+    over = s["rolled_over_at_s"]
+    print(f"roll           {f(s['roll_deg'], '.1f')} deg at the end, largest {f(s['largest_roll_deg'], '.1f')} deg"
+          + (f", rolled past 90 deg at t = {over:.2f} s" if over is not None and not math.isnan(over) else ""))
     print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
     if s.get("stopped"):
         print(f"status         {s['stopped']}")
