@@ -51,7 +51,7 @@ class Metrics:
         self.record_dt = float("nan")  # s between the first two records
         self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
         self.largest_roll = 0.0  # rad, the largest |roll| of any record
-        self.rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER
+        self.rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER (nan: none)
 
     def trajectory(self) -> np.ndarray:
         """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
@@ -165,7 +165,7 @@ class Metrics:
             # roll about the body's axis from as built (+: right-handed about tail -> head)
             roll_deg=math.degrees(self.recent.row(-1)[self.ROLL]) if n else 0.0,
             largest_roll_deg=math.degrees(self.largest_roll),
-            rolled_over_at_s=self.rolled_over_at,  # nan: never past 90 degrees
+            rolled_over_at_s=None if math.isnan(self.rolled_over_at) else self.rolled_over_at,  # None: never
         )
 
     def cost_of_transport(self) -> float:

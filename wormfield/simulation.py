@@ -84,9 +84,9 @@ class Observation:
     in_contact: np.ndarray  # (batch, N) bool
     f_normal: np.ndarray  # (batch, N, 3) N
     f_friction: np.ndarray  # (batch, N, 3) N
-    act_c: np.ndarray  # (batch, rings, sectors)
-    act_l: np.ndarray
-    axial_strain: np.ndarray  # (batch, rings, sectors)
+    act_c: np.ndarray  # (batch, rings, sectors) circumferential commands, 0 (none) to 1 (full squeeze)
+    act_l: np.ndarray  # (batch, rings, sectors) longitudinal commands, 0 to 1
+    axial_strain: np.ndarray  # (batch, rings, sectors) length / rest - 1 of the longitudinal springs
     descending: list  # per worm: {w_iae, w_ipe, turn, pitch}
     work: np.ndarray  # (batch,) the actuators' positive work since the start, J
 

@@ -28,6 +28,7 @@ def test_the_summary_reads_the_roll_unwrapped_its_largest_and_when_it_rolled_ove
     x0 = sim.geometry.rest_positions
     n, rings, sectors = sim.geometry.n_nodes, sim.rings, sim.sectors
     angles = np.radians([0, 40, 80, 120, 160, 200, 150])  # past 180: unwrapped, not -160
+    upright = wormfield.Metrics(sim)
     for k, a in enumerate(angles):
         obs = Observation(t=0.1 * k, positions=_rolled(x0, a)[None], in_contact=np.zeros((1, n), bool),
                           f_normal=np.zeros((1, n, 3)), f_friction=np.zeros((1, n, 3)),
@@ -35,7 +36,10 @@ def test_the_summary_reads_the_roll_unwrapped_its_largest_and_when_it_rolled_ove
                           axial_strain=np.zeros((1, rings, sectors)), descending=[{}], work=np.zeros(1))
         row = m.add(obs)
         assert row["roll"] == pytest.approx(a, abs=1e-9)
+        if k < 2:
+            upright.add(obs)
     s = m.summary()
     assert s["roll_deg"] == pytest.approx(150.0, abs=1e-6)
     assert s["largest_roll_deg"] == pytest.approx(200.0, abs=1e-6)
     assert s["rolled_over_at_s"] == pytest.approx(0.3)  # the first record past 90 degrees
+    assert upright.summary()["rolled_over_at_s"] is None  # 40 degrees at most: never rolled over
