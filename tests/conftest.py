@@ -3,13 +3,12 @@ since Taichi's precision is fixed once per process)."""
 
 import os
 
-import pytest
 
-
-@pytest.fixture(scope="session", autouse=True)
-def taichi_cpu_f64():
+def pytest_configure(config):
+    """Taichi set up once for the test process, before any test builds a field."""
     from wormfield import runtime
-    return runtime.init(arch="cpu", precision="f64")
+
+    runtime.init(arch="cpu", precision="f64")
 
 
 # the repository's root: where the tests find files of the checkout (never put on sys.path)

@@ -38,7 +38,6 @@ def test_no_tracked_file_speaks_of_rounds_of_work_or_issue_numbers():
     for path in _tracked_text_files():
         with open(os.path.join(ROOT, path), errors="replace") as fh:
             for n, line in enumerate(fh, 1):
-                # pytest's fixture scope is a word of its own API
-                if pattern.search(line.replace('scope="session"', "")):
+                if pattern.search(line):
                     found.append(f"{path}:{n}: {line.strip()[:80]}")
     assert not found, "\n".join(found)
