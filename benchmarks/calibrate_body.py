@@ -21,25 +21,26 @@ import numpy as np
 
 CANDIDATES = [
     dict(),
-    dict(ring_bending_compliance=1e-3),
+    dict(ring_bending_compliance=2e-4),
     dict(jacobi_omega=0.5),
     dict(fiber_passes=1),
-    dict(dt=2e-3),  # the substep, not a body parameter
+    dict(dt=5e-4),  # the substep, not a body parameter
+    dict(dt=1e-3, ring_compliance=1e-3, ring_bending_compliance=2e-4, fiber_bending_compliance=5e-5),  # the earlier body
 ]
 
 
-def sag(params) -> float:
+def sag(params, dt) -> float:
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build
 
     g = build(params)
-    b = Body(g)
-    b.step(5000)
+    b = Body(g, dt=dt)
+    b.step(int(round(5.0 / dt)))
     top = b.positions()[0][:, 2].max() - params.node_radius
     return 1.0 - top / (2 * params.radius)
 
 
-def crawl(params, dt=1e-3, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
+def crawl(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
     from wormfield.mechanics import observe, prescribed, theory
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build
@@ -78,7 +79,7 @@ def main(argv=None) -> int:
     from wormfield import runtime
 
     runtime.init("cpu", "f64")
-    from wormfield.mechanics.params import BodyParams
+    from wormfield.mechanics.params import SUBSTEP, BodyParams
 
     cands = list(CANDIDATES)
     if args.set:
@@ -87,8 +88,9 @@ def main(argv=None) -> int:
     for kw in cands:
         body_kw = {k: v for k, v in kw.items() if k != "dt"}
         p = BodyParams(**body_kw)
-        speed, predicted, wide = crawl(p, dt=kw.get("dt", 1e-3))
-        print(f"{str(kw or 'default'):40s} {100 * sag(p):5.1f}% {speed:10.4f} {predicted:8.4f} "
+        dt = kw.get("dt", SUBSTEP)
+        speed, predicted, wide = crawl(p, dt=dt)
+        print(f"{str(kw or 'default'):40s} {100 * sag(p, dt):5.1f}% {speed:10.4f} {predicted:8.4f} "
               f"{speed / predicted:6.2f} {100 * wide:5.1f}%", flush=True)
     return 0
 

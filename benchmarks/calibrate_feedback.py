@@ -25,6 +25,7 @@ import os
 import tempfile
 
 from wormfield import config
+from wormfield.sensors.params import GAINS
 from wormfield.experiments.bench import load_scenarios, overrides_of, seed_sets
 from wormfield.experiments.workers import execute
 
@@ -74,7 +75,8 @@ def main(argv=None) -> int:
     jobs = []
     runs = itertools.product(gain_sets(args.gains), terrains, range(args.first_seed, args.first_seed + args.seeds))
     for k, (gains, terrain, seed) in enumerate(runs):
-        sets = ["sensors.feedback=true"] + [f"sensors.{key}={v}" for key, v in gains.items()] if gains else []
+        # a gain the set leaves out is 0, not the calibrated default
+        sets = ["sensors.feedback=true"] + [f"sensors.{g}={gains.get(g, 0.0)}" for g in GAINS] if gains else []
         jobs.append(dict(scenario=terrain, controller="open_loop", seed=seed, duration=args.duration, arch="cpu",
                          precision="f32",
                          overrides=seed_sets(seed) + args.set + overrides_of(scenarios[terrain], "open_loop") + sets

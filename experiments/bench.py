@@ -43,13 +43,13 @@ from .. import config
 CONTROLLERS = {
     # the neural field, no sensing
     "open_loop": [],
-    # the neural field with ground contact fed into the posterior inhibitory fields (a
-    # segment touching the ground inhibits more from behind, less from ahead) and local
-    # axial strain, with negative gains, into both (a stretched segment inhibits less):
-    # of the sets tried, the one that beats the open loop on the most terrains and keeps
-    # the 20 degree slope (sensors/CALIBRATION.md, "The feedback gains")
-    "feedback": ["sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3",
-                 "sensors.strain_Ia=-0.75", "sensors.strain_Ip=-0.6"],
+    # the neural field with the sensors' default gains (sensors/params.py): ground contact
+    # into the inhibitory fields (a segment touching the ground inhibits more from
+    # behind, less from ahead) and local axial strain, with negative gains, into both (a
+    # stretched segment inhibits less); of the sets tried, the one that beats the open
+    # loop on the most terrains and keeps the 20 degree slope (sensors/CALIBRATION.md,
+    # "The feedback gains")
+    "feedback": ["sensors.feedback=true"],
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }

@@ -41,7 +41,7 @@ from wormfield import device
 from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
-from .params import DT_MAX, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
+from .params import DT_MAX, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
 from .terrain import Terrain, flat
 
 
@@ -62,7 +62,7 @@ class Body:
     and forces (batch, N, 3) N, averaged over the last ``step`` call's substeps."""
 
     def __init__(self, geometry: BodyGeometry, contact: ContactParams = ContactParams(),
-                 terrain: Terrain | None = None, batch: int = 1, dt: float = 1e-3,
+                 terrain: Terrain | None = None, batch: int = 1, dt: float = SUBSTEP,
                  gravity=(0.0, 0.0, -9.81)):
         if not isinstance(batch, int) or batch < 1:
             raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
@@ -80,6 +80,9 @@ class Body:
         self.inv_mass = 1.0 / g.node_mass
         self.node_mass = g.node_mass
         self.node_radius = p.node_radius
+        # contact on the rings' arcs between the nodes as well (none on a body whose nodes
+        # are not rings: geometry.block, the friction tests' body)
+        self.arcs = g.n_nodes == self.rings * self.sectors
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
         self.stride = device.stride()  # iterations per worm of the parallel loop
@@ -111,6 +114,7 @@ class Body:
         self.f_friction = mem.field(float, (B, self.N), n=3)
         self.in_contact = mem.field(ti.i32, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
+        self.ring_centre = mem.field(float, (B, self.rings), n=3)  # for the arcs' contact
         self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
         self.rest_now = mem.field(float, (B, self.S - self.n_fibers))  # soft springs' rest lengths now
         self.jacobi_omega = p.jacobi_omega
@@ -284,7 +288,7 @@ class Body:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.in_contact,
-                    self.axis, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
+                    self.axis, self.ring_centre, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
                     self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
 
@@ -377,24 +381,103 @@ class Body:
             self.v[b, j] = self.v[b, j] + dv * n
 
     @ti.func
+    def _ring_centres(self, b):
+        """Each ring's centre (for the arcs' contact)."""
+        for k in range(self.rings):
+            c = ti.Vector([0.0, 0.0, 0.0])
+            for j in range(self.sectors):
+                c += self.x[b, k * self.sectors + j]
+            self.ring_centre[b, k] = c / self.sectors
+
+    @ti.func
+    def _friction_multiplier(self, b, px, py, slip, lt, fwd, bwd, side):
+        """The terrain's friction scale at (px, py) times the anisotropy for this slip."""
+        mult = self._friction_scale(px, py)
+        if lt > 1e-15:
+            along = slip.dot(self.axis[b]) / lt
+            m_ax = fwd if along > 0 else bwd
+            mult *= ti.sqrt((m_ax * along) ** 2 + (side * side) * ti.max(0.0, 1.0 - along * along))
+        return mult
+
+    @ti.func
+    def _contact_arc(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
+        """Contact of the ring's arc from node i to the next node of its ring. The fibers
+        between the crossings run round the tube, not straight, so each ring's contact
+        surface is the circle through its nodes (about the ring's centre, across the
+        body's axis; the radius interpolated between the arc's ends). Where the circle's
+        lowest point lies between the two nodes (at node i, or on toward the next) and
+        below the ground, that
+        point is projected out and held by Coulomb friction, its correction shared by
+        the two nodes in proportion to its place between them (a point between two
+        equal masses): the force acts where the ring touches, with its moment. With
+        contact at the crossings alone, the section is a polygon standing on a line of
+        crossings, which rolls off it (mechanics/CALIBRATION.md, "Roll")."""
+        k = i // self.sectors
+        j = k * self.sectors + (i - k * self.sectors + 1) % self.sectors
+        a = self.axis[b]
+        c = self.ring_centre[b, k]
+        h0, gx0, gy0 = self._ground(c[0], c[1])
+        n = ti.Vector([-gx0, -gy0, 1.0]).normalized()
+        u = -n + n.dot(a) * a  # the way down, in the ring's plane
+        if u.norm() > 1e-9:
+            u = u.normalized()
+            e = a.cross(u)
+            ri, rj = self.x[b, i] - c, self.x[b, j] - c
+            ri -= ri.dot(a) * a
+            rj -= rj.dot(a) * a
+            ai, aj = ti.atan2(ri.dot(e), ri.dot(u)), ti.atan2(rj.dot(e), rj.dot(u))
+            # the bottom between them (at node i included, at node j left to the next arc)
+            if ai * aj <= 0.0 and aj != 0.0 and ti.abs(ai - aj) < math.pi:
+                t = ai / (ai - aj)
+                wi, wj = 1.0 - t, t
+                p = c + (wi * ri.norm() + wj * rj.norm()) * u
+                h, gx, gy = self._ground(p[0], p[1])
+                n = ti.Vector([-gx, -gy, 1.0]).normalized()
+                phi = (p[2] - self.node_radius - h) * n[2]
+                if phi < 0.0:
+                    self._arc_contact(b, i, j, wi, wj, p, n, -phi, dt, mu_s, mu_k, fwd, bwd, side)
+
+    @ti.func
+    def _arc_contact(self, b, i, j, wi, wj, p, n, depth, dt, mu_s, mu_k, fwd, bwd, side):
+        """Project the touching point ``p`` of the arc from node i to node j (weights wi, wj
+        by its place between them) out of the ground by ``depth`` along ``n``, then
+        Coulomb friction on the point's motion, the two nodes' interpolated. The point
+        has the mass of the two nodes as their weights see it: moving it by d moves node
+        i by wi d / (wi^2 + wj^2), and the corrections act as one force at the point."""
+        share = 1.0 / (wi * wi + wj * wj)
+        xi = self.x[b, i] + (wi * share * depth) * n
+        xj = self.x[b, j] + (wj * share * depth) * n
+        slip = wi * (xi - self.x_prev[b, i]) + wj * (xj - self.x_prev[b, j])
+        slip -= slip.dot(n) * n
+        lt = slip.norm()
+        mult = self._friction_multiplier(b, p[0], p[1], slip, lt, fwd, bwd, side)
+        held = slip  # static: the point held where it was (tangentially)
+        if lt > mu_s * mult * depth:
+            held = slip * ti.min(mu_k * mult * depth / lt, 1.0)
+        scale = self.node_mass / (dt * dt)
+        for q in ti.static(range(2)):
+            node = i if q == 0 else j
+            w = wi if q == 0 else wj
+            self.f_normal[b, node] = self.f_normal[b, node] + scale * w * share * depth * n
+            self.f_friction[b, node] = self.f_friction[b, node] - scale * w * share * held
+        self.x[b, i] = xi - wi * share * held
+        self.x[b, j] = xj - wj * share * held
+        self.in_contact[b, i if wi >= wj else j] = 1
+
+    @ti.func
     def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
         p = self.x[b, i]
         h, gx, gy = self._ground(p[0], p[1])
         n = ti.Vector([-gx, -gy, 1.0]).normalized()
         phi = (p[2] - self.node_radius - h) * n[2]  # distance along the normal (exact on a plane)
-        touching = 0
         if phi < 0.0:
-            touching = 1
+            self.in_contact[b, i] = 1
             dn = -phi
             p += dn * n
             slip = p - self.x_prev[b, i]
             slip -= slip.dot(n) * n  # tangential motion over this substep
             lt = slip.norm()
-            mult = self._friction_scale(p[0], p[1])
-            if lt > 1e-15:
-                along = slip.dot(self.axis[b]) / lt
-                m_ax = fwd if along > 0 else bwd
-                mult *= ti.sqrt((m_ax * along) ** 2 + (side * side) * ti.max(0.0, 1.0 - along * along))
+            mult = self._friction_multiplier(b, p[0], p[1], slip, lt, fwd, bwd, side)
             before = p
             if lt <= mu_s * mult * dn:
                 p -= slip  # static: held exactly where it was (tangentially)
@@ -404,7 +487,6 @@ class Body:
             self.f_normal[b, i] = self.f_normal[b, i] + scale * dn * n
             self.f_friction[b, i] = self.f_friction[b, i] + scale * (p - before)
             self.x[b, i] = p
-        self.in_contact[b, i] = touching
 
     @ti.kernel
     def _dt_constants(self, dt: float):
@@ -530,6 +612,12 @@ class Body:
                 self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
             self._soft_springs_jacobi(b)
             self._fibers_mirrored(b, fiber_gain)
+            for i in range(self.N):
+                self.in_contact[b, i] = 0
+            if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
+                self._ring_centres(b)
+                for i in range(self.N):
+                    self._contact_arc(b, i, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):
                 self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):

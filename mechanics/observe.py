@@ -100,3 +100,49 @@ def body_length(g: BodyGeometry, x) -> np.ndarray:
     """(batch,) m: length of the polyline through the ring centres."""
     c = ring_centres(g, x)
     return np.linalg.norm(np.diff(c, axis=1), axis=-1).sum(axis=1)
+
+
+def ring_sections(g: BodyGeometry, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each ring's cross-section: (height, width, dent), each (batch, rings), m. The ring's
+    nodes are projected onto the plane across the body's local axis (the line through
+    the neighbouring rings' centres); height is their extent along the vertical in that
+    plane, width their extent across it (horizontal), and dent the largest distance of
+    a node inside the convex hull of the projected ring (0 for a convex ring: a dent
+    is a node pushed in past its neighbours)."""
+    rings, sectors = g.grid
+    c = ring_centres(g, x)  # (B, rings, 3)
+    axis = np.empty_like(c)
+    axis[:, 1:-1] = c[:, :-2] - c[:, 2:]
+    axis[:, 0], axis[:, -1] = c[:, 0] - c[:, 1], c[:, -2] - c[:, -1]
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    side = np.cross(np.array([0.0, 0.0, 1.0]), axis)  # horizontal, across the axis
+    side /= np.linalg.norm(side, axis=-1, keepdims=True)
+    vertical = np.cross(axis, side)
+    rel = x.reshape(x.shape[0], rings, sectors, 3) - c[:, :, None]
+    u = (rel * side[:, :, None]).sum(-1)  # (B, rings, sectors)
+    v = (rel * vertical[:, :, None]).sum(-1)
+    height = v.max(-1) - v.min(-1)
+    width = u.max(-1) - u.min(-1)
+    dent = np.array([[_depth_inside_hull(u[b, k], v[b, k]) for k in range(rings)] for b in range(x.shape[0])])
+    return height, width, dent
+
+
+def _depth_inside_hull(u: np.ndarray, v: np.ndarray) -> float:
+    """The largest distance of a point (u, v) inside the convex hull of all of them."""
+    pts = sorted(zip(u.tolist(), v.tolist()))
+    cross = lambda o, a, b: (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    half = []
+    for seq in (pts, pts[::-1]):  # Andrew's monotone chain: lower, then upper hull
+        h = []
+        for p in seq:
+            while len(h) >= 2 and cross(h[-2], h[-1], p) <= 0:
+                h.pop()
+            h.append(p)
+        half.append(h[:-1])
+    hull = np.array(half[0] + half[1])  # counter-clockwise
+    a, b = hull, np.roll(hull, -1, axis=0)
+    edge = b - a
+    normal = np.stack([-edge[:, 1], edge[:, 0]], -1) / np.linalg.norm(edge, axis=-1, keepdims=True)  # inward
+    p = np.stack([u, v], -1)
+    depth = ((p[:, None] - a[None]) * normal[None]).sum(-1).min(axis=1)  # distance to the nearest edge
+    return float(max(depth.max(), 0.0))

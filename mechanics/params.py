@@ -15,6 +15,12 @@ from dataclasses import dataclass
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
 DT_MAX = 2e-3  # s
+# The substep the body is calibrated at (mechanics/CALIBRATION.md): one relaxed Jacobi
+# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2), so
+# the stiffness the mesh needs to hold a squeezed ring round under its weight takes a
+# substep this short; at 1 ms every soft spring was capped near 450 N/m whatever its
+# compliance, and the rings sagged into ovals.
+SUBSTEP = 2.5e-4  # s
 
 
 @dataclass(frozen=True)
@@ -29,9 +35,9 @@ class BodyParams:
 
     # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
     fiber_compliance: float = 1e-7  # helical fiber segments, m/N
-    fiber_bending_compliance: float = 5e-5  # springs over two fiber segments, m/N
-    ring_compliance: float = 1e-3  # circumferential actuators, m/N
-    ring_bending_compliance: float = 2e-4  # springs over two ring segments (roundness), m/N
+    fiber_bending_compliance: float = 5e-6  # springs over two fiber segments, m/N
+    ring_compliance: float = 2e-4  # circumferential actuators, m/N
+    ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)

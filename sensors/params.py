@@ -7,17 +7,21 @@ from dataclasses import dataclass
 
 
 AROUND = ("local", "mean", "mirror")
+GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip")
 
 
 @dataclass(frozen=True)
 class SensorParams:
     feedback: bool = False  # off: nothing is injected (the run equals an open-loop one)
     # gains of each reading into Ia / Ip (the same for both actuator groups); a positive
-    # gain adds inhibition where the reading is high
-    strain_Ia: float = 0.0  # local axial strain (dimensionless)
-    strain_Ip: float = 0.0
-    contact_Ia: float = 0.0  # local ground contact, the fraction of nodes touching (0..1)
-    contact_Ip: float = 0.0
+    # gain adds inhibition where the reading is high. The defaults are the calibrated set
+    # (sensors/CALIBRATION.md, "The feedback gains"), what ``feedback = true`` injects
+    # unless gains are given: contact inhibits more from behind and less from ahead, a
+    # stretched segment inhibits less
+    strain_Ia: float = -0.75  # local axial strain (dimensionless)
+    strain_Ip: float = -0.6
+    contact_Ia: float = -0.3  # local ground contact, the fraction of nodes touching (0..1)
+    contact_Ip: float = 1.0
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
     noise: float = 0.0  # std of normal noise on every reading
     # around the body, what each field cell is given: "local", its own readings; "mirror",
@@ -26,6 +30,11 @@ class SensorParams:
     # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, "Readings
     # around the body": both slower than "local" on rough ground, "mean" on every terrain)
     around: str = "local"
+
+    @property
+    def injects(self) -> bool:
+        """Whether anything reaches the fields: feedback on and some gain not zero."""
+        return self.feedback and any(getattr(self, g) != 0 for g in GAINS)
 
     def __post_init__(self):
         for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "delay", "noise"):

@@ -91,9 +91,12 @@ def _load_config(args):
     if getattr(args, "duration", None) is not None:
         overrides.append(f"simulation.duration={args.duration}")
     try:
-        return config.load(args.config, overrides)
+        cfg = config.load(args.config, overrides)
     except config.ConfigError as e:
         raise UsageError(str(e)) from None
+    for warning in cfg.warnings():
+        print(f"wormfield {args.command}: warning: {warning}", file=sys.stderr)
+    return cfg
 
 
 def cmd_check(args) -> int:

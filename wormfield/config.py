@@ -25,7 +25,7 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import FieldParams
-from wormfield.mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
@@ -40,7 +40,7 @@ class Simulation:
 
     duration: float = 20.0
     control_dt: float = 0.01
-    substep: float = 0.001
+    substep: float = SUBSTEP
     tau_e: float = 0.0125
     arch: str = "cpu"
     precision: str = "f64"
@@ -164,6 +164,14 @@ class Config:
 
     def to_dict(self) -> dict:
         return {f.name: _section_dict(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    def warnings(self) -> list[str]:
+        """What is allowed but most likely not meant."""
+        out = []
+        if self.sensors.feedback and not self.sensors.injects:
+            out.append("sensors.feedback = true, but every gain (sensors.strain_Ia, strain_Ip, contact_Ia, "
+                       "contact_Ip) is 0: nothing is injected, and the run equals the open loop")
+        return out
 
 
 SECTIONS = {f.name: f.default_factory for f in dataclasses.fields(Config)}

@@ -1,5 +1,6 @@
 """The braided-mesh body against analytical cases and invariants.
-CPU, f64; substep 1 ms (the default) unless a test says otherwise."""
+CPU, f64; the body's default substep (``mechanics.params.SUBSTEP``) unless a test says
+otherwise."""
 
 import math
 
@@ -9,11 +10,12 @@ import pytest
 from wormfield.mechanics import observe, prescribed, terrain, theory
 from wormfield.mechanics.body import DT_MAX, Body
 from wormfield.mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
-from wormfield.mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
 
 P = BodyParams()
 G = build(P)
 ALOFT = G.rest_positions + np.array([0.0, 0.0, 1.0])  # a metre above the ground: no contact
+PER_10MS = int(round(0.01 / SUBSTEP))  # substeps per 10 ms, the commands' interval
 
 
 def settle(body, seconds):
@@ -44,10 +46,7 @@ def test_braid_kinematics_uniform_squeeze_keeps_fiber_length():
 
 def test_resting_on_flat_ground_carries_its_weight_without_drift():
     b = Body(G)
-    # the tube flattens a little under its weight first, and rolls: its upright rest is
-    # unstable, and it settles rolled by 8.7 deg to one side, 13 mm sideways; the side is
-    # the rounding's, since body and solver are mirror-symmetric (mechanics/CALIBRATION.md)
-    settle(b, 10.0)
+    settle(b, 10.0)  # the tube settles under its weight first
     start = observe.centre_of_mass(b.positions())[0]
     settle(b, 10.0)
     _, fn, ft = b.contacts()
@@ -60,6 +59,70 @@ def test_resting_on_flat_ground_carries_its_weight_without_drift():
     assert np.all(np.linalg.norm(ft[0], axis=1) <= mu * np.linalg.norm(fn[0], axis=1) + 1e-9)
     drift = observe.centre_of_mass(b.positions())[0] - start
     assert np.abs(drift[:2]).max() < 1e-3
+
+
+def tilted(degrees):
+    """The rest positions rolled about the tube's axis by ``degrees`` (right-handed about
+    tail -> head, as observe.roll), the lowest point still touching."""
+    a = math.radians(degrees)
+    c = np.array([0.0, 0.0, P.radius + P.node_radius])
+    rot = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    return (G.rest_positions - c) @ rot.T + c
+
+
+def roll_deg(b):
+    return math.degrees(observe.roll(G, b.positions())[0])
+
+
+class CrossingsOnly(Body):
+    """The body with contact at its nodes alone, not on the rings' arcs between them."""
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self.arcs = False  # read when the kernels compile, on the first step
+
+
+def test_a_tube_touching_at_its_crossings_alone_rolls_off_the_line_it_stands_on():
+    """Why the contact includes the rings' arcs. Touching at its crossings only, the
+    tube's section is the polygon of its two rings' nodes, 2n corners, which stands on a
+    corner: every other ring's lowest node, the others' two lowest ones higher by
+    R (1 - cos(pi / n)) = 3.4 mm. Nudged by 0.5 degrees it rolls onto the polygon's side,
+    half a corner on: 180 / (2 n) = 7.5 degrees (within 0.5: the ring's own give)."""
+    b = CrossingsOnly(G)
+    b.reset(tilted(0.5))
+    settle(b, 6.0)
+    assert abs(roll_deg(b)) == pytest.approx(180 / (2 * P.strands), abs=0.5)
+
+
+def test_a_round_tube_at_rest_stays_at_the_roll_it_is_put_down_at():
+    """On its rings' arcs the tube is round, so on level ground no roll is preferred: put
+    down upright it stays upright (to 0.01 degrees: rounding only), put down rolled by 2
+    degrees it stays rolled by 2 (within 0.3, what the settling under its weight turns;
+    a polygon would roll to 7.5, the test above)."""
+    for start, tolerance in ((0.0, 0.01), (2.0, 0.3)):
+        b = Body(G)
+        b.reset(tilted(start))
+        settle(b, 6.0)
+        assert roll_deg(b) == pytest.approx(start, abs=tolerance)
+
+
+def test_squeezed_sections_stay_round_under_the_weight():
+    """The middle 12 rings fully squeezed (45 % narrower), 3 s: the mesh's hoop and
+    bending stiffness hold them round against the body's weight; the rings of the wide
+    ends keep the rest diameter. Bounds: height / width >= 0.9 (0.45 before the body was
+    stiffened, mechanics/CALIBRATION.md), no node more than 1 mm inside its ring's
+    convex hull, the end rings within 3 % of the rest diameter."""
+    b = Body(G)
+    circ = np.zeros((P.rings, P.strands))
+    circ[8:20] = 1.0
+    b.set_activation(circumferential=circ)
+    settle(b, 3.0)
+    height, width, dent = (a[0] for a in observe.ring_sections(G, b.positions()))
+    middle = slice(10, 18)
+    assert width[middle].max() < 0.6 * 2 * P.radius  # really squeezed
+    assert (height[middle] / width[middle]).min() > 0.9
+    assert dent[middle].max() < 1e-3
+    assert max(width[0], width[-1]) < 1.03 * 2 * P.radius
 
 
 def test_holds_still_on_a_slope_below_the_static_friction_angle():
@@ -87,7 +150,7 @@ def test_rigid_block_slides_with_the_coulomb_acceleration(angle, mu_s, mu_k, sca
     g = block(P.replace(drag=0.0))  # the analytical case has no air drag
     b = Body(g, contact, ground)
     b.reset(placed(g, ground))
-    b.step(50)
+    settle(b, 0.05)
     t0, x0 = b.time, b.positions()[0].mean(axis=0)
     v0 = b.velocities()[0].mean(axis=0)
     settle(b, 0.5)
@@ -138,19 +201,21 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
     """Energy balance, free-floating, no drag or damping: squeezing every ring to half
     over 10 s (quasi-static) costs the actuators the elastic energy the tube then holds
     (mostly in the longitudinal springs the braid stretches), plus what the integrator
-    dissipates: W >= E, and W within 5 % of E (3.6 % measured; 35 % for a 1 s ramp)."""
+    dissipates: W >= E, and W within 15 % of E (12.7 % measured; 3.6 % with the softer
+    body of before: each substep the stiff ring actuators and the nearly inextensible
+    fibers undo part of each other's projection, and the integrator loses that)."""
     g = build(P.replace(drag=0.0, damping=0.0))
     b = Body(g, gravity=(0, 0, 0))
     b.reset(ALOFT)
     for k in range(1000):
         b.set_activation(circumferential=0.5 * (k + 1) / 1000)
-        b.step(10)
-    b.step(1000)
+        b.step(PER_10MS)
+    settle(b, 1.0)
     x, v = b.positions(), b.velocities()
     stored = elastic_energy(b, g, x, squeeze=0.5) + 0.5 * g.node_mass * (v ** 2).sum()
     work = b.actuator_work()[0]
     assert stored > 0.1  # J: a real load, not a trivial balance
-    assert stored <= work <= 1.05 * stored
+    assert stored <= work <= 1.15 * stored
 
 
 def test_energy_never_increases_with_damping_and_no_actuation():
@@ -160,7 +225,7 @@ def test_energy_never_increases_with_damping_and_no_actuation():
     b.set_velocities(0.2 * rng.normal(size=(1, G.n_nodes, 3)))
     energies = []
     for _ in range(200):
-        b.step(5)
+        settle(b, 0.005)
         v, x = b.velocities(), b.positions()
         energies.append(0.5 * G.node_mass * (v ** 2).sum() + elastic_energy(b, G, x))
     e = np.array(energies)
@@ -180,7 +245,7 @@ def test_no_tunnelling_through_a_step():
     for k in range(800):  # 8 s
         circ, long = prescribed.wave(P.rings, P.strands, 0.01 * k, 1.0, 0.67, 1.0)
         b.set_activation(circ, long)
-        b.step(10)
+        b.step(PER_10MS)
         x = b.positions()[0]
         gap = x[:, 2] - P.node_radius - step.height(x[:, 0], x[:, 1])
         worst = min(worst, gap.min())
@@ -199,7 +264,7 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
         t = 0.01 * k
         circ, long = prescribed.wave(P.rings, P.strands, t, amplitude, wavelength, frequency)
         b.set_activation(circ, long)
-        b.step(10)
+        b.step(PER_10MS)
         if t >= warmup:
             x = b.positions()
             if x_start is None:
@@ -217,7 +282,9 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
 def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
     speed, predicted, _, _ = crawl()
     assert speed > 0  # the wave runs to the tail, the body forward
-    assert speed == pytest.approx(predicted, rel=0.15)
+    # within 20 %: 0.82 of the theory measured (the stiff, round body; 0.87 with the
+    # softer one that sagged into ovals; mechanics/CALIBRATION.md, "Slip")
+    assert speed == pytest.approx(predicted, rel=0.2)
 
 
 def test_weight_rests_on_the_wide_sections():
@@ -348,8 +415,10 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     (k, j) <-> (k, n/2 - j - k mod 2), y negated. This holds only if each actuated spring
     takes its command at its own angle (half the rings' springs lie between two sectors,
     geometry._sector_position) and the fibers' two sweeps are mirror images under
-    y -> -y. Tolerance: 1 um against a sideways drift of centimetres; the two runs differ
-    only by rounding (f64), which the contacts' stick and slip amplify."""
+    y -> -y. Then one substep from a state and from its image: the same to f64 rounding
+    (1e-14 m). Over the 3 s the rounding, which the contacts' stick and slip amplify,
+    grows to about 7e-6 m (12,000 substeps); tolerance 2e-5 m against a sideways drift
+    of centimetres. (A spring labelled with the sector before it: 5e-2 m.)"""
     n, image = P.strands, G.mirror_nodes
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
     start = placed(G, terrain.flat())
@@ -357,11 +426,18 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     for step in range(300):
         turns = [prescribed.turn(P.rings, n, 0.01 * step, 1.0, 0.67, 1.0, bias) for bias in (0.3, -0.3)]
         b.set_activation(np.stack([t[0] for t in turns]), np.stack([t[1] for t in turns]))
-        b.step(10)
+        b.step(PER_10MS)
     left, right = b.positions()
-    mirrored = right[image] * np.array([1.0, -1.0, 1.0])
+    flip = np.array([1.0, -1.0, 1.0])
     assert observe.centre_of_mass(left[None])[0][1] - start[:, 1].mean() > 0.01  # it turned left
-    assert np.abs(left - mirrored).max() < 1e-6
+    assert np.abs(left - right[image] * flip).max() < 2e-5
+    v = b.velocities()[0]
+    b.reset(np.stack([left, left[image] * flip]))  # one substep from a state and its image
+    b.set_velocities(np.stack([v, v[image] * flip]))
+    b.set_activation(np.stack([t[0] for t in turns]), np.stack([t[1] for t in turns]))
+    b.step(1)
+    left, right = b.positions()
+    assert np.abs(left - right[image] * flip).max() < 1e-14
 
 
 def test_a_free_body_under_a_uniform_squeeze_does_not_roll():

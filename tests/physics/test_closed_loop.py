@@ -10,6 +10,7 @@ from wormfield import config
 from wormfield.run import simulate, simulate_batch
 from wormfield.simulation import Simulation
 from wormfield.mechanics.geometry import build
+from wormfield.sensors.params import GAINS
 
 
 def cfg(*overrides, duration=6.0):
@@ -138,10 +139,19 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
 
 
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
-    """Reading the sensors and injecting zeros must not change anything."""
+    """Reading the sensors and injecting zeros must not change anything; the config
+    says so."""
     open_loop, _ = final_positions(cfg(duration=2.0))
-    zero_gain, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
+    zeros = cfg("sensors.feedback=true", *(f"sensors.{g}=0.0" for g in GAINS), duration=2.0)
+    assert any("nothing is injected" in w for w in zeros.warnings())
+    zero_gain, _ = final_positions(zeros)
     assert np.array_equal(open_loop, zero_gain)
+
+
+def test_feedback_on_alone_injects_the_calibrated_gains():
+    c = cfg("sensors.feedback=true", duration=1.0)
+    assert c.sensors.injects and not c.warnings()
+    assert (c.sensors.contact_Ip, c.sensors.strain_Ia) == (1.0, -0.75)  # sensors/CALIBRATION.md
 
 
 def test_a_batched_simulation_equals_single_runs():
@@ -176,8 +186,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     from wormfield import simulation
 
     make_terrain = simulation.make_terrain
-    c = cfg("sensors.feedback=true", "sensors.contact_Ip=1.0", "sensors.contact_Ia=-0.3", "sensors.strain_Ia=-0.75",
-            "sensors.strain_Ip=-0.6", 'terrain.kind="rough"', "terrain.rms=0.02", "terrain.seed=4", duration=1.0)
+    c = cfg("sensors.feedback=true", 'terrain.kind="rough"', "terrain.rms=0.02", "terrain.seed=4", duration=1.0)
     plain, _ = final_positions(c)
 
     def mirrored(t):

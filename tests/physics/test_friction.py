@@ -20,10 +20,10 @@ def _stopping_distance(direction) -> float:
     ground = terrain.flat()
     body = Body(g, ContactParams(mu_static=0.5, mu_kinetic=MU_K, **ANISOTROPY), ground)
     body.reset(placed(g, ground))
-    body.step(50)  # resting on the ground
+    body.step(int(round(0.05 / body.dt)))  # resting on the ground
     x0 = body.positions()[0].mean(axis=0)
     body.set_velocities(np.broadcast_to(V0 * np.asarray(direction, float), (1, g.n_nodes, 3)))
-    body.step(1000)  # 1 s: long stopped
+    body.step(int(round(1.0 / body.dt)))  # 1 s: long stopped
     return float(np.linalg.norm(body.positions()[0].mean(axis=0) - x0))
 
 

@@ -215,7 +215,8 @@ def test_the_mirrored_feedback_keeps_top_and_bottom_and_drops_left_and_right(n_c
     reading = np.broadcast_to(np.cos(a) + np.sin(a), (2, 10, n_circ))
 
     def injected(around):
-        fb = SensorFeedback(SensorParams(feedback=True, strain_Ip=1.0, around=around), grid, 2, 0.01)
+        gains = dict(strain_Ia=0.0, contact_Ia=0.0, contact_Ip=0.0, strain_Ip=1.0)
+        fb = SensorFeedback(SensorParams(feedback=True, around=around, **gains), grid, 2, 0.01)
         return fb.injection(fb.read(reading, np.zeros((2, 10, n_circ), bool)))[1]
 
     assert np.allclose(injected("local"), np.cos(a) + np.sin(a), atol=1e-12)

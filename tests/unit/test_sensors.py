@@ -9,6 +9,7 @@ from wormfield.mechanics import observe
 from wormfield.mechanics.geometry import build
 from wormfield.mechanics.params import BodyParams
 from wormfield.sensors import GridMap, SensorFeedback, SensorParams
+from wormfield.sensors.params import GAINS
 
 G = build(BodyParams())
 RINGS, SECTORS = G.grid
@@ -56,9 +57,15 @@ def test_contact_is_the_share_of_the_nodes_near_each_cell_that_touch():
     assert np.all(c[others] == 0.0)
 
 
+def only(**given) -> SensorParams:
+    """Feedback on with the gains given and every other gain 0 (not the calibrated
+    defaults)."""
+    return SensorParams(feedback=True, **{**{g: 0.0 for g in GAINS}, **given})
+
+
 def _feedback(**gains):
     grid = GridMap(60, 4, RINGS, SECTORS)
-    return SensorFeedback(SensorParams(feedback=True, **gains), grid, batch=1, control_dt=0.01), grid
+    return SensorFeedback(only(**gains), grid, batch=1, control_dt=0.01), grid
 
 
 @pytest.mark.parametrize("gain, target", [("strain_Ia", 0), ("strain_Ip", 1), ("contact_Ia", 0), ("contact_Ip", 1)])
@@ -99,7 +106,7 @@ def test_the_delay_holds_an_injection_back_its_exact_number_of_control_steps():
     """delay 0.03 s at 10 ms control steps: the first three calls inject nothing, the
     fourth what was read at the first, and so on."""
     grid = GridMap(60, 4, RINGS, SECTORS)
-    fb = SensorFeedback(SensorParams(feedback=True, strain_Ia=1.0, delay=0.03), grid, batch=1, control_dt=0.01)
+    fb = SensorFeedback(only(strain_Ia=1.0, delay=0.03), grid, batch=1, control_dt=0.01)
     got = []
     for k in range(6):
         strain = np.full((1, RINGS, SECTORS), 0.01 * (k + 1))
