@@ -1,7 +1,7 @@
 """How round the body's squeezed sections stay, and how far a body at rest rolls:
 
-    python benchmarks/probe_body_shape.py [--duration 20] [--rest 60] [--precision f32]
-                                          [--set KEY=VALUE ...]
+    python benchmarks/probe_body_shape.py [--round] [--duration 20] [--rest 60]
+                                          [--precision f32] [--set KEY=VALUE ...]
 
 Crawling: the default run (``wormfield run`` on its embedded default, with the ``--set``
 overrides) for ``--duration`` simulated seconds; over its second half, at every control
@@ -13,7 +13,8 @@ against the rest diameter; the centre of mass's height; the roll (``observe.roll
 
 At rest: the same body with every actuator off, on flat ground and on a 10 degree slope
 (uphill along the body), for ``--rest`` seconds: its roll and how far its centre moved
-sideways. ``--rest 0`` leaves these out.
+sideways. ``--rest 0`` leaves these out. ``--round``: the round body
+(``mechanics.params.ROUND_BODY`` at its substep), before the ``--set`` overrides.
 """
 
 from __future__ import annotations
@@ -79,7 +80,14 @@ def main() -> int:
     ap.add_argument("--rest", type=float, default=60.0)
     ap.add_argument("--precision", default="f32", choices=["f32", "f64"])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--round", action="store_true", help="the round body (mechanics.params.ROUND_BODY)")
     a = ap.parse_args()
+    if a.round:
+        from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP
+
+        toml = lambda v: str(v).lower() if isinstance(v, bool) else repr(v)
+        a.set = [f"body.{k}={toml(v)}" for k, v in ROUND_BODY.items()] + [f"simulation.substep={ROUND_SUBSTEP}",
+                                                                            *a.set]
 
     from wormfield import runtime
 

@@ -80,9 +80,9 @@ class Body:
         self.inv_mass = 1.0 / g.node_mass
         self.node_mass = g.node_mass
         self.node_radius = p.node_radius
-        # contact on the rings' arcs between the nodes as well (none on a body whose nodes
-        # are not rings: geometry.block, the friction tests' body)
-        self.arcs = g.n_nodes == self.rings * self.sectors
+        # with arc_contact, contact on the rings' arcs between the nodes as well (never on a
+        # body whose nodes are not rings: geometry.block, the friction tests' body)
+        self.arcs = p.arc_contact and g.n_nodes == self.rings * self.sectors
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
         self.stride = device.stride()  # iterations per worm of the parallel loop

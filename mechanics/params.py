@@ -15,12 +15,18 @@ from dataclasses import dataclass
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
 DT_MAX = 2e-3  # s
-# The substep the body is calibrated at (mechanics/CALIBRATION.md): one relaxed Jacobi
-# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2), so
-# the stiffness the mesh needs to hold a squeezed ring round under its weight takes a
-# substep this short; at 1 ms every soft spring was capped near 450 N/m whatever its
-# compliance, and the rings sagged into ovals.
-SUBSTEP = 2.5e-4  # s
+SUBSTEP = 1e-3  # s, the substep the default body is calibrated at
+
+# The round body (mechanics/CALIBRATION.md, "Round sections"): stiffer rings, end caps
+# and contact on the rings' arcs, at the substep its stiffness needs. One relaxed Jacobi
+# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2); at
+# 1 ms every soft spring is capped near 450 N/m whatever its compliance, and the default
+# body's squeezed rings sag into ovals. Not yet the default: with it the neural turn at
+# large commands goes the wrong way (CALIBRATION.md). Beyond 0.5 ms its motion is
+# chaotic (``python benchmarks/probe_substep.py``).
+ROUND_BODY = dict(ring_compliance=2e-4, ring_bending_compliance=2e-5, fiber_bending_compliance=5e-6,
+                  end_caps=True, arc_contact=True)
+ROUND_SUBSTEP = 2.5e-4  # s
 
 
 @dataclass(frozen=True)
@@ -35,14 +41,18 @@ class BodyParams:
 
     # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
     fiber_compliance: float = 1e-7  # helical fiber segments, m/N
-    fiber_bending_compliance: float = 5e-6  # springs over two fiber segments, m/N
-    ring_compliance: float = 2e-4  # circumferential actuators, m/N
-    ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
+    fiber_bending_compliance: float = 5e-5  # springs over two fiber segments, m/N
+    ring_compliance: float = 1e-3  # circumferential actuators, m/N
+    ring_bending_compliance: float = 2e-4  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
+
+    # --- the round body's parts (ROUND_BODY), off by default ---
+    end_caps: bool = False  # chords over a quarter turn on the end rings (the robot's end caps)
+    arc_contact: bool = False  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
     actuator_tau: float = 0.05  # s, first-order lag of the actuators behind their commands
@@ -65,6 +75,9 @@ class BodyParams:
             raise ValueError(f"BodyParams.rings = {self.rings!r}: must be an integer >= 8")
         if not _finite(self.jacobi_omega) or not 0 < self.jacobi_omega <= 2:
             raise ValueError(f"BodyParams.jacobi_omega = {self.jacobi_omega!r}: must be in (0, 2]")
+        for name in ("end_caps", "arc_contact"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be true or false")
         if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
             raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
         for name in ("squeeze_max", "contract_max"):

@@ -28,7 +28,7 @@ def test_config_defaults_are_the_embedded_default():
     (lambda: config.Descending(turn=2.0), "descending.turn"),
     (lambda: config.Log(every=0), "log.every"),
     (lambda: config.Config(control=config.Control(field_margin=200)), "control.field_margin"),
-    (lambda: config.Config(simulation=config.Simulation(substep=0.0015)), "simulation.control_dt"),
+    (lambda: config.Config(simulation=config.Simulation(substep=0.0003)), "simulation.control_dt"),
     (lambda: config.Config(simulation=config.Simulation(substep=0.005)), "simulation.substep"),
 ])
 def test_a_python_built_config_is_checked_and_names_the_key(build, key):

@@ -38,13 +38,13 @@ for grid in ((150, 1), (60, 8)):
 # the body alone: two identical worms under the prescribed wave for 1 s
 g = build(BodyParams())
 ground = terrain.flat()
-body = Body(g, terrain=ground, batch=2, dt=0.001)
+body = Body(g, terrain=ground, batch=2)  # the default substep (at 1 ms the stiff mesh is chaotic)
 body.reset(placed(g, ground))
 rings, sectors = g.grid
 for k in range(100):
     c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
     body.set_activation(c, l_)
-    body.step(10)
+    body.step(int(round(0.01 / body.dt)))
 result["body_x"] = body.positions()
 result["body_work"] = body.actuator_work()
 

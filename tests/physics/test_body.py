@@ -10,7 +10,7 @@ import pytest
 from wormfield.mechanics import observe, prescribed, terrain, theory
 from wormfield.mechanics.body import DT_MAX, Body
 from wormfield.mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
-from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 
 P = BodyParams()
 G = build(P)
@@ -46,7 +46,11 @@ def test_braid_kinematics_uniform_squeeze_keeps_fiber_length():
 
 def test_resting_on_flat_ground_carries_its_weight_without_drift():
     b = Body(G)
-    settle(b, 10.0)  # the tube settles under its weight first
+    # the tube flattens a little under its weight first, and rolls: its upright rest is
+    # unstable, and it settles rolled by 8.7 deg to one side, 13 mm sideways; the side is
+    # the rounding's, since body and solver are mirror-symmetric (mechanics/CALIBRATION.md,
+    # "Roll": the polygon it stands on)
+    settle(b, 10.0)
     start = observe.centre_of_mass(b.positions())[0]
     settle(b, 10.0)
     _, fn, ft = b.contacts()
@@ -61,63 +65,65 @@ def test_resting_on_flat_ground_carries_its_weight_without_drift():
     assert np.abs(drift[:2]).max() < 1e-3
 
 
+ROUND = BodyParams(**ROUND_BODY)  # the round body (mechanics/params.py)
+G_ROUND = build(ROUND)
+
+
+def round_body():
+    return Body(G_ROUND, dt=ROUND_SUBSTEP)
+
+
 def tilted(degrees):
     """The rest positions rolled about the tube's axis by ``degrees`` (right-handed about
     tail -> head, as observe.roll), the lowest point still touching."""
     a = math.radians(degrees)
     c = np.array([0.0, 0.0, P.radius + P.node_radius])
     rot = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
-    return (G.rest_positions - c) @ rot.T + c
+    return (G_ROUND.rest_positions - c) @ rot.T + c
 
 
 def roll_deg(b):
-    return math.degrees(observe.roll(G, b.positions())[0])
-
-
-class CrossingsOnly(Body):
-    """The body with contact at its nodes alone, not on the rings' arcs between them."""
-
-    def __init__(self, *args, **kw):
-        super().__init__(*args, **kw)
-        self.arcs = False  # read when the kernels compile, on the first step
+    return math.degrees(observe.roll(G_ROUND, b.positions())[0])
 
 
 def test_a_tube_touching_at_its_crossings_alone_rolls_off_the_line_it_stands_on():
     """Why the contact includes the rings' arcs. Touching at its crossings only, the
     tube's section is the polygon of its two rings' nodes, 2n corners, which stands on a
     corner: every other ring's lowest node, the others' two lowest ones higher by
-    R (1 - cos(pi / n)) = 3.4 mm. Nudged by 0.5 degrees it rolls onto the polygon's side,
-    half a corner on: 180 / (2 n) = 7.5 degrees (within 0.5: the ring's own give)."""
-    b = CrossingsOnly(G)
+    R (1 - cos(pi / n)) = 3.4 mm. Nudged by 0.5 degrees the round body without its arcs'
+    contact rolls onto the polygon's side, half a corner on: 180 / (2 n) = 7.5 degrees
+    (within 0.5: the ring's own give)."""
+    g = build(ROUND.replace(arc_contact=False))
+    b = Body(g, dt=ROUND_SUBSTEP)
     b.reset(tilted(0.5))
     settle(b, 6.0)
     assert abs(roll_deg(b)) == pytest.approx(180 / (2 * P.strands), abs=0.5)
 
 
 def test_a_round_tube_at_rest_stays_at_the_roll_it_is_put_down_at():
-    """On its rings' arcs the tube is round, so on level ground no roll is preferred: put
-    down upright it stays upright (to 0.01 degrees: rounding only), put down rolled by 2
-    degrees it stays rolled by 2 (within 0.3, what the settling under its weight turns;
-    a polygon would roll to 7.5, the test above)."""
+    """On its rings' arcs the round body is round, so on level ground no roll is
+    preferred: put down upright it stays upright (to 0.01 degrees: rounding only), put
+    down rolled by 2 degrees it stays rolled by 2 (within 0.3, what the settling under
+    its weight turns; a polygon would roll to 7.5, the test above)."""
     for start, tolerance in ((0.0, 0.01), (2.0, 0.3)):
-        b = Body(G)
+        b = round_body()
         b.reset(tilted(start))
         settle(b, 6.0)
         assert roll_deg(b) == pytest.approx(start, abs=tolerance)
 
 
 def test_squeezed_sections_stay_round_under_the_weight():
-    """The middle 12 rings fully squeezed (45 % narrower), 3 s: the mesh's hoop and
-    bending stiffness hold them round against the body's weight; the rings of the wide
-    ends keep the rest diameter. Bounds: height / width >= 0.9 (0.45 before the body was
-    stiffened, mechanics/CALIBRATION.md), no node more than 1 mm inside its ring's
-    convex hull, the end rings within 3 % of the rest diameter."""
-    b = Body(G)
+    """The round body's middle 12 rings fully squeezed (45 % narrower), 3 s: the mesh's
+    hoop and bending stiffness hold them round against the body's weight; the rings of
+    the wide ends keep the rest diameter. Bounds: height / width >= 0.9 (the default
+    body: 0.93 here, 0.47 crawling; mechanics/CALIBRATION.md), no node more than 1 mm
+    inside its ring's convex hull, the end rings within 3 % of the rest diameter."""
+    b = round_body()
     circ = np.zeros((P.rings, P.strands))
     circ[8:20] = 1.0
     b.set_activation(circumferential=circ)
     settle(b, 3.0)
-    height, width, dent = (a[0] for a in observe.ring_sections(G, b.positions()))
+    height, width, dent = (a[0] for a in observe.ring_sections(G_ROUND, b.positions()))
     middle = slice(10, 18)
     assert width[middle].max() < 0.6 * 2 * P.radius  # really squeezed
     assert (height[middle] / width[middle]).min() > 0.9
@@ -201,9 +207,7 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
     """Energy balance, free-floating, no drag or damping: squeezing every ring to half
     over 10 s (quasi-static) costs the actuators the elastic energy the tube then holds
     (mostly in the longitudinal springs the braid stretches), plus what the integrator
-    dissipates: W >= E, and W within 15 % of E (12.7 % measured; 3.6 % with the softer
-    body of before: each substep the stiff ring actuators and the nearly inextensible
-    fibers undo part of each other's projection, and the integrator loses that)."""
+    dissipates: W >= E, and W within 5 % of E (3.6 % measured; 35 % for a 1 s ramp)."""
     g = build(P.replace(drag=0.0, damping=0.0))
     b = Body(g, gravity=(0, 0, 0))
     b.reset(ALOFT)
@@ -215,7 +219,7 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
     stored = elastic_energy(b, g, x, squeeze=0.5) + 0.5 * g.node_mass * (v ** 2).sum()
     work = b.actuator_work()[0]
     assert stored > 0.1  # J: a real load, not a trivial balance
-    assert stored <= work <= 1.15 * stored
+    assert stored <= work <= 1.05 * stored
 
 
 def test_energy_never_increases_with_damping_and_no_actuation():
@@ -282,9 +286,7 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
 def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
     speed, predicted, _, _ = crawl()
     assert speed > 0  # the wave runs to the tail, the body forward
-    # within 20 %: 0.82 of the theory measured (the stiff, round body; 0.87 with the
-    # softer one that sagged into ovals; mechanics/CALIBRATION.md, "Slip")
-    assert speed == pytest.approx(predicted, rel=0.2)
+    assert speed == pytest.approx(predicted, rel=0.15)
 
 
 def test_weight_rests_on_the_wide_sections():
@@ -296,7 +298,7 @@ def test_weight_rests_on_the_wide_sections():
 
 def test_direction_of_travel_does_not_depend_on_the_step():
     speeds = []
-    for dt in (5e-4, 2e-3):
+    for dt in (5e-4, DT_MAX):
         b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), dt=dt)
         x0 = observe.centre_of_mass(b.positions())[0]
         n = int(round(0.01 / dt))
@@ -415,10 +417,9 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     (k, j) <-> (k, n/2 - j - k mod 2), y negated. This holds only if each actuated spring
     takes its command at its own angle (half the rings' springs lie between two sectors,
     geometry._sector_position) and the fibers' two sweeps are mirror images under
-    y -> -y. Then one substep from a state and from its image: the same to f64 rounding
-    (1e-14 m). Over the 3 s the rounding, which the contacts' stick and slip amplify,
-    grows to about 7e-6 m (12,000 substeps); tolerance 2e-5 m against a sideways drift
-    of centimetres. (A spring labelled with the sector before it: 5e-2 m.)"""
+    y -> -y. Tolerance: 1 um against a sideways drift of centimetres; the two runs differ
+    only by rounding (f64), which the contacts' stick and slip amplify. Then one substep
+    from a state and from its image: the same to f64 rounding (1e-14 m)."""
     n, image = P.strands, G.mirror_nodes
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
     start = placed(G, terrain.flat())
@@ -430,7 +431,7 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     left, right = b.positions()
     flip = np.array([1.0, -1.0, 1.0])
     assert observe.centre_of_mass(left[None])[0][1] - start[:, 1].mean() > 0.01  # it turned left
-    assert np.abs(left - right[image] * flip).max() < 2e-5
+    assert np.abs(left - right[image] * flip).max() < 1e-6
     v = b.velocities()[0]
     b.reset(np.stack([left, left[image] * flip]))  # one substep from a state and its image
     b.set_velocities(np.stack([v, v[image] * flip]))
