@@ -38,7 +38,7 @@ for grid in ((150, 1), (60, 8)):
 # the body alone: two identical worms under the prescribed wave for 1 s
 g = build(BodyParams())
 ground = terrain.flat()
-body = Body(g, terrain=ground, batch=2)  # the default substep (at 1 ms the stiff mesh is chaotic)
+body = Body(g, terrain=ground, batch=2)  # the default substep
 body.reset(placed(g, ground))
 rings, sectors = g.grid
 for k in range(100):
