@@ -406,10 +406,10 @@ class Body:
         surface is the circle through its nodes (about the ring's centre, across the
         body's axis; the radius interpolated between the arc's ends). Where the circle's
         lowest point lies between the two nodes (at node i, or on toward the next) and
-        below the ground, that
-        point is projected out and held by Coulomb friction, its correction shared by
-        the two nodes in proportion to its place between them (a point between two
-        equal masses): the force acts where the ring touches, with its moment. With
+        below the ground, that point is projected out and held by Coulomb friction, its
+        correction shared by the two nodes in proportion to its place between them (a
+        point between two equal masses): the force acts where the ring touches, with its
+        moment. With
         contact at the crossings alone, the section is a polygon standing on a line of
         crossings, which rolls off it (mechanics/CALIBRATION.md, "Roll")."""
         k = i // self.sectors
