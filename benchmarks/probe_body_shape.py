@@ -50,7 +50,8 @@ def crawl(sets: list[str], duration: float, precision: str) -> dict:
         end_width.append(max(w[0], w[-1]))
         com_z.append(observe.centre_of_mass(x)[0, 2])
     return dict(ratio=np.array(ratio), dent=np.array(dent), end_width=np.array(end_width),
-                com_z=np.array(com_z), roll=np.array(rolls), diameter=2 * cfg.body.radius)
+                com_z=np.array(com_z), roll=np.array(rolls), diameter=2 * cfg.body.radius,
+                rest_height=cfg.body.radius + cfg.body.node_radius)
 
 
 def rest(sets: list[str], duration: float, precision: str, slope_deg: float) -> tuple[float, float, float]:
@@ -103,7 +104,7 @@ def main() -> int:
     else:
         print(f"crawling {a.duration:g} s: no middle ring reached a squeeze of 0.95")
     print(f"  end rings        widest {c['end_width'].max():.3f} m (rest diameter {c['diameter']:.3f} m)")
-    print(f"  centre of mass   height {c['com_z'].mean():.4f} m (mean), rest {c['diameter'] / 2 + 0.005:.4f} m")
+    print(f"  centre of mass   height {c['com_z'].mean():.4f} m (mean), rest {c['rest_height']:.4f} m")
     print(f"  roll             largest |roll| {np.abs(c['roll']).max():.1f} deg, at the end {c['roll'][-1]:.1f} deg")
     if a.rest > 0:
         for slope in (0.0, 10.0):

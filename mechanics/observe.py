@@ -129,20 +129,8 @@ def ring_sections(g: BodyGeometry, x) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 def _depth_inside_hull(u: np.ndarray, v: np.ndarray) -> float:
     """The largest distance of a point (u, v) inside the convex hull of all of them."""
-    pts = sorted(zip(u.tolist(), v.tolist()))
-    cross = lambda o, a, b: (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    half = []
-    for seq in (pts, pts[::-1]):  # Andrew's monotone chain: lower, then upper hull
-        h = []
-        for p in seq:
-            while len(h) >= 2 and cross(h[-2], h[-1], p) <= 0:
-                h.pop()
-            h.append(p)
-        half.append(h[:-1])
-    hull = np.array(half[0] + half[1])  # counter-clockwise
-    a, b = hull, np.roll(hull, -1, axis=0)
-    edge = b - a
-    normal = np.stack([-edge[:, 1], edge[:, 0]], -1) / np.linalg.norm(edge, axis=-1, keepdims=True)  # inward
-    p = np.stack([u, v], -1)
-    depth = ((p[:, None] - a[None]) * normal[None]).sum(-1).min(axis=1)  # distance to the nearest edge
-    return float(max(depth.max(), 0.0))
+    from scipy.spatial import ConvexHull
+
+    pts = np.stack([u, v], -1)
+    eq = ConvexHull(pts).equations  # rows (n, offset): n . p + offset <= 0 inside, |n| = 1
+    return float(max(0.0, (-(pts @ eq[:, :2].T + eq[:, 2])).min(axis=1).max()))

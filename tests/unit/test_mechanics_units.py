@@ -315,3 +315,24 @@ def test_the_contacts_read_the_roll_to_within_half_a_strand_spacing(angle_deg):
     err = math.remainder(sensed - observe.roll(g, y[None])[0], 2 * math.pi)
     assert abs(err) <= 0.5 * (2 * math.pi / p.strands) + 1e-9, math.degrees(err)
     assert np.isnan(contact_roll(g, np.zeros((1, len(y)), bool))[0])  # touching nothing: no reading
+
+
+def test_ring_sections_of_a_round_ring_and_of_one_with_a_node_pushed_in():
+    """The rest tube: every ring (a regular polygon, symmetric under quarter turns) as
+    high as wide, and no dent. One top node pushed 20 mm toward the centre: a dent of
+    0.02 - R (1 - cos(2 pi / n)), its depth below the chord of its two neighbours."""
+    from wormfield.mechanics import observe
+    from wormfield.mechanics.geometry import build, node_angles
+    from wormfield.mechanics.params import BodyParams
+
+    p = BodyParams()
+    g = build(p)
+    x = g.rest_positions[None].copy()
+    height, width, dent = observe.ring_sections(g, x)
+    assert np.abs(height / width - 1).max() < 1e-12
+    assert np.abs(dent).max() < 1e-12
+    k = 10  # an even ring: a node at the top (theta = pi / 2)
+    j = int(np.argmin(np.abs(node_angles(p)[k] - np.pi / 2)))
+    x[0, k * p.strands + j, 2] -= 0.02
+    expected = 0.02 - p.radius * (1 - np.cos(2 * np.pi / p.strands))
+    assert observe.ring_sections(g, x)[2][0, k] == pytest.approx(expected, abs=1e-9)
