@@ -20,6 +20,10 @@ reached); the mean and spread over seeds in the tables. A scenario may set its o
 ``duration`` (s) and ``seeds`` (how many, where the default 2 is too few: random
 ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
 the readout) across the whole suite.
+
+Each run's row is also appended to ``DIR/rows.jsonl`` as it finishes, under its key (a
+hash of its resolved config, ``workers.job_key``); ``resume`` takes the rows of the same
+runs from there, so a suite that was stopped goes on where it stopped.
 """
 
 from __future__ import annotations
@@ -250,3 +254,40 @@ def write(results: list[dict], out: str, command: str) -> dict:
         fh.write(f"Made by `{command}`\n\n{md}\n")
     files = plots(results, rows, out)
     return dict(table=md, files=files, rows=rows)
+
+
+class RowLog:
+    """``DIR/rows.jsonl``: a line per finished run, ``{"key": ..., "row": ...}``, flushed
+    as it comes. Opened with ``resume``, it keeps its lines and ``done(jobs)`` gives the
+    rows of those jobs that are there (the last of each key; a worker's failure is not a
+    row to keep); without, it starts empty."""
+
+    def __init__(self, out: str, resume: bool):
+        from .workers import worker_failed
+
+        os.makedirs(out, exist_ok=True)
+        self.path, self.rows = os.path.join(out, "rows.jsonl"), {}
+        if resume and os.path.exists(self.path):
+            with open(self.path) as fh:
+                for number, line in enumerate(fh, 1):
+                    try:
+                        item = json.loads(line)
+                        key, row = item["key"], item["row"]
+                    except (ValueError, KeyError, TypeError):
+                        continue  # a line cut short by a kill: that run is run again
+                    if worker_failed(row.get("error", "")):
+                        self.rows.pop(key, None)
+                    else:
+                        self.rows[key] = row
+        self._fh = open(self.path, "a" if resume else "w")
+
+    def done(self, jobs: list[dict]) -> dict:
+        return {j["key"]: self.rows[j["key"]] for j in jobs if j["key"] in self.rows}
+
+    def add(self, job: dict, row: dict) -> None:
+        self._fh.write(json.dumps(dict(key=job["key"], row=row), default=str) + "\n")
+        self._fh.flush()
+
+    def close(self) -> None:
+        self._fh.close()
+

@@ -17,10 +17,18 @@ A sweep file:
 Every combination of the axes runs once per seed. Runs that share a layout (all but the
 descending signals and the seed: ``simulation.layout_key``) are batched into units of up
 to ``batch`` worms, each unit one batched simulation (``experiments/workers.py``): in a
-process of its own, two at a time (``local``), or as a Ray task (``ray``). Rows go to
-``DIR/results.csv`` as they finish (the swept values, the seed, the metrics, the MCAP
-path, the error if any), so an interrupted sweep resumes where it stopped. A bad sweep
-file is an error before any run starts.
+process of its own, two at a time (``local``), or as a Ray task (``ray``). A bad sweep
+file is an error before any run starts, every key checked for its type.
+
+The folder: ``DIR/sweep.toml`` (the sweep file as last run) and ``DIR/results.csv``, a
+row per run as it finishes (its key, the swept values, the seed, the metrics, the MCAP
+path, the error if any). A row's key is a hash of the run's resolved config
+(``workers.job_key``), so a rerun into the same folder runs only what is missing: runs
+added to the grid, and rows whose worker failed (killed, timed out). A sweep that
+changed (a row whose config is no longer in the grid: the duration, the base file or
+an inline setting changed; or other metrics) is refused, naming what changed, unless
+``force``: then the old table is kept beside it (``results.before-<time>.csv``) and what
+changed is rerun.
 """
 
 from __future__ import annotations
@@ -29,6 +37,8 @@ import csv
 import itertools
 import json
 import os
+import time
+import tomllib
 
 import numpy as np
 
@@ -41,22 +51,44 @@ METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_de
 DEFAULT_METRICS = ("speed_bl_min", "slip", "heading_change_deg")
 
 
+class SweepChanged(ConfigError):
+    """The sweep differs from the one whose results are in the folder."""
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _values(key: str, spec) -> list:
     if isinstance(spec, list):
         values = spec
     elif isinstance(spec, dict) and set(spec) == {"start", "stop", "num"}:
-        if not isinstance(spec["num"], int) or spec["num"] < 1:
+        if not isinstance(spec["num"], int) or isinstance(spec["num"], bool) or spec["num"] < 1:
             raise ConfigError(f"sweep.axes.{key}.num = {spec['num']!r}: must be an integer >= 1")
+        for end in ("start", "stop"):
+            if not _is_number(spec[end]):
+                raise ConfigError(f"sweep.axes.{key}.{end} = {spec[end]!r}: must be a number")
         values = [float(v) for v in np.linspace(spec["start"], spec["stop"], spec["num"])]
     else:
         raise ConfigError(f"sweep.axes.{key} = {spec!r}: must be a list of values or {{start, stop, num}}")
     if not values:
         raise ConfigError(f"sweep.axes.{key}: empty axis")
+    for v in values:
+        if not isinstance(v, (bool, int, float, str)):
+            raise ConfigError(f"sweep.axes.{key}: {v!r} is not a value (a number, a string or a boolean)")
     return values
 
 
 def _toml_literal(v) -> str:
     return json.dumps(v) if not isinstance(v, bool) else ("true" if v else "false")
+
+
+def _typed(sw: dict, key: str, check, allowed: str, default):
+    if key not in sw:
+        return default
+    if not check(sw[key]):
+        raise ConfigError(f"sweep.{key} = {sw[key]!r}: must be {allowed}")
+    return sw[key]
 
 
 def read_sweep(path: str) -> dict:
@@ -66,27 +98,33 @@ def read_sweep(path: str) -> dict:
         if top not in ("sweep", "config"):
             raise ConfigError(f"[{top}]: not a known table of a sweep file; allowed: sweep, config")
     sw = data.get("sweep", {})
+    if not isinstance(sw, dict):
+        raise ConfigError(f"sweep = {sw!r}: must be a table ([sweep])")
     for key in sw:
         if key not in SWEEP_KEYS:
             raise ConfigError(f"sweep.{key}: not a known key; allowed: {', '.join(sorted(SWEEP_KEYS))}")
-    axes = sw.get("axes", {})
+    axes = _typed(sw, "axes", lambda v: isinstance(v, dict), "a table of dotted config keys ([sweep.axes])", {})
     if not axes:
         raise ConfigError("sweep.axes: no axis; give at least one dotted config key with values")
     axes = {k: _values(k, v) for k, v in axes.items()}
-    metrics = sw.get("metrics", list(DEFAULT_METRICS))
+    metrics = _typed(sw, "metrics", lambda v: isinstance(v, list) and v and all(isinstance(m, str) for m in v),
+                     "a non-empty list of metric names", list(DEFAULT_METRICS))
     for m in metrics:
         if m not in METRICS:
             raise ConfigError(f"sweep.metrics: {m!r} is not a metric; allowed: {', '.join(METRICS)}")
-    seeds = sw.get("seeds", [0])
-    if not seeds or not all(isinstance(s, int) for s in seeds):
-        raise ConfigError(f"sweep.seeds = {seeds!r}: must be a non-empty list of integers")
-    base = sw.get("base")
+    seeds = _typed(sw, "seeds", lambda v: isinstance(v, list) and v and all(
+        isinstance(s, int) and not isinstance(s, bool) for s in v), "a non-empty list of integers", [0])
+    keep_mcap = _typed(sw, "keep_mcap", lambda v: isinstance(v, bool), "true or false", False)
+    duration = _typed(sw, "duration", lambda v: _is_number(v) and v > 0, "a number of seconds > 0", None)
+    base = _typed(sw, "base", lambda v: isinstance(v, str) and v, "the path of a config file", None)
     if base is not None:
         base = os.path.join(os.path.dirname(os.path.abspath(path)), base)
-    inline = [f"{sec}.{k}={_toml_literal(v)}" for sec, vals in data.get("config", {}).items()
-              for k, v in vals.items()]
-    if "duration" in sw:
-        inline.append(f"simulation.duration={float(sw['duration'])}")
+    inline_config = data.get("config", {})
+    if not isinstance(inline_config, dict) or not all(isinstance(v, dict) for v in inline_config.values()):
+        raise ConfigError("[config]: must hold config sections as tables, e.g. fields = {noise_std = 0.005}")
+    inline = [f"{sec}.{k}={_toml_literal(v)}" for sec, vals in inline_config.items() for k, v in vals.items()]
+    if duration is not None:
+        inline.append(f"simulation.duration={float(duration)}")
     runs = []
     for combo in itertools.product(*axes.values()):
         values = dict(zip(axes, combo))
@@ -94,43 +132,122 @@ def read_sweep(path: str) -> dict:
         load(base, sets)  # raises ConfigError naming the key
         for seed in seeds:
             runs.append(dict(values=values, seed=seed, overrides=sets))
-    return dict(base=base, axes=axes, metrics=list(metrics), keep_mcap=bool(sw.get("keep_mcap", False)), runs=runs)
+    with open(path) as fh:
+        text = fh.read()
+    return dict(base=base, axes=axes, metrics=list(metrics), keep_mcap=keep_mcap, runs=runs, text=text)
 
 
-def _key(values: dict, seed: int) -> str:
-    return json.dumps({"values": values, "seed": seed}, sort_keys=True)
+def _jobs(spec: dict, out: str) -> list[dict]:
+    from .workers import job_key
+
+    jobs = []
+    for r in spec["runs"]:
+        name = "_".join(f"{v}" for v in r["values"].values()).replace("/", "-")
+        job = dict(scenario=name, controller="sweep", seed=r["seed"], duration=None, arch="cpu", precision="f32",
+                   base=spec["base"], overrides=r["overrides"], keep_mcap=spec["keep_mcap"], values=r["values"])
+        job["key"] = job_key(job)
+        job["mcap"] = os.path.join(out, "runs", f"{job['key']}.mcap")
+        jobs.append(job)
+    return jobs
+
+
+def read_results(table: str) -> tuple[list[str], list[dict]]:
+    """A sweep folder's results.csv as (header, rows); ([], []) when there is none. A
+    file that is not a sweep's table is a ConfigError naming it."""
+    if not os.path.exists(table):
+        return [], []
+    try:
+        with open(table, newline="") as fh:
+            reader = csv.DictReader(fh)
+            header = list(reader.fieldnames or [])
+            rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise ConfigError(f"{table}: not a sweep's results table ({e}); move it away or give another --out") from None
+    if not {"key", "seed", "error"} <= set(header) or any(None in r or not r["key"] for r in rows):
+        raise ConfigError(f"{table}: not a sweep's results table (no key, seed and error columns, or a row "
+                          f"without its key); move it away or give another --out")
+    return header, rows
+
+
+def _flat(table: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in table.items():
+        if isinstance(v, dict) and not (set(v) == {"start", "stop", "num"}):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _what_changed(old_text: str | None, new_text: str, stale: int, header_changed: bool) -> str:
+    """The keys of the sweep file whose values differ from the stored copy's."""
+    changes = []
+    if old_text is not None:
+        old, new = _flat(tomllib.loads(old_text)), _flat(tomllib.loads(new_text))
+        for k in sorted(set(old) | set(new)):
+            if old.get(k) != new.get(k):
+                changes.append(f"{k}: {old.get(k, '(none)')!r} -> {new.get(k, '(none)')!r}")
+    if not changes:
+        changes.append("the same sweep file, so its base config file or the defaults changed")
+    what = []
+    if stale:
+        what.append(f"{stale} rows are of runs no longer in the sweep")
+    if header_changed:
+        what.append("the table's columns (axes or metrics) differ")
+    return "; ".join(what) + " (" + ", ".join(changes) + ")"
+
+
+def _write_table(table: str, fields: list[str], rows: list[dict]) -> None:
+    """The table rewritten whole, atomically (a stop mid-write leaves the old one)."""
+    tmp = table + ".tmp"
+    with open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, table)
 
 
 def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: str = "local",
-              address: str | None = None, progress=print) -> list[dict]:
-    """Run what is not yet in ``out/results.csv`` on ``backend`` (``workers.BACKENDS``);
-    returns all rows."""
-    from .workers import run_jobs
+              address: str | None = None, timeout_s: float | None = None, force: bool = False,
+              progress=print) -> list[dict]:
+    """Run what is not yet in ``out/results.csv`` on ``backend`` (``workers.BACKENDS``),
+    each unit within ``timeout_s`` (default ``workers.UNIT_TIMEOUT_S``); returns all rows.
+    A sweep that changed since its rows were written is a ``SweepChanged`` unless
+    ``force``."""
+    from .workers import UNIT_TIMEOUT_S, check_ray_address, run_jobs, worker_failed
 
-    os.makedirs(out, exist_ok=True)
+    if backend == "ray" and address:
+        check_ray_address(address)  # before the folder is touched
     table = os.path.join(out, "results.csv")
-    done = {}
-    if os.path.exists(table):
-        with open(table, newline="") as fh:
-            for row in csv.DictReader(fh):
-                done[row["key"]] = row
-    axes = list(spec["axes"])
-    fields = ["key"] + axes + ["seed"] + spec["metrics"] + ["mcap", "error"]
-    todo = [r for r in spec["runs"] if _key(r["values"], r["seed"]) not in done]
-    progress(f"{len(spec['runs'])} runs, {len(done)} already done, {len(todo)} to run")
+    stored = os.path.join(out, "sweep.toml")
+    header, old_rows = read_results(table)
+    fields = ["key"] + list(spec["axes"]) + ["seed"] + spec["metrics"] + ["mcap", "error"]
+    jobs = _jobs(spec, out)
+    planned = {j["key"] for j in jobs}
+    stale = sum(1 for r in old_rows if r["key"] not in planned)
+    header_changed = bool(old_rows) and header != fields
+    if stale or header_changed:
+        old_text = open(stored).read() if os.path.exists(stored) else None
+        change = _what_changed(old_text, spec["text"], stale, header_changed)
+        if not force:
+            raise SweepChanged(f"{out}: the sweep changed since its results were written: {change}; give "
+                               f"--force to rerun what changed (the old table is kept beside it), or another --out")
+        backup = os.path.join(out, f"results.before-{time.strftime('%Y%m%d-%H%M%S')}.csv")
+        os.replace(table, backup)
+        progress(f"the sweep changed ({change}); the old table is now {backup}")
+    done = {r["key"]: r for r in old_rows
+            if r["key"] in planned and not worker_failed(r["error"]) and set(fields) <= set(header)}
+    os.makedirs(out, exist_ok=True)
+    with open(stored, "w") as fh:
+        fh.write(spec["text"])
+    _write_table(table, fields, [done[j["key"]] for j in jobs if j["key"] in done])
+    todo = [j for j in jobs if j["key"] not in done]
+    rerun = sum(1 for r in old_rows if r["key"] in planned and worker_failed(r["error"]))
+    progress(f"{len(jobs)} runs, {len(done)} already done, {len(todo)} to run"
+             + (f" ({rerun} whose worker failed)" if rerun else ""))
     if todo:
-        jobs = []
-        for k, r in enumerate(todo):
-            name = "_".join(f"{v}" for v in r["values"].values()).replace("/", "-")
-            jobs.append(dict(scenario=name, controller="sweep", seed=r["seed"], duration=None, arch="cpu",
-                             precision="f32", base=spec["base"], overrides=r["overrides"],
-                             mcap=os.path.join(out, "runs", f"run{len(done) + k:05d}.mcap"),
-                             keep_mcap=spec["keep_mcap"], key=_key(r["values"], r["seed"]), values=r["values"]))
-        new_file = not os.path.exists(table)
         with open(table, "a", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=fields)
-            if new_file:
-                writer.writeheader()
 
             def on_row(job, res):
                 row = dict(key=job["key"], seed=job["seed"], error=res["error"],
@@ -143,6 +260,7 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
                 if not job["keep_mcap"] and os.path.exists(res["mcap"]):
                     os.remove(res["mcap"])
 
-            run_jobs(jobs, backend=backend, workers=workers, batch=batch, address=address, progress=progress,
+            run_jobs(todo, backend=backend, workers=workers, batch=batch, address=address,
+                     timeout_s=UNIT_TIMEOUT_S if timeout_s is None else timeout_s, progress=progress,
                      on_result=on_row)
-    return list(done.values())
+    return [done[j["key"]] for j in jobs if j["key"] in done]

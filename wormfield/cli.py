@@ -1,7 +1,8 @@
 """The ``wormfield`` command line.
 
-Exit codes: 0 success, 2 bad usage or input (the message names what and what is
-allowed), 1 a run that failed.
+Exit codes (``main``): 0 done, 1 a run that went unstable, 2 bad input (config, file,
+path; the message names what and what is allowed), 3 an internal error (a bug: the
+traceback follows), 130 / 143 stopped by SIGINT / SIGTERM.
 """
 
 from __future__ import annotations
@@ -195,20 +196,44 @@ def cmd_info(args) -> int:
     return 0
 
 
+def _stopped(command: str, e, where: str, resume: str) -> int:
+    print(f"wormfield {command}: {e}; its workers are stopped and the finished rows kept in {where}; "
+          f"{resume} to go on", file=sys.stderr)
+    return e.exit_code
+
+
 def cmd_bench(args) -> int:
     from .experiments import bench, workers
+    from .stops import Stopped
 
     out = args.out or "bench"
     try:
         jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
                           precision=args.precision, sets=args.set or ())
+        for job in jobs:
+            job["key"] = workers.job_key(job)
     except ValueError as e:  # ConfigError is one
         raise UsageError(str(e)) from None
-    print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), batches of up to {args.batch}, "
-          f"{args.backend} backend; results in {out}/", flush=True)
+    log = bench.RowLog(out, resume=args.resume)
+    done = log.done(jobs)
+    todo = [j for j in jobs if j["key"] not in done]
+    print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), "
+          + (f"{len(done)} already done, " if args.resume else "")
+          + f"batches of up to {args.batch}, {args.backend} backend; results in {out}/", flush=True)
     t0 = time.perf_counter()
-    results = workers.run_jobs(jobs, backend=args.backend, workers=args.workers, batch=args.batch,
-                               address=args.address, progress=lambda m: print(m, flush=True))
+
+    def on_result(job, row):
+        done[job["key"]] = row
+        log.add(job, row)
+
+    try:
+        workers.run_jobs(todo, backend=args.backend, workers=args.workers, batch=args.batch, address=args.address,
+                         timeout_s=args.unit_timeout, progress=lambda m: print(m, flush=True), on_result=on_result)
+    except Stopped as e:
+        return _stopped("bench", e, log.path, "run the same command with --resume")
+    finally:
+        log.close()
+    results = [done[j["key"]] for j in jobs]
     command = "wormfield bench " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "wormfield bench"
     written = bench.write(results, out, command)
     print(written["table"])
@@ -220,14 +245,18 @@ def cmd_bench(args) -> int:
 def cmd_sweep(args) -> int:
     from . import config
     from .experiments import sweep
+    from .stops import Stopped
 
+    out = args.out or os.path.splitext(os.path.basename(args.sweep))[0] + "_sweep"
     try:
         spec = sweep.read_sweep(args.sweep)
+        rows = sweep.run_sweep(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
+                               address=args.address, timeout_s=args.unit_timeout, force=args.force,
+                               progress=lambda m: print(m, flush=True))
     except config.ConfigError as e:
         raise UsageError(str(e)) from None
-    out = args.out or os.path.splitext(os.path.basename(args.sweep))[0] + "_sweep"
-    rows = sweep.run_sweep(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
-                           address=args.address, progress=lambda m: print(m, flush=True))
+    except Stopped as e:
+        return _stopped("sweep", e, os.path.join(out, "results.csv"), "run the same command")
     failed = sum(1 for r in rows if r.get("error"))
     print(f"wrote {out}/results.csv: {len(rows)} rows, {failed} failed")
     return 0
@@ -243,12 +272,24 @@ def _positive(text: str) -> int:
     return value
 
 
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a number of seconds > 0")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     ap.add_argument("--version", action="version", version=f"wormfield {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
+
+    from .experiments.workers import UNIT_TIMEOUT_S
 
     def units(p):  # how the suite and sweeps run their runs (experiments/workers.py)
         p.add_argument("--backend", choices=["local", "ray"], default="local",
@@ -258,6 +299,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="processes at a time, or the local Ray instance's CPUs (default 2)")
         p.add_argument("--batch", type=_positive, default=8,
                        help="runs that share a layout per batched simulation (default 8; 1: one run per process)")
+        p.add_argument("--unit-timeout", type=_positive_seconds, default=UNIT_TIMEOUT_S, metavar="S",
+                       help="wall seconds a unit may take before its worker is stopped and its rows marked "
+                            f"failed (default {UNIT_TIMEOUT_S:g})")
 
     def common(p, precision="f64"):
         p.add_argument("--arch", choices=runtime.ARCHES, default="cpu", help="where the kernels run")
@@ -308,6 +352,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="simulated seconds per run (default 20; 8 with --quick)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a config override for every run, before the scenario's and the controller's (repeatable)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the rows of the same runs from DIR/rows.jsonl (a suite that was stopped)")
     units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)
@@ -315,6 +361,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="a grid of runs from a sweep file, local or on a Ray cluster")
     p.add_argument("sweep", help="SWEEP.toml")
     p.add_argument("--out", help="results folder (default <name>_sweep)")
+    p.add_argument("--force", action="store_true",
+                   help="rerun what changed when the folder holds the results of another version of the sweep")
     units(p)
     p.set_defaults(func=cmd_sweep)
 
@@ -341,7 +389,7 @@ def main(argv=None) -> int:
     except (UsageError, ValueError) as e:
         print(f"wormfield {args.command}: error: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # a second Ctrl-C
         print(f"wormfield {args.command}: stopped by SIGINT", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours

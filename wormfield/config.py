@@ -19,6 +19,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
+import stat
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -331,12 +333,31 @@ def _check_consistency(cfg: Config) -> None:
 
 
 def read_toml(path: str, what: str) -> dict:
-    """A TOML file as a dict; a missing or malformed file is a ConfigError."""
+    """A TOML file as a dict; a path that is missing, not a regular file (a folder, a
+    FIFO: never opened, so never waited on), unreadable, not UTF-8 text or not valid TOML
+    is a ConfigError naming it."""
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
+        mode = os.stat(path).st_mode
     except FileNotFoundError:
         raise ConfigError(f"{what} {path!r}: not found") from None
+    except OSError as e:
+        raise ConfigError(f"{what} {path!r}: cannot be read ({e.strerror})") from None
+    if stat.S_ISDIR(mode):
+        raise ConfigError(f"{what} {path!r}: is a directory; give a TOML file")
+    if not stat.S_ISREG(mode):
+        raise ConfigError(f"{what} {path!r}: not a regular file (a pipe or a device); give a TOML file")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read()
+    except OSError as e:
+        raise ConfigError(f"{what} {path!r}: cannot be read ({e.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{what} {path!r}: not a text file (byte {e.start} is not UTF-8); "
+                          f"give a TOML file") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{what} {path!r}: not valid TOML ({e})") from None
 

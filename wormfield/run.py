@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
 import sys
 import time
 
@@ -13,6 +12,7 @@ from . import runtime
 from .config import Config
 from .metrics import Metrics
 from .simulation import Simulation
+from .stops import STOPPED, StopRequest
 
 
 class Progress:
@@ -95,45 +95,6 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
             progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
     wall = time.perf_counter() - t0
     return sim, metrics, wall, errors
-
-
-# the exit code of a run stopped by a signal: 128 + its number, as a shell reports it
-STOPPED = {signal.SIGINT: 130, signal.SIGTERM: 143}
-
-
-class StopRequest:
-    """SIGINT and SIGTERM while a run lasts: the signal is noted and the run ends at its
-    next record (``simulate``'s ``stop``), so that its recording is finished with
-    everything simulated. A second SIGINT stops at once (KeyboardInterrupt). Outside the
-    main thread (where Python cannot take signals) it never asks to stop."""
-
-    def __init__(self):
-        self.signum, self._old = None, {}
-
-    def __enter__(self):
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for s in STOPPED:
-                self._old[s] = signal.signal(s, self._note)
-        return self
-
-    def __exit__(self, *exc):
-        for s, handler in self._old.items():
-            signal.signal(s, handler)
-        return False
-
-    def _note(self, signum, frame):
-        if self.signum == signal.SIGINT and signum == signal.SIGINT:
-            raise KeyboardInterrupt
-        self.signum = signum
-
-    def __call__(self) -> bool:
-        return self.signum is not None
-
-    @property
-    def name(self) -> str:
-        return signal.Signals(self.signum).name
 
 
 class Recording:
