@@ -1,24 +1,34 @@
-"""Reading a run's MCAP file back, including one cut short by a crash.
+"""Reading a run's MCAP file back, including one cut short by a crash or damaged.
 
-A finished file is read through its index; a file without a summary (the run was
-killed) is read record by record until the damaged tail, and reported as truncated.
-Any problem with the file is a ``RecordingError`` with a message for the user.
+The file is read record by record. Where that stops before the end:
+- a file with its summary (a finished run whose bytes were damaged later) is read again
+  chunk by chunk through its index: a chunk that does not decode is reported as corrupt
+  with its time range (``RunFile.corrupt``), and the chunks after it are read;
+- a file without one (the run was killed) keeps what was complete up to the damaged
+  tail, and is reported as truncated.
+Any problem that leaves nothing to read is a ``RecordingError`` with a message for the
+user.
 """
 
 from __future__ import annotations
 
+import io
 import os
 import re
 from dataclasses import dataclass, field
 
+import zstandard
 from mcap.exceptions import McapError
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.reader import SeekingReader
+from mcap.records import Attachment, Channel, DataEnd, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
 KNOWN_TOPICS = re.compile(r"^(/body/nodes|/body/contacts|/fields/(circumferential|longitudinal)/(E|Ia|Ip)"
                           r"|/sensors/[A-Za-z0-9_]+|/control/descending|/metrics|/log)$")
+# what a damaged byte raises from mcap's readers and their decompressors (lz4: RuntimeError)
+DAMAGE = (McapError, EOFError, ValueError, KeyError, OSError, IndexError, RuntimeError, zstandard.ZstdError)
 
 
 class RecordingError(Exception):
@@ -34,6 +44,7 @@ class RunFile:
     attachments: dict = field(default_factory=dict)  # name -> bytes
     truncated: bool = False
     damage: str = ""  # what stopped the reading of a truncated file
+    corrupt: list = field(default_factory=list)  # (first s, last s, why) of each chunk that did not decode
 
     @property
     def duration(self) -> float:
@@ -41,41 +52,102 @@ class RunFile:
         return max(times) / 1e9 if times else 0.0
 
 
+class _Records:
+    """Records into a RunFile: schemas and channels kept, messages decoded by topic."""
+
+    def __init__(self, run: RunFile, schemas=None, channels=None):
+        self.run, self.factory, self.decoders = run, DecoderFactory(), {}
+        self.schemas: dict[int, Schema] = dict(schemas or {})
+        self.channels: dict[int, Channel] = dict(channels or {})
+
+    def add(self, record) -> None:
+        run = self.run
+        if isinstance(record, Schema):
+            self.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            self.channels[record.id] = record
+        elif isinstance(record, Message):
+            ch = self.channels[record.channel_id]
+            if record.channel_id not in self.decoders:
+                dec = self.factory.decoder_for(ch.message_encoding, self.schemas.get(ch.schema_id))
+                if dec is None:
+                    raise RecordingError(f"{run.path}: topic {ch.topic} is not protobuf-encoded")
+                self.decoders[record.channel_id] = dec
+                run.schemas[ch.topic] = self.schemas[ch.schema_id].name
+            run.messages.setdefault(ch.topic, []).append((record.log_time, self.decoders[record.channel_id](record.data)))
+        elif isinstance(record, Metadata):
+            run.metadata[record.name] = dict(record.metadata)
+        elif isinstance(record, Attachment):
+            run.attachments[record.name] = record.data
+
+
+def _read_stream(path: str) -> tuple[RunFile, bool]:
+    """Record by record to the end or the first damage; (the run, whether the data
+    section was read to its end)."""
+    run = RunFile(path=path)
+    records, data_end = _Records(run), False
+    with open(path, "rb") as fh:
+        try:
+            for record in StreamReader(fh, validate_crcs=True).records:
+                data_end = data_end or isinstance(record, DataEnd)
+                records.add(record)
+        except RecordingError:
+            raise
+        except DAMAGE as e:
+            run.truncated, run.damage = True, f"{type(e).__name__}: {e}"
+    return run, data_end
+
+
+def _record_at(fh, offset: int, length: int):
+    """The one record at ``offset`` (a chunk as it is, not broken up)."""
+    fh.seek(offset)
+    reader = StreamReader(io.BytesIO(fh.read(length)), skip_magic=True, emit_chunks=True, validate_crcs=True)
+    return next(iter(reader.records))
+
+
+def _read_indexed(path: str) -> RunFile | None:
+    """Chunk by chunk through the summary's index; None where the file has no readable
+    summary (cut short)."""
+    with open(path, "rb") as fh:
+        try:
+            summary = SeekingReader(fh, validate_crcs=True).get_summary()
+        except DAMAGE:
+            return None
+        if summary is None or not summary.chunk_indexes:
+            return None
+        run = RunFile(path=path)
+        records = _Records(run, summary.schemas, summary.channels)
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            try:
+                chunk = list(breakup_chunk(_record_at(fh, ci.chunk_start_offset, ci.chunk_length), validate_crc=True))
+            except DAMAGE as e:
+                run.corrupt.append((ci.message_start_time / 1e9, ci.message_end_time / 1e9, f"{type(e).__name__}: {e}"))
+                continue
+            for record in chunk:
+                records.add(record)
+        for index in list(summary.metadata_indexes) + list(summary.attachment_indexes):
+            try:
+                records.add(_record_at(fh, index.offset, index.length))
+            except DAMAGE as e:
+                run.damage = run.damage or f"{index.name}: {type(e).__name__}: {e}"
+    return run
+
+
 def read_run(path: str) -> RunFile:
     if not os.path.exists(path):
         raise RecordingError(f"{path}: no such file")
+    if os.path.isdir(path):
+        raise RecordingError(f"{path}: is a directory; give a run's .mcap file")
     with open(path, "rb") as fh:
         if fh.read(len(MAGIC)) != MAGIC:
             raise RecordingError(f"{path}: not an MCAP file (its first bytes are not the MCAP magic)")
-        fh.seek(0)
-        run = RunFile(path=path)
-        factory = DecoderFactory()
-        schemas: dict[int, Schema] = {}
-        channels: dict[int, Channel] = {}
-        decoders: dict[int, object] = {}
-        try:
-            for record in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    ch = channels[record.channel_id]
-                    if record.channel_id not in decoders:
-                        dec = factory.decoder_for(ch.message_encoding, schemas.get(ch.schema_id))
-                        if dec is None:
-                            raise RecordingError(f"{path}: topic {ch.topic} is not protobuf-encoded")
-                        decoders[record.channel_id] = dec
-                        run.schemas[ch.topic] = schemas[ch.schema_id].name
-                    run.messages.setdefault(ch.topic, []).append((record.log_time, decoders[record.channel_id](record.data)))
-                elif isinstance(record, Metadata):
-                    run.metadata[record.name] = dict(record.metadata)
-                elif isinstance(record, Attachment):
-                    run.attachments[record.name] = record.data
-        except RecordingError:
-            raise
-        except (McapError, EOFError, ValueError, KeyError, OSError) as e:
-            run.truncated, run.damage = True, f"{type(e).__name__}: {e}"
+    run, data_end = _read_stream(path)
+    if run.truncated and data_end:  # every chunk read; the damage is in the summary after them
+        run.truncated, run.damage = False, f"the summary section is damaged ({run.damage}); every message was read"
+    elif run.truncated:
+        indexed = _read_indexed(path)
+        if indexed is not None:
+            run = indexed
     if not run.messages and not run.metadata:
         raise RecordingError(f"{path}: holds no readable records" + (f" ({run.damage})" if run.damage else ""))
     unknown = sorted(t for t in run.messages if not KNOWN_TOPICS.match(t))

@@ -166,6 +166,11 @@ def _read(path):
     if run.truncated:
         print(f"note: {path} was not finished (the run was cut short); recovered what was complete "
               f"up to t = {run.duration:.2f} s", file=sys.stderr)
+    for first, last, why in run.corrupt:
+        print(f"note: {path} is damaged: the chunk of t = {first:.2f} to {last:.2f} s is corrupt ({why}); "
+              f"its messages are lost, the rest was read through the index", file=sys.stderr)
+    if run.damage and not run.truncated:
+        print(f"note: {path}: {run.damage}", file=sys.stderr)
     return run
 
 
@@ -183,7 +188,8 @@ def cmd_replay(args) -> int:
 
 def cmd_info(args) -> int:
     run = _read(args.run)
-    print(f"file      {run.path}{' (truncated, recovered)' if run.truncated else ''}")
+    print(f"file      {run.path}{' (truncated, recovered)' if run.truncated else ''}"
+          + (f" (damaged: {len(run.corrupt)} corrupt chunks)" if run.corrupt else ""))
     print(f"duration  {run.duration:.3f} s simulated")
     info = run.metadata.get("run", {})
     if info:

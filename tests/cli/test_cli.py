@@ -45,6 +45,33 @@ def test_bad_config_is_exit_2_with_a_named_key(args, needle):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize("kind, needle", [
+    ("folder", "is a directory"),
+    ("fifo", "not a regular file"),  # never opened: reading a FIFO would wait for a writer
+    ("binary", "not a text file (byte 1 is not UTF-8)"),
+    ("unreadable", "cannot be read (Permission denied)"),
+])
+def test_a_config_path_that_is_not_a_readable_toml_file_is_named(tmp_path, kind, needle):
+    import os
+
+    path = tmp_path / "c.toml"
+    if kind == "folder":
+        path.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(path)
+    elif kind == "binary":
+        path.write_bytes(b"\x00\xffbinary")
+    else:
+        if os.geteuid() == 0:
+            pytest.skip("root reads any file")
+        path.write_text("[simulation]\n")
+        path.chmod(0)
+    for command in ("check", "run"):
+        r = wormfield(command, str(path), timeout=60)
+        assert r.returncode == 2 and needle in r.stderr and str(path) in r.stderr, r.stderr[-2000:]
+        assert "Traceback" not in r.stderr
+
+
 def test_check_prints_the_resolved_config(tmp_path):
     p = tmp_path / "c.toml"
     p.write_text("[descending]\nturn = 0.5\n[terrain]\nkind = \"slope\"\nslope_deg = 10.0\n")

@@ -122,6 +122,42 @@ def test_a_killed_run_replays_all_but_its_last_second(tmp_path):
     assert "not finished" in r.stderr
 
 
+def _flip(src, dst, offset):
+    data = bytearray(src.read_bytes())
+    data[offset] ^= 0xFF
+    dst.write_bytes(bytes(data))
+
+
+def test_a_corrupt_chunk_is_named_with_its_times_and_the_chunks_after_it_are_read(recorded, tmp_path):
+    """One flipped byte in the middle of each chunk in turn: that chunk's messages are
+    lost and reported with its time range (from the index), every other chunk's messages
+    are read as they were; a flip in the summary loses nothing."""
+    from mcap.reader import make_reader
+
+    with open(recorded, "rb") as fh:
+        chunks = sorted(make_reader(fh).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 2
+    good = read_run(str(recorded))
+    count = {t: len(m) for t, m in good.messages.items()}
+    for k, c in enumerate(chunks):
+        damaged = tmp_path / f"damaged{k}.mcap"
+        _flip(recorded, damaged, c.chunk_start_offset + c.chunk_length // 2)
+        run = read_run(str(damaged))
+        assert not run.truncated
+        assert [(a, b) for a, b, _ in run.corrupt] == [(c.message_start_time / 1e9, c.message_end_time / 1e9)]
+        lost = [(topic, t) for topic, msgs in good.messages.items() for t, _ in msgs
+                if t not in {u for u, _ in run.messages.get(topic, [])}]
+        assert lost and all(c.message_start_time <= t <= c.message_end_time for _, t in lost)
+        assert sum(len(m) for m in run.messages.values()) == sum(count.values()) - len(lost)
+        if k == 0:
+            r = wormfield("info", str(damaged))
+            assert r.returncode == 0 and "is corrupt" in r.stderr and "damaged: 1 corrupt chunks" in r.stdout
+    summary_flip = tmp_path / "summary.mcap"
+    _flip(recorded, summary_flip, recorded.stat().st_size - 200)
+    run = read_run(str(summary_flip))
+    assert {t: len(m) for t, m in run.messages.items()} == count and not run.corrupt
+
+
 def test_bad_files_are_clear_errors(tmp_path):
     missing = wormfield("info", str(tmp_path / "none.mcap"))
     assert missing.returncode == 2 and "no such file" in missing.stderr

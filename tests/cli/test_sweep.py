@@ -49,11 +49,24 @@ def test_sweep_runs_the_grid_reports_failures_and_resumes(tmp_path):
     assert len(rows_of(out / "results.csv")) == 4
 
 
+AXIS = '[sweep.axes]\n"descending.w_iae" = [1.0]\n'
+
+
 @pytest.mark.parametrize("text,needle", [
     ("[sweep]\nseeds = [0]\n", "sweep.axes: no axis"),
     ('[sweep.axes]\n"descending.w_iae" = []\n', "empty axis"),
     ('[sweep]\nrepeats = 2\n[sweep.axes]\n"descending.w_iae" = [1.0]\n', "sweep.repeats: not a known key"),
     ('[sweep.axes]\n"descending.w_iea" = [1.0]\n', "descending.w_iea: not a known key"),
+    # each key of the sweep table checked for its type
+    ('[sweep]\naxes = 3\n', "sweep.axes = 3: must be a table"),
+    ('[sweep]\nkeep_mcap = "no"\n' + AXIS, "sweep.keep_mcap = 'no': must be true or false"),
+    ('[sweep]\nmetrics = "slip"\n' + AXIS, "sweep.metrics = 'slip': must be a non-empty list"),
+    ('[sweep]\nseeds = [1.5]\n' + AXIS, "sweep.seeds = [1.5]: must be a non-empty list of integers"),
+    ('[sweep]\nduration = "5"\n' + AXIS, "sweep.duration = '5': must be a number of seconds > 0"),
+    ('[sweep]\nbase = 3\n' + AXIS, "sweep.base = 3: must be the path of a config file"),
+    ('[sweep.axes]\n"descending.w_iae" = {start = "a", stop = 1, num = 2}\n', "start = 'a': must be a number"),
+    ('[sweep.axes]\n"descending.w_iae" = [[1.0]]\n', "[1.0] is not a value"),
+    ('config = 3\n' + AXIS, "[config]: must hold config sections as tables"),
 ])
 def test_bad_sweep_files_are_errors_before_any_run(tmp_path, text, needle):
     f = tmp_path / "bad.toml"
