@@ -81,7 +81,9 @@ def _scenario_sets(args) -> list[str]:
 
 
 def _load_config(args):
-    from . import config
+    """The config of ``args`` (file, scenario, --set and options), validated, and
+    refused when it cannot fit in the machine's memory."""
+    from . import config, memory
 
     overrides = _scenario_sets(args) + list(args.set or [])
     for option, key in (("arch_override", "arch"), ("precision_override", "precision")):
@@ -95,6 +97,9 @@ def _load_config(args):
         cfg = config.load(args.config, overrides)
     except config.ConfigError as e:
         raise UsageError(str(e)) from None
+    too_big = memory.check_fits(cfg)
+    if too_big:
+        raise UsageError(f"the config {too_big}")
     for warning in cfg.warnings():
         print(f"wormfield {args.command}: warning: {warning}", file=sys.stderr)
     return cfg

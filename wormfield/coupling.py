@@ -43,6 +43,21 @@ def axial_blur(n_axial: int, sd: float) -> np.ndarray:
     return g / g.sum(axis=1, keepdims=True)
 
 
+def blur_rows(W: np.ndarray, sd: float) -> np.ndarray:
+    """``W @ axial_blur(n, sd)`` for a map ``W`` (rows, n) with few weights a row (the
+    readout onto the rings), without the dense (n, n) blur: row i of the blur is built
+    only where W uses it, so memory grows with n, not n^2."""
+    if sd == 0:
+        return W.copy()
+    n, reach = W.shape[1], int(np.ceil(3 * sd))
+    out = np.zeros_like(W)
+    for k, i in zip(*np.nonzero(W)):
+        j = np.arange(max(0, i - reach), min(n, i + reach + 1))
+        g = np.exp(-0.5 * ((i - j) / sd) ** 2)
+        out[k, j] += W[k, i] * g / g.sum()
+    return out
+
+
 def taps_of(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Row k of the map ``M`` as (column index, weight) lists, padded with weight 0 to
     the longest row: (rows, taps) int32, (rows, taps)."""
@@ -58,9 +73,9 @@ def taps_of(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class FieldToBody:
     def __init__(self, field, body, grid: GridMap, blur: float = 0.0):
         """``blur``: the standard deviation, in field cells, of a Gaussian blur of E along
-        the body before the commands (``axial_blur``; 0: none)."""
+        the body before the commands (``axial_blur``, applied by ``blur_rows``; 0: none)."""
         self.field, self.body = field, body
-        A = grid.to_body_axial @ axial_blur(grid.to_body_axial.shape[1], blur)  # (rings, n_axial)
+        A = blur_rows(grid.to_body_axial, blur)  # (rings, n_axial)
         C = grid.to_body_circ  # (sectors, n_circ)
         (a_idx, a_w), (c_idx, c_w) = taps_of(A), taps_of(C)
         rings, sectors = self.rings, self.sectors = A.shape[0], C.shape[0]

@@ -142,24 +142,28 @@ def test_sigterm_stops_the_sweep_and_its_workers_and_keeps_the_finished_rows(tmp
     assert row["simulation.duration"] == "0.2" and row["error"] == ""
 
 
+def without_wall_time(table):
+    return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows_of(table)]
+
+
 def test_a_stopped_suite_resumes_from_its_rows(tmp_path):
     """The quick suite at 0.3 s a run, then --resume: nothing rerun, the same tables;
     a row planted as a worker's failure is the one run again."""
     out = tmp_path / "bench"
     args = ("bench", "--quick", "--duration", "0.3", "--out", str(out))
     assert wormfield(*args).returncode == 0
-    table = (out / "results.csv").read_text()
+    table = without_wall_time(out / "results.csv")
     lines = (out / "rows.jsonl").read_text().splitlines()
     assert len(lines) == 6
     r = wormfield(*args, "--resume")
     assert r.returncode == 0 and "6 already done" in r.stdout and "[1/" not in r.stdout
-    assert (out / "results.csv").read_text() == table
+    assert without_wall_time(out / "results.csv") == table
     item = json.loads(lines[0])
     item["row"]["error"] = "worker failed: killed by SIGKILL"
     (out / "rows.jsonl").write_text("\n".join([json.dumps(item)] + lines[1:] + ["{cut sho"]) + "\n")
     r = wormfield(*args, "--resume")
     assert r.returncode == 0 and "5 already done" in r.stdout and "[1/1]" in r.stdout
-    assert (out / "results.csv").read_text() == table  # the rerun row is the same run
+    assert without_wall_time(out / "results.csv") == table  # the rerun row is the same run
 
 
 def test_an_unreachable_ray_address_is_named_within_30_s(tmp_path):

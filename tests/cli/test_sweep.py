@@ -2,6 +2,7 @@
 resume without rerunning, bad files rejected before any run."""
 
 import csv
+import re
 
 import pytest
 
@@ -71,7 +72,7 @@ AXIS = '[sweep.axes]\n"descending.w_iae" = [1.0]\n'
 def test_bad_sweep_files_are_errors_before_any_run(tmp_path, text, needle):
     f = tmp_path / "bad.toml"
     f.write_text(text)
-    with pytest.raises(ConfigError, match=needle):
+    with pytest.raises(ConfigError, match=re.escape(needle)):
         sweep.read_sweep(str(f))
     r = wormfield("sweep", str(f), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and needle in r.stderr and not (tmp_path / "o").exists()

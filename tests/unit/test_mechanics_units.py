@@ -241,6 +241,11 @@ def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
     spread = blur[75]
     assert abs(np.sqrt((spread * (np.arange(150) - 75) ** 2).sum()) - 10.0) < 0.3  # sd, less the 3-sd cut
     assert np.count_nonzero(spread) == 61
+    from wormfield.coupling import blur_rows  # the banded form the device uses: the same map
+
+    for sd in (0.0, 1.3, 10.0):
+        W = GridMap(150, 8, 28, 12, margin=20).to_body_axial
+        assert np.abs(blur_rows(W, sd) - W @ axial_blur(150, sd)).max() < 1e-15  # rounding of a 61-term sum
     p = BodyParams()
     grid = GridMap(150, 8, p.rings, p.strands)
     f, b = NeuralField(FieldParams(n_circ=8)), Body(build(p))

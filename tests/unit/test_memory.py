@@ -1,0 +1,53 @@
+"""The memory estimate against a process's measured peak, and the refusal it gives."""
+
+import resource
+import subprocess
+import sys
+
+import pytest
+
+from wormfield import config, memory
+from tests.cli.test_cli import wormfield
+from tests.conftest import ROOT
+
+PEAK = """
+import resource, sys
+from wormfield import config, runtime
+from wormfield.run import simulate
+cfg = config.load(None, sys.argv[1:])
+runtime.init(arch="cpu", precision=cfg.simulation.precision)
+simulate(cfg)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+def peak_bytes(*sets) -> int:
+    r = subprocess.run([sys.executable, "-c", PEAK, "simulation.duration=0.05", *sets], capture_output=True,
+                       text=True, cwd=ROOT, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return int(r.stdout.split()[-1])
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ru_maxrss in KiB is Linux's")
+def test_the_estimate_is_within_a_factor_of_two_of_the_measured_growth():
+    """A field 400 times the default's (84,000 x 8 cells): the peak memory's growth over
+    the default run's, against the estimate's growth. Taichi's runtime, the same for
+    both, cancels; a factor of two is what an estimate of array counts can promise, and
+    enough to refuse a config 10 times too big for the machine."""
+    small, big = [], ["fields.n_axial=84000"]
+    measured = peak_bytes(*big) - peak_bytes(*small)
+    estimated = memory.estimate_bytes(config.load(None, big)) - memory.estimate_bytes(config.load(None, small))
+    assert 0.5 < estimated / measured < 2.0, (estimated, measured)
+
+
+def test_a_config_too_big_for_the_machine_is_refused_by_check_and_run_naming_its_sizes():
+    cfg = config.load(None, ["fields.n_axial=1000000"])
+    assert memory.check_fits(cfg, available=2**40) is None
+    reason = memory.check_fits(cfg, available=2**30)
+    assert "fields.n_axial = 1000000" in reason and "1.0 GiB free" in reason
+    e = [memory.estimate_bytes(cfg, worms=w) for w in (1, 2, 4)]
+    assert e[2] - e[0] == 3 * (e[1] - e[0]) > 0  # a worm's arrays per worm, the maps shared
+    for command in ("check", "run"):
+        r = wormfield(command, "--set", "fields.n_axial=1000000000", timeout=60)
+        assert r.returncode == 2 and "needs about" in r.stderr and "fields.n_axial = 1000000000" in r.stderr
+        assert "Traceback" not in r.stderr
