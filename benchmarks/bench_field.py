@@ -14,5 +14,5 @@ if __name__ == "__main__":
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     ap.add_argument("--json")
     a = ap.parse_args()
-    argv = ["perf", "--precision", a.precision] + (["--quick"] if a.quick else []) + (["--json", a.json] if a.json else [])
+    argv = ["perf", "--precision", a.precision] + (["--quick"] if a.quick else []) + (["--json", a.json, "--force"] if a.json else [])
     raise SystemExit(main(argv))

@@ -11,4 +11,4 @@ PY="${PYTHON:-.venv/bin/python}"
 "$PY" -c "import taichi" >/dev/null
 nvidia-smi --query-gpu=name,memory.total --format=csv,noheader 2>/dev/null || true
 WORMFIELD_GPU_ARCH="$ARCH" timeout 300 "$PY" -m pytest -q -o addopts="" tests/gpu
-timeout 240 "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "benchmarks/results/perf_${ARCH}_f32.json"
+timeout 240 "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "benchmarks/results/perf_${ARCH}_f32.json" --force

@@ -28,8 +28,9 @@ def _init(args) -> runtime.Runtime:
 def cmd_figure(args) -> int:
     from .experiments.figures import FIGURES
 
-    _init(args)
     out = args.out or f"{args.name}.png"
+    check_output(out, args.force)
+    _init(args)
     FIGURES[args.name](out)
     print(f"wrote {out}")
     return 0
@@ -38,6 +39,8 @@ def cmd_figure(args) -> int:
 def cmd_perf(args) -> int:
     from .experiments import perf
 
+    if args.json:
+        check_output(args.json, args.force, "--json")
     rt = _init(args)
     print(f"device: {rt.device} ({platform.processor() or platform.machine()}), precision {rt.precision}",
           flush=True)
@@ -113,18 +116,29 @@ def cmd_check(args) -> int:
     return 0
 
 
-def check_output(path: str, force: bool) -> None:
-    """The run's output file, checked before anything compiles: its folder exists and is
+def check_output(path: str, force: bool, option: str = "--out") -> None:
+    """An output file, checked before anything compiles: its folder exists and is
     writable, it is not a folder, and an existing file is overwritten only with force."""
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
-        raise UsageError(f"--out {path!r}: is a directory; give the path of a file")
+        raise UsageError(f"{option} {path!r}: is a directory; give the path of a file")
     if not os.path.isdir(folder):
-        raise UsageError(f"--out {path!r}: the directory {folder!r} does not exist")
+        raise UsageError(f"{option} {path!r}: the directory {folder!r} does not exist")
     if os.path.exists(path) and not force:
-        raise UsageError(f"--out {path!r}: the file exists; give --force to overwrite it")
+        raise UsageError(f"{option} {path!r}: the file exists; give --force to overwrite it")
     if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise UsageError(f"--out {path!r}: not writable here")
+        raise UsageError(f"{option} {path!r}: not writable here")
+
+
+def check_output_folder(path: str, holds: list[str], force: bool, resume: str = "") -> None:
+    """An output folder: not a file, and not holding ``holds`` (earlier results) unless
+    ``force`` (or the caller's ``resume`` option, named in the message)."""
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise UsageError(f"--out {path!r}: is a file; give a folder")
+    found = [h for h in holds if os.path.exists(os.path.join(path, h))]
+    if found and not force:
+        raise UsageError(f"--out {path!r}: holds earlier results ({', '.join(found)}); give "
+                         + (f"{resume} to go on with them, or " if resume else "") + "--force to write over them")
 
 
 def _run_config(args):
@@ -182,9 +196,11 @@ def _read(path):
 def cmd_replay(args) -> int:
     from wormfield.logs.replay import replay
 
-    run = _read(args.run)
     if not args.save and not args.spawn:
         raise UsageError("replay: give --save RUN.rrd or --spawn")
+    if args.save:
+        check_output(args.save, args.force, "--save")
+    run = _read(args.run)
     counts = replay(run, save=args.save, spawn=args.spawn)
     print(f"replayed {counts['mesh']} frames, {counts['fields']} field images, {counts['metrics']} metric rows"
           + (f" into {args.save}" if args.save else " into a rerun viewer"))
@@ -218,6 +234,7 @@ def cmd_bench(args) -> int:
     from .stops import Stopped
 
     out = args.out or "bench"
+    check_output_folder(out, [] if args.resume else ["rows.jsonl", "results.csv"], args.force, resume="--resume")
     try:
         jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
                           precision=args.precision, sets=args.set or ())
@@ -343,6 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--save", metavar="RUN.rrd", help="write a rerun recording")
     g.add_argument("--spawn", action="store_true", help="open a rerun viewer")
+    p.add_argument("--force", action="store_true", help="overwrite the --save file if it exists")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("info", help="duration, topics and config of a run's MCAP file")
@@ -365,6 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a config override for every run, before the scenario's and the controller's (repeatable)")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows of the same runs from DIR/rows.jsonl (a suite that was stopped)")
+    p.add_argument("--force", action="store_true", help="run the suite again over the results in DIR")
     units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)
@@ -380,12 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
     p.add_argument("name", choices=["fig6", "phase"])
     p.add_argument("--out", help="PNG file to write (default NAME.png)")
+    p.add_argument("--force", action="store_true", help="overwrite the PNG file if it exists")
     common(p)
     p.set_defaults(func=cmd_figure)
 
     p = sub.add_parser("perf", help="performance table, each row against its baseline")
     p.add_argument("--quick", action="store_true", help="shorter timings")
     p.add_argument("--json", help="also write the table as JSON here")
+    p.add_argument("--force", action="store_true", help="overwrite the JSON file if it exists")
     common(p, precision="f32")
     p.set_defaults(func=cmd_perf)
     return ap

@@ -86,3 +86,27 @@ def test_a_failed_write_stops_the_run_and_keeps_what_reached_the_disk(tmp_path):
 def test_check_refuses_a_substep_over_the_bodys_bound():
     r = wormfield("check", "--set", "simulation.substep=0.005", "--set", "simulation.control_dt=0.01", timeout=60)
     assert r.returncode == 2 and "simulation.substep" in r.stderr
+
+
+@pytest.mark.parametrize("command, option, name", [
+    (["figure", "fig6"], "--out", "fig.png"),
+    (["perf", "--quick"], "--json", "perf.json"),
+    (["replay", "RUN"], "--save", "run.rrd"),
+])
+def test_no_output_file_is_overwritten_without_force(tmp_path, command, option, name):
+    existing = tmp_path / name
+    existing.write_text("kept")
+    command = [str(tmp_path / "none.mcap") if c == "RUN" else c for c in command]
+    r = wormfield(*command, option, str(existing), timeout=60)
+    assert r.returncode == 2 and "the file exists; give --force" in r.stderr and str(existing) in r.stderr
+    assert existing.read_text() == "kept"
+
+
+def test_a_suites_results_are_not_written_over_without_resume_or_force(tmp_path):
+    (tmp_path / "rows.jsonl").write_text("")
+    r = wormfield("bench", "--quick", "--out", str(tmp_path), timeout=60)
+    assert r.returncode == 2 and "--resume" in r.stderr and "--force" in r.stderr and "rows.jsonl" in r.stderr
+    assert (tmp_path / "rows.jsonl").read_text() == ""
+    (tmp_path / "file").write_text("")
+    r = wormfield("bench", "--quick", "--out", str(tmp_path / "file"), timeout=60)
+    assert r.returncode == 2 and "is a file" in r.stderr
