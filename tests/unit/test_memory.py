@@ -1,6 +1,5 @@
 """The memory estimate against a process's measured peak, and the refusal it gives."""
 
-import resource
 import subprocess
 import sys
 
@@ -22,9 +21,12 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
 
 
 def peak_bytes(*sets) -> int:
-    r = subprocess.run([sys.executable, "-c", PEAK, "simulation.duration=0.05", *sets], capture_output=True,
-                       text=True, cwd=ROOT, timeout=600)
-    assert r.returncode == 0, r.stderr[-2000:]
+    """The peak of a process that runs the config, the second time: the first compiles its
+    kernels into Taichi's offline cache, and compiling's own peak would swamp the arrays'."""
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", PEAK, "simulation.duration=0.05", *sets], capture_output=True,
+                           text=True, cwd=ROOT, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
     return int(r.stdout.split()[-1])
 
 
