@@ -126,8 +126,14 @@ def check_output(path: str, force: bool, option: str = "--out") -> None:
         raise UsageError(f"{option} {path!r}: the directory {folder!r} does not exist")
     if os.path.exists(path) and not force:
         raise UsageError(f"{option} {path!r}: the file exists; give --force to overwrite it")
-    if not os.access(folder, os.W_OK) or (os.path.exists(path) and not os.access(path, os.W_OK)):
-        raise UsageError(f"{option} {path!r}: not writable here")
+    existed = os.path.exists(path)
+    try:  # a real open: access() says yes to root on a read-only file system, or in /proc
+        with open(path, "ab"):
+            pass
+    except OSError as e:
+        raise UsageError(f"{option} {path!r}: not writable here ({e.strerror})") from None
+    if not existed:
+        os.remove(path)
 
 
 def check_output_folder(path: str, holds: list[str], force: bool, resume: str = "") -> None:

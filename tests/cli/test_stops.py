@@ -66,8 +66,12 @@ def test_an_existing_output_file_is_kept_unless_forced(tmp_path):
     assert read_run(str(out)).duration == pytest.approx(0.1)
 
 
-@pytest.mark.parametrize("where, reason", [("missing/run.mcap", "does not exist"), (".", "is a directory")])
+@pytest.mark.parametrize("where, reason", [("missing/run.mcap", "does not exist"), (".", "is a directory"),
+                                           # where nothing can be created, even by root
+                                           ("/proc/run.mcap", "not writable here")])
 def test_a_bad_output_path_is_named_before_anything_runs(tmp_path, where, reason):
+    if where.startswith("/proc") and not os.path.isdir("/proc/self"):
+        pytest.skip("no /proc here")
     path = str(tmp_path / where)
     r = wormfield("run", "--duration", "0.1", "--quiet", "--out", path, timeout=60)
     assert r.returncode == 2 and reason in r.stderr and "Traceback" not in r.stderr
