@@ -89,3 +89,18 @@ def test_unstable_run_exits_1_and_says_when_and_where():
     assert r.returncode == 1
     assert "unstable: t = " in r.stderr and "node" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_an_unreadable_config_is_named_even_where_root_could_read_it(tmp_path, monkeypatch):
+    """The unreadable case above skips as root (CI's user); here the open itself fails."""
+    from wormfield import config as config_module
+
+    path = tmp_path / "c.toml"
+    path.write_text("[simulation]\n")
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(config_module, "open", refuse, raising=False)
+    with pytest.raises(config_module.ConfigError, match=r"c\.toml'?: cannot be read \(Permission denied\)"):
+        config_module.load(str(path))
