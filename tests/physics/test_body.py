@@ -310,14 +310,28 @@ def test_direction_of_travel_does_not_depend_on_the_step():
     assert max(speeds) < 1.5 * min(speeds)
 
 
-def test_stays_finite_for_100k_substeps_of_full_actuation():
+def test_100k_substeps_of_full_actuation_keep_the_body_within_its_physical_bounds():
+    """100 s of the strongest wave, its pattern jumping every second: a stable integrator
+    keeps, after every second, each node slower than 1 m/s (the actuators drive the
+    mesh at about 0.35 m/s; energy pumped in by the integrator shows as speed), each
+    ring's radius within the actuators' range (from (1 - squeeze_max) of the rest
+    radius to the rest radius, 5 mm either way for the mesh's give), the body no longer
+    than one of its inextensible helical fibers, and no node more than 2 mm under the
+    ground."""
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8))
-    for k in range(100):  # 100 x 1,000 substeps, the pattern changing every second
+    fibers = G.kinds == FIBER
+    strand = G.rest_lengths[fibers].sum() / (fibers.sum() / (P.rings - 1))  # one helix's length
+    for k in range(100):  # 100 x 1,000 substeps
         b.set_activation(*prescribed.wave(P.rings, P.strands, 0.37 * k, 1.0, 0.67, 1.0))
         b.step(1000)
-    x = b.positions()
-    assert np.all(np.isfinite(x)) and np.all(np.isfinite(b.velocities()))
-    assert x[..., 2].min() > -2e-3
+        x = b.positions()[0]
+        assert np.all(np.isfinite(x)) and np.linalg.norm(b.velocities()[0], axis=1).max() < 1.0, k
+        rings = x.reshape(P.rings, P.strands, 3)
+        centres = rings.mean(axis=1)
+        radius = np.linalg.norm(rings - centres[:, None], axis=2).mean(axis=1)
+        assert (1 - P.squeeze_max) * P.radius - 5e-3 < radius.min() and radius.max() < P.radius + 5e-3, k
+        assert np.linalg.norm(centres[0] - centres[-1]) < strand, k
+        assert x[:, 2].min() > -2e-3, k
 
 
 @pytest.mark.parametrize("kw,name", [
