@@ -137,13 +137,13 @@ def read_sweep(path: str) -> dict:
     return dict(base=base, axes=axes, metrics=list(metrics), keep_mcap=keep_mcap, runs=runs, text=text)
 
 
-def _jobs(spec: dict, out: str) -> list[dict]:
+def _jobs(spec: dict, out: str, arch: str, precision: str) -> list[dict]:
     from .workers import job_key
 
     jobs = []
     for r in spec["runs"]:
         name = "_".join(f"{v}" for v in r["values"].values()).replace("/", "-")
-        job = dict(scenario=name, controller="sweep", seed=r["seed"], duration=None, arch="cpu", precision="f32",
+        job = dict(scenario=name, controller="sweep", seed=r["seed"], duration=None, arch=arch, precision=precision,
                    base=spec["base"], overrides=r["overrides"], keep_mcap=spec["keep_mcap"], values=r["values"])
         job["key"] = job_key(job)
         job["mcap"] = os.path.join(out, "runs", f"{job['key']}.mcap")
@@ -209,9 +209,10 @@ def _write_table(table: str, fields: list[str], rows: list[dict]) -> None:
 
 def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: str = "local",
               address: str | None = None, timeout_s: float | None = None, force: bool = False,
-              progress=print) -> list[dict]:
+              arch: str = "cpu", precision: str = "f32", progress=print) -> list[dict]:
     """Run what is not yet in ``out/results.csv`` on ``backend`` (``workers.BACKENDS``),
-    each unit within ``timeout_s`` (default ``workers.UNIT_TIMEOUT_S``); returns all rows.
+    each unit within ``timeout_s`` (default ``workers.UNIT_TIMEOUT_S``), its kernels on
+    ``arch`` in ``precision`` (part of each run's key); returns all rows.
     A sweep that changed since its rows were written is a ``SweepChanged`` unless
     ``force``."""
     from .workers import UNIT_TIMEOUT_S, check_ray_address, run_jobs, worker_failed
@@ -222,7 +223,7 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
     stored = os.path.join(out, "sweep.toml")
     header, old_rows = read_results(table)
     fields = ["key"] + list(spec["axes"]) + ["seed"] + spec["metrics"] + ["mcap", "error"]
-    jobs = _jobs(spec, out)
+    jobs = _jobs(spec, out, arch, precision)
     planned = {j["key"] for j in jobs}
     stale = sum(1 for r in old_rows if r["key"] not in planned)
     header_changed = bool(old_rows) and header != fields

@@ -286,7 +286,7 @@ def cmd_sweep(args) -> int:
         spec = sweep.read_sweep(args.sweep)
         rows = sweep.run_sweep(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
                                address=args.address, timeout_s=args.unit_timeout, force=args.force,
-                               progress=lambda m: print(m, flush=True))
+                               arch=args.arch, precision=args.precision, progress=lambda m: print(m, flush=True))
     except config.ConfigError as e:
         raise UsageError(str(e)) from None
     except Stopped as e:
@@ -400,6 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true",
                    help="rerun what changed when the folder holds the results of another version of the sweep")
     units(p)
+    common(p, precision="f32")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")

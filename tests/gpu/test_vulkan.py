@@ -102,3 +102,24 @@ def test_the_default_run_goes_the_cpus_distance_and_is_recorded(vulkan, tmp_path
     run = read_run(str(tmp_path / "gpu.mcap"))
     assert run.metadata["run"]["device"] == ARCH
     assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9
+
+
+def test_a_sweep_runs_on_the_gpu_and_gives_the_cpus_rows(vulkan, tmp_path):
+    """``wormfield sweep --arch vulkan``: two runs of 1 s, their speeds within 2 % of the
+    same sweep on the CPU (the tolerance of the run above); the arch is part of each
+    run's key, so the two folders' keys differ."""
+    import csv
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nduration = 1.0\n[sweep.axes]\n"descending.w_iae" = [1.25, 1.35]\n')
+    rows = {}
+    for arch in (ARCH, "cpu"):
+        r = subprocess.run([sys.executable, "-m", "wormfield.cli", "sweep", str(sweep), "--arch", arch,
+                            "--out", str(tmp_path / arch)], capture_output=True, text=True, timeout=1200)
+        assert r.returncode == 0, r.stderr[-3000:]
+        with open(tmp_path / arch / "results.csv", newline="") as fh:
+            rows[arch] = list(csv.DictReader(fh))
+    for gpu, cpu in zip(rows[ARCH], rows["cpu"]):
+        assert gpu["error"] == "" and gpu["descending.w_iae"] == cpu["descending.w_iae"]
+        assert abs(float(gpu["speed_bl_min"]) / float(cpu["speed_bl_min"]) - 1) < 0.02
+        assert gpu["key"] != cpu["key"]

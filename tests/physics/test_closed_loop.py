@@ -17,10 +17,37 @@ def cfg(*overrides, duration=6.0):
     return config.load(None, [f"simulation.duration={duration}", *overrides])
 
 
+_RUNS = {}  # config (as TOML) -> (final positions, metrics): a run shared by tests is simulated once
+
+
 def final_positions(c):
-    sim, metrics, _, error = simulate(c)
-    assert error is None
-    return sim.body.positions(), metrics
+    key = config.to_toml(c)
+    if key not in _RUNS:
+        sim, metrics, _, error = simulate(c)
+        assert error is None
+        _RUNS[key] = sim.body.positions(), metrics
+    return _RUNS[key]
+
+
+# The open-loop runs of 12 s that the crawling and turning tests read, as the worms of one
+# batched simulation (worm b computes what a single run computes, bit for bit:
+# test_a_batched_simulation_equals_single_runs): one build of the kernels instead of
+# eight. Keyed by (w_iae, w_ipe, turn).
+CRAWLS = [(1.25, 0.55, 0.0), (0.55, 1.25, 0.0), (1.25, 0.55, 0.45), (1.25, 0.55, 0.9), (1.25, 0.55, -0.45),
+          (1.25, 0.55, -0.9)]
+
+
+@pytest.fixture(scope="module")
+def crawls():
+    """{(w_iae, w_ipe, turn): (metrics, positions at each record)}, 12 s each."""
+    cfgs = [cfg(f"descending.w_iae={a}", f"descending.w_ipe={p}", f"descending.turn={t}", duration=12.0)
+            for a, p, t in CRAWLS]
+    positions = [[] for _ in CRAWLS]
+    records = [lambda sim, row, b=b: positions[b].append(sim.last_observation.positions[b].copy())
+               for b in range(len(CRAWLS))]
+    sim, metrics, _, errors = simulate_batch(cfgs, records)
+    assert errors == [None] * len(CRAWLS)
+    return {key: (m, np.array(x)) for key, m, x in zip(CRAWLS, metrics, positions)}
 
 
 def test_same_config_and_seed_give_the_same_run():
@@ -195,7 +222,9 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
         return dataclasses.replace(g, heights=g.heights[:, ::-1].copy())
 
     monkeypatch.setattr(simulation, "make_terrain", mirrored)
-    image_run, _ = final_positions(c)
+    image_sim, _, _, error = simulate(c)  # not final_positions: the same config, on other ground
+    assert error is None
+    image_run = image_sim.body.positions()
     image = build(c.body).mirror_nodes
     assert plain[0, :, 1].mean() < -0.01 or plain[0, :, 1].mean() > 0.01  # it went sideways
     assert np.abs(plain[0] - image_run[0, image] * np.array([1.0, -1.0, 1.0])).max() < 1e-5
@@ -223,47 +252,67 @@ def test_sensor_delay_holds_the_injection_back():
     assert sim.last_injection is not None
 
 
-def test_neural_default_crawls_forward():
-    _, m = final_positions(cfg(duration=8.0))
+def test_neural_default_crawls_forward(crawls):
+    m, _ = crawls[(1.25, 0.55, 0.0)]
     s = m.summary()
-    assert s["forward_m"] > 0.03  # a few centimetres forward in 8 s
+    assert s["forward_m"] > 0.05  # several centimetres forward in 12 s
     assert s["wave_speed_m_s"] > 0  # the waves run to the tail, the body the other way
-    assert abs(s["heading_change_deg"]) < 5
+    assert abs(s["heading_change_deg"]) < 0.5  # the default's drift, noise off: -0.06 degrees
 
 
-def test_reversed_signals_crawl_backward():
-    _, m = final_positions(cfg("descending.w_iae=0.55", "descending.w_ipe=1.25", duration=8.0))
+def test_reversed_signals_crawl_backward(crawls):
+    m, _ = crawls[(0.55, 1.25, 0.0)]
     s = m.summary()
     assert s["wave_speed_m_s"] < 0 and s["forward_m"] < -0.01
 
 
-@pytest.mark.parametrize("turn", [0.8, -0.8])
-def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(turn):
+def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain(crawls):
+    """The default run's last 8 s: its speed along its initial heading against eq. 3's
+    no-slip speed from the strain wave measured on its own body (each ring's strain
+    averaged around, the end rings left out) and the wave speed measured from its squeeze
+    (``Metrics.wave_speed``). Within 15 %, the bound the prescribed wave's crawl earned
+    (tests/physics/test_body.py): the same contact physics under another controller."""
+    from wormfield.mechanics import observe, theory
+
+    m, x = crawls[(1.25, 0.55, 0.0)]
+    assert len(x) == len(m.trajectory_times())  # a position per record
+    geometry = build(config.Config().body)
+    later = m.trajectory_times() >= 4.0 - 1e-9
+    x = x[later]
+    strains = np.array([observe.axial_strain(geometry, xi[None])[0].mean(axis=1) for xi in x])
+    com = x.mean(axis=1)
+    heading = m.initial_heading
+    duration = m.trajectory_times()[-1] - m.trajectory_times()[later][0]
+    speed = ((com[-1] - com[0])[:2] @ np.array([math.cos(heading), math.sin(heading)])) / duration
+    wave = m.wave_speed()
+    predicted = theory.predicted_speed(strains[:, 2:-2], wave)
+    assert wave > 0 and speed > 0
+    assert speed == pytest.approx(predicted, rel=0.15), (speed, predicted)
+
+
+@pytest.mark.parametrize("turn", [0.9, -0.9])
+def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, turn):
     """The body turns toward the named side, and keeps more than half its straight speed:
     the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
     keeps each ring's squeeze coherent; the other way round an uneven drive broke the
-    rings into static stripes along the body and the worm stopped. In 12 s: 6.6 and
-    -6.6 degrees, against -0.06 straight (the default's drift, noise off); the bound, 5,
-    is three quarters of the turn and many times the drift."""
-    _, m = final_positions(cfg(f"descending.turn={turn}", duration=12.0))
+    rings into static stripes along the body and the worm stopped. In 12 s: 7.3 and
+    -7.3 degrees, against -0.06 straight (the default's drift, noise off); the bound, 5,
+    is two thirds of the turn and many times the drift."""
+    m, _ = crawls[(1.25, 0.55, turn)]
+    straight, _ = crawls[(1.25, 0.55, 0.0)]
     change = m.summary()["heading_change_deg"]
-    _, straight = final_positions(cfg(duration=12.0))
-    assert abs(straight.summary()["heading_change_deg"]) < 0.5
     assert np.sign(change) == np.sign(turn) and abs(change) > 5.0, change
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
-def test_the_turn_grows_with_the_command_on_both_sides():
+def test_the_turn_grows_with_the_command_on_both_sides(crawls):
     """The turn's calibration (descending.turn_gain 0.2, turn_squeeze 0.25, with the
     blurred readout and the field margin; benchmarks/sweeps/turning_symmetric.toml): a
     command of 0.9 turns the worm further than 0.45, to the left and to the right (in
     12 s, noise off, 4.0 and 7.3 degrees). Body, field and readout are mirror-symmetric,
     so without noise a right turn is a left one's mirror image: the headings' sum is
     rounding (f64; mechanics/CALIBRATION.md, "Left and right")."""
-    change = {}
-    for turn in (0.45, 0.9, -0.45, -0.9):
-        _, m = final_positions(cfg(f"descending.turn={turn}", duration=12.0))
-        change[turn] = m.summary()["heading_change_deg"]
+    change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
     assert 0 < change[0.45] < change[0.9] - 1.0, change
     assert abs(change[0.45] + change[-0.45]) < 1e-6 and abs(change[0.9] + change[-0.9]) < 1e-6, change
 

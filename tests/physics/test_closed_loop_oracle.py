@@ -3,8 +3,8 @@
 sensors' injection computed here from the body's state (hand-written, from the paper's
 loop: strain and contact read at the step's start, times their gains, into Ia and Ip of
 both groups, held for the step's field steps), must follow the Taichi field of the
-coupled simulation step by step. And the neural crawl against the theory's no-slip
-speed from its own measured wave and strain (eq. 3)."""
+coupled simulation step by step. (The neural crawl against eq. 3:
+tests/physics/test_closed_loop.py.)"""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ import pytest
 from wormfield import config
 from wormfield.descending import per_column
 from wormfield.fields.reference import ReferenceField
-from wormfield.mechanics import observe, theory
+from wormfield.mechanics import observe
 from wormfield.simulation import Simulation
 from tests.tolerances import TOL
 
@@ -54,32 +54,3 @@ def test_the_coupled_field_follows_the_reference_fed_the_same_sensors(turn):
         worst = max(worst, np.abs(sim.coupling.field_state() - ref.X).max())
     assert np.abs(ia).max() > 1e-3 and np.abs(ip).max() > 1e-3  # the sensors did inject
     assert worst < TOL["field_vs_reference_f64"], worst
-
-
-def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain():
-    """The default neural run, 12 s, the last 8 measured: its speed against eq. 3's
-    no-slip speed from the strain wave measured on its own body (the strain of the rings
-    along the body, averaged around, the end rings left out) and the wave speed measured
-    from its squeeze (``Metrics.wave_speed``). Within 15 %, the bound the prescribed
-    wave's crawl earned (tests/physics/test_body.py): the same contact physics."""
-    from wormfield.metrics import Metrics
-
-    cfg = config.load(None, ["simulation.duration=12.0"])
-    sim = Simulation(cfg)
-    metrics = Metrics(sim)
-    strains, start = [], None
-    for k in range(120):
-        sim.advance(10)
-        obs = sim.observe()
-        metrics.add(obs)
-        if sim.t > 4.0 - 1e-9:
-            if start is None:
-                start = (observe.centre_of_mass(obs.positions)[0], sim.t)
-            strains.append(observe.axial_strain(sim.geometry, obs.positions)[0].mean(axis=1))
-    travelled = observe.centre_of_mass(sim.body.positions())[0] - start[0]
-    heading = observe.heading(sim.geometry, sim.start_positions[None])[0]
-    speed = (travelled[0] * np.cos(heading) + travelled[1] * np.sin(heading)) / (sim.t - start[1])
-    wave = metrics.wave_speed()
-    predicted = theory.predicted_speed(np.array(strains)[:, 2:-2], abs(wave))
-    assert wave > 0 and speed > 0  # the waves run to the tail, the body forward
-    assert speed == pytest.approx(predicted, rel=0.15), (speed, predicted)
