@@ -63,8 +63,22 @@ MUTATIONS = {
         rr.set_time("sim_time", duration=t_ns / 1e9)''', '''    for t_ns, m in run.messages.get("/metrics", []):
         rr.set_time("sim_time", duration=t_ns / 1e6)''', ["tests/cli/test_replay_values.py"]),
     "the replay's metric values off": (
-        "logs/replay.py", 'rr.log(f"metrics/{name}", rr.Scalars(value))',
-        'rr.log(f"metrics/{name}", rr.Scalars(1.01 * value))', ["tests/cli/test_replay_values.py"]),
+        "logs/replay.py", "value = getattr(m, name) * factor", "value = 1.01 * getattr(m, name) * factor",
+        ["tests/cli/test_replay_values.py"]),
+    "the device's banded blur not normalised": (
+        "wormfield/coupling.py", "out[k, j] += W[k, i] * g / g.sum()", "out[k, j] += W[k, i] * g",
+        ["tests/unit/test_mechanics_units.py"]),
+    "the injections into Ia and Ip swapped in the loop": (
+        "sensors/feedback.py", "        return self.queue.popleft()", "        return self.queue.popleft()[::-1]",
+        ["tests/physics/test_closed_loop_oracle.py"]),
+    "the chunks after a corrupt one dropped": (
+        "logs/reader.py", "                run.corrupt.append((ci.message_start_time / 1e9, ci.message_end_time / 1e9, "
+        "f\"{type(e).__name__}: {e}\"))\n                continue",
+        "                run.corrupt.append((ci.message_start_time / 1e9, ci.message_end_time / 1e9, "
+        "f\"{type(e).__name__}: {e}\"))\n                break", ["tests/cli/test_logs.py"]),
+    "a sweep's failed-worker rows kept on resume": (
+        "experiments/sweep.py", 'if r["key"] in planned and not worker_failed(r["error"]) and',
+        'if r["key"] in planned and', ["tests/cli/test_resume.py::test_a_row_whose_worker_failed_is_rerun_on_resume"]),
 }
 
 

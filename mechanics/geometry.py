@@ -223,7 +223,9 @@ def _rotation_z_to(n: np.ndarray) -> np.ndarray:
 
 def _strip_triangles(pos, R, n) -> np.ndarray:
     """Triangles between consecutive rings: the staggered rings form a strip of triangles
-    (each node of ring k, its neighbour j+1, and the node of ring k+1 between them)."""
+    (each node of ring k, its neighbour j+1, and the node of ring k+1 between them),
+    wound counter-clockwise seen from outside, so that their normals point out of the
+    tube (drawing and shading)."""
     tris = []
     for k in range(R - 1):
         for j in range(n):
@@ -231,8 +233,8 @@ def _strip_triangles(pos, R, n) -> np.ndarray:
             # the node of ring k+1 between angles of a and b, and the one between b and the next
             c = (k + 1) * n + (j + (k % 2)) % n
             d = (k + 1) * n + (j + 1 + (k % 2)) % n
-            tris.append((a, b, c))
-            tris.append((b, d, c))
+            tris.append((a, c, b))
+            tris.append((b, c, d))
     return np.array(tris, dtype=np.int32)
 
 

@@ -184,8 +184,9 @@ def test_replay_writes_a_rerun_recording_with_mesh_fields_and_metrics(recorded, 
     assert r.returncode == 0, r.stderr
     from rerun.chunk import RrdReader
     paths = set(RrdReader(str(rrd)).store().schema().entity_paths())
-    for p in ["/body/mesh", "/body/contacts", "/fields/circumferential/E", "/kymograph/longitudinal",
-              "/metrics/speed", "/metrics/heading"]:
+    for p in ["/body/mesh", "/body/contacts", "/body/fibers", "/body/com_path", "/terrain",
+              "/fields/circumferential/E", "/kymograph/longitudinal", "/metrics/speed", "/metrics/heading_deg",
+              "/metrics/roll_deg", "/descending/turn", "/sensors/contact"]:
         assert p in paths, (p, sorted(paths))
 
 

@@ -46,3 +46,40 @@ def test_the_body_is_drawn_at_every_record(replayed):
     run, columns = replayed
     times, _ = columns["/body/mesh"]
     assert sorted(times) == pytest.approx([t / 1e9 for t, _ in run.messages["/body/nodes"]], abs=1e-9)
+
+
+def test_angles_are_plotted_in_degrees_and_the_descending_signals_as_logged(replayed):
+    run, columns = replayed
+    logged = run.messages["/metrics"]
+    times, values = columns["/metrics/heading_deg"]
+    order = np.argsort(times)
+    assert np.allclose([values[k][0] for k in order], [np.degrees(m.heading) for _, m in logged])
+    _, w_iae = columns["/descending/w_iae"]
+    assert {v[0] for v in w_iae} == {d.w_iae for _, d in run.messages["/control/descending"]}
+
+
+def test_the_body_is_shaded_and_coloured_by_its_squeeze(tmp_path):
+    """The mesh's normals are unit vectors pointing out of the tube (away from its ring's
+    centre), and its colours follow each ring's squeeze: the most squeezed ring is
+    drawn in the scale's top colour, a relaxed one in its bottom."""
+    from wormfield import config
+    from wormfield.logs.replay import SQUEEZE_RANGE, coloured, ring_squeeze, vertex_normals
+    from wormfield.mechanics.geometry import build
+
+    p = config.Config().body
+    g = build(p)
+    x = g.rest_positions.copy()
+    rings, sectors = g.grid
+    centres = x.reshape(rings, sectors, 3).mean(axis=1)
+    n = vertex_normals(x, g.triangles)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    outward = x - np.repeat(centres, sectors, axis=0)
+    assert (np.einsum("ij,ij->i", n[sectors:-sectors], outward[sectors:-sectors]) > 0).all()
+    squeezed = x.reshape(rings, sectors, 3).copy()
+    squeezed[5] = centres[5] + (squeezed[5] - centres[5]) * (1 - SQUEEZE_RANGE)
+    s = ring_squeeze(squeezed.reshape(-1, 3), rings, sectors, p.radius)
+    assert s[5 * sectors] == pytest.approx(SQUEEZE_RANGE, abs=1e-3) and abs(s[0]) < 1e-3
+    c = coloured(s, 0.0, SQUEEZE_RANGE)
+    assert (c[5 * sectors] == coloured(np.array([1.0]), 0.0, 1.0)[0]).all()
+    assert (c[0] == coloured(np.array([0.0]), 0.0, 1.0)[0]).all()
+

@@ -204,17 +204,23 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     worm (the suite's gains) on rough ground and on the same ground mirrored must move
     as mirror images: node (k, j) <-> (k, n/2 - j - k mod 2), y negated, as in
     test_body's left and right turns. Not a still case: the ground slides the tube
-    sideways by centimetres within the second. Tolerance 1e-5 m: the runs differ by rounding only,
-    which stick/slip switches amplify (a nudge of 1e-12 m of the start grows to about 2e-7
-    m in such a run, a throwaway measurement). A sensor readout turned
-    by a tenth of a sector fails it (3e-3 m)."""
+    sideways by centimetres within the second. The runs differ by rounding only, which
+    the stick/slip switches amplify; the bound is measured here: a second worm of the
+    same batch started 1e-12 m to the side (some ten thousand times a rounding of the
+    start), whose distance from the first after the same second bounds what rounding
+    can grow to. A sensor readout turned by a tenth of a sector gave 3e-3 m."""
     import dataclasses
 
     from wormfield import simulation
 
     make_terrain = simulation.make_terrain
     c = cfg("sensors.feedback=true", 'terrain.kind="rough"', "terrain.rms=0.02", "terrain.seed=4", duration=1.0)
-    plain, _ = final_positions(c)
+    sim = Simulation(c, batch=2)
+    x0 = sim.start_positions
+    sim.body.reset(np.stack([x0, x0 + np.array([0.0, 1e-12, 0.0])]))
+    sim.advance(100)
+    plain, nudged = sim.body.positions()
+    divergence = np.abs(plain - nudged).max()
 
     def mirrored(t):
         g = make_terrain(t)
@@ -222,12 +228,13 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
         return dataclasses.replace(g, heights=g.heights[:, ::-1].copy())
 
     monkeypatch.setattr(simulation, "make_terrain", mirrored)
-    image_sim, _, _, error = simulate(c)  # not final_positions: the same config, on other ground
-    assert error is None
-    image_run = image_sim.body.positions()
+    image_sim = Simulation(c)
+    image_sim.advance(100)
+    image_run = image_sim.body.positions()[0]
     image = build(c.body).mirror_nodes
-    assert plain[0, :, 1].mean() < -0.01 or plain[0, :, 1].mean() > 0.01  # it went sideways
-    assert np.abs(plain[0] - image_run[0, image] * np.array([1.0, -1.0, 1.0])).max() < 1e-5
+    assert abs(plain[:, 1].mean()) > 0.01  # it went sideways
+    error = np.abs(plain - image_run[image] * np.array([1.0, -1.0, 1.0])).max()
+    assert 0 < divergence < 1e-3 and error < divergence, (error, divergence)
 
 
 def test_a_batch_refuses_configs_of_different_layouts():
