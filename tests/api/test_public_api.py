@@ -22,6 +22,7 @@ def test_config_defaults_are_the_embedded_default():
     assert config.load().fields.n_axial == 210 and config.Config().control.field_margin == 30
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("build, key", [
     (lambda: config.Config(simulation=config.Simulation(duration=-5)), "simulation.duration"),
     (lambda: config.Simulation(arch="tpu"), "simulation.arch"),

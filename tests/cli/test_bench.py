@@ -16,6 +16,7 @@ def test_scenarios_load_and_bad_suite_is_named():
         bench.load_scenarios("swimming")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("line, message", [("seeds = 0", "scenario.seeds = 0: must be a whole number of at least 1"),
                                            ("seeds = 2.5", "scenario.seeds = 2.5: must be a whole number"),
                                            ("seed = 3", "scenario.seed is not a known key; allowed: suite, ")])

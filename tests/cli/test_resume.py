@@ -35,6 +35,7 @@ def rows_of(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_a_changed_sweep_is_refused_naming_the_change_and_force_reruns_it(tmp_path):
     f, out = tmp_path / "s.toml", tmp_path / "out"
     assert wormfield("sweep", write_sweep(f), "--out", str(out)).returncode == 0
@@ -120,6 +121,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads worker processes from /proc")
 def test_sigterm_stops_the_sweep_and_its_workers_and_keeps_the_finished_rows(tmp_path):
     f, out = tmp_path / "two.toml", tmp_path / "out"
@@ -146,6 +148,7 @@ def without_wall_time(table):
     return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows_of(table)]
 
 
+@pytest.mark.slow
 def test_a_stopped_suite_resumes_from_its_rows(tmp_path):
     """The quick suite at 0.3 s a run, then --resume: nothing rerun, the same tables;
     a row planted as a worker's failure is the one run again."""

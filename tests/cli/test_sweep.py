@@ -26,6 +26,7 @@ def rows_of(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_sweep_runs_the_grid_reports_failures_and_resumes(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(SWEEP)
@@ -53,6 +54,7 @@ def test_sweep_runs_the_grid_reports_failures_and_resumes(tmp_path):
 AXIS = '[sweep.axes]\n"descending.w_iae" = [1.0]\n'
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text,needle", [
     ("[sweep]\nseeds = [0]\n", "sweep.axes: no axis"),
     ('[sweep.axes]\n"descending.w_iae" = []\n', "empty axis"),

@@ -17,7 +17,7 @@ import pytest
 
 from tests.tolerances import TOL
 
-pytestmark = pytest.mark.gpu
+pytestmark = [pytest.mark.gpu, pytest.mark.slow]
 HERE = os.path.dirname(os.path.abspath(__file__))
 ARCH = os.environ.get("WORMFIELD_GPU_ARCH", "vulkan")  # "vulkan" or "cuda"
 

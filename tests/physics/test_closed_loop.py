@@ -86,6 +86,7 @@ def counted_launches(sim) -> list:
     return launches
 
 
+@pytest.mark.slow
 def test_the_field_running_ahead_equals_one_control_step_at_a_time():
     """Open loop the field runs a block of control steps ahead of the body
     (``Simulation.advance``): bit for bit the field, commands and body stepped one control
@@ -133,6 +134,7 @@ def rolled_start(sim, degrees):
     sim.reset()
 
 
+@pytest.mark.slow
 def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     """descending.turn_frame = "ground": the contacts' roll is read every FRAME_EVERY
     control steps and the field's block after the next takes it, so running ahead
@@ -165,6 +167,7 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     assert len(set(sent)) >= 2  # the command was sent rotated (unrolled at step 0's block, then by the reading)
 
 
+@pytest.mark.slow
 def test_feedback_with_zero_gains_equals_the_open_loop_run():
     """Reading the sensors and injecting zeros must not change anything; the config
     says so."""
@@ -181,6 +184,7 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
     assert (c.sensors.contact_Ip, c.sensors.strain_Ia) == (1.0, -0.75)  # sensors/CALIBRATION.md
 
 
+@pytest.mark.slow
 def test_a_batched_simulation_equals_single_runs():
     """Runs that differ in descending signals and seed, batched into one simulation
     (the sweep's local backend), give each single run's state and metrics bit for bit:
@@ -199,6 +203,7 @@ def test_a_batched_simulation_equals_single_runs():
     assert not np.array_equal(x[0], x[2])
 
 
+@pytest.mark.slow
 def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monkeypatch):
     """Body, field, sensors and the contact are symmetric under y -> -y, so the feedback
     worm (the suite's gains) on rough ground and on the same ground mirrored must move
@@ -242,6 +247,7 @@ def test_a_batch_refuses_configs_of_different_layouts():
         Simulation(cfg(), worms=[cfg(), cfg("terrain.kind=\"bumps\"")])
 
 
+@pytest.mark.slow
 def test_feedback_changes_the_run():
     open_loop, _ = final_positions(cfg(duration=2.0))
     closed, _ = final_positions(cfg("sensors.feedback=true", "sensors.contact_Ip=0.5", duration=2.0))
@@ -259,6 +265,7 @@ def test_sensor_delay_holds_the_injection_back():
     assert sim.last_injection is not None
 
 
+@pytest.mark.slow
 def test_neural_default_crawls_forward(crawls):
     m, _ = crawls[(1.25, 0.55, 0.0)]
     s = m.summary()
@@ -267,12 +274,14 @@ def test_neural_default_crawls_forward(crawls):
     assert abs(s["heading_change_deg"]) < 0.5  # the default's drift, noise off: -0.06 degrees
 
 
+@pytest.mark.slow
 def test_reversed_signals_crawl_backward(crawls):
     m, _ = crawls[(0.55, 1.25, 0.0)]
     s = m.summary()
     assert s["wave_speed_m_s"] < 0 and s["forward_m"] < -0.01
 
 
+@pytest.mark.slow
 def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain(crawls):
     """The default run's last 8 s: its speed along its initial heading against eq. 3's
     no-slip speed from the strain wave measured on its own body (each ring's strain
@@ -297,6 +306,8 @@ def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain
     assert speed == pytest.approx(predicted, rel=0.15), (speed, predicted)
 
 
+@pytest.mark.slow
+@pytest.mark.slow
 @pytest.mark.parametrize("turn", [0.9, -0.9])
 def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, turn):
     """The body turns toward the named side, and keeps more than half its straight speed:

@@ -30,6 +30,7 @@ def peak_bytes(*sets) -> int:
     return int(r.stdout.split()[-1])
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ru_maxrss in KiB is Linux's")
 def test_the_estimate_is_within_a_factor_of_two_of_the_measured_growth():
     """A field 400 times the default's (84,000 x 8 cells): the peak memory's growth over
