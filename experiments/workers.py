@@ -17,8 +17,8 @@ lost) has an error starting with ``WORKER_FAILED``: it says nothing of the run, 
 resumed sweep or suite runs it again; an unstable run's row is a result and is kept.
 SIGINT or SIGTERM stop the workers (``stops.StopRequest``) and raise ``stops.Stopped``;
 the rows that had arrived are the caller's (``on_result``). Local workers run in a
-session of their own (a terminal's Ctrl-C reaches the parent only, which stops them) and
-die with it (``PR_SET_PDEATHSIG``), so none is left behind even after a SIGKILL.
+process group of their own (a terminal's Ctrl-C reaches the parent only, which stops
+them) and die with it (``PR_SET_PDEATHSIG``), so none is left behind even after a SIGKILL.
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def _die_with_parent() -> None:
 
 
 def _stop_processes(procs, grace_s: float = 10.0) -> None:
-    """SIGTERM to each worker's session, SIGKILL to what is left after ``grace_s``."""
+    """SIGTERM to each worker's process group, SIGKILL to what is left after ``grace_s``."""
     for proc in procs:
         if proc.poll() is None:
             try:

@@ -9,7 +9,7 @@ cell: the observation and the logged maps); the body's nodes (30 values: positio
 velocities, forces) and springs (12: ends, rest lengths, corrections, weights); and the
 float64 maps between the body's rings and the field's cells (2 per ring and cell, shared).
 Taichi's own runtime (a few hundred MB whatever the config) is not counted. Checked by
-``tests/unit/test_memory.py`` against a process's measured peak.
+``tests/unit/test_memory.py`` against a process's measured resident memory.
 """
 
 from __future__ import annotations

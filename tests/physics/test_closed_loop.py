@@ -210,22 +210,25 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     as mirror images: node (k, j) <-> (k, n/2 - j - k mod 2), y negated, as in
     test_body's left and right turns. Not a still case: the ground slides the tube
     sideways by centimetres within the second. The runs differ by rounding only, which
-    the stick/slip switches amplify; the bound is measured here: a second worm of the
-    same batch started 1e-12 m to the side (some ten thousand times a rounding of the
-    start), whose distance from the first after the same second bounds what rounding
-    can grow to. A sensor readout turned by a tenth of a sector gave 3e-3 m."""
+    the stick/slip switches amplify; the bound is measured here: four more worms of the
+    same batch, their nodes started off by random 1e-15 to 1e-12 m (from a few tens of
+    roundings of a coordinate up), end as far as 1.7e-7 m from the first (a contact that
+    switches a substep earlier or later); the mirror image must stay within ten times the
+    farthest. The Ia injection's sign flipped gave 1.1e-4 m, a sensor readout turned by
+    a tenth of a sector 3e-3 m."""
     import dataclasses
 
     from wormfield import simulation
 
     make_terrain = simulation.make_terrain
     c = cfg("sensors.feedback=true", 'terrain.kind="rough"', "terrain.rms=0.02", "terrain.seed=4", duration=1.0)
-    sim = Simulation(c, batch=2)
-    x0 = sim.start_positions
-    sim.body.reset(np.stack([x0, x0 + np.array([0.0, 1e-12, 0.0])]))
+    scales = (1e-15, 1e-14, 1e-13, 1e-12)
+    sim = Simulation(c, batch=1 + len(scales))
+    x0, rng = sim.start_positions, np.random.default_rng(0)
+    sim.body.reset(np.stack([x0] + [x0 + rng.normal(0.0, s, x0.shape) for s in scales]))
     sim.advance(100)
-    plain, nudged = sim.body.positions()
-    divergence = np.abs(plain - nudged).max()
+    plain, *nudged = sim.body.positions()
+    divergence = max(np.abs(plain - x).max() for x in nudged)
 
     def mirrored(t):
         g = make_terrain(t)
@@ -239,7 +242,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     image = build(c.body).mirror_nodes
     assert abs(plain[:, 1].mean()) > 0.01  # it went sideways
     error = np.abs(plain - image_run[image] * np.array([1.0, -1.0, 1.0])).max()
-    assert 0 < divergence < 1e-3 and error < divergence, (error, divergence)
+    assert 0 < divergence < 1e-5 and error < 10 * divergence, (error, divergence)
 
 
 def test_a_batch_refuses_configs_of_different_layouts():

@@ -1,4 +1,4 @@
-"""The memory estimate against a process's measured peak, and the refusal it gives."""
+"""The memory estimate against a process's measured resident memory, and the refusal it gives."""
 
 import subprocess
 import sys
@@ -9,36 +9,38 @@ from wormfield import config, memory
 from tests.cli.test_cli import wormfield
 from tests.conftest import ROOT
 
-PEAK = """
-import resource, sys
+RESIDENT = """
+import sys
 from wormfield import config, runtime
 from wormfield.run import simulate
 cfg = config.load(None, sys.argv[1:])
 runtime.init(arch="cpu", precision=cfg.simulation.precision)
-simulate(cfg)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+kept = simulate(cfg)  # the simulation still alive, its arrays resident
+print([int(l.split()[1]) * 1024 for l in open("/proc/self/status") if l.startswith("VmRSS")][0])
 """
 
 
-def peak_bytes(*sets) -> int:
-    """The peak of a process that runs the config, the second time: the first compiles its
-    kernels into Taichi's offline cache, and compiling's own peak would swamp the arrays'."""
+def resident_bytes(*sets) -> int:
+    """The resident memory of a process that ran the config, with the simulation still
+    alive; the second such process, after the first has put the kernels into Taichi's
+    offline cache. Not the peak: loading a large offline cache peaks the same in every
+    process and hides the arrays."""
     for _ in range(2):
-        r = subprocess.run([sys.executable, "-c", PEAK, "simulation.duration=0.05", *sets], capture_output=True,
+        r = subprocess.run([sys.executable, "-c", RESIDENT, "simulation.duration=0.05", *sets], capture_output=True,
                            text=True, cwd=ROOT, timeout=600)
         assert r.returncode == 0, r.stderr[-2000:]
     return int(r.stdout.split()[-1])
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="ru_maxrss in KiB is Linux's")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self/status")
 def test_the_estimate_is_within_a_factor_of_two_of_the_measured_growth():
-    """A field 400 times the default's (84,000 x 8 cells): the peak memory's growth over
+    """A field 400 times the default's (84,000 x 8 cells): the resident memory's growth over
     the default run's, against the estimate's growth. Taichi's runtime, the same for
     both, cancels; a factor of two is what an estimate of array counts can promise, and
     enough to refuse a config 10 times too big for the machine."""
     small, big = [], ["fields.n_axial=84000"]
-    measured = peak_bytes(*big) - peak_bytes(*small)
+    measured = resident_bytes(*big) - resident_bytes(*small)
     estimated = memory.estimate_bytes(config.load(None, big)) - memory.estimate_bytes(config.load(None, small))
     assert 0.5 < estimated / measured < 2.0, (estimated, measured)
 
