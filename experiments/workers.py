@@ -228,11 +228,12 @@ def execute(jobs: list[dict], workers: int = 2, batch: int = 1, timeout_s: float
                 time.sleep(0.2)
                 for item in list(running):
                     unit, proc, out_file, err_file, started = item
-                    late = timeout_s is not None and time.monotonic() - started > timeout_s + 60
-                    if late:  # the worker's own alarm did not end it (stuck in a kernel)
-                        _stop_processes([proc], grace_s=5.0)
+                    late = False
                     if proc.poll() is None:
-                        continue
+                        if timeout_s is None or time.monotonic() - started <= timeout_s + 60:
+                            continue
+                        late = True  # the worker's own alarm did not end it (stuck in a kernel)
+                        _stop_processes([proc], grace_s=5.0)
                     running.remove(item)
                     out_file.seek(0), err_file.seek(0)
                     out, err = out_file.read(), err_file.read()
