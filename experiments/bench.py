@@ -269,7 +269,7 @@ class RowLog:
         self.path, self.rows = os.path.join(out, "rows.jsonl"), {}
         if resume and os.path.exists(self.path):
             with open(self.path) as fh:
-                for number, line in enumerate(fh, 1):
+                for line in fh:
                     try:
                         item = json.loads(line)
                         key, row = item["key"], item["row"]
