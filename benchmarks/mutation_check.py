@@ -50,9 +50,6 @@ MUTATIONS = {
     "the squeeze not clipped to [0, 1]": (
         "wormfield/descending.py", "return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)",
         "return 1.0 - abs(turn_squeeze) * weak", ["tests/unit/test_descending.py"]),
-    "the readout blur not normalised": (
-        "wormfield/coupling.py", "return g / g.sum(axis=1, keepdims=True)", "return g",
-        ["tests/unit/test_mechanics_units.py"]),
     "a set_descending change not rerun where the field ran ahead": (
         "wormfield/simulation.py", "        if self.coupling is not None:\n            self.coupling.rewind()\n", "",
         ["tests/api/test_public_api.py::test_a_signal_changed_mid_run_reruns_what_the_field_ran_ahead"]),
@@ -65,7 +62,7 @@ MUTATIONS = {
     "the replay's metric values off": (
         "logs/replay.py", "value = getattr(m, name) * factor", "value = 1.01 * getattr(m, name) * factor",
         ["tests/cli/test_replay_values.py"]),
-    "the device's banded blur not normalised": (
+    "the readout blur not normalised": (
         "wormfield/coupling.py", "out[k, j] += W[k, i] * g / g.sum()", "out[k, j] += W[k, i] * g",
         ["tests/unit/test_mechanics_units.py"]),
     "the injections into Ia and Ip swapped in the loop": (

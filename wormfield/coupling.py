@@ -30,23 +30,12 @@ AHEAD_MOST = 10  # control steps the field may run ahead of the body: a default 
 QUEUE = 2 * AHEAD_MOST  # the body takes from one end while the field adds at the other
 
 
-def axial_blur(n_axial: int, sd: float) -> np.ndarray:
-    """(n_axial, n_axial) Gaussian blur along the body, ``sd`` in field cells, cut at 3 sd
-    and each row renormalised over the cells that exist (no weight beyond the ends);
-    the identity for sd = 0."""
-    if sd == 0:
-        return np.eye(n_axial)
-    reach = int(np.ceil(3 * sd))
-    i = np.arange(n_axial)
-    d = i[:, None] - i[None, :]
-    g = np.where(np.abs(d) <= reach, np.exp(-0.5 * (d / sd) ** 2), 0.0)
-    return g / g.sum(axis=1, keepdims=True)
-
-
 def blur_rows(W: np.ndarray, sd: float) -> np.ndarray:
-    """``W @ axial_blur(n, sd)`` for a map ``W`` (rows, n) with few weights a row (the
-    readout onto the rings), without the dense (n, n) blur: row i of the blur is built
-    only where W uses it, so memory grows with n, not n^2."""
+    """``W`` (rows, n), a map with few weights a row (the readout onto the rings), times a
+    Gaussian blur along the body of ``sd`` field cells: cut at 3 sd, each row renormalised
+    over the cells that exist (no weight beyond the ends); ``W`` itself for sd = 0. Row i
+    of the blur is built only where ``W`` uses it, so memory grows with n, not n^2
+    (``blur_rows(np.eye(n), sd)`` is the whole (n, n) blur)."""
     if sd == 0:
         return W.copy()
     n, reach = W.shape[1], int(np.ceil(3 * sd))
@@ -73,7 +62,7 @@ def taps_of(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class FieldToBody:
     def __init__(self, field, body, grid: GridMap, blur: float = 0.0):
         """``blur``: the standard deviation, in field cells, of a Gaussian blur of E along
-        the body before the commands (``axial_blur``, applied by ``blur_rows``; 0: none)."""
+        the body before the commands (``blur_rows``; 0: none)."""
         self.field, self.body = field, body
         A = blur_rows(grid.to_body_axial, blur)  # (rings, n_axial)
         C = grid.to_body_circ  # (sectors, n_circ)

@@ -378,7 +378,7 @@ def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
     map): at most 0.21 without the margin, above 0.5 for 21 % of the time with it (21 %
     in the coupled run too, sensors/CALIBRATION.md, "The field's margin beyond the body"). Bounds: never
     against more than 10 % of the time."""
-    from wormfield.coupling import axial_blur
+    from wormfield.coupling import blur_rows
     from wormfield.fields import FieldParams, NeuralField
     from wormfield.sensors import GridMap
 
@@ -386,7 +386,7 @@ def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
     f = NeuralField(FieldParams(n_axial=n_axial, n_circ=1))
     f.set_descending(c.descending.w_iae, c.descending.w_ipe)
     grid = GridMap(n_axial, 1, 28, 12, margin=margin)
-    readout = grid.to_body_axial @ axial_blur(n_axial, c.control.readout_blur)
+    readout = blur_rows(grid.to_body_axial, c.control.readout_blur)
     f.step(2000)  # 400 tau_e: the pattern formed
     head = []
     for _ in range(400):  # 400 samples over 800 tau_e: about four waves past the head

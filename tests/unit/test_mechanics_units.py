@@ -231,21 +231,26 @@ def test_the_blurred_readout_is_a_gaussian_along_the_body_then_the_grid_map():
     """control.readout_blur: the device's commands are the NumPy map of E blurred along
     the body (a row-normalised Gaussian, cut at 3 sd), clipped; a constant stays
     constant, a single cell spreads with the given sd; 0 is the plain map."""
-    from wormfield.coupling import FieldToBody, axial_blur
+    from wormfield.coupling import FieldToBody, blur_rows
     from wormfield.fields import FieldParams, NeuralField
     from wormfield.mechanics.body import Body
     from wormfield.sensors import GridMap
 
-    blur = axial_blur(150, 10.0)
-    assert np.allclose(blur.sum(axis=1), 1.0) and np.array_equal(axial_blur(150, 0.0), np.eye(150))
+    def dense_blur(n, sd):  # the definition, written as a whole (n, n) matrix: a second implementation
+        if sd == 0:
+            return np.eye(n)
+        d = np.arange(n)[:, None] - np.arange(n)[None, :]
+        g = np.where(np.abs(d) <= int(np.ceil(3 * sd)), np.exp(-0.5 * (d / sd) ** 2), 0.0)
+        return g / g.sum(axis=1, keepdims=True)
+
+    blur = blur_rows(np.eye(150), 10.0)  # the device's map read through the identity: the blur itself
+    assert np.allclose(blur.sum(axis=1), 1.0) and np.array_equal(blur_rows(np.eye(150), 0.0), np.eye(150))
     spread = blur[75]
     assert abs(np.sqrt((spread * (np.arange(150) - 75) ** 2).sum()) - 10.0) < 0.3  # sd, less the 3-sd cut
     assert np.count_nonzero(spread) == 61
-    from wormfield.coupling import blur_rows  # the banded form the device uses: the same map
-
-    for sd in (0.0, 1.3, 10.0):
+    for sd in (0.0, 1.3, 10.0):  # the banded form against the dense definition
         W = GridMap(150, 8, 28, 12, margin=20).to_body_axial
-        assert np.abs(blur_rows(W, sd) - W @ axial_blur(150, sd)).max() < 1e-15  # rounding of a 61-term sum
+        assert np.abs(blur_rows(W, sd) - W @ dense_blur(150, sd)).max() < 1e-15  # rounding of a 61-term sum
     p = BodyParams()
     grid = GridMap(150, 8, p.rings, p.strands)
     f, b = NeuralField(FieldParams(n_circ=8)), Body(build(p))
