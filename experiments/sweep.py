@@ -43,6 +43,7 @@ import tomllib
 import numpy as np
 
 from ..config import ConfigError, load, read_toml
+from .workers import UNIT_TIMEOUT_S
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
 METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",
@@ -208,14 +209,14 @@ def _write_table(table: str, fields: list[str], rows: list[dict]) -> None:
 
 
 def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: str = "local",
-              address: str | None = None, timeout_s: float | None = None, force: bool = False,
+              address: str | None = None, timeout_s: float | None = UNIT_TIMEOUT_S, force: bool = False,
               arch: str = "cpu", precision: str = "f32", progress=print) -> list[dict]:
     """Run what is not yet in ``out/results.csv`` on ``backend`` (``workers.BACKENDS``),
-    each unit within ``timeout_s`` (default ``workers.UNIT_TIMEOUT_S``), its kernels on
+    each unit within ``timeout_s`` (None: no limit), its kernels on
     ``arch`` in ``precision`` (part of each run's key); returns all rows.
     A sweep that changed since its rows were written is a ``SweepChanged`` unless
     ``force``."""
-    from .workers import UNIT_TIMEOUT_S, check_ray_address, run_jobs, worker_failed
+    from .workers import check_ray_address, run_jobs, worker_failed
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
@@ -262,6 +263,6 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
                     os.remove(res["mcap"])
 
             run_jobs(todo, backend=backend, workers=workers, batch=batch, address=address,
-                     timeout_s=UNIT_TIMEOUT_S if timeout_s is None else timeout_s, progress=progress,
+                     timeout_s=timeout_s, progress=progress,
                      on_result=on_row)
     return [done[j["key"]] for j in jobs if j["key"] in done]
