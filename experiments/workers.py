@@ -125,15 +125,21 @@ def run_unit(unit: list[dict], timeout_s: float | None = None) -> list[dict]:
     import threading
 
     alarm = timeout_s is not None and threading.current_thread() is threading.main_thread()
+    expired = []
     if alarm:
         def expire(signum, frame):
+            expired.append(True)
             raise UnitTimeout
 
         signal.signal(signal.SIGALRM, expire)
         signal.setitimer(signal.ITIMER_REAL, timeout_s)
     try:
         return _simulate_unit(unit)
-    except UnitTimeout:
+    except Exception:
+        # a library may catch the alarm's exception and raise its own (Taichi's kernel
+        # compiler does), so the flag, not the exception's type, says the unit timed out
+        if not expired:
+            raise
         return [failed_row(j, f"{WORKER_FAILED}timed out after {timeout_s:g} s") for j in unit]
     finally:
         if alarm:

@@ -108,6 +108,34 @@ def test_a_unit_over_its_timeout_becomes_a_row_that_says_so(tmp_path):
     assert row["error"] == "worker failed: timed out after 3 s" and math.isnan(float(row["speed_bl_min"]))
 
 
+def test_the_timeout_is_named_when_a_library_wraps_the_alarm(monkeypatch):
+    # Taichi's kernel compiler catches the alarm's exception and raises its own: a unit
+    # whose timeout strikes while a kernel compiles (a cold cache) still says it timed out
+    from wormfield.experiments import workers
+
+    def compiling(unit):
+        try:
+            time.sleep(5)
+        except workers.UnitTimeout as e:
+            raise RuntimeError("compile failed") from e
+
+    monkeypatch.setattr(workers, "_simulate_unit", compiling)
+    job = dict(scenario="s", controller="c", seed=0, mcap="")
+    (row,) = workers.run_unit([job], timeout_s=0.2)
+    assert row["error"] == "worker failed: timed out after 0.2 s"
+
+
+def test_an_error_before_the_timeout_is_not_called_one(monkeypatch):
+    from wormfield.experiments import workers
+
+    def broken(unit):
+        raise RuntimeError("a real bug")
+
+    monkeypatch.setattr(workers, "_simulate_unit", broken)
+    with pytest.raises(RuntimeError, match="a real bug"):
+        workers.run_unit([dict(scenario="s", controller="c", seed=0, mcap="")], timeout_s=5)
+
+
 def _children(pid: int) -> list[int]:
     path = f"/proc/{pid}/task/{pid}/children"
     return [int(c) for c in open(path).read().split()] if os.path.exists(path) else []
