@@ -57,10 +57,10 @@ MUTATIONS = {
         "logs/recorder.py", "ns = int(round(t * 1e9))", "ns = int(round(t * 1e6))", ["tests/cli/test_logs.py"]),
     "the replay's metric times in milliseconds": (
         "logs/replay.py", '''    for t_ns, m in run.messages.get("/metrics", []):
-        rr.set_time("sim_time", duration=t_ns / 1e9)''', '''    for t_ns, m in run.messages.get("/metrics", []):
-        rr.set_time("sim_time", duration=t_ns / 1e6)''', ["tests/cli/test_replay_values.py"]),
+        scene.at(t_ns / 1e9)''', '''    for t_ns, m in run.messages.get("/metrics", []):
+        scene.at(t_ns / 1e6)''', ["tests/cli/test_replay_values.py"]),
     "the replay's metric values off": (
-        "logs/replay.py", "value = getattr(m, name) * factor", "value = 1.01 * getattr(m, name) * factor",
+        "logs/scene.py", "value = getattr(m, name) * factor", "value = 1.01 * getattr(m, name) * factor",
         ["tests/cli/test_replay_values.py"]),
     "the readout blur not normalised": (
         "wormfield/coupling.py", "out[k, j] += W[k, i] * g / g.sum()", "out[k, j] += W[k, i] * g",

@@ -195,50 +195,6 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def plots(results: list[dict], rows: list[dict], out: str) -> list[str]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    scenarios = list(dict.fromkeys(r["scenario"] for r in results))
-    cols = min(4, len(scenarios))
-    nrow = math.ceil(len(scenarios) / cols)
-    fig, axes = plt.subplots(nrow, cols, figsize=(3.2 * cols, 3.0 * nrow), squeeze=False)
-    colors = {"open_loop": "tab:blue", "feedback": "tab:green", "sine": "tab:gray"}
-    for ax, sc in zip(axes.ravel(), scenarios):
-        for r in results:
-            if r["scenario"] == sc:
-                xy = list(zip(*r["trajectory"]))
-                ax.plot(xy[0], xy[1], color=colors[r["controller"]], lw=1,
-                        label=r["controller"] if r["seed"] == 0 else None)
-        ax.set_title(sc, fontsize=9)
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.tick_params(labelsize=7)
-    for ax in axes.ravel()[len(scenarios):]:
-        ax.axis("off")
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle("top view of the centre of mass (m)", fontsize=10)
-    fig.tight_layout()
-    traj = os.path.join(out, "trajectories.png")
-    fig.savefig(traj, dpi=80)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(scenarios)), 3.5))
-    width = 0.27
-    for k, ctrl in enumerate(CONTROLLERS):
-        v = [next((r["speed_bl_min"] for r in rows if r["scenario"] == sc and r["controller"] == ctrl), float("nan"))
-             for sc in scenarios]
-        ax.bar([i + (k - 1) * width for i in range(len(scenarios))], v, width, label=ctrl, color=colors[ctrl])
-    ax.set_xticks(range(len(scenarios)), scenarios, rotation=45, ha="right", fontsize=8)
-    ax.set_ylabel("speed (body lengths / min)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    speed = os.path.join(out, "speed.png")
-    fig.savefig(speed, dpi=80)
-    plt.close(fig)
-    return [traj, speed]
-
-
 def write(results: list[dict], out: str, command: str) -> dict:
     rows = aggregate(results)
     os.makedirs(out, exist_ok=True)
@@ -252,6 +208,8 @@ def write(results: list[dict], out: str, command: str) -> dict:
     md = markdown(rows)
     with open(os.path.join(out, "results.md"), "w") as fh:
         fh.write(f"Made by `{command}`\n\n{md}\n")
+    from .suite_plots import plots
+
     files = plots(results, rows, out)
     return dict(table=md, files=files, rows=rows)
 

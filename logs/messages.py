@@ -8,13 +8,18 @@ descriptor (no generated code): their schemas travel in the MCAP file like Foxgl
 - ``wormfield.Metrics``: t (s), centre of mass (m, world), heading (rad, counter-
   clockwise from +x), speed (m/s), body length (m), slip (running, dimensionless), roll
   (rad about the tail -> head axis from as built, unwrapped).
+- ``wormfield.Terrain``: the ground (``mechanics.terrain.Terrain``): its kind, the
+  plane's slopes, and the heightfield on its grid (``nx`` x ``ny`` cells ``spacing`` m
+  apart from ``origin``, x-major) with the friction multiplier on the same grid (empty:
+  1 everywhere).
 """
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 
 _F = descriptor_pb2.FieldDescriptorProto
 _SCALARS = {"double": _F.TYPE_DOUBLE, "float": _F.TYPE_FLOAT, "bool": _F.TYPE_BOOL,
-            "uint32": _F.TYPE_UINT32, "uint64": _F.TYPE_UINT64}
+            "uint32": _F.TYPE_UINT32, "uint64": _F.TYPE_UINT64,
+            "string": _F.TYPE_STRING}
 
 MESSAGES = {
     "Contacts": [("t", "double", False), ("in_contact", "bool", True),
@@ -24,6 +29,10 @@ MESSAGES = {
     "Metrics": [("t", "double", False), ("com_x", "double", False), ("com_y", "double", False),
                 ("com_z", "double", False), ("heading", "double", False), ("speed", "double", False),
                 ("body_length", "double", False), ("slip", "double", False), ("roll", "double", False)],
+    "Terrain": [("kind", "string", False), ("slope_x", "double", False), ("slope_y", "double", False),
+                ("origin_x", "double", False), ("origin_y", "double", False), ("spacing", "double", False),
+                ("nx", "uint32", False), ("ny", "uint32", False), ("heights", "float", True),
+                ("friction", "float", True)],
 }
 
 
@@ -44,3 +53,4 @@ _classes = _build()
 Contacts = _classes["Contacts"]
 Descending = _classes["Descending"]
 Metrics = _classes["Metrics"]
+Terrain = _classes["Terrain"]

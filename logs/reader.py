@@ -26,7 +26,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
 KNOWN_TOPICS = re.compile(r"^(/body/nodes|/body/contacts|/fields/(circumferential|longitudinal)/(E|Ia|Ip)"
-                          r"|/sensors/[A-Za-z0-9_]+|/control/descending|/metrics|/log)$")
+                          r"|/sensors/[A-Za-z0-9_]+|/control/descending|/metrics|/world/terrain|/log)$")
 # what a damaged byte raises from mcap's readers and their decompressors (lz4: RuntimeError)
 DAMAGE = (McapError, EOFError, ValueError, KeyError, OSError, IndexError, RuntimeError, zstandard.ZstdError)
 

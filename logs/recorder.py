@@ -19,7 +19,7 @@ from mcap.writer import CompressionType, Writer
 from mcap.well_known import MessageEncoding
 from mcap_protobuf.schema import register_schema
 
-from .messages import Contacts, Descending, Metrics
+from .messages import Contacts, Descending, Metrics, Terrain
 
 FLUSH_EVERY = 1.0  # wall seconds
 LEVELS = {"debug": Log.DEBUG, "info": Log.INFO, "warning": Log.WARNING, "error": Log.ERROR}
@@ -50,11 +50,34 @@ def point_cloud(x: np.ndarray, t: float) -> PointCloud:
     return pc
 
 
+def terrain_message(ground) -> Terrain:
+    """The ground (``mechanics.terrain.Terrain``) as a ``wormfield.Terrain``: all a reader
+    needs to draw it, the rough ground's random heights included."""
+    nx, ny = ground.heights.shape
+    msg = Terrain(kind=ground.kind, slope_x=ground.slope_x, slope_y=ground.slope_y, origin_x=ground.origin[0],
+                  origin_y=ground.origin[1], spacing=ground.spacing, nx=nx, ny=ny)
+    msg.heights.extend(np.asarray(ground.heights, np.float32).ravel().tolist())
+    if np.any(ground.friction != 1.0):
+        msg.friction.extend(np.asarray(ground.friction, np.float32).ravel().tolist())
+    return msg
+
+
+def ground_of(msg: Terrain):
+    """The ``mechanics.terrain.Terrain`` a ``wormfield.Terrain`` message describes."""
+    from wormfield.mechanics.terrain import Terrain as Ground
+
+    shape = (msg.nx, msg.ny)
+    heights = np.asarray(msg.heights, np.float64).reshape(shape)
+    friction = np.asarray(msg.friction, np.float64).reshape(shape) if len(msg.friction) else np.ones(shape)
+    return Ground(slope_x=msg.slope_x, slope_y=msg.slope_y, heights=heights, origin=(msg.origin_x, msg.origin_y),
+                  spacing=msg.spacing, kind=msg.kind, friction=friction)
+
+
 class Recorder:
     """Writes one run's MCAP file. Call ``record`` each logged step, ``log`` for events,
     ``close`` at the end (also on failure: the file is then complete up to it)."""
 
-    def __init__(self, path: str, config_toml: str, run_info: dict, topology: dict):
+    def __init__(self, path: str, config_toml: str, run_info: dict, topology: dict, ground=None):
         self.path = path
         self._fh = open(path, "wb")
         self._w = Writer(self._fh, compression=CompressionType.ZSTD)
@@ -67,6 +90,8 @@ class Recorder:
         self._w.add_attachment(create_time=time.time_ns(), log_time=0, name="mesh_topology.json",
                                media_type="application/json", data=json.dumps(topology).encode())
         self.closed = False
+        if ground is not None:
+            self.write("/world/terrain", terrain_message(ground), 0.0, 0)
 
     def _channel(self, topic: str, cls) -> int:
         if topic not in self._channels:

@@ -28,6 +28,18 @@ def _init(args) -> runtime.Runtime:
 def cmd_figure(args) -> int:
     from .experiments.figures import FIGURES
 
+    if args.name == "run":
+        if not args.run:
+            raise UsageError("figure run: give the run's file: wormfield figure run RUN.mcap")
+        from .experiments.run_figure import plot_run
+
+        out = args.out or os.path.splitext(os.path.basename(args.run))[0] + ".png"
+        check_output(out, args.force)
+        plot_run(_read(args.run), out)
+        print(f"wrote {out}")
+        return 0
+    if args.run:
+        raise UsageError(f"figure {args.name}: takes no run file (only `figure run RUN.mcap` does)")
     out = args.out or f"{args.name}.png"
     check_output(out, args.force)
     _init(args)
@@ -160,12 +172,26 @@ def _run_config(args):
     return cfg, out
 
 
+def _viewer(args):
+    """The viewer of ``--spawn`` / ``--view``, started (or reached) now, before any work."""
+    from wormfield.logs.live import Viewer, ViewerError
+
+    viewer = Viewer(bind=args.viewer_bind, port=args.viewer_port, url=args.connect)
+    try:
+        viewer.start()
+    except ViewerError as e:
+        raise UsageError(str(e)) from None
+    return viewer
+
+
 def cmd_run(args) -> int:
+    if args.connect and not args.view:
+        raise UsageError("run: --connect is where --view sends the run; give --view too")
     if not args.json:
         from .run import run
 
         cfg, out = _run_config(args)
-        return run(cfg, out=out, quiet=args.quiet)
+        return run(cfg, out=out, quiet=args.quiet, viewer=_viewer(args) if args.view else None)
     # everything but the JSON line to stderr, Taichi's banner and native logs included:
     # file descriptor 1 itself points at stderr from before Taichi is imported
     sys.stdout.flush()
@@ -175,7 +201,7 @@ def cmd_run(args) -> int:
         from .run import run
 
         cfg, out = _run_config(args)
-        return run(cfg, out=out, quiet=args.quiet, json_out=json_out)
+        return run(cfg, out=out, quiet=args.quiet, json_out=json_out, viewer=_viewer(args) if args.view else None)
     finally:
         sys.stdout.flush()
         json_out.close()
@@ -202,14 +228,18 @@ def _read(path):
 def cmd_replay(args) -> int:
     from wormfield.logs.replay import replay
 
+    if args.connect and not args.spawn:
+        raise UsageError("replay: --connect is where --spawn sends the recording; give --spawn too")
     if not args.save and not args.spawn:
         raise UsageError("replay: give --save RUN.rrd or --spawn")
     if args.save:
         check_output(args.save, args.force, "--save")
-    run = _read(args.run)
-    counts = replay(run, save=args.save, spawn=args.spawn)
+    runs = [_read(path) for path in args.runs]
+    viewer = _viewer(args) if args.spawn else None
+    counts = replay(runs, save=args.save, spawn=args.spawn, viewer=viewer)
     print(f"replayed {counts['mesh']} frames, {counts['fields']} field images, {counts['metrics']} metric rows"
-          + (f" into {args.save}" if args.save else " into a rerun viewer"))
+          + (f" of {len(runs)} runs side by side" if len(runs) > 1 else "")
+          + (f" into {args.save}" if args.save else f" into the rerun viewer at {viewer.url}"))
     return 0
 
 
@@ -318,6 +348,7 @@ def _positive_seconds(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
+    from .logs.live import DEFAULT_PORT, LOCAL
 
     ap = argparse.ArgumentParser(prog="wormfield", description="Neurally controlled soft worm robot simulator")
     ap.add_argument("--version", action="version", version=f"wormfield {__version__}")
@@ -336,6 +367,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--unit-timeout", type=_positive_seconds, default=UNIT_TIMEOUT_S, metavar="S",
                        help="wall seconds a unit may take before its worker is stopped and its rows marked "
                             f"failed (default {UNIT_TIMEOUT_S:g})")
+
+    def viewer_options(p):
+        p.add_argument("--connect", metavar="URL", help="send to the rerun viewer already running at URL "
+                       "(rerun+http://HOST:PORT/proxy) instead of starting one")
+        p.add_argument("--viewer-bind", default=LOCAL, metavar="ADDR",
+                       help=f"the address the started viewer listens on (default {LOCAL}: this machine only; "
+                            "0.0.0.0: every interface)")
+        p.add_argument("--viewer-port", type=_positive, default=DEFAULT_PORT, metavar="PORT",
+                       help=f"the started viewer's port (default {DEFAULT_PORT})")
 
     def common(p, precision="f64"):
         p.add_argument("--arch", choices=runtime.ARCHES, default="cpu", help="where the kernels run")
@@ -359,13 +399,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--json", action="store_true",
                    help="the summary as one JSON object on stdout (everything else on stderr)")
+    p.add_argument("--view", action="store_true", help="stream the run to a rerun viewer as it runs "
+                   "(started here, or the one at --connect)")
+    viewer_options(p)
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("replay", help="replay a run's MCAP file in rerun")
-    p.add_argument("run", help="RUN.mcap")
+    p = sub.add_parser("replay", help="replay runs' MCAP files in rerun (several: side by side)")
+    p.add_argument("runs", nargs="+", metavar="RUN.mcap")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--save", metavar="RUN.rrd", help="write a rerun recording")
-    g.add_argument("--spawn", action="store_true", help="open a rerun viewer")
+    g.add_argument("--spawn", action="store_true", help="open a rerun viewer (or send to the one at --connect)")
+    viewer_options(p)
     p.add_argument("--force", action="store_true", help="overwrite the --save file if it exists")
     p.set_defaults(func=cmd_replay)
 
@@ -403,9 +447,10 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, precision="f32")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("figure", help="the paper's Fig. 6, or the (difference, sum) phase diagram")
-    p.add_argument("name", choices=["fig6", "phase"])
-    p.add_argument("--out", help="PNG file to write (default NAME.png)")
+    p = sub.add_parser("figure", help="the paper's Fig. 6, the (difference, sum) phase diagram, or a run's figure")
+    p.add_argument("name", choices=["fig6", "phase", "run"])
+    p.add_argument("run", nargs="?", metavar="RUN.mcap", help="with `run`: the run's file")
+    p.add_argument("--out", help="PNG file to write (default NAME.png; for a run, its file's name)")
     p.add_argument("--force", action="store_true", help="overwrite the PNG file if it exists")
     common(p)
     p.set_defaults(func=cmd_figure)

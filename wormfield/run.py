@@ -128,7 +128,7 @@ class Recording:
             self.recorder = Recorder(self.out, config_mod.to_toml(cfg),
                                      dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,
                                           device=rt.device, precision=rt.precision, mode=cfg.control.mode),
-                                     sim.topology())
+                                     sim.topology(), sim.ground)
             self.recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
         obs, w = sim.last_observation, self.worm
         pops, sensors = sim.logged_maps(obs, w)
@@ -164,23 +164,35 @@ def default_out() -> str:
 
 
 def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True,
-        json_out=None) -> int:
+        json_out=None, viewer=None) -> int:
     """``wormfield run``: ``cfg`` to its duration, recorded to ``out``; the summary on
     stdout, or as one JSON object on the stream ``json_out`` (and the rest on stderr).
     SIGINT or SIGTERM end the run at its next record, with the file finished. Returns
     the exit code: 0 done, 1 unstable, 2 the recording could not be written, 130 / 143
-    stopped by SIGINT / SIGTERM."""
+    stopped by SIGINT / SIGTERM. ``viewer`` (a ``logs.live.Viewer``): the run is also
+    streamed to it as it runs."""
     as_json = json_out is not None
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
     recording = Recording(cfg, out)
+    record = recording.record
+    if viewer is not None:
+        from wormfield.logs.live import LiveView
+
+        live = LiveView(cfg, viewer)
+
+        def record(sim, row):
+            recording.record(sim, row)
+            live.record(sim, row)
     with StopRequest() as stop:
         try:
-            sim, metrics, wall, error = simulate(cfg, record=recording.record, progress=progress,
+            sim, metrics, wall, error = simulate(cfg, record=record, progress=progress,
                                                  stop=lambda: stop() or recording.failed is not None)
         finally:
             progress.close()
+            if viewer is not None:
+                live.close()
         stopped = f"stopped by {stop.name} at t = {sim.t:.3f} s" if stop() else None
         recording.close(sim, error, stopped)
     if summary and recording.recorder is not None:

@@ -14,7 +14,7 @@ import pytest
 from wormfield import config
 from wormfield.run import simulate
 from wormfield.logs.reader import RecordingError, read_run
-from wormfield.logs.recorder import Recorder
+from wormfield.logs.recorder import Recorder, point_cloud
 from tests.cli.test_cli import wormfield
 from tests.conftest import ROOT
 
@@ -34,7 +34,7 @@ def test_a_run_follows_the_recording_contract(recorded):
     assert not run.truncated
     expected = {"/body/nodes": "foxglove.PointCloud", "/log": "foxglove.Log",
                 "/body/contacts": "wormfield.Contacts", "/control/descending": "wormfield.Descending",
-                "/metrics": "wormfield.Metrics"}
+                "/metrics": "wormfield.Metrics", "/world/terrain": "wormfield.Terrain"}
     expected.update({f"/fields/{g}/{p}": "foxglove.RawImage" for g in GROUPS for p in POPS})
     for topic, schema in expected.items():
         assert run.schemas[topic] == schema, topic
@@ -51,6 +51,27 @@ def test_a_run_follows_the_recording_contract(recorded):
     assert config.from_dict(__import__("tomllib").loads(run.metadata["config"]["toml"])).simulation.duration == 2.0
     topo = json.loads(run.attachments["mesh_topology.json"])
     assert topo["nodes"] == 336 and len(topo["triangles"]) > 0
+    ((t_ns, ground),) = run.messages["/world/terrain"]  # once, at t = 0
+    assert t_ns == 0 and ground.kind == "flat"
+
+
+@pytest.mark.parametrize("kind", ["rough", "patch", "slope"])
+def test_the_terrain_message_gives_back_the_ground(kind, tmp_path):
+    """The ground read back from the file is the ground run on: heights (float32 in the
+    file: within 1e-8 m of centimetres) and friction at points between the grid's cells."""
+    from wormfield.logs.recorder import ground_of
+    from wormfield.simulation import make_terrain
+
+    ground = make_terrain(config.Terrain(kind=kind, slope_deg=12.0, seed=3))
+    path = str(tmp_path / "t.mcap")
+    rec = Recorder(path, "", {"seed": 0}, {"triangles": []}, ground)
+    rec.write("/body/nodes", point_cloud(np.zeros((3, 3)), 0.0), 0.0, 0)  # what makes it a run's file
+    rec.close()
+    back = ground_of(read_run(path).messages["/world/terrain"][0][1])
+    x, y = np.random.default_rng(0).uniform([-1.2, -1.6], [4.2, 1.6], size=(500, 2)).T
+    assert back.kind == kind
+    assert np.abs(back.height(x, y) - ground.height(x, y)).max() < 1e-8
+    assert np.array_equal(back.friction_scale(x, y), ground.friction_scale(x, y))
 
 
 CHECKER = os.path.join(ROOT, "..", "shared", "tools", "check_mcap.py")

@@ -29,11 +29,11 @@ def replayed(tmp_path_factory):
         values = batch.column(batch.schema.names[-1]).to_pylist()
         old_t, old_v = columns.get(chunk.entity_path, ([], []))
         columns[chunk.entity_path] = (old_t + times, old_v + values)
-    return read_run(str(mcap)), columns
+    return read_run(str(mcap)), columns, mcap
 
 
 def test_the_metrics_keep_their_times_and_values(replayed):
-    run, columns = replayed
+    run, columns, _ = replayed
     logged = run.messages["/metrics"]
     times, values = columns["/metrics/speed"]
     order = np.argsort(times)
@@ -43,13 +43,13 @@ def test_the_metrics_keep_their_times_and_values(replayed):
 
 
 def test_the_body_is_drawn_at_every_record(replayed):
-    run, columns = replayed
+    run, columns, _ = replayed
     times, _ = columns["/body/mesh"]
     assert sorted(times) == pytest.approx([t / 1e9 for t, _ in run.messages["/body/nodes"]], abs=1e-9)
 
 
 def test_angles_are_plotted_in_degrees_and_the_descending_signals_as_logged(replayed):
-    run, columns = replayed
+    run, columns, _ = replayed
     logged = run.messages["/metrics"]
     times, values = columns["/metrics/heading_deg"]
     order = np.argsort(times)
@@ -63,7 +63,7 @@ def test_the_body_is_shaded_and_coloured_by_its_squeeze(tmp_path):
     centre), and its colours follow each ring's squeeze: the most squeezed ring is
     drawn in the scale's top colour, a relaxed one in its bottom."""
     from wormfield import config
-    from wormfield.logs.replay import SQUEEZE_RANGE, coloured, ring_squeeze, vertex_normals
+    from wormfield.logs.scene import SQUEEZE_RANGE, coloured, ring_squeeze, vertex_normals
     from wormfield.mechanics.geometry import build
 
     p = config.Config().body
@@ -83,3 +83,36 @@ def test_the_body_is_shaded_and_coloured_by_its_squeeze(tmp_path):
     assert (c[5 * sectors] == coloured(np.array([1.0]), 0.0, 1.0)[0]).all()
     assert (c[0] == coloured(np.array([0.0]), 0.0, 1.0)[0]).all()
 
+
+
+def test_runs_side_by_side_keep_their_own_records_on_one_timeline(replayed, tmp_path):
+    """Two files replayed together: each under its own prefix, each with its own run's
+    times and values."""
+    from tests.cli.test_view import rrd_columns
+
+    run, _, mcap = replayed
+    other = tmp_path / "other.mcap"
+    r = wormfield("run", "--duration", "0.5", "--quiet", "--set", "descending.turn=0.5", "--out", str(other))
+    assert r.returncode == 0, r.stderr[-2000:]
+    rrd = tmp_path / "both.rrd"
+    r = wormfield("replay", str(mcap), str(other), "--save", str(rrd))
+    assert r.returncode == 0 and "2 runs side by side" in r.stdout, r.stderr[-2000:]
+    columns = rrd_columns(rrd)
+    for prefix, (path, duration) in {"/runs/0_run": (mcap, 1.0), "/runs/1_other": (other, 0.5)}.items():
+        times, values = columns[f"{prefix}/metrics/speed"]
+        logged = read_run(str(path)).messages["/metrics"]
+        order = np.argsort(times)
+        assert max(times) == pytest.approx(duration)
+        assert np.allclose([values[k][0] for k in order], [m.speed for _, m in logged])
+        assert sorted(columns[f"{prefix}/body/mesh"][0]) == pytest.approx(
+            [t / 1e9 for t, _ in read_run(str(path)).messages["/body/nodes"]], abs=1e-9)
+    assert "/metrics/speed" not in columns  # nothing at the root but the view's coordinates
+
+
+def test_a_run_figure_is_drawn_from_the_file(replayed, tmp_path):
+    _, _, mcap = replayed
+    out = tmp_path / "run.png"
+    r = wormfield("figure", "run", str(mcap), "--out", str(out))
+    assert r.returncode == 0 and out.stat().st_size > 10_000, r.stderr[-2000:]
+    r = wormfield("figure", "run", "--out", str(tmp_path / "x.png"))
+    assert r.returncode == 2 and "RUN.mcap" in r.stderr

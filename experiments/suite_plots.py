@@ -1,0 +1,161 @@
+"""The suite's figures: every run's path seen from above, a panel per scenario, and the
+speed of each scenario and controller with its spread over seeds.
+
+    python -m wormfield.experiments.suite_plots DIR    # redraw DIR's figures from DIR/results.json
+
+``wormfield bench`` draws them as it writes its results.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+COLOURS = {"open_loop": "tab:blue", "feedback": "tab:green", "sine": "tab:gray"}
+SEED_STYLES = ["-", "--", ":", "-.", (0, (5, 1, 1, 1)), (0, (1, 3))]
+WALL_KINDS = ("step", "channel", "bend")  # terrains whose edges are drawn as lines
+
+
+def _ground(scenario: dict):
+    from wormfield import config
+    from wormfield.simulation import make_terrain
+
+    return make_terrain(config.Terrain(**scenario.get("config", {}).get("terrain", {})))
+
+
+def draw_ground(ax, ground, xlim, ylim) -> None:
+    """The walls' and the step's edges as lines, a friction patch shaded."""
+    xs = np.linspace(*xlim, 300)
+    ys = np.linspace(*ylim, 300)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    if ground.kind in WALL_KINDS:
+        H = ground.height(X, Y)
+        top = float(np.nanmax(np.abs(H)))
+        if top > 0:
+            ax.contour(X, Y, np.abs(H), levels=[0.5 * top], colors="0.3", linewidths=1.2)
+    if ground.kind == "patch":
+        F = ground.friction_scale(X, Y)
+        ax.contourf(X, Y, F, levels=[-1, 0.999, 2], colors=["#f2d9a0", "none"])
+
+
+def _draw_goal(ax, goal: dict, start) -> None:
+    if "xy" in goal:
+        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(
+            goal["xy"], goal["radius"], fill=False, color="tab:red", lw=1.2, label="goal"))
+    elif "forward_m" in goal:
+        ax.axvline(start[0] + goal["forward_m"], color="tab:red", lw=1.0, ls="--", label="goal")
+
+
+def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -> str:
+    """A panel per scenario: each run's centre of mass from above (m), colour by
+    controller, line style by seed, the start (black dot), the goal (red) and the walls
+    or the step's edge (grey)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    from .bench import goal_of, load_scenarios
+
+    scenarios = scenarios if scenarios is not None else load_scenarios("all")
+    names = list(dict.fromkeys(r["scenario"] for r in results))
+    cols = min(4, len(names))
+    nrow = math.ceil(len(names) / cols)
+    fig, axes = plt.subplots(nrow, cols, figsize=(4.0 * cols, 3.6 * nrow), squeeze=False)
+    for ax, name in zip(axes.ravel(), names):
+        runs = [r for r in results if r["scenario"] == name and r["trajectory"]]
+        seeds = sorted({r["seed"] for r in runs})
+        starts = [r["trajectory"][0] for r in runs] or [[0.0, 0.0]]
+        for r in runs:
+            xy = np.asarray(r["trajectory"])
+            ax.plot(xy[:, 0], xy[:, 1], color=COLOURS.get(r["controller"], "k"), lw=1,
+                    ls=SEED_STYLES[seeds.index(r["seed"]) % len(SEED_STYLES)])
+        ax.plot(*np.mean(starts, axis=0), "ko", ms=4)
+        sc = scenarios.get(name)
+        if sc is not None:
+            _draw_goal(ax, goal_of(sc), np.mean(starts, axis=0))
+        pts = np.concatenate([np.asarray(r["trajectory"]) for r in runs]) if runs else np.zeros((1, 2))
+        pad = 0.25
+        xlim = (pts[:, 0].min() - pad, pts[:, 0].max() + pad)
+        ylim = (pts[:, 1].min() - pad, pts[:, 1].max() + pad)
+        if sc is not None:
+            draw_ground(ax, _ground(sc), xlim, ylim)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x (m)", fontsize=8)
+        ax.set_ylabel("y (m)", fontsize=8)
+        ax.tick_params(labelsize=7)
+        handles = [Line2D([], [], color=COLOURS.get(c, "k"), lw=1.5, label=c)
+                   for c in dict.fromkeys(r["controller"] for r in runs)]
+        if len(seeds) > 1:
+            handles += [Line2D([], [], color="0.4", lw=1, ls=SEED_STYLES[k % len(SEED_STYLES)], label=f"seed {s}")
+                        for k, s in enumerate(seeds)]
+        handles += [Line2D([], [], color="k", marker="o", ls="", ms=4, label="start")]
+        ax.legend(handles=handles + [h for h in ax.get_legend_handles_labels()[0] if h.get_label() == "goal"],
+                  fontsize=6, loc="best", framealpha=0.7)
+    for ax in axes.ravel()[len(names):]:
+        ax.axis("off")
+    fig.suptitle("the centre of mass seen from above", fontsize=10)
+    fig.tight_layout()
+    path = os.path.join(out, "trajectories.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def speeds(rows: list[dict], out: str, controllers=("open_loop", "feedback", "sine")) -> str:
+    """Speed per scenario and controller: the mean over seeds, the bars' whiskers one
+    standard deviation over seeds."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(r["scenario"] for r in rows))
+    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(names)), 3.8))
+    width = 0.27
+    for k, ctrl in enumerate(controllers):
+        found = [next((r for r in rows if r["scenario"] == sc and r["controller"] == ctrl), None) for sc in names]
+        v = [r["speed_bl_min"] if r else float("nan") for r in found]
+        sd = [r.get("speed_bl_min_sd", 0.0) if r else 0.0 for r in found]
+        ax.bar([i + (k - 1) * width for i in range(len(names))], v, width, yerr=sd, capsize=2,
+               error_kw=dict(lw=0.8), label=ctrl, color=COLOURS[ctrl])
+    ax.axhline(0, color="0.5", lw=0.6)
+    ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
+    ax.set_ylabel("speed (body lengths / min)")
+    ax.set_title("speed along the initial heading: mean over seeds, whiskers one standard deviation", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = os.path.join(out, "speed.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def plots(results: list[dict], rows: list[dict], out: str) -> list[str]:
+    return [trajectories(results, out), speeds(rows, out)]
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
+        return 2
+    path = os.path.join(argv[0], "results.json")
+    if not os.path.exists(path):
+        print(f"suite_plots: {path}: no such file (a folder `wormfield bench --out` wrote)", file=sys.stderr)
+        return 2
+    with open(path) as fh:
+        data = json.load(fh)
+    for f in plots(data["runs"], data["table"], argv[0]):
+        print(f"wrote {f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

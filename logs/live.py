@@ -1,0 +1,163 @@
+"""A rerun viewer for ``replay --spawn`` and ``run --view``, and the live view of a
+running simulation.
+
+A viewer started without ``--bind`` serves gRPC on every interface (``0.0.0.0``), and
+``rerun.spawn`` passes no bind address, so ``Viewer`` starts the viewer itself, listening
+on ``127.0.0.1`` unless told otherwise, waits until it accepts connections and connects
+the recording to it. ``Viewer(url=...)`` connects to a viewer already running instead
+(``rerun+http://HOST:PORT/proxy``).
+
+``LiveView`` streams a run to the viewer as it runs, record by record, through the same
+mapping as the replay (``logs/scene.py``). The maps' colour ranges cannot be the whole
+run's there: the populations use 0 .. 1 (their sigmoid's range), the sensor maps the
+widest value seen so far.
+"""
+
+from __future__ import annotations
+
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+DEFAULT_PORT = 9876
+LOCAL = "127.0.0.1"
+
+
+class ViewerError(Exception):
+    """The viewer could not be started or reached; the message says why."""
+
+
+def viewer_command(bind: str = LOCAL, port: int = DEFAULT_PORT, headless: bool = False) -> list[str]:
+    """The command line that starts a viewer listening on ``bind``:``port``."""
+    exe = shutil.which("rerun") or shutil.which("rerun", path=str(_venv_bin()))
+    if exe is None:
+        raise ViewerError("the rerun viewer is not installed (the `rerun` command comes with rerun-sdk)")
+    cmd = [exe, "--bind", bind, "--port", str(port), "--expect-data-soon", "--hide-welcome-screen"]
+    return cmd + (["--headless"] if headless else [])
+
+
+def _venv_bin():
+    import pathlib
+
+    return pathlib.Path(sys.executable).parent
+
+
+def wait_for_port(host: str, port: int, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection((host, port), timeout=0.5):
+                return True
+        except OSError:
+            time.sleep(0.1)
+    return False
+
+
+class Viewer:
+    """Where a recording goes to be seen: a viewer started here (``bind``, ``port``), or
+    the one at ``url``. ``connect(blueprint)`` starts it if need be and connects the
+    current recording."""
+
+    def __init__(self, bind: str = LOCAL, port: int = DEFAULT_PORT, url: str | None = None,
+                 headless: bool = False, start_timeout_s: float = 30.0):
+        self.bind, self.port, self.url, self.headless = bind, port, url, headless
+        self.start_timeout_s = start_timeout_s
+        self.process = None
+
+    def start(self) -> str:
+        """Start the viewer (unless given a ``url`` or started already); returns the URL
+        to connect to."""
+        if self.url:
+            return self.url
+        host = LOCAL if self.bind in ("0.0.0.0", "::", "") else self.bind
+        if wait_for_port(host, self.port, 0.2):
+            raise ViewerError(f"port {self.port} on {host} is taken (a viewer already running?): connect to it "
+                              f"with --connect rerun+http://{host}:{self.port}/proxy, or give another --viewer-port")
+        self.process = subprocess.Popen(viewer_command(self.bind, self.port, self.headless),
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        if not wait_for_port(host, self.port, self.start_timeout_s):
+            self.process.kill()
+            err = self.process.communicate()[1].decode(errors="replace").strip().splitlines()[-1:]
+            raise ViewerError(f"the rerun viewer did not open port {self.port} within {self.start_timeout_s:g} s"
+                              + (f": {err[0]}" if err else ""))
+        self.url = f"rerun+http://{host}:{self.port}/proxy"
+        return self.url
+
+    def connect(self, blueprint=None) -> None:
+        import rerun as rr
+
+        rr.connect_grpc(self.start(), default_blueprint=blueprint)
+
+
+class LiveView:
+    """Streams a run (worm ``worm`` of its simulation) to a viewer as it runs: pass
+    ``record`` as the simulation's record callback (``wormfield.run.simulate``)."""
+
+    def __init__(self, cfg, viewer: Viewer, worm: int = 0):
+        self.cfg, self.viewer, self.worm = cfg, viewer, worm
+        self.scene = None
+        self.com: list[np.ndarray] = []
+        self.sensor_range: dict[str, tuple[float, float]] = {}
+
+    def _open(self, sim) -> None:
+        import rerun as rr
+
+        from wormfield.fields.params import GROUPS
+
+        from .replay import blueprint
+        from .scene import Scene
+
+        rr.init("wormfield", recording_id=f"live:{time.time_ns()}", spawn=False)
+        _, sensors = sim.logged_maps(sim.last_observation, self.worm)
+        start = sim.last_observation.positions[self.worm].mean(axis=0)
+        self.viewer.connect(blueprint(tuple(start), 2 * self.cfg.body.length, sorted(sensors)))
+        rr.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.scene = Scene(sim.topology(), self.cfg.body.radius)
+        # the ground around the start, as far as the run could go at a fast crawl (10 body
+        # lengths a minute) in its duration
+        reach = self.cfg.body.length * (1 + self.cfg.simulation.duration / 6.0)
+        self.scene.terrain(sim.ground, np.array([start[:2] - reach, start[:2] + reach]), margin=0.0)
+        self.groups = GROUPS
+
+    def record(self, sim, row) -> None:
+        if self.scene is None:
+            self._open(sim)
+        obs, w, scene = sim.last_observation, self.worm, self.scene
+        scene.at(obs.t)
+        pts = obs.positions[w]
+        scene.body(pts, obs.in_contact[w])
+        self.com.append(pts.mean(axis=0))
+        scene.com_path(np.array(self.com), static=False)
+        pops, sensors = sim.logged_maps(obs, w)
+        for g in self.groups:
+            maps = {p: a for (group, p), a in pops.items() if group == g}
+            if maps:
+                scene.maps(f"fields/{g}", maps, {p: (0.0, 1.0) for p in maps})
+        for name, a in sensors.items():
+            lo, hi = self.sensor_range.get(name, (np.inf, -np.inf))
+            self.sensor_range[name] = (min(lo, float(np.nanmin(a))), max(hi, float(np.nanmax(a))))
+        scene.maps("sensors", sensors, self.sensor_range)
+        scene.metrics(obs.t, _Row(row))
+        scene.descending(_Row(obs.descending[w]))
+
+    def close(self) -> None:
+        import rerun as rr
+
+        if self.scene is not None:
+            rr.get_global_data_recording().flush(timeout_sec=30.0)
+
+
+class _Row:
+    """A dict's items as attributes (a metrics row, the descending signals in force);
+    a missing or None value reads as NaN."""
+
+    def __init__(self, d: dict):
+        self._d = d
+
+    def __getattr__(self, name):
+        v = self._d.get(name)
+        return float("nan") if v is None else v

@@ -1,0 +1,112 @@
+"""The live view and the viewer it starts: ``run --view`` streams the same entities as
+the replay to a viewer while it runs, and a viewer started here listens on this machine
+only."""
+
+import datetime
+import os
+import signal
+import socket
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from tests.cli.test_cli import wormfield
+from wormfield.logs.live import Viewer, ViewerError, viewer_command, wait_for_port
+from wormfield.logs.reader import read_run
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def listening_on(port: int) -> set[str]:
+    """The IPv4 addresses with a socket listening on ``port``, from /proc/net/tcp."""
+    out = set()
+    for line in open("/proc/net/tcp").read().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        addr, p = local.split(":")
+        if int(p, 16) == port and state == "0A":  # 0A: LISTEN
+            out.add(socket.inet_ntoa(bytes.fromhex(addr)[::-1]))
+    return out
+
+
+def rrd_columns(path) -> dict:
+    """entity -> (sim_time s, values), read with rerun's own reader."""
+    from rerun.chunk import RrdReader
+
+    columns = {}
+    for chunk in RrdReader(str(path)).stream():
+        batch = chunk.to_record_batch()
+        if "sim_time" not in batch.schema.names:
+            continue
+        times = [t / datetime.timedelta(seconds=1) for t in batch.column("sim_time").to_pylist()]
+        values = batch.column(batch.schema.names[-1]).to_pylist()
+        old_t, old_v = columns.get(chunk.entity_path, ([], []))
+        columns[chunk.entity_path] = (old_t + times, old_v + values)
+    return columns
+
+
+def test_run_view_streams_the_run_as_the_replay_would(tmp_path):
+    """A rerun server saving what it receives stands in for the viewer: what arrived is
+    the run's records, at their simulated times."""
+    port, rrd, mcap = free_port(), tmp_path / "live.rrd", tmp_path / "run.mcap"
+    exe = viewer_command()[0]
+    server = subprocess.Popen([exe, "--bind", "127.0.0.1", "--port", str(port), "--save", str(rrd)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the rerun server did not start"
+        r = wormfield("run", "--duration", "0.5", "--quiet", "--out", str(mcap), "--view",
+                      "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
+        assert r.returncode == 0, r.stderr[-2000:]
+    finally:
+        server.send_signal(signal.SIGINT)  # the server finishes its file on SIGINT
+        server.wait(timeout=30)
+    columns = rrd_columns(rrd)
+    run = read_run(str(mcap))
+    logged = [t / 1e9 for t, _ in run.messages["/body/nodes"]]
+    assert sorted(columns["/body/mesh"][0]) == pytest.approx(logged, abs=1e-9)
+    times, values = columns["/metrics/speed"]
+    order = np.argsort(times)
+    speeds = [m.speed for _, m in run.messages["/metrics"]]
+    finite = np.isfinite(speeds)
+    assert np.allclose(np.asarray([values[k][0] for k in order]), np.asarray(speeds)[finite])
+    assert "/fields/longitudinal/E" in columns and "/sensors/contact" in columns
+
+
+def test_connect_without_view_is_a_usage_error():
+    r = wormfield("run", "--connect", "rerun+http://127.0.0.1:1/proxy")
+    assert r.returncode == 2 and "--view" in r.stderr
+
+
+def test_a_viewer_that_cannot_be_reached_is_named_before_any_work(tmp_path):
+    port = free_port()
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", port))
+    busy.listen()
+    try:
+        r = wormfield("run", "--view", "--viewer-port", str(port), "--out", str(tmp_path / "x.mcap"))
+    finally:
+        busy.close()
+    assert r.returncode == 2 and f"port {port}" in r.stderr and "taken" in r.stderr
+    assert not os.path.exists(tmp_path / "x.mcap")
+
+
+def test_a_started_viewer_listens_on_this_machine_only():
+    """rerun's own default is every interface (0.0.0.0); the viewer started here binds
+    127.0.0.1. Headless (no window), which needs a Vulkan device (lavapipe in CI)."""
+    port = free_port()
+    viewer = Viewer(port=port, headless=True, start_timeout_s=60)
+    try:
+        viewer.start()
+    except ViewerError as e:
+        pytest.skip(f"no headless rerun viewer here: {e}")
+    try:
+        assert listening_on(port) == {"127.0.0.1"}
+    finally:
+        os.killpg(viewer.process.pid, signal.SIGKILL)
+        viewer.process.wait()
+        time.sleep(0.1)
