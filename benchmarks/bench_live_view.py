@@ -13,19 +13,12 @@ import argparse
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def timed_run(duration: float, out: str, url: str | None) -> float:
@@ -38,7 +31,7 @@ def timed_run(duration: float, out: str, url: str | None) -> float:
 
 
 def main() -> int:
-    from wormfield.logs.live import viewer_command, wait_for_port
+    from wormfield.logs.live import free_port, viewer_command, wait_for_port
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run (default 10)")

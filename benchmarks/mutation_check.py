@@ -62,6 +62,11 @@ MUTATIONS = {
     "the replay's metric values off": (
         "logs/scene.py", "value = getattr(m, name) * factor", "value = 1.01 * getattr(m, name) * factor",
         ["tests/cli/test_replay_values.py"]),
+    "the terrain's heights written transposed": (
+        "logs/recorder.py", "msg.heights.extend(np.asarray(ground.heights, np.float32).ravel().tolist())",
+        "msg.heights.extend(np.asarray(ground.heights, np.float32).T.ravel().tolist())", ["tests/cli/test_logs.py"]),
+    "the live view's records at milliseconds for seconds": (
+        "logs/live.py", "        scene.at(obs.t)\n", "        scene.at(obs.t * 1e3)\n", ["tests/cli/test_view.py"]),
     "the readout blur not normalised": (
         "wormfield/coupling.py", "out[k, j] += W[k, i] * g / g.sum()", "out[k, j] += W[k, i] * g",
         ["tests/unit/test_mechanics_units.py"]),

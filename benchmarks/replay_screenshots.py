@@ -9,7 +9,6 @@ The README's replay figures: ``docs/figures/replay_*.png`` of the runs named the
 
 import argparse
 import os
-import socket
 import sys
 import time
 
@@ -17,18 +16,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def screenshot(mcap: str, png: str, settle_s: float) -> None:
     import signal
 
     from rerun.experimental import ViewerClient
 
-    from wormfield.logs.live import Viewer
+    from wormfield.logs.live import Viewer, free_port
     from wormfield.logs.reader import read_run
     from wormfield.logs.replay import replay
 

@@ -1,12 +1,11 @@
 """The replay read back by rerun's own reader (``rerun.chunk.RrdReader``), not ours:
 every entity's times on the ``sim_time`` timeline and its values are the recording's."""
 
-import datetime
-
 import numpy as np
 import pytest
 
 from tests.cli.test_cli import wormfield
+from tests.cli.test_view import rrd_columns
 from wormfield.logs.reader import read_run
 
 
@@ -18,17 +17,7 @@ def replayed(tmp_path_factory):
     assert r.returncode == 0, r.stderr[-2000:]
     r = wormfield("replay", str(mcap), "--save", str(rrd))
     assert r.returncode == 0, r.stderr[-2000:]
-    from rerun.chunk import RrdReader
-
-    columns = {}  # entity -> (sim_time s, values)
-    for chunk in RrdReader(str(rrd)).stream():
-        batch = chunk.to_record_batch()
-        if "sim_time" not in batch.schema.names:
-            continue
-        times = [t / datetime.timedelta(seconds=1) for t in batch.column("sim_time").to_pylist()]
-        values = batch.column(batch.schema.names[-1]).to_pylist()
-        old_t, old_v = columns.get(chunk.entity_path, ([], []))
-        columns[chunk.entity_path] = (old_t + times, old_v + values)
+    columns = rrd_columns(rrd)  # entity -> (sim_time s, values)
     return read_run(str(mcap)), columns, mcap
 
 
@@ -88,8 +77,6 @@ def test_the_body_is_shaded_and_coloured_by_its_squeeze(tmp_path):
 def test_runs_side_by_side_keep_their_own_records_on_one_timeline(replayed, tmp_path):
     """Two files replayed together: each under its own prefix, each with its own run's
     times and values."""
-    from tests.cli.test_view import rrd_columns
-
     run, _, mcap = replayed
     other = tmp_path / "other.mcap"
     r = wormfield("run", "--duration", "0.5", "--quiet", "--set", "descending.turn=0.5", "--out", str(other))

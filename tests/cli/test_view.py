@@ -13,14 +13,8 @@ import numpy as np
 import pytest
 
 from tests.cli.test_cli import wormfield
-from wormfield.logs.live import Viewer, ViewerError, viewer_command, wait_for_port
+from wormfield.logs.live import Viewer, ViewerError, free_port, viewer_command, wait_for_port
 from wormfield.logs.reader import read_run
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def listening_on(port: int) -> set[str]:
