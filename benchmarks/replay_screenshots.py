@@ -10,34 +10,9 @@ The README's replay figures: ``docs/figures/replay_*.png`` of the runs named the
 import argparse
 import os
 import sys
-import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-
-
-def screenshot(mcap: str, png: str, settle_s: float) -> None:
-    import signal
-
-    from rerun.experimental import ViewerClient
-
-    from wormfield.logs.live import Viewer, free_port
-    from wormfield.logs.reader import read_run
-    from wormfield.logs.replay import replay
-
-    viewer = Viewer(port=free_port(), headless=True, start_timeout_s=60)
-    viewer.start()
-    try:
-        counts = replay(read_run(mcap), spawn=True, viewer=viewer)  # returns once all was sent
-        time.sleep(settle_s)  # the viewer ingests what it received
-        ViewerClient(viewer.url).save_screenshot(os.path.abspath(png))
-        print(f"{mcap}: {counts['mesh']} frames -> {png}")
-    finally:
-        import rerun as rr
-
-        rr.disconnect()
-        os.killpg(viewer.process.pid, signal.SIGKILL)
-        viewer.process.wait()
 
 
 def main() -> int:
@@ -47,8 +22,12 @@ def main() -> int:
     args = ap.parse_args()
     if len(args.pairs) % 2:
         ap.error("give pairs of RUN.mcap OUT.png")
+    from wormfield.logs.live import screenshot
+    from wormfield.logs.reader import read_run
+
     for mcap, png in zip(args.pairs[::2], args.pairs[1::2]):
-        screenshot(mcap, png, args.settle)
+        counts = screenshot(read_run(mcap), png, args.settle)
+        print(f"{mcap}: {counts['mesh']} frames -> {png}")
     return 0
 
 

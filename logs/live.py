@@ -100,6 +100,33 @@ class Viewer:
         rr.connect_grpc(self.start(), default_blueprint=blueprint)
 
 
+def screenshot(runs, png: str, settle_s: float = 5.0, start_timeout_s: float = 60.0) -> dict:
+    """Replay ``runs`` (``logs.reader.RunFile``, or a list side by side) into a headless
+    viewer started here and save what it shows as the PNG ``png`` (the viewer writes
+    it, so the path is made absolute). Returns the replay's counts. A viewer that
+    cannot start (no Vulkan device: lavapipe on a machine without a GPU) is a
+    ``ViewerError``."""
+    import os
+    import signal
+
+    import rerun as rr
+    from rerun.experimental import ViewerClient
+
+    from .replay import replay
+
+    viewer = Viewer(port=free_port(), headless=True, start_timeout_s=start_timeout_s)
+    viewer.start()
+    try:
+        counts = replay(runs, spawn=True, viewer=viewer)  # returns once everything was sent
+        time.sleep(settle_s)  # the viewer takes in what it received
+        ViewerClient(viewer.url).save_screenshot(os.path.abspath(png))
+        return counts
+    finally:
+        rr.disconnect()
+        os.killpg(viewer.process.pid, signal.SIGKILL)
+        viewer.process.wait()
+
+
 class LiveView:
     """Streams a run (worm ``worm`` of its simulation) to a viewer as it runs: pass
     ``record`` as the simulation's record callback (``wormfield.run.simulate``)."""

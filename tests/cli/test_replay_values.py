@@ -103,3 +103,50 @@ def test_a_run_figure_is_drawn_from_the_file(replayed, tmp_path):
     assert r.returncode == 0 and out.stat().st_size > 10_000, r.stderr[-2000:]
     r = wormfield("figure", "run", "--out", str(tmp_path / "x.png"))
     assert r.returncode == 2 and "RUN.mcap" in r.stderr
+
+
+def test_each_entity_is_the_archetype_a_user_sees_it_as(replayed, tmp_path):
+    """What rerun's own reader finds in the recording: a shaded mesh for the body and
+    the ground, lines for the fibers, points for contacts, images for the maps, scalars
+    for the plots, z up at the root."""
+    from rerun.chunk import RrdReader
+
+    _, _, mcap = replayed
+    rrd = tmp_path / "run.rrd"
+    assert wormfield("replay", str(mcap), "--save", str(rrd)).returncode == 0
+    found = {}
+    for chunk in RrdReader(str(rrd)).stream():
+        names = chunk.to_record_batch().schema.names
+        found.setdefault(chunk.entity_path, set()).update(n.split(":")[0] for n in names if ":" in n)
+    expected = {"/": "ViewCoordinates", "/body/mesh": "Mesh3D", "/terrain": "Mesh3D", "/body/fibers": "LineStrips3D",
+                "/body/contacts": "Points3D", "/body/com_path": "LineStrips3D", "/fields/longitudinal/E": "Image",
+                "/sensors/contact": "Image", "/kymograph/circumferential": "Image", "/metrics/roll_deg": "Scalars",
+                "/descending/turn": "Scalars", "/log": "TextLog"}
+    for entity, archetype in expected.items():
+        assert archetype in found.get(entity, set()), (entity, found.get(entity))
+    for entity in ("/body/mesh", "/terrain"):
+        names = {n for c in RrdReader(str(rrd)).stream() if c.entity_path == entity
+                 for n in c.to_record_batch().schema.names}
+        assert "Mesh3D:vertex_normals" in names, entity  # shaded, not a flat silhouette
+
+
+def test_a_screenshot_of_the_replay_shows_the_body_in_its_squeeze_colours(replayed, tmp_path):
+    """The viewer, headless, draws the replay: the 3-D view holds pixels of the squeeze's
+    colour scale (viridis, yellow at full squeeze) where the body is. Needs a Vulkan
+    device (lavapipe in CI)."""
+    from PIL import Image
+
+    from wormfield.logs.live import ViewerError, screenshot
+
+    run, _, _ = replayed
+    png = tmp_path / "shot.png"
+    try:
+        screenshot(run, str(png))
+    except ViewerError as e:
+        pytest.skip(f"no headless rerun viewer here: {e}")
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    h, w, _ = img.shape
+    view = img[int(0.05 * h):int(0.5 * h), :int(0.6 * w)]  # the body's view: top left
+    yellow = (view[..., 0] > 200) & (view[..., 1] > 190) & (view[..., 2] < 90)  # viridis' top end
+    purple = (view[..., 0] > 50) & (view[..., 0] < 90) & (view[..., 1] < 40) & (view[..., 2] > 70)  # its bottom
+    assert yellow.sum() > 200 and purple.sum() > 200, (yellow.sum(), purple.sum())
