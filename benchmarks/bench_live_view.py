@@ -54,8 +54,8 @@ def main() -> int:
                 with_view.append(timed_run(args.duration, os.path.join(tmp, "b.mcap"), url))
                 print(f"repeat {k + 1}: without {without[-1]:.2f} s, with the view {with_view[-1]:.2f} s")
         finally:
-            server.send_signal(signal.SIGINT)
-            server.wait(timeout=30)
+            os.killpg(server.pid, signal.SIGKILL)  # the group: `rerun` wraps the binary; its file is not needed
+            server.wait()
     result = dict(duration_s=args.duration, repeats=args.repeats, wall_s_without=min(without),
                   wall_s_with_view=min(with_view), ratio=min(with_view) / min(without),
                   command="python benchmarks/bench_live_view.py " + " ".join(sys.argv[1:]))

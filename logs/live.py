@@ -15,10 +15,13 @@ widest value seen so far.
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -84,15 +87,26 @@ class Viewer:
         if wait_for_port(host, self.port, 0.2):
             raise ViewerError(f"port {self.port} on {host} is taken (a viewer already running?): connect to it "
                               f"with --connect rerun+http://{host}:{self.port}/proxy, or give another --viewer-port")
+        # its messages to a file, not a pipe: a viewer outlives this process (``--spawn``),
+        # and one writing into a pipe nobody reads would block, or die once it closed
+        log = tempfile.TemporaryFile()
         self.process = subprocess.Popen(viewer_command(self.bind, self.port, self.headless),
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+                                        stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
         if not wait_for_port(host, self.port, self.start_timeout_s):
-            self.process.kill()
-            err = self.process.communicate()[1].decode(errors="replace").strip().splitlines()[-1:]
+            self.stop()
+            log.seek(0)
+            err = log.read().decode(errors="replace").strip().splitlines()[-1:]
             raise ViewerError(f"the rerun viewer did not open port {self.port} within {self.start_timeout_s:g} s"
                               + (f": {err[0]}" if err else ""))
         self.url = f"rerun+http://{host}:{self.port}/proxy"
         return self.url
+
+    def stop(self) -> None:
+        """End a viewer started here (its process group: ``rerun`` is a Python wrapper
+        around the viewer's binary)."""
+        if self.process is not None and self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait()
 
     def connect(self, blueprint=None) -> None:
         import rerun as rr
@@ -106,9 +120,6 @@ def screenshot(runs, png: str, settle_s: float = 5.0, start_timeout_s: float = 6
     it, so the path is made absolute). Returns the replay's counts. A viewer that
     cannot start (no Vulkan device: lavapipe on a machine without a GPU) is a
     ``ViewerError``."""
-    import os
-    import signal
-
     import rerun as rr
     from rerun.experimental import ViewerClient
 
@@ -123,8 +134,7 @@ def screenshot(runs, png: str, settle_s: float = 5.0, start_timeout_s: float = 6
         return counts
     finally:
         rr.disconnect()
-        os.killpg(viewer.process.pid, signal.SIGKILL)
-        viewer.process.wait()
+        viewer.stop()
 
 
 class LiveView:

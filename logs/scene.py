@@ -23,6 +23,7 @@ side), on the timeline ``sim_time`` (seconds of simulation), metres in the world
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -36,13 +37,20 @@ SQUEEZE_RANGE = 0.45  # the colour scale's top: the default actuators' largest s
 IMAGE_GAP = 4.0  # pixels between the maps of a group
 
 
-def coloured(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
-    """``a`` as viridis RGB (uint8), ``lo`` .. ``hi`` onto the whole scale."""
+@functools.cache
+def _viridis() -> np.ndarray:
+    """(256, 3) uint8: the viridis scale, looked up once (a live view colours every map
+    at every record)."""
     from matplotlib import colormaps
 
+    return (colormaps["viridis"](np.linspace(0.0, 1.0, 256))[:, :3] * 255).astype(np.uint8)
+
+
+def coloured(a: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """``a`` as viridis RGB (uint8), ``lo`` .. ``hi`` onto the whole scale (256 steps)."""
     span = hi - lo if hi > lo else 1.0
-    rgba = colormaps["viridis"](np.clip((np.asarray(a, float) - lo) / span, 0.0, 1.0))
-    return (rgba[..., :3] * 255).astype(np.uint8)
+    level = np.clip((np.asarray(a, float) - lo) / span, 0.0, 1.0)
+    return _viridis()[np.rint(np.nan_to_num(level) * 255).astype(np.intp)]
 
 
 def vertex_normals(pts: np.ndarray, triangles: np.ndarray) -> np.ndarray:

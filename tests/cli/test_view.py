@@ -7,7 +7,6 @@ import os
 import signal
 import socket
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -57,8 +56,15 @@ def test_run_view_streams_the_run_as_the_replay_would(tmp_path):
                       "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
         assert r.returncode == 0, r.stderr[-2000:]
     finally:
-        server.send_signal(signal.SIGINT)  # the server finishes its file on SIGINT
-        server.wait(timeout=30)
+        # to the process group: `rerun` is a Python wrapper around the viewer's binary.
+        # The server writes as it receives; SIGINT lets it finish the file, and where it
+        # is slow to exit on a loaded machine what it wrote is read as it stands
+        os.killpg(server.pid, signal.SIGINT)
+        try:
+            server.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(server.pid, signal.SIGKILL)
+            server.wait()
     columns = rrd_columns(rrd)
     run = read_run(str(mcap))
     logged = [t / 1e9 for t, _ in run.messages["/body/nodes"]]
@@ -101,6 +107,4 @@ def test_a_started_viewer_listens_on_this_machine_only():
     try:
         assert listening_on(port) == {"127.0.0.1"}
     finally:
-        os.killpg(viewer.process.pid, signal.SIGKILL)
-        viewer.process.wait()
-        time.sleep(0.1)
+        viewer.stop()

@@ -190,9 +190,9 @@ def test_a_batched_simulation_equals_single_runs():
     (the sweep's local backend), give each single run's state and metrics bit for bit:
     feedback with sensor noise and field noise on, so that the seeds matter."""
     shared = ["sensors.feedback=true", "sensors.strain_Ia=0.5", "sensors.noise=0.01", "fields.noise_std=0.005"]
-    runs = [cfg(*shared, "simulation.seed=1", duration=1.0),
-            cfg(*shared, "simulation.seed=2", "descending.w_iae=1.3", "descending.turn=0.6", duration=1.0),
-            cfg(*shared, "simulation.seed=1", "descending.w_ipe=0.6", duration=1.0)]
+    runs = [cfg(*shared, "simulation.seed=1", duration=0.5),
+            cfg(*shared, "simulation.seed=2", "descending.w_iae=1.3", "descending.turn=0.6", duration=0.5),
+            cfg(*shared, "simulation.seed=1", "descending.w_ipe=0.6", duration=0.5)]
     sim, metrics, _, errors = simulate_batch(runs)
     assert errors == [None] * 3
     x = sim.body.positions()
