@@ -144,6 +144,7 @@ class LiveView:
     def __init__(self, cfg, viewer: Viewer, worm: int = 0):
         self.cfg, self.viewer, self.worm = cfg, viewer, worm
         self.scene = None
+        self.failed = False
         self.com: list[np.ndarray] = []
         self.sensor_range: dict[str, tuple[float, float]] = {}
 
@@ -168,6 +169,18 @@ class LiveView:
         self.groups = GROUPS
 
     def record(self, sim, row) -> None:
+        """One record of the run to the viewer. The view is an extra: where it fails (the
+        viewer gone, a bug), it says so once and stops, and the run and its recording go on."""
+        if self.failed:
+            return
+        try:
+            self._record(sim, row)
+        except Exception as e:  # noqa: BLE001 (any failure of the view, reported)
+            self.failed = True
+            print(f"wormfield: the live view stopped at t = {sim.t:.2f} s ({type(e).__name__}: {e}); "
+                  "the run goes on", file=sys.stderr)
+
+    def _record(self, sim, row) -> None:
         if self.scene is None:
             self._open(sim)
         obs, w, scene = sim.last_observation, self.worm, self.scene

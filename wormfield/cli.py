@@ -326,6 +326,13 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _port(text: str) -> int:
+    value = _positive(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"{text!r}: a TCP port is 1 to 65535")
+    return value
+
+
 def _positive(text: str) -> int:
     try:
         value = int(text)
@@ -374,7 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--viewer-bind", default=LOCAL, metavar="ADDR",
                        help=f"the address the started viewer listens on (default {LOCAL}: this machine only; "
                             "0.0.0.0: every interface)")
-        p.add_argument("--viewer-port", type=_positive, default=DEFAULT_PORT, metavar="PORT",
+        p.add_argument("--viewer-port", type=_port, default=DEFAULT_PORT, metavar="PORT",
                        help=f"the started viewer's port (default {DEFAULT_PORT})")
 
     def common(p, precision="f64"):

@@ -184,7 +184,7 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
 
         def record(sim, row):
             recording.record(sim, row)
-            live.record(sim, row)
+            live.record(sim, row)  # a view that fails says so and stops; the run goes on
     with StopRequest() as stop:
         try:
             sim, metrics, wall, error = simulate(cfg, record=record, progress=progress,

@@ -108,3 +108,25 @@ def test_a_started_viewer_listens_on_this_machine_only():
         assert listening_on(port) == {"127.0.0.1"}
     finally:
         viewer.stop()
+
+
+def test_a_view_that_fails_mid_run_stops_and_the_run_goes_on(monkeypatch, tmp_path, capsys):
+    """The view is an extra: a failure in it (here, the viewer's mapping raising at the
+    third record) is reported once, and the run ends as it would have, recorded."""
+    from wormfield import config
+    from wormfield.logs import live
+    from wormfield.run import run
+
+    calls = []
+
+    def broken(self, sim, row):
+        calls.append(sim.t)
+        if len(calls) == 3:
+            raise ConnectionError("the viewer went away")
+
+    monkeypatch.setattr(live.LiveView, "_record", broken)
+    cfg = config.load(None, ["simulation.duration=0.5"])
+    out = tmp_path / "run.mcap"
+    assert run(cfg, out=str(out), quiet=True, summary=False, viewer=live.Viewer(url="rerun+http://127.0.0.1:1/proxy")) == 0
+    assert len(calls) == 3 and "the live view stopped" in capsys.readouterr().err
+    assert abs(read_run(str(out)).duration - 0.5) < 1e-9
