@@ -199,8 +199,16 @@ def test_a_batched_simulation_equals_single_runs():
     for b, c in enumerate(runs):
         one, m = final_positions(c)
         assert np.array_equal(one[0], x[b])
-        assert m.summary() == metrics[b].summary()
+        assert same_summary(m.summary(), metrics[b].summary())
     assert not np.array_equal(x[0], x[2])
+
+
+def same_summary(a: dict, b: dict) -> bool:
+    """Equal, a NaN (a measure not yet defined, such as the slip of a short run) equal to a NaN."""
+    def same(u, v):
+        return u == v or (isinstance(u, float) and isinstance(v, float) and np.isnan(u) and np.isnan(v))
+
+    return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
 
 
 @pytest.mark.slow
