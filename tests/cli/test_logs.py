@@ -13,7 +13,7 @@ import pytest
 
 from wormfield import config
 from wormfield.run import simulate
-from wormfield.logs.reader import RecordingError, read_run
+from wormfield.logs.reader import read_run
 from wormfield.logs.recorder import Recorder, point_cloud
 from tests.cli.test_cli import wormfield
 from tests.conftest import ROOT
