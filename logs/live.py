@@ -130,7 +130,13 @@ def screenshot(runs, png: str, settle_s: float = 5.0, start_timeout_s: float = 6
     try:
         counts = replay(runs, spawn=True, viewer=viewer)  # returns once everything was sent
         time.sleep(settle_s)  # the viewer takes in what it received
-        ViewerClient(viewer.url).save_screenshot(os.path.abspath(png))
+        for attempt in range(3):  # each waits at most 15 s for the paint: a software renderer can be slower
+            try:
+                ViewerClient(viewer.url).save_screenshot(os.path.abspath(png))
+                break
+            except Exception:  # noqa: BLE001 (the client's timeout; the last one is raised)
+                if attempt == 2:
+                    raise
         return counts
     finally:
         rr.disconnect()
