@@ -14,11 +14,11 @@ def plot_run(run, out: str) -> str:
     import matplotlib.pyplot as plt
 
     from wormfield.fields.params import GROUPS
-    from wormfield.logs.replay import _config, ground_of_run
+    from wormfield.logs.replay import config_of, ground_of_run, kymograph
 
     from .suite_plots import draw_ground
 
-    cfg = _config(run)
+    cfg = config_of(run)
     metrics = run.messages.get("/metrics", [])
     t = np.array([ns / 1e9 for ns, _ in metrics])
     m = {k: np.array([getattr(msg, k) for _, msg in metrics]) for k in ("com_x", "com_y", "speed", "roll")}
@@ -28,8 +28,7 @@ def plot_run(run, out: str) -> str:
         ax = fig.add_subplot(grid[0, k])
         frames = run.messages.get(f"/fields/{g}/E", [])
         if frames:
-            kymo = np.stack([np.frombuffer(im.data, np.float32).reshape(im.height, im.width).mean(axis=1)
-                             for _, im in frames], axis=1)
+            kymo = kymograph(frames)
             times = [ns / 1e9 for ns, _ in frames]
             shown = ax.imshow(kymo, aspect="auto", cmap="viridis", interpolation="nearest",
                               extent=[times[0], times[-1], kymo.shape[0], 0])

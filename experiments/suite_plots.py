@@ -43,9 +43,10 @@ def draw_ground(ax, ground, xlim, ylim) -> None:
 
 
 def _draw_goal(ax, goal: dict, start) -> None:
+    from matplotlib.patches import Circle
+
     if "xy" in goal:
-        ax.add_patch(__import__("matplotlib.patches", fromlist=["Circle"]).Circle(
-            goal["xy"], goal["radius"], fill=False, color="tab:red", lw=1.2, label="goal"))
+        ax.add_patch(Circle(goal["xy"], goal["radius"], fill=False, color="tab:red", lw=1.2, label="goal"))
     elif "forward_m" in goal:
         ax.axvline(start[0] + goal["forward_m"], color="tab:red", lw=1.0, ls="--", label="goal")
 

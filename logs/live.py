@@ -128,7 +128,7 @@ def screenshot(runs, png: str, settle_s: float = 5.0, start_timeout_s: float = 6
     viewer = Viewer(port=free_port(), headless=True, start_timeout_s=start_timeout_s)
     viewer.start()
     try:
-        counts = replay(runs, spawn=True, viewer=viewer)  # returns once everything was sent
+        counts = replay(runs, viewer=viewer)  # returns once everything was sent
         time.sleep(settle_s)  # the viewer takes in what it received
         for attempt in range(3):  # each waits at most 15 s for the paint: a software renderer can be slower
             try:

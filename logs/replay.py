@@ -25,7 +25,13 @@ def _image(msg) -> np.ndarray:
     return np.frombuffer(msg.data, dtype=np.float32).reshape(msg.height, msg.width)
 
 
-def _config(run: RunFile):
+def kymograph(frames) -> np.ndarray:
+    """(axial cells, records): each record's map averaged around the body."""
+    return np.stack([_image(im).mean(axis=1) for _, im in frames], axis=1)
+
+
+def config_of(run: RunFile):
+    """The config the run ran (the embedded default for a file without one)."""
     from wormfield import config
 
     text = run.metadata.get("config", {}).get("toml")
@@ -52,6 +58,11 @@ def _range(frames) -> tuple[float, float]:
 def _nodes(run: RunFile) -> list:
     return [(t, np.frombuffer(pc.data, dtype=np.float32).reshape(-1, pc.point_stride // 4)[:, :3])
             for t, pc in run.messages["/body/nodes"]]
+
+
+def _com(nodes: list) -> np.ndarray:
+    """(records, 3) m: the centre of mass at each record of ``_nodes``."""
+    return np.array([pts.mean(axis=0) for _, pts in nodes])
 
 
 def _eye(centre, extent: float):
@@ -125,10 +136,10 @@ def blueprint_side_by_side(views: list[tuple[str, str, tuple, float]]):
 def log_run(run: RunFile, prefix: str = "") -> dict:
     """Log one run's records under ``prefix`` into the current recording. Returns
     counts of what was logged."""
-    cfg = _config(run)
+    cfg = config_of(run)
     scene = Scene(_topology(run), cfg.body.radius, prefix)
     nodes = _nodes(run)
-    com = np.array([pts.mean(axis=0) for _, pts in nodes])
+    com = _com(nodes)
     scene.terrain(ground_of_run(run, cfg), com[:, :2])
     scene.com_path(com)
     counts = {"mesh": 0, "contacts": 0, "fields": 0, "metrics": 0}
@@ -158,8 +169,7 @@ def log_run(run: RunFile, prefix: str = "") -> dict:
     for g in GROUPS:
         frames = run.messages.get(f"/fields/{g}/E", [])
         if frames:
-            kymo = np.stack([_image(im).mean(axis=1) for _, im in frames], axis=1)
-            scene.kymograph(g, kymo, *_range(frames), frames[-1][0] / 1e9)
+            scene.kymograph(g, kymograph(frames), *_range(frames), frames[-1][0] / 1e9)
 
     for t_ns, m in run.messages.get("/metrics", []):
         scene.at(t_ns / 1e9)
@@ -185,8 +195,8 @@ def _sensor_names(run: RunFile) -> list[str]:
 
 
 def _framing(run: RunFile) -> tuple[tuple, float]:
-    com = np.array([pts.mean(axis=0) for _, pts in _nodes(run)])
-    return tuple(com.mean(axis=0)), float(np.ptp(com[:, :2], axis=0).max()) + _config(run).body.length
+    com = _com(_nodes(run))
+    return tuple(com.mean(axis=0)), float(np.ptp(com[:, :2], axis=0).max()) + config_of(run).body.length
 
 
 def prefixes_for(paths: list[str]) -> list[str]:
@@ -196,10 +206,10 @@ def prefixes_for(paths: list[str]) -> list[str]:
             for k, s in enumerate(stems)]
 
 
-def replay(runs, save: str | None = None, spawn: bool = False, viewer=None) -> dict:
+def replay(runs, save: str | None = None, viewer=None) -> dict:
     """Log ``runs`` (a RunFile, or a list of them shown side by side) into one rerun
-    recording, saved to ``save`` (.rrd) or sent to a viewer (``viewer``: a
-    ``logs.live.Viewer`` to start and connect to). Returns counts of what was logged."""
+    recording, saved to ``save`` (.rrd) or sent to ``viewer`` (a ``logs.live.Viewer``,
+    started if need be). Returns counts of what was logged."""
     import rerun as rr
 
     runs = [runs] if isinstance(runs, RunFile) else list(runs)
@@ -215,7 +225,7 @@ def replay(runs, save: str | None = None, spawn: bool = False, viewer=None) -> d
     rr.init("wormfield", recording_id=recording_id, spawn=False)
     if save:
         rr.save(save, default_blueprint=bp)
-    elif spawn:
+    else:
         viewer.connect(bp)
     rr.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     counts: dict[str, int] = {}

@@ -236,7 +236,7 @@ def cmd_replay(args) -> int:
         check_output(args.save, args.force, "--save")
     runs = [_read(path) for path in args.runs]
     viewer = _viewer(args) if args.spawn else None
-    counts = replay(runs, save=args.save, spawn=args.spawn, viewer=viewer)
+    counts = replay(runs, save=args.save, viewer=viewer)
     print(f"replayed {counts['mesh']} frames, {counts['fields']} field images, {counts['metrics']} metric rows"
           + (f" of {len(runs)} runs side by side" if len(runs) > 1 else "")
           + (f" into {args.save}" if args.save else f" into the rerun viewer at {viewer.url}"))
