@@ -84,11 +84,9 @@ def main() -> int:
     ap.add_argument("--round", action="store_true", help="the round body (mechanics.params.ROUND_BODY)")
     a = ap.parse_args()
     if a.round:
-        from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP
+        from wormfield.config import round_body_overrides
 
-        toml = lambda v: str(v).lower() if isinstance(v, bool) else repr(v)
-        a.set = [f"body.{k}={toml(v)}" for k, v in ROUND_BODY.items()] + [f"simulation.substep={ROUND_SUBSTEP}",
-                                                                            *a.set]
+        a.set = round_body_overrides() + a.set
 
     from wormfield import runtime
 

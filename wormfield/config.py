@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import FieldParams
-from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
@@ -372,6 +372,12 @@ def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
     for item in overrides:
         data = _merge(data, _parse_override(item))
     return from_dict(data)
+
+
+def round_body_overrides() -> list[str]:
+    """The ``KEY=VALUE`` overrides (as ``--set`` takes them) that run the round body,
+    ``mechanics.params.ROUND_BODY`` at ``ROUND_SUBSTEP``."""
+    return [f"body.{k}={_toml_value(v)}" for k, v in ROUND_BODY.items()] + [f"simulation.substep={ROUND_SUBSTEP!r}"]
 
 
 def _merge(base: dict, new: dict) -> dict:

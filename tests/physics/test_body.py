@@ -112,6 +112,33 @@ def test_a_round_tube_at_rest_stays_at_the_roll_it_is_put_down_at():
         assert roll_deg(b) == pytest.approx(start, abs=tolerance)
 
 
+def test_a_round_tube_pushed_sideways_rolls_as_a_hoop_instead_of_sliding():
+    """Where the turning round body's roll comes from: a round tube has no roll
+    stiffness, so a sideways load rolls it like a wheel rather than sliding it. A
+    sideways gravity g_y = 0.5 m/s^2 (a 2.9 degree cross-slope; friction holds up to
+    mu g = 9.8) on the round body, drag off: a hoop of radius R (the nodes) rolling on
+    R_c = R + node radius without slipping accelerates at g_y R_c^2 / (R_c^2 + R^2), and
+    moves R_c sideways per radian rolled. After 0.6 s: the sideways move per radian
+    within 10 % of R_c (the mesh's give); the acceleration at least 0.7 of the hoop's
+    and not above it (the contact point, moved between two nodes each substep, takes
+    about a sixth: 0.84 measured)."""
+    p = ROUND.replace(drag=0.0)
+    g = build(p)
+    b = Body(g, dt=ROUND_SUBSTEP)
+    settle(b, 1.0)
+    y0, roll0 = observe.centre_of_mass(b.positions())[0][1], observe.roll(g, b.positions())[0]
+    gy, t = 0.5, 0.6
+    b.set_gravity((0.0, gy, -9.81))
+    settle(b, t)
+    y = observe.centre_of_mass(b.positions())[0][1] - y0
+    rolled = observe.roll(g, b.positions())[0] - roll0
+    r_c = p.radius + p.node_radius
+    hoop = 0.5 * gy * r_c ** 2 / (r_c ** 2 + p.radius ** 2) * t ** 2
+    assert rolled < 0  # toward +y: the top leads (right-handed about +x)
+    assert y / -rolled == pytest.approx(r_c, rel=0.1)
+    assert 0.7 * hoop < y <= hoop
+
+
 def test_squeezed_sections_stay_round_under_the_weight():
     """The round body's middle 12 rings fully squeezed (45 % narrower), 3 s: the mesh's
     hoop and bending stiffness hold them round against the body's weight; the rings of

@@ -40,10 +40,18 @@ def test_the_squeeze_weakens_the_named_side_and_its_sign_picks_the_side():
     np.testing.assert_allclose(right, far[(3 - np.arange(8)) % 8])
 
 
-def test_the_squeeze_stays_a_factor_in_0_1():
-    s = dict(SIGNALS, turn=1.0, pitch=1.0)
-    g = squeeze(s, -1.0, 8)
-    assert g.min() >= 0.0 and g.max() <= 1.0
+def test_a_command_beyond_full_weakens_the_facing_sector_to_zero_and_no_further():
+    """Turn and pitch both 1 with turn_squeeze -1: the command points at 45 degrees
+    (between the left and the top) with size sqrt 2, so the far side's sector facing
+    225 degrees would get 1 - sqrt 2 < 0: it gets 0 (no squeeze, not a push), and the
+    sectors facing across the command, at 135 and 315 degrees, get 1 - sqrt 2 / 2."""
+    g = squeeze(dict(SIGNALS, turn=1.0, pitch=1.0), -1.0, 8)  # sectors at 22.5 + 45 j degrees
+    facing_far = 1 - np.sqrt(2) * (1 + np.cos(np.radians(22.5))) / 2  # sectors 4, 5: 22.5 deg off 225
+    assert facing_far < 0
+    np.testing.assert_array_equal(g[[4, 5]], 0.0)
+    across = 1 - np.sqrt(2) * (1 + np.cos(np.radians(67.5))) / 2  # sectors 3, 6: 67.5 deg off 225
+    np.testing.assert_allclose(g[[3, 6]], max(across, 0.0), atol=1e-15)
+    np.testing.assert_allclose(g[[0, 1]], 1 - np.sqrt(2) * (1 - np.cos(np.radians(22.5))) / 2)  # facing the command
 
 
 def test_a_command_in_the_ground_frame_follows_the_roll_around_the_body():

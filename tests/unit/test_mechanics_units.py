@@ -137,11 +137,12 @@ def test_prescribed_patterns():
     c, l = prescribed.uniform(10, 12, 0.7)
     assert np.all(c == 0.7) and np.all(l == 0)
     c0, _ = prescribed.wave(28, 12, 0.0, 1.0, 0.5, 1.0)
-    c1, _ = prescribed.wave(28, 12, 0.1, 1.0, 0.5, 1.0)
-    assert c0.min() >= 0 and c0.max() <= 1
-    # the pattern moves toward the tail: at t = 0.1 s ring s has what s - f t lambda had at 0
-    s = np.arange(28) / 27
-    assert np.allclose(c1[:, 0], 0.5 * (1 - np.cos(2 * np.pi * (s - 0.1 * 1.0 * 0.5) / 0.5)))
+    assert c0.min() == pytest.approx(0.0) and c0.max() == pytest.approx(1.0, abs=0.02)
+    # the wave moves toward the tail at f lambda = 0.5 body lengths / s: after 2/27 s it
+    # has moved one ring (1/27 body lengths), so each ring has what the one before had
+    c1, _ = prescribed.wave(28, 12, 2 / 27, 1.0, 0.5, 1.0)
+    np.testing.assert_allclose(c1[1:], c0[:-1], atol=1e-12)
+    assert c0[0, 0] == 0.0  # the head starts uncontracted (phase 0)
     ct, _ = prescribed.turn(28, 12, 0.0, 1.0, 0.5, 1.0, bias=1.0)
     ang = prescribed.sector_angles(12)
     left, right = np.cos(ang) > 0.5, np.cos(ang) < -0.5
