@@ -84,11 +84,13 @@ def _toml_literal(v) -> str:
     return json.dumps(v) if not isinstance(v, bool) else ("true" if v else "false")
 
 
-def _typed(sw: dict, key: str, check, allowed: str, default):
+def _typed(sw: dict, key: str, check, allowed: str, default, table: str = "sweep"):
+    """``sw[key]`` if given and ``check`` passes, ``default`` if not given; else a
+    ConfigError naming ``table.key``, the value and what is ``allowed``."""
     if key not in sw:
         return default
     if not check(sw[key]):
-        raise ConfigError(f"sweep.{key} = {sw[key]!r}: must be {allowed}")
+        raise ConfigError(f"{table}.{key} = {sw[key]!r}: must be {allowed}")
     return sw[key]
 
 

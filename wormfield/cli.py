@@ -326,6 +326,33 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_tune(args) -> int:
+    from . import config
+    from .experiments import tune
+    from .stops import Stopped
+
+    out = args.out or os.path.splitext(os.path.basename(args.tune))[0] + "_tune"
+    try:
+        spec = tune.read_tune(args.tune)
+        if args.trials is not None:
+            spec["trials"] = args.trials
+        result = tune.run_tune(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
+                               address=args.address, timeout_s=args.unit_timeout, force=args.force,
+                               arch=args.arch, precision=args.precision, progress=lambda m: print(m, flush=True))
+    except config.ConfigError as e:
+        raise UsageError(str(e)) from None
+    except Stopped as e:
+        return _stopped("tune", e, os.path.join(out, "study.journal"), "run the same command")
+    best = result["best"]
+    if best is None:
+        print(f"wrote {out}/trials.csv: {result['trials']} trials, none completed", file=sys.stderr)
+        return 1
+    print(f"best: trial {best.number}, score {best.value:.4g}: "
+          + ", ".join(f"{k} = {v:.4g}" for k, v in best.params.items()))
+    print(f"wrote {out}/trials.csv ({result['trials']} trials) and {out}/best.toml")
+    return 0
+
+
 def _port(text: str) -> int:
     value = _positive(text)
     if value > 65535:
@@ -453,6 +480,17 @@ def build_parser() -> argparse.ArgumentParser:
     units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("tune", help="search controller parameters against the suite's metrics (Optuna), "
+                       "local or on a Ray cluster; resumable")
+    p.add_argument("tune", help="TUNE.toml")
+    p.add_argument("--out", help="results folder (default <name>_tune)")
+    p.add_argument("--trials", type=_positive, help="trials in all, instead of the file's tune.trials")
+    p.add_argument("--force", action="store_true",
+                   help="start again when the folder holds the trials of another version of the search")
+    units(p)
+    common(p, precision="f32")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("figure", help="the paper's Fig. 6, the (difference, sum) phase diagram, or a run's figure")
     p.add_argument("name", choices=["fig6", "phase", "run"])

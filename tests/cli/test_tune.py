@@ -1,0 +1,131 @@
+"""wormfield tune: a search's trials scored as single runs score, the starting point
+first, resumed after a stop, a changed search refused, bad files rejected before any
+run."""
+
+import csv
+import re
+
+import pytest
+
+from tests.cli.test_cli import wormfield
+from wormfield.config import ConfigError, load
+from wormfield.experiments import tune
+
+TUNE = """
+[tune]
+scenarios = ["flat"]
+controller = "feedback"
+seeds = [0]
+duration = 0.3
+trials = 3
+parallel = 2
+sampler = "random"
+[tune.objective]
+speed_bl_min = 1.0
+[tune.params]
+"sensors.contact_Ip" = {low = 0.0, high = 2.0}
+"""
+
+
+def rows_of(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.slow
+def test_a_search_scores_its_trials_as_single_runs_and_starts_from_the_config(tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text(TUNE)
+    out = tmp_path / "out"
+    r = wormfield("tune", str(f), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = rows_of(out / "trials.csv")
+    assert [x["state"] for x in rows] == ["complete"] * 3
+    # the first trial is the config's own value (the hand-found gain), flagged
+    assert rows[0]["start"] == "True" and float(rows[0]["sensors.contact_Ip"]) == load(
+        None, ["sensors.feedback=true"]).sensors.contact_Ip
+    # the score is the flat run's speed, as `wormfield run` gives it for that trial's
+    # config: an independent path (one run, its own process) to the same number
+    best = max(rows, key=lambda x: float(x["score"]))
+    one = wormfield("run", str(out / "best.toml"), "--json", "--duration", "0.3", "--set", "simulation.seed=0",
+                    "--set", "terrain.seed=0", "--set", "fields.noise_std=0.005",
+                    "--set", 'simulation.precision="f32"')
+    assert one.returncode == 0, one.stderr
+    import json
+
+    s = json.loads(one.stdout)
+    assert float(best["flat:speed_bl_min"]) == pytest.approx(s["forward_m"] / 0.7 / 0.3 * 60, rel=1e-9)
+    assert float(best["score"]) == float(best["flat:speed_bl_min"])  # one scenario, weight 1
+    cfg = load(str(out / "best.toml"))
+    assert cfg.sensors.contact_Ip == pytest.approx(float(best["sensors.contact_Ip"]), rel=1e-12)
+    assert cfg.sensors.feedback  # the controller's own settings are in the best config
+    # a larger budget goes on from the journal, drawing new values
+    more = wormfield("tune", str(f), "--out", str(out), "--trials", "4")
+    assert more.returncode == 0, more.stderr and "3 of 4 trials done" in more.stdout
+    rows = rows_of(out / "trials.csv")
+    assert len(rows) == 4 and rows[3]["sensors.contact_Ip"] not in {x["sensors.contact_Ip"] for x in rows[:3]}
+
+
+@pytest.mark.slow
+def test_a_trial_a_stop_interrupted_is_run_again(tmp_path):
+    """A journal whose last trial is still running (the process was stopped in it): the
+    rerun marks it interrupted and runs its values again as a new trial."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    f = tmp_path / "t.toml"
+    f.write_text(TUNE.replace("trials = 3", "trials = 1"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tune.toml").write_text(f.read_text())
+    study = optuna.create_study(study_name="tune", direction="maximize",
+                                storage=JournalStorage(JournalFileBackend(str(out / "study.journal"))))
+    running = study.ask({"sensors.contact_Ip": optuna.distributions.FloatDistribution(0.0, 2.0)})
+    r = wormfield("tune", str(f), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = rows_of(out / "trials.csv")
+    assert [x["state"] for x in rows] == ["fail", "complete"]
+    assert rows[0]["error"] == "interrupted by a stop; run again as trial 1"
+    assert float(rows[1]["sensors.contact_Ip"]) == running.params["sensors.contact_Ip"]
+
+
+def test_a_changed_search_is_refused_and_force_starts_it_again(tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text(TUNE)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tune.toml").write_text(TUNE.replace("high = 2.0", "high = 3.0"))
+    (out / "study.journal").write_text("")
+    spec = tune.read_tune(str(f))
+    with pytest.raises(ConfigError, match=re.escape("tune.params.sensors.contact_Ip.high: 3.0 -> 2.0")):
+        tune.run_tune(spec, str(out))
+    # a budget change is not a changed search
+    assert tune._changes(TUNE, TUNE.replace("trials = 3", "trials = 9")) == []
+
+
+@pytest.mark.parametrize("text,needle", [
+    ("[tune]\nseeds = [0]\n", "tune.scenarios: missing"),
+    ('[tune]\nscenarios = ["flat"]\ntrails = 3\n', "tune.trails: not a known key"),
+    ('[tune]\nscenarios = ["flatt"]\n', "tune.scenarios: 'flatt' is not a scenario"),
+    ('[tune]\nscenarios = ["flat"]\ncontroller = "pid"\n', "tune.controller = 'pid': must be one of"),
+    ('[tune]\nscenarios = ["flat"]\n', "tune.objective: missing"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nslip = 1.0\n', "tune.objective.slip: not a metric"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nsuccess = "1"\n', "tune.objective.success = '1': must be a number"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nsuccess = 1\n', "tune.params: missing"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nsuccess = 1\n[tune.params]\n"sensors.contact_Ip" = {low = 2, high = 1}\n',
+     "tune.params.sensors.contact_Ip: low = 2, high = 1: must be numbers with low < high"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nsuccess = 1\n[tune.params]\n"sensors.contact_Ipp" = {low = 0, high = 1}\n',
+     "sensors.contact_Ipp"),
+    ('[tune]\nscenarios = ["flat"]\n[tune.objective]\nsuccess = 1\n[tune.params]\n"sensors.contact_Ip" = {low = 0, high = 1, log = true}\n',
+     "log = True: must be true or false, and true only for low > 0"),
+    ('[tune]\nscenarios = ["flat"]\nparallel = 0\n', "tune.parallel = 0: must be an integer >= 1"),
+    ('[sweep]\n', "[sweep]: not a known table of a tune file"),
+])
+def test_bad_tune_files_are_errors_before_any_run(tmp_path, text, needle):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        tune.read_tune(str(f))
+    r = wormfield("tune", str(f), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and needle in r.stderr and not (tmp_path / "o").exists()
