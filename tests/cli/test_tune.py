@@ -129,3 +129,17 @@ def test_bad_tune_files_are_errors_before_any_run(tmp_path, text, needle):
         tune.read_tune(str(f))
     r = wormfield("tune", str(f), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and needle in r.stderr and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("name", tune.SAMPLERS)
+def test_each_sampler_finds_the_top_of_a_known_bowl(name):
+    """The samplers as the tuner builds them, on -(x - 0.3)^2 - (y + 0.5)^2 over
+    [-1, 1]^2 (no simulation): after 60 trials the best lies within 0.15 of (0.3, -0.5)
+    in both (a random search of 60 points leaves about 0.1; TPE and CMA-ES closer)."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(sampler=tune._sampler(dict(sampler=name, sampler_seed=0)), direction="maximize")
+    study.optimize(lambda t: -(t.suggest_float("x", -1, 1) - 0.3) ** 2 - (t.suggest_float("y", -1, 1) + 0.5) ** 2,
+                   n_trials=60)
+    assert abs(study.best_params["x"] - 0.3) < 0.15 and abs(study.best_params["y"] + 0.5) < 0.15
