@@ -33,9 +33,10 @@ The folder: ``DIR/tune.toml`` (the tune file as last run), ``DIR/study.journal``
 per trial: its values, score, each scenario's metrics, its state) and ``DIR/best.toml``
 (the best trial's config: the controller's settings and its values, without a
 scenario's, for ``wormfield run`` or as a suite ``--set``). A rerun goes on to
-``trials``; trials a stop interrupted are run again. A search that changed (other
-scenarios, seeds, objective, bounds, config) is refused, naming what changed, unless
-``force``: then the old journal and table are kept beside the new ones.
+``trials``; trials a stop interrupted, or whose worker failed (killed, timed out), are
+run again. A search that changed (other scenarios, seeds, objective, bounds, config) is
+refused, naming what changed, unless ``force``: then the old journal and table are kept
+beside the new ones.
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from ..config import ConfigError, load, read_toml
 from . import bench
 from .sweep import _flat, _is_number, _toml_literal
 from .sweep import _typed as _sweep_typed
+from .workers import worker_failed
 
 TUNE_KEYS = {"scenarios", "controller", "seeds", "duration", "trials", "parallel", "sampler", "sampler_seed",
              "direction", "objective", "params"}
@@ -229,20 +231,32 @@ def _open_study(spec: dict, out: str, force: bool, progress):
     study.sampler = _sampler(spec, len(study.trials))
     if not study.trials and (start := starting_point(spec)) is not None:
         study.enqueue_trial(start, user_attrs={"start": True})
-    for t in study.trials:  # interrupted by a stop: run those values again
-        if t.state == optuna.trial.TrialState.RUNNING:
+    rerun = reruns(study)
+    for t in study.trials:
+        # interrupted by a stop, or a worker that failed (killed, timed out; not the run's
+        # own failure): those values again, once per rerun of the command
+        interrupted = t.state == optuna.trial.TrialState.RUNNING
+        if interrupted:
             study.tell(t.number, state=optuna.trial.TrialState.FAIL)
-            study.enqueue_trial(t.params, user_attrs={**t.user_attrs, "rerun_of": t.number})
+        if t.number not in rerun and (interrupted or worker_failed(t.user_attrs.get("error", ""))):
+            study.enqueue_trial(t.params, user_attrs={"start": bool(t.user_attrs.get("start")), "rerun_of": t.number})
     return study
 
 
+def reruns(study) -> dict:
+    """{trial number: the number of the trial that runs its values again}."""
+    return {t.user_attrs["rerun_of"]: t.number for t in study.trials if "rerun_of" in t.user_attrs}
+
+
 def evaluated(study) -> list:
-    """The trials that ran to an end: complete, or failed by their runs (not the ones a
-    stop interrupted, which are run again)."""
+    """The trials that ran to an end and count toward the budget: complete, or failed by
+    their runs; not those run again (a stop interrupted them, or their worker failed)."""
     import optuna
 
-    return [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE
-            or (t.state == optuna.trial.TrialState.FAIL and "error" in t.user_attrs)]
+    rerun = reruns(study)
+    return [t for t in study.trials if t.number not in rerun and (
+        t.state == optuna.trial.TrialState.COMPLETE
+        or (t.state == optuna.trial.TrialState.FAIL and "error" in t.user_attrs))]
 
 
 def write_trials(spec: dict, study, out: str) -> None:
@@ -253,11 +267,12 @@ def write_trials(spec: dict, study, out: str) -> None:
     with open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
         w.writeheader()
-        rerun_as = {t.user_attrs["rerun_of"]: t.number for t in study.trials if "rerun_of" in t.user_attrs}
+        rerun_as = reruns(study)
         for t in study.trials:
             error = t.user_attrs.get("error", "")
             if t.number in rerun_as:
-                error = f"interrupted by a stop; run again as trial {rerun_as[t.number]}"
+                why = error or "interrupted by a stop"
+                error = f"{why}; run again as trial {rerun_as[t.number]}"
             row = dict(trial=t.number, state=t.state.name.lower(), score="" if t.value is None else t.value,
                        start=bool(t.user_attrs.get("start")), error=error, **t.params)
             row.update(t.user_attrs.get("per", {}))

@@ -15,7 +15,8 @@ One substep, per worm:
    to first order in the motion within a step)
 1. v = v (1 - drag dt) + g dt; x_prev = x; x += v dt        (semi-implicit prediction)
 2. distance constraints, rest lengths of the actuated springs from the activations;
-   equal node masses, so each correction conserves momentum. The soft springs by Jacobi
+   each end moved by its inverse mass, so each correction conserves momentum (the masses
+   differ where ``payload_share`` makes the belly heavier). The soft springs by Jacobi
    (all corrections from the same positions: their sum exerts no torque), then the
    fibers by Gauss-Seidel, swept in their order and in its mirror image and averaged
    (a one-way sweep's residual is chiral and rolls the tube; see mechanics/CALIBRATION.md)
@@ -77,8 +78,7 @@ class Body:
         p = g.params
         self.N, self.S = g.n_nodes, g.n_springs
         self.rings, self.sectors = g.grid
-        self.inv_mass = 1.0 / g.node_mass
-        self.node_mass = g.node_mass
+        self.node_mass = np.asarray(g.node_mass, np.float64)  # (N,) kg
         self.node_radius = p.node_radius
         # with arc_contact, contact on the rings' arcs between the nodes as well (never on a
         # body whose nodes are not rings: geometry.block, the friction tests' body)
@@ -130,11 +130,13 @@ class Body:
         self.gravity = mem.field(float, (), n=3)
 
         self.ends = mem.field(ti.i32, self.S, n=2, fill=g.springs.astype(np.int32))
+        self.mass = self._const(self.node_mass)  # per node: BodyParams.payload_share makes the belly heavier
+        self.inv_mass = self._const(1.0 / self.node_mass)
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         self.compliance = self._const(compliance)
-        # per soft spring, for this body's dt: the Jacobi projection's denominator 2 w +
-        # alpha / dt^2 and the stiffness a projection realises (``_spring_work``), computed
+        # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
+        # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection realises (``_spring_work``), computed
         # once (``_dt_constants``) rather than with two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
         self.work_stiffness = mem.field(float, self.S - self.n_fibers)
@@ -281,7 +283,7 @@ class Body:
 
     @property
     def total_mass(self) -> float:
-        return self.node_mass * self.N
+        return float(self.node_mass.sum())
 
     @property
     def state_bytes(self) -> int:
@@ -346,28 +348,30 @@ class Body:
 
     @ti.func
     def _spring_correction(self, b, c):
-        """XPBD correction of node ``ends[c][0]`` (the other end gets its negative)."""
+        """XPBD multiplier of spring c along its unit direction: node ``ends[c][0]`` moves
+        by its inverse mass times it, the other end by its own times the negative."""
         i, j = self.ends[c][0], self.ends[c][1]
         d = self.x[b, i] - self.x[b, j]
         length = d.norm()
         corr = ti.Vector([0.0, 0.0, 0.0])
         if length > 1e-12:
             dlam = -(length - self.rest_now[b, c]) / self.jacobi_denominator[c]
-            corr = (dlam * self.inv_mass / length) * d
+            corr = (dlam / length) * d
         return corr
 
     @ti.func
-    def _solve_fiber(self, x: ti.template(), b, c, gain):
-        """A fiber segment on positions ``x``: fixed rest length, one compliance; ``gain`` =
-        w / (2 w + alpha~)."""
+    def _solve_fiber(self, x: ti.template(), b, c, alpha):
+        """A fiber segment on positions ``x``: fixed rest length, one compliance, ``alpha``
+        = compliance / dt^2; each end moves by its inverse mass over w_i + w_j + alpha."""
         i, j = self.ends[c][0], self.ends[c][1]
         xi, xj = x[b, i], x[b, j]
         d = xi - xj
         length = d.norm()
         if length > 1e-12:
-            corr = (gain * (self.rest[c] - length) / length) * d
-            x[b, i] = xi + corr
-            x[b, j] = xj - corr
+            wi, wj = self.inv_mass[i], self.inv_mass[j]
+            corr = ((self.rest[c] - length) / ((wi + wj + alpha) * length)) * d
+            x[b, i] = xi + wi * corr
+            x[b, j] = xj - wj * corr
 
     @ti.func
     def _damp_spring(self, b, c, keep):
@@ -376,9 +380,10 @@ class Body:
         length = d.norm()
         if length > 1e-12:
             n = d / length
-            dv = 0.5 * (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n)
-            self.v[b, i] = self.v[b, i] - dv * n
-            self.v[b, j] = self.v[b, j] + dv * n
+            wi, wj = self.inv_mass[i], self.inv_mass[j]
+            dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) / (wi + wj)
+            self.v[b, i] = self.v[b, i] - (wi * dv) * n  # an impulse along the spring: momentum kept
+            self.v[b, j] = self.v[b, j] + (wj * dv) * n
 
     @ti.func
     def _ring_centres(self, b):
@@ -443,10 +448,12 @@ class Body:
         by its place between them) out of the ground by ``depth`` along ``n``, then
         Coulomb friction on the point's motion, the two nodes' interpolated. The point
         has the mass of the two nodes as their weights see it: moving it by d moves node
-        i by wi d / (wi^2 + wj^2), and the corrections act as one force at the point."""
-        share = 1.0 / (wi * wi + wj * wj)
-        xi = self.x[b, i] + (wi * share * depth) * n
-        xj = self.x[b, j] + (wj * share * depth) * n
+        i by m_i^-1 wi d / (m_i^-1 wi^2 + m_j^-1 wj^2) (the point's inverse mass in the
+        denominator), and the corrections act as one force at the point."""
+        point = 1.0 / (self.inv_mass[i] * wi * wi + self.inv_mass[j] * wj * wj)
+        si, sj = self.inv_mass[i] * wi * point, self.inv_mass[j] * wj * point  # each node's share
+        xi = self.x[b, i] + (si * depth) * n
+        xj = self.x[b, j] + (sj * depth) * n
         slip = wi * (xi - self.x_prev[b, i]) + wj * (xj - self.x_prev[b, j])
         slip -= slip.dot(n) * n
         lt = slip.norm()
@@ -454,14 +461,14 @@ class Body:
         held = slip  # static: the point held where it was (tangentially)
         if lt > mu_s * mult * depth:
             held = slip * ti.min(mu_k * mult * depth / lt, 1.0)
-        scale = self.node_mass / (dt * dt)
         for q in ti.static(range(2)):
             node = i if q == 0 else j
-            w = wi if q == 0 else wj
-            self.f_normal[b, node] = self.f_normal[b, node] + scale * w * share * depth * n
-            self.f_friction[b, node] = self.f_friction[b, node] - scale * w * share * held
-        self.x[b, i] = xi - wi * share * held
-        self.x[b, j] = xj - wj * share * held
+            share = si if q == 0 else sj
+            scale = self.mass[node] / (dt * dt)
+            self.f_normal[b, node] = self.f_normal[b, node] + scale * share * depth * n
+            self.f_friction[b, node] = self.f_friction[b, node] - scale * share * held
+        self.x[b, i] = xi - si * held
+        self.x[b, j] = xj - sj * held
         self.in_contact[b, i if wi >= wj else j] = 1
 
     @ti.func
@@ -483,7 +490,7 @@ class Body:
                 p -= slip  # static: held exactly where it was (tangentially)
             else:
                 p -= slip * ti.min(mu_k * mult * dn / lt, 1.0)
-            scale = self.node_mass / (dt * dt)
+            scale = self.mass[i] / (dt * dt)
             self.f_normal[b, i] = self.f_normal[b, i] + scale * dn * n
             self.f_friction[b, i] = self.f_friction[b, i] + scale * (p - before)
             self.x[b, i] = p
@@ -494,8 +501,9 @@ class Body:
         to the substeps)."""
         for c in range(self.S - self.n_fibers):
             alpha = self.compliance[c] / (dt * dt)
-            self.jacobi_denominator[c] = 2.0 * self.inv_mass + alpha
-            self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + 2.0 * self.inv_mass * dt * dt)
+            w = self.inv_mass[self.ends[c][0]] + self.inv_mass[self.ends[c][1]]
+            self.jacobi_denominator[c] = w + alpha
+            self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + w * dt * dt)
 
     @ti.func
     def _rest_lengths_and_work(self, b):
@@ -514,7 +522,7 @@ class Body:
         """Positive work of this substep's rest-length change of spring c, if actuated
         (rings and their bending springs, longitudinal springs), against its force, with
         the stiffness the solver gives a soft spring: one Jacobi projection per substep
-        acts as omega / (compliance + 2 w dt^2) (tests/physics/test_body.py)."""
+        acts as omega / (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py)."""
         w = ti.cast(0.0, ti.f64)
         k = self.kind[c]
         if k == RING or k == RING_BEND or k == LONG:
@@ -539,11 +547,11 @@ class Body:
         for c in range(nsoft):
             i, j = self.ends[c][0], self.ends[c][1]
             corr = self.jacobi_omega * self.corr[b, c]
-            self.x[b, i] = self.x[b, i] + corr
-            self.x[b, j] = self.x[b, j] - corr
+            self.x[b, i] = self.x[b, i] + self.inv_mass[i] * corr
+            self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr
 
     @ti.func
-    def _fibers_mirrored(self, b, gain):
+    def _fibers_mirrored(self, b, alpha):
         """Gauss-Seidel over the fibers (last in the spring order), swept in their order and
         in its mirror image (y -> -y) from the same start, and averaged: an order has a
         handedness, and the two sweeps' residual torques cancel; both keep momentum.
@@ -555,8 +563,8 @@ class Body:
             self.x_alt[b, i] = self.x[b, i]
         for _pass in range(self.fiber_passes):
             for c in range(self.n_fibers):
-                self._solve_fiber(self.x, b, nsoft + c, gain)
-                self._solve_fiber(self.x_alt, b, nsoft + self.fiber_mirror[c], gain)
+                self._solve_fiber(self.x, b, nsoft + c, alpha)
+                self._solve_fiber(self.x_alt, b, nsoft + self.fiber_mirror[c], alpha)
         for i in range(self.N):
             self.x[b, i] = 0.5 * (self.x_alt[b, i] + self.x[b, i])
 
@@ -595,7 +603,7 @@ class Body:
         drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
         g = self.gravity[None]
         follow = ti.min(dt / self.actuator_tau, 1.0)
-        fiber_gain = self.inv_mass / (2.0 * self.inv_mass + self.geometry.params.fiber_compliance / (dt * dt))
+        fiber_alpha = self.geometry.params.fiber_compliance / (dt * dt)
         work = ti.cast(0.0, ti.f64)
         for sub in range(n):
             for k, j in ti.ndrange(self.rings, self.sectors):
@@ -611,7 +619,7 @@ class Body:
                 self.x_prev[b, i] = self.x[b, i]
                 self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
             self._soft_springs_jacobi(b)
-            self._fibers_mirrored(b, fiber_gain)
+            self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
                 self.in_contact[b, i] = 0
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground

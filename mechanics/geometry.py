@@ -46,7 +46,7 @@ class BodyGeometry:
 
     params: BodyParams
     rest_positions: np.ndarray  # (N, 3) m, world frame, tail ring at x = 0, axis at z = radius
-    node_mass: float  # kg, every node
+    node_mass: np.ndarray  # (N,) kg, each node's (BodyParams.payload_share: the belly's heavier)
     springs: np.ndarray  # (S, 2) int node indices
     kinds: np.ndarray  # (S,) int: FIBER, FIBER_BEND, RING, RING_BEND, LONG
     rest_lengths: np.ndarray  # (S,) m
@@ -92,6 +92,15 @@ def node_angles(p: BodyParams) -> np.ndarray:
     """(rings, strands) rad: each node's angle around the body at rest, from +y (the
     left side) through +z (the top); flattened, in the nodes' order."""
     return np.stack([ring_angles(p, k) for k in range(p.rings)])
+
+
+def node_masses(p: BodyParams) -> np.ndarray:
+    """(N,) kg: ``(1 - payload_share)`` of the mass shared equally, the payload on each
+    ring's nodes below the axis in proportion to their depth, -sin(theta), so that it
+    hangs as a mirror-symmetric keel and every ring carries the same."""
+    depth = np.maximum(-np.sin(node_angles(p)), 0.0)  # (rings, strands)
+    keel = depth / depth.sum(axis=1, keepdims=True) / p.rings
+    return (p.mass * ((1 - p.payload_share) / depth.size + p.payload_share * keel)).ravel()
 
 
 def build(p: BodyParams) -> BodyGeometry:
@@ -140,7 +149,7 @@ def build(p: BodyParams) -> BodyGeometry:
     rest = np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1)
 
     tris = _strip_triangles(pos, R, n)
-    return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / len(pos),
+    return BodyGeometry(params=p, rest_positions=pos, node_mass=node_masses(p),
                         springs=springs.astype(np.int32), kinds=rows[:, 2].astype(np.int32),
                         rest_lengths=rest, ring_of=rows[:, 3].astype(np.int32),
                         sector_of=rows[:, 4].astype(np.int32), sector_frac=spring_frac,
@@ -184,7 +193,7 @@ def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
     springs = np.array([[0, 2], [1, 3], [0, 1], [1, 2], [2, 3], [3, 0]], np.int32)
     kinds = np.array([RING_BEND, RING_BEND, FIBER, FIBER, FIBER, FIBER], np.int32)
     zero = np.zeros(6, np.int32)
-    return BodyGeometry(params=p, rest_positions=pos, node_mass=p.mass / 4, springs=springs, kinds=kinds,
+    return BodyGeometry(params=p, rest_positions=pos, node_mass=np.full(4, p.mass / 4), springs=springs, kinds=kinds,
                         rest_lengths=np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1),
                         ring_of=zero, sector_of=zero, sector_frac=np.zeros(len(zero)),
                         node_sector=np.zeros(4, np.int32), node_sector_frac=np.zeros(4), triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),

@@ -61,9 +61,13 @@ def axial_strain(g: BodyGeometry, x) -> np.ndarray:
     return e
 
 
-def centre_of_mass(x) -> np.ndarray:
-    """(batch, 3) m (equal node masses)."""
-    return x.mean(axis=1)
+def centre_of_mass(x, masses=None) -> np.ndarray:
+    """(batch, 3) m: of the nodes at ``x`` (batch, N, 3) with ``masses`` (N,) kg
+    (``BodyGeometry.node_mass``); without masses, of equal ones (the nodes' mean)."""
+    if masses is None:
+        return x.mean(axis=1)
+    m = np.asarray(masses, np.float64)
+    return np.einsum("n,bnd->bd", m, x) / m.sum()
 
 
 def ring_centres(g: BodyGeometry, x) -> np.ndarray:

@@ -19,9 +19,9 @@ SUBSTEP = 1e-3  # s, the substep the default body is calibrated at
 
 # The round body (mechanics/CALIBRATION.md, "Round sections"): stiffer rings, end caps
 # and contact on the rings' arcs, at the substep its stiffness needs. One relaxed Jacobi
-# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2); at
-# 1 ms every soft spring is capped near 450 N/m whatever its compliance, and the default
-# body's squeezed rings sag into ovals. Not yet the default: with it the neural turn at
+# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2), w a
+# node's inverse mass; at 1 ms every soft spring is capped near 450 N/m whatever its
+# compliance, and the default body's squeezed rings sag into ovals. Not yet the default: with it the neural turn at
 # large commands goes the wrong way (CALIBRATION.md). Beyond 0.5 ms its motion is
 # chaotic (``python benchmarks/probe_substep.py``).
 ROUND_BODY = dict(ring_compliance=2e-4, ring_bending_compliance=2e-5, fiber_bending_compliance=5e-6,
@@ -36,7 +36,12 @@ class BodyParams:
     radius: float = 0.1  # rest radius, m
     strands: int = 12  # helical strands per direction = nodes per ring = sectors around
     rings: int = 28  # rings of fiber crossings from head to tail (braid angle 45 deg at rest)
-    mass: float = 1.2  # total mass, kg, shared equally by the nodes
+    mass: float = 1.2  # total mass, kg
+    # the share of the mass carried along the belly (a robot's battery, electronics and
+    # motors below its axis), on each ring's lower nodes in proportion to their depth
+    # below the axis at rest; the rest shared equally by all nodes. 0: a uniform tube,
+    # which a round section leaves without any roll stiffness (mechanics/CALIBRATION.md)
+    payload_share: float = 0.0
     node_radius: float = 0.005  # contact radius of a node (the mesh's thickness), m
 
     # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
@@ -75,6 +80,8 @@ class BodyParams:
             raise ValueError(f"BodyParams.rings = {self.rings!r}: must be an integer >= 8")
         if not _finite(self.jacobi_omega) or not 0 < self.jacobi_omega <= 2:
             raise ValueError(f"BodyParams.jacobi_omega = {self.jacobi_omega!r}: must be in (0, 2]")
+        if not _finite(self.payload_share) or not 0 <= self.payload_share < 1:
+            raise ValueError(f"BodyParams.payload_share = {self.payload_share!r}: must be in [0, 1)")
         for name in ("end_caps", "arc_contact"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be true or false")

@@ -74,7 +74,7 @@ class Metrics:
     def add(self, obs: Observation) -> dict:
         w = self.worm
         x = obs.positions[w:w + 1]
-        com = observe.centre_of_mass(x)[0]
+        com = observe.centre_of_mass(x, self.g.node_mass)[0]
         head = float(observe.heading(self.g, x)[0])
         roll = float(observe.roll(self.g, x)[0])
         if self.count:  # unwrap both angles: a turn or a roll may pass a full circle

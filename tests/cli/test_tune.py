@@ -67,27 +67,33 @@ def test_a_search_scores_its_trials_as_single_runs_and_starts_from_the_config(tm
 
 
 @pytest.mark.slow
-def test_a_trial_a_stop_interrupted_is_run_again(tmp_path):
-    """A journal whose last trial is still running (the process was stopped in it): the
-    rerun marks it interrupted and runs its values again as a new trial."""
+def test_a_trial_a_stop_interrupted_or_whose_worker_failed_is_run_again(tmp_path):
+    """A journal with a trial still running (the process was stopped in it) and one whose
+    worker failed (killed): the rerun marks both, runs their values again as new trials,
+    and counts only those toward the budget of 2."""
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
     f = tmp_path / "t.toml"
-    f.write_text(TUNE.replace("trials = 3", "trials = 1"))
+    f.write_text(TUNE.replace("trials = 3", "trials = 2"))
     out = tmp_path / "out"
     out.mkdir()
     (out / "tune.toml").write_text(f.read_text())
     study = optuna.create_study(study_name="tune", direction="maximize",
                                 storage=JournalStorage(JournalFileBackend(str(out / "study.journal"))))
-    running = study.ask({"sensors.contact_Ip": optuna.distributions.FloatDistribution(0.0, 2.0)})
+    space = {"sensors.contact_Ip": optuna.distributions.FloatDistribution(0.0, 2.0)}
+    running, killed = study.ask(space), study.ask(space)
+    killed.set_user_attr("error", "worker failed: killed by signal 9")
+    study.tell(killed, state=optuna.trial.TrialState.FAIL)
     r = wormfield("tune", str(f), "--out", str(out))
     assert r.returncode == 0, r.stderr
     rows = rows_of(out / "trials.csv")
-    assert [x["state"] for x in rows] == ["fail", "complete"]
-    assert rows[0]["error"] == "interrupted by a stop; run again as trial 1"
-    assert float(rows[1]["sensors.contact_Ip"]) == running.params["sensors.contact_Ip"]
+    assert [x["state"] for x in rows] == ["fail", "fail", "complete", "complete"]
+    assert rows[0]["error"] == "interrupted by a stop; run again as trial 2"
+    assert rows[1]["error"] == "worker failed: killed by signal 9; run again as trial 3"
+    assert float(rows[2]["sensors.contact_Ip"]) == running.params["sensors.contact_Ip"]
+    assert float(rows[3]["sensors.contact_Ip"]) == killed.params["sensors.contact_Ip"]
 
 
 def test_a_changed_search_is_refused_and_force_starts_it_again(tmp_path):

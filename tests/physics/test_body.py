@@ -196,23 +196,30 @@ def test_rigid_block_slides_with_the_coulomb_acceleration(angle, mu_s, mu_k, sca
     assert measured == pytest.approx(expected, rel=0.05)
 
 
-def test_momentum_is_conserved_without_gravity_and_contact():
-    g = build(P.replace(drag=0.0))  # air drag is an external force: off
+def momentum(b, g):
+    return (g.node_mass[:, None] * b.velocities()[0]).sum(axis=0)
+
+
+@pytest.mark.parametrize("payload_share", [0.0, 0.5])
+def test_momentum_is_conserved_without_gravity_and_contact(payload_share):
+    """Internal forces only (springs, actuators, damping): the total momentum is kept to
+    rounding, with equal node masses and with half the mass on the belly's nodes (every
+    projection and damping impulse weighted by its ends' inverse masses)."""
+    g = build(P.replace(drag=0.0, payload_share=payload_share))  # air drag is an external force: off
     b = Body(g, gravity=(0, 0, 0))
     b.reset(ALOFT)
     rng = np.random.default_rng(0)
     b.set_velocities(0.05 * rng.normal(size=(1, g.n_nodes, 3)))
-    p0 = b.velocities()[0].sum(axis=0) * g.node_mass
+    p0 = momentum(b, g)
     circ, long = prescribed.wave(P.rings, P.strands, 0.0, 1.0, 0.67, 1.0)
     b.set_activation(circ, long)  # actuated, too: internal forces only
     settle(b, 1.0)
-    p1 = b.velocities()[0].sum(axis=0) * g.node_mass
-    assert np.abs(p1 - p0).max() < 1e-10
+    assert np.abs(momentum(b, g) - p0).max() < 1e-10
 
 
 def elastic_energy(b, g, x, squeeze=0.0):
     """Potential energy of the springs as the integrator sees them: one XPBD projection
-    per substep acts as a spring of stiffness omega / (alpha + 2 w dt^2) (omega the
+    per substep acts as a spring of stiffness omega / (alpha + (w_i + w_j) dt^2) (omega the
     Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel). Rest
     lengths under a uniform circumferential activation ``squeeze``."""
     p = g.params
@@ -226,8 +233,13 @@ def elastic_energy(b, g, x, squeeze=0.0):
     comp = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                      p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
     omega = np.where(g.kinds == FIBER, 1.0, p.jacobi_omega)
-    k = omega / (comp + 2 * b.dt ** 2 / g.node_mass)
+    w = 1.0 / g.node_mass
+    k = omega / (comp + (w[g.springs[:, 0]] + w[g.springs[:, 1]]) * b.dt ** 2)
     return float((0.5 * k * stretch ** 2).sum())
+
+
+def kinetic_energy(g, v):
+    return float(0.5 * (g.node_mass[:, None] * v[0] ** 2).sum())
 
 
 def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
@@ -243,7 +255,7 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
         b.step(PER_10MS)
     settle(b, 1.0)
     x, v = b.positions(), b.velocities()
-    stored = elastic_energy(b, g, x, squeeze=0.5) + 0.5 * g.node_mass * (v ** 2).sum()
+    stored = elastic_energy(b, g, x, squeeze=0.5) + kinetic_energy(g, v)
     work = b.actuator_work()[0]
     assert stored > 0.1  # J: a real load, not a trivial balance
     assert stored <= work <= 1.05 * stored
@@ -258,7 +270,7 @@ def test_energy_never_increases_with_damping_and_no_actuation():
     for _ in range(200):
         settle(b, 0.005)
         v, x = b.velocities(), b.positions()
-        energies.append(0.5 * G.node_mass * (v ** 2).sum() + elastic_energy(b, G, x))
+        energies.append(kinetic_energy(G, v) + elastic_energy(b, G, x))
     e = np.array(energies)
     assert e[-1] < 0.2 * e[0]  # it does dissipate
     # XPBD's energy is that of its constraints, which a single projection pass meets
@@ -415,26 +427,29 @@ def test_worms_of_a_batch_are_independent_and_equal_to_single_runs():
 def test_the_interleaved_mirrored_fiber_sweeps_equal_two_sweeps_in_numpy():
     """The fibers' two Gauss-Seidel sweeps (the solve order and its mirror image, from the
     same start, averaged), which the kernel runs interleaved on two position buffers,
-    against a NumPy Gauss-Seidel that runs them one after the other: the same to f64
-    rounding (the same operations in the same order, 1e-14 m on a 0.7 m body)."""
+    against a NumPy Gauss-Seidel that runs them one after the other, on a body with half
+    its mass on the belly (each end moved by its inverse mass over w_i + w_j + alpha):
+    the same to f64 rounding (1e-14 m on a 0.7 m body)."""
     import taichi as ti
 
     @ti.data_oriented
     class FibersOnly(Body):
         @ti.kernel
-        def fibers(self, gain: float):
+        def fibers(self, alpha: float):
             for _ in range(1):
-                self._fibers_mirrored(0, gain)
+                self._fibers_mirrored(0, alpha)
 
-    b = FibersOnly(G)
-    x0 = G.rest_positions + np.random.default_rng(3).normal(0.0, 2e-3, G.rest_positions.shape)
+    g = build(P.replace(payload_share=0.5))
+    b = FibersOnly(g)
+    x0 = g.rest_positions + np.random.default_rng(3).normal(0.0, 2e-3, g.rest_positions.shape)
     b.reset(x0)
-    gain = 0.4
-    b.fibers(gain)
+    alpha = 300.0  # 1 / (kg): about the inverse masses' size, so that it matters
+    b.fibers(alpha)
 
-    nsoft = G.n_springs - len(G.fiber_mirror)
-    fibers = G.springs[nsoft:]
-    rest = G.rest_lengths[nsoft:]
+    nsoft = g.n_springs - len(g.fiber_mirror)
+    fibers = g.springs[nsoft:]
+    rest = g.rest_lengths[nsoft:]
+    w = 1.0 / g.node_mass
 
     def sweep(x, order):
         for _ in range(P.fiber_passes):
@@ -442,13 +457,13 @@ def test_the_interleaved_mirrored_fiber_sweeps_equal_two_sweeps_in_numpy():
                 i, j = fibers[c]
                 d = x[i] - x[j]
                 length = np.linalg.norm(d)
-                corr = (gain * (rest[c] - length) / length) * d
-                x[i] += corr
-                x[j] -= corr
+                corr = ((rest[c] - length) / ((w[i] + w[j] + alpha) * length)) * d
+                x[i] += w[i] * corr
+                x[j] -= w[j] * corr
         return x
 
     forward = sweep(x0.copy(), range(len(fibers)))
-    mirrored = sweep(x0.copy(), G.fiber_mirror)
+    mirrored = sweep(x0.copy(), g.fiber_mirror)
     np.testing.assert_allclose(b.positions()[0], 0.5 * (forward + mirrored), rtol=0, atol=1e-14)
 
 
