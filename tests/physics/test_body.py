@@ -139,6 +139,35 @@ def test_a_round_tube_pushed_sideways_rolls_as_a_hoop_instead_of_sliding():
     assert 0.7 * hoop < y <= hoop
 
 
+@pytest.mark.parametrize("share", [0.3, 0.5])
+def test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_weeble(share):
+    """The round body with ``share`` of its mass along its belly: its centre of mass
+    lies d below the axis, so it rights itself (put down rolled by 10 degrees, it rolls
+    back to within 1 degree of upright in 6 s, where the slight flattening of its rings
+    under the weight holds it: 0.6 and 0.4 degrees measured for shares 0.3 and 0.5, and
+    the same at 12 s), and a sideways gravity g_y rolls it only to where the centre
+    of mass is over the contact along the tilted gravity: a hoop of contact radius R_c
+    on a cross-slope alpha = atan(g_y / g) rests at phi = alpha - asin(R_c sin(alpha) / d)
+    (d measured at rest). Within 15 % of that: 0.88 of it measured for both shares (the
+    mesh gives under the sideways load; the hoop-rolling test above finds its rolling
+    radius 0.92 of R_c)."""
+    p = ROUND.replace(payload_share=share)
+    g = build(p)
+    b = Body(g, dt=ROUND_SUBSTEP)
+    b.reset(tilted(10.0))
+    settle(b, 6.0)
+    x = b.positions()
+    assert abs(math.degrees(observe.roll(g, x)[0])) < 1.0
+    d = observe.ring_centres(g, x)[0].mean(axis=0)[2] - observe.centre_of_mass(x, g.node_mass)[0][2]
+    assert d > 0.02  # a real offset: 2 cm or more below the axis
+    gy = 0.5
+    b.set_gravity((0.0, gy, -9.81))
+    settle(b, 4.0)
+    alpha, r_c = math.atan2(gy, 9.81), p.radius + p.node_radius
+    weeble = alpha - math.asin(r_c * math.sin(alpha) / d)
+    assert observe.roll(g, b.positions())[0] == pytest.approx(weeble, rel=0.15)
+
+
 def test_squeezed_sections_stay_round_under_the_weight():
     """The round body's middle 12 rings fully squeezed (45 % narrower), 3 s: the mesh's
     hoop and bending stiffness hold them round against the body's weight; the rings of
