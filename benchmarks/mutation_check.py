@@ -29,6 +29,17 @@ MUTATIONS = {
     "forward and backward friction swapped": (
         "mechanics/body.py", "m_ax = fwd if along > 0 else bwd", "m_ax = bwd if along > 0 else fwd",
         ["tests/physics/test_friction.py"]),
+    "a soft spring's far end moved by the near end's inverse mass": (
+        "mechanics/body.py", "self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr",
+        "self.x[b, j] = self.x[b, j] - self.inv_mass[i] * corr",
+        ["tests/physics/test_body.py::test_momentum_is_conserved_without_gravity_and_contact"]),
+    "the damping impulse shared equally whatever the masses": (
+        "mechanics/body.py", "self.v[b, j] = self.v[b, j] + (wj * dv) * n", "self.v[b, j] = self.v[b, j] + (wi * dv) * n",
+        ["tests/physics/test_body.py::test_momentum_is_conserved_without_gravity_and_contact"]),
+    "the payload on the top instead of the belly": (
+        "mechanics/geometry.py", "depth = np.maximum(-np.sin(node_angles(p)), 0.0)",
+        "depth = np.maximum(np.sin(node_angles(p)), 0.0)",
+        ["tests/physics/test_body.py::test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_weeble"]),
     "the shifted inhibition read one cell off": (
         "fields/field.py", "self._ci(g, 0, b, i + 2 * d, j)", "self._ci(g, 0, b, i + 2 * d + 1, j)",
         ["tests/unit/test_field_vs_reference.py"]),

@@ -9,7 +9,8 @@ step, the cross-sections (``mechanics.observe.ring_sections``) of the middle rin
 but three at each end) whose squeeze actuators stand at 0.95 or more: their height over
 width (1 for a round ring, smaller for an oval flattened by its weight) and their dent
 (the largest distance of a node inside the ring's convex hull); the end rings' width
-against the rest diameter; the centre of mass's height; the roll (``observe.roll``).
+against the rest diameter; the height of the nodes' centroid (about the axis's: the
+sag; with a payload the centre of mass lies below it); the roll (``observe.roll``).
 
 At rest: the same body with every actuator off, on flat ground and on a 10 degree slope
 (uphill along the body), for ``--rest`` seconds: its roll and how far its centre moved
@@ -102,7 +103,7 @@ def main() -> int:
     else:
         print(f"crawling {a.duration:g} s: no middle ring reached a squeeze of 0.95")
     print(f"  end rings        widest {c['end_width'].max():.3f} m (rest diameter {c['diameter']:.3f} m)")
-    print(f"  centre of mass   height {c['com_z'].mean():.4f} m (mean), rest {c['rest_height']:.4f} m")
+    print(f"  node centroid    height {c['com_z'].mean():.4f} m (mean), rest {c['rest_height']:.4f} m")
     print(f"  roll             largest |roll| {np.abs(c['roll']).max():.1f} deg, at the end {c['roll'][-1]:.1f} deg")
     if a.rest > 0:
         for slope in (0.0, 10.0):

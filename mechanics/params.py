@@ -17,15 +17,17 @@ from dataclasses import dataclass
 DT_MAX = 2e-3  # s
 SUBSTEP = 1e-3  # s, the substep the default body is calibrated at
 
-# The round body (mechanics/CALIBRATION.md, "Round sections"): stiffer rings, end caps
-# and contact on the rings' arcs, at the substep its stiffness needs. One relaxed Jacobi
-# pass a substep gives a soft spring the stiffness omega / (compliance + 2 w dt^2), w a
-# node's inverse mass; at 1 ms every soft spring is capped near 450 N/m whatever its
-# compliance, and the default body's squeezed rings sag into ovals. Not yet the default: with it the neural turn at
-# large commands goes the wrong way (CALIBRATION.md). Beyond 0.5 ms its motion is
-# chaotic (``python benchmarks/probe_substep.py``).
+# The round body (mechanics/CALIBRATION.md, "Round sections"): stiffer rings, end caps,
+# contact on the rings' arcs and half its mass a payload along the belly, at the substep
+# its stiffness needs. One relaxed Jacobi pass a substep gives a soft spring the
+# stiffness omega / (compliance + 2 w dt^2), w a node's inverse mass; at 1 ms every soft
+# spring is capped near 450 N/m whatever its compliance, and the default body's squeezed
+# rings sag into ovals. Without the payload a round tube has no roll stiffness, and
+# every turn rolls it ("Roll under the turn"). Not yet the default: its closed-loop
+# tests and the suite are still to be recalibrated. Beyond 0.5 ms its motion is chaotic
+# (``python benchmarks/probe_substep.py``).
 ROUND_BODY = dict(ring_compliance=2e-4, ring_bending_compliance=2e-5, fiber_bending_compliance=5e-6,
-                  end_caps=True, arc_contact=True)
+                  end_caps=True, arc_contact=True, payload_share=0.5)
 ROUND_SUBSTEP = 2.5e-4  # s
 
 

@@ -67,6 +67,7 @@ def test_resting_on_flat_ground_carries_its_weight_without_drift():
 
 ROUND = BodyParams(**ROUND_BODY)  # the round body (mechanics/params.py)
 G_ROUND = build(ROUND)
+UNIFORM_ROUND = ROUND.replace(payload_share=0.0)  # its mass shared equally: the tube's roll alone
 
 
 def round_body():
@@ -93,7 +94,7 @@ def test_a_tube_touching_at_its_crossings_alone_rolls_off_the_line_it_stands_on(
     R (1 - cos(pi / n)) = 3.4 mm. Nudged by 0.5 degrees the round body without its arcs'
     contact rolls onto the polygon's side, half a corner on: 180 / (2 n) = 7.5 degrees
     (within 0.5: the ring's own give)."""
-    g = build(ROUND.replace(arc_contact=False))
+    g = build(UNIFORM_ROUND.replace(arc_contact=False))
     b = Body(g, dt=ROUND_SUBSTEP)
     b.reset(tilted(0.5))
     settle(b, 6.0)
@@ -101,12 +102,13 @@ def test_a_tube_touching_at_its_crossings_alone_rolls_off_the_line_it_stands_on(
 
 
 def test_a_round_tube_at_rest_stays_at_the_roll_it_is_put_down_at():
-    """On its rings' arcs the round body is round, so on level ground no roll is
-    preferred: put down upright it stays upright (to 0.01 degrees: rounding only), put
-    down rolled by 2 degrees it stays rolled by 2 (within 0.3, what the settling under
-    its weight turns; a polygon would roll to 7.5, the test above)."""
+    """On its rings' arcs the round body is round, so on level ground and with its mass
+    shared equally no roll is preferred: put down upright it stays upright (to 0.01
+    degrees: rounding only), put down rolled by 2 degrees it stays rolled by 2 (within
+    0.3, what the settling under its weight turns; a polygon would roll to 7.5, the test
+    above; with the payload it rights itself, the weeble test below)."""
     for start, tolerance in ((0.0, 0.01), (2.0, 0.3)):
-        b = round_body()
+        b = Body(build(UNIFORM_ROUND), dt=ROUND_SUBSTEP)
         b.reset(tilted(start))
         settle(b, 6.0)
         assert roll_deg(b) == pytest.approx(start, abs=tolerance)
@@ -122,7 +124,7 @@ def test_a_round_tube_pushed_sideways_rolls_as_a_hoop_instead_of_sliding():
     within 10 % of R_c (the mesh's give); the acceleration at least 0.7 of the hoop's
     and not above it (the contact point, moved between two nodes each substep, takes
     about a sixth: 0.84 measured)."""
-    p = ROUND.replace(drag=0.0)
+    p = UNIFORM_ROUND.replace(drag=0.0)
     g = build(p)
     b = Body(g, dt=ROUND_SUBSTEP)
     settle(b, 1.0)
