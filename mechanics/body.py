@@ -136,8 +136,9 @@ class Body:
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         self.compliance = self._const(compliance)
         # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
-        # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection realises (``_spring_work``), computed
-        # once (``_dt_constants``) rather than with two divisions a spring every substep
+        # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection
+        # realises (``_spring_work``), computed once (``_dt_constants``) rather than with
+        # two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
         self.work_stiffness = mem.field(float, self.S - self.n_fibers)
         self.rest = self._const(g.rest_lengths)
