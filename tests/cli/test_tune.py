@@ -2,12 +2,13 @@
 first, resumed after a stop, a changed search refused, bad files rejected before any
 run."""
 
-import csv
+import json
 import re
 
 import pytest
 
 from tests.cli.test_cli import wormfield
+from tests.cli.test_sweep import rows_of
 from wormfield.config import ConfigError, load
 from wormfield.experiments import tune
 
@@ -25,11 +26,6 @@ speed_bl_min = 1.0
 [tune.params]
 "sensors.contact_Ip" = {low = 0.0, high = 2.0}
 """
-
-
-def rows_of(path):
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 @pytest.mark.slow
@@ -51,8 +47,6 @@ def test_a_search_scores_its_trials_as_single_runs_and_starts_from_the_config(tm
                     "--set", "terrain.seed=0", "--set", "fields.noise_std=0.005",
                     "--set", 'simulation.precision="f32"')
     assert one.returncode == 0, one.stderr
-    import json
-
     s = json.loads(one.stdout)
     assert float(best["flat:speed_bl_min"]) == pytest.approx(s["forward_m"] / 0.7 / 0.3 * 60, rel=1e-9)
     assert float(best["score"]) == float(best["flat:speed_bl_min"])  # one scenario, weight 1
