@@ -150,7 +150,7 @@ def test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_wee
     the same at 12 s), and a sideways gravity g_y rolls it only to where the centre
     of mass is over the contact along the tilted gravity: a hoop of contact radius R_c
     on a cross-slope alpha = atan(g_y / g) rests at phi = alpha - asin(R_c sin(alpha) / d)
-    (d measured at rest). Within 15 % of that: 0.88 of it measured for both shares (the
+    (d measured at rest). Within 15 % of that: 0.92 and 0.88 of it measured (the
     mesh gives under the sideways load; the hoop-rolling test above finds its rolling
     radius 0.92 of R_c)."""
     p = ROUND.replace(payload_share=share)
