@@ -11,6 +11,8 @@ objective metric and the score, as the search scores a trial.
 import argparse
 import csv
 import os
+import shutil
+import tempfile
 
 
 def main() -> int:
@@ -34,13 +36,20 @@ def main() -> int:
     spec["seeds"] = a.seeds
     if set(a.seeds) & set(tuned):
         print(f"note: seeds {sorted(set(a.seeds) & set(tuned))} were in the search")
+    scratch = tempfile.mkdtemp(prefix="tune_heldout_")  # the runs' MCAP files: judged by their rows
     runs = {}
     for name, row in (("start", start), ("best", best)):
         values = {k: float(row[k]) for k in spec["bounds"]}
-        runs[name] = (row, tune.trial_jobs(spec, int(row["trial"]), values, "/tmp/tune_heldout", a.arch, a.precision))
+        runs[name] = (row, tune.trial_jobs(spec, int(row["trial"]), values, scratch, a.arch, a.precision))
     rows = {}
-    run_jobs([j for _, jobs in runs.values() for j in jobs], workers=a.workers, batch=8,
-             on_result=lambda job, res: rows.__setitem__(job["key"], res))
+
+    def on_row(job, res):
+        rows[job["key"]] = res
+        if os.path.exists(res["mcap"]):
+            os.remove(res["mcap"])
+
+    run_jobs([j for _, jobs in runs.values() for j in jobs], workers=a.workers, batch=8, on_result=on_row)
+    shutil.rmtree(scratch, ignore_errors=True)
     print(f"seeds {a.seeds} (the search's: {tuned})")
     for name, (row, jobs) in runs.items():
         value, per, error = tune.score(spec, [rows[j["key"]] for j in jobs])
