@@ -1,6 +1,6 @@
 """Calibrate the body's stiffnesses: sag under its own weight against slip when crawling.
 
-    python benchmarks/calibrate_body.py [--round] [--set key=value ...]
+    python benchmarks/calibrate_body.py [--soft] [--set key=value ...]
 
 For each candidate (the default, and the variations in CANDIDATES) it measures:
 - sag: how far the top of the tube drops under its weight after 5 s at rest (fraction of
@@ -10,8 +10,9 @@ For each candidate (the default, and the variations in CANDIDATES) it measures:
   no-slip speed (wave speed times the measured mean axial strain);
 - weight on wide sections: the share of the normal force on rings whose squeeze
   activation is below 0.2 (the squeezed ones should be lifted).
-``--round``: the same for the round body (``mechanics.params.ROUND_BODY`` at its
-substep), the candidates' substep 2 ms replaced by 0.5 ms (its bound). The tables in
+The default body's candidate substep of 2 ms is replaced by 0.5 ms (beyond it the body's
+motion is chaotic). ``--soft``: the same for the soft body (``mechanics.params.SOFT_BODY``
+at its substep of 1 ms, the 2 ms candidate as it is). The tables in
 mechanics/CALIBRATION.md are this command's output.
 """
 
@@ -76,14 +77,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="BodyParams field for an extra candidate, e.g. ring_compliance=5e-4")
-    ap.add_argument("--round", action="store_true", help="the round body (mechanics.params.ROUND_BODY)")
+    ap.add_argument("--soft", action="store_true", help="the soft body (mechanics.params.SOFT_BODY)")
     args = ap.parse_args(argv)
     from wormfield import runtime
 
     runtime.init("cpu", "f64")
-    from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP, SUBSTEP, BodyParams
+    from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams
 
-    base, substep = (ROUND_BODY, ROUND_SUBSTEP) if args.round else ({}, SUBSTEP)
+    base, substep = (SOFT_BODY, SOFT_SUBSTEP) if args.soft else ({}, SUBSTEP)
 
     cands = list(CANDIDATES)
     if args.set:
@@ -93,8 +94,8 @@ def main(argv=None) -> int:
         body_kw = {k: v for k, v in kw.items() if k != "dt"}
         p = BodyParams(**{**base, **body_kw})
         dt = kw.get("dt", substep)
-        if args.round and dt == 2e-3:
-            dt, kw = 5e-4, {**kw, "dt": 5e-4}  # the round body's bound
+        if not args.soft and dt == 2e-3:
+            dt, kw = 5e-4, {**kw, "dt": 5e-4}  # the default body's bound
         speed, predicted, wide = crawl(p, dt=dt)
         print(f"{str(kw or 'default'):40s} {100 * sag(p, dt):5.1f}% {speed:10.4f} {predicted:8.4f} "
               f"{speed / predicted:6.2f} {100 * wide:5.1f}%", flush=True)

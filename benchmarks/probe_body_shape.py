@@ -1,6 +1,6 @@
 """How round the body's squeezed sections stay, and how far a body at rest rolls:
 
-    python benchmarks/probe_body_shape.py [--round] [--duration 20] [--rest 60]
+    python benchmarks/probe_body_shape.py [--soft] [--duration 20] [--rest 60]
                                           [--precision f32] [--set KEY=VALUE ...]
 
 Crawling: the default run (``wormfield run`` on its embedded default, with the ``--set``
@@ -14,8 +14,8 @@ sag; with a payload the centre of mass lies below it); the roll (``observe.roll`
 
 At rest: the same body with every actuator off, on flat ground and on a 10 degree slope
 (uphill along the body), for ``--rest`` seconds: its roll and how far its centre moved
-sideways. ``--rest 0`` leaves these out. ``--round``: the round body
-(``mechanics.params.ROUND_BODY`` at its substep), before the ``--set`` overrides.
+sideways. ``--rest 0`` leaves these out. ``--soft``: the soft body
+(``mechanics.params.SOFT_BODY`` at its substep), before the ``--set`` overrides.
 """
 
 from __future__ import annotations
@@ -82,12 +82,12 @@ def main() -> int:
     ap.add_argument("--rest", type=float, default=60.0)
     ap.add_argument("--precision", default="f32", choices=["f32", "f64"])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--round", action="store_true", help="the round body (mechanics.params.ROUND_BODY)")
+    ap.add_argument("--soft", action="store_true", help="the soft body (mechanics.params.SOFT_BODY)")
     a = ap.parse_args()
-    if a.round:
-        from wormfield.config import round_body_overrides
+    if a.soft:
+        from wormfield.config import soft_body_overrides
 
-        a.set = round_body_overrides() + a.set
+        a.set = soft_body_overrides() + a.set
 
     from wormfield import runtime
 

@@ -1,13 +1,13 @@
 """How far the body rolls about its long axis, straight and turning:
 
-    python benchmarks/probe_roll.py [--round] [--duration 40] [--every 5] [--precision f32]
+    python benchmarks/probe_roll.py [--soft] [--duration 40] [--every 5] [--precision f32]
                                     [--set KEY=VALUE ...]
 
 The default worm straight; turning with commands 0.3, 0.8 and 0.9; turning with 0.8 and
 the readout's one-sided squeeze off (``descending.turn_squeeze = 0``: the turn through
 the field's longitudinal inhibition alone); the prescribed sine straight and with one
 side's squeeze weakened (the ``turn`` pattern, bias 0.6). Each with the ``--set``
-overrides (after ``--round``'s, the round body of ``mechanics.params.ROUND_BODY``), the
+overrides (after ``--soft``'s, the soft body of ``mechanics.params.SOFT_BODY``), the
 suite's field noise: the roll (``mechanics.observe.roll``, degrees, right-handed about
 tail -> head, 0 as built) every ``--every`` simulated seconds, then the largest roll and
 the heading's change at the end (degrees, counter-clockwise seen from above). The
@@ -32,7 +32,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=40.0)
     ap.add_argument("--every", type=float, default=5.0)
     ap.add_argument("--precision", default="f32", choices=["f32", "f64"])
-    ap.add_argument("--round", action="store_true", help="the round body (mechanics.params.ROUND_BODY)")
+    ap.add_argument("--soft", action="store_true", help="the soft body (mechanics.params.SOFT_BODY)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--only", action="append", choices=list(CASES), help="run these cases (default: all)")
     a = ap.parse_args()
@@ -44,7 +44,7 @@ def main() -> int:
     from wormfield.mechanics import observe
     from wormfield.simulation import Simulation
 
-    sets = (config.round_body_overrides() if a.round else []) + a.set
+    sets = (config.soft_body_overrides() if a.soft else []) + a.set
     print(f"overrides: {sets or 'none'}; {a.precision}")
     times = [k * a.every for k in range(int(a.duration / a.every) + 1)]
     print(f"{'roll (deg) at t (s):':22s} " + " ".join(f"{t:6g}" for t in times) + "   largest  heading")

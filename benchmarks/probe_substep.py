@@ -1,4 +1,4 @@
-"""How the round body's motion depends on the substep: its sensitivity to a nudge.
+"""How the body's motion depends on the substep: its sensitivity to a nudge.
 
     python benchmarks/probe_substep.py [--precision f32]
 
@@ -6,7 +6,7 @@ Two worms of one batch, the second nudged by normal noise of 1e-7 m per coordina
 prescribed wave (0.67 body lengths, 0.5 Hz, full squeeze) for 1 s on flat ground, at
 each substep: the largest distance between their nodes at the end. Rounding-sized
 differences stay small where the solver holds the stiff mesh; they grow to centimetres
-where its motion is chaotic. The round body is ``mechanics.params.ROUND_BODY``.
+where its motion is chaotic. The body is the default ``BodyParams()``.
 """
 
 from __future__ import annotations
@@ -22,9 +22,9 @@ def separation(dt: float) -> float:
     from wormfield.mechanics import prescribed, terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
-    from wormfield.mechanics.params import ROUND_BODY, BodyParams
+    from wormfield.mechanics.params import BodyParams
 
-    g = build(BodyParams(**ROUND_BODY))
+    g = build(BodyParams())
     ground = terrain.flat()
     body = Body(g, terrain=ground, batch=2, dt=dt)
     x0 = placed(g, ground)
@@ -43,7 +43,7 @@ def main() -> int:
     a = ap.parse_args()
     from wormfield import runtime
     runtime.init("cpu", a.precision)
-    print(f"{a.precision}; the round body")
+    print(f"{a.precision}; the default body")
     print(f"{'substep s':>10} {'separation after 1 s, m':>24}")
     for dt in SUBSTEPS:
         print(f"{dt:10.2e} {separation(dt):24.2e}", flush=True)

@@ -297,22 +297,48 @@ class Body:
 
     # --- kernels ----------------------------------------------------------------------
     @ti.func
+    def _heightfield(self, u, w):
+        """The heightfield's bilinear height at grid coordinates (u, w); 0 outside it."""
+        h = 0.0
+        if 0.0 <= u and u <= self.hf_nx - 1 and 0.0 <= w and w <= self.hf_ny - 1:
+            i = ti.min(ti.cast(ti.floor(u), ti.i32), self.hf_nx - 2)
+            j = ti.min(ti.cast(ti.floor(w), ti.i32), self.hf_ny - 2)
+            fu, fw = u - i, w - j
+            h = ((1 - fu) * (1 - fw) * self.hf[i, j] + fu * (1 - fw) * self.hf[i + 1, j]
+                 + (1 - fu) * fw * self.hf[i, j + 1] + fu * fw * self.hf[i + 1, j + 1])
+        return h
+
+    @ti.func
     def _ground(self, px, py):
         """Ground height and its gradient (dh/dx, dh/dy) at (px, py)."""
-        h = self.plane[0] * px + self.plane[1] * py
-        gx, gy = self.plane[0], self.plane[1]
         u = (px - self.hf_origin[0]) / self.hf_spacing
         w = (py - self.hf_origin[1]) / self.hf_spacing
+        h = self.plane[0] * px + self.plane[1] * py + self._heightfield(u, w)
+        gx, gy = self.plane[0], self.plane[1]
         if 0.0 <= u and u <= self.hf_nx - 1 and 0.0 <= w and w <= self.hf_ny - 1:
             i = ti.min(ti.cast(ti.floor(u), ti.i32), self.hf_nx - 2)
             j = ti.min(ti.cast(ti.floor(w), ti.i32), self.hf_ny - 2)
             fu, fw = u - i, w - j
             h00, h10 = self.hf[i, j], self.hf[i + 1, j]
             h01, h11 = self.hf[i, j + 1], self.hf[i + 1, j + 1]
-            h += (1 - fu) * (1 - fw) * h00 + fu * (1 - fw) * h10 + (1 - fu) * fw * h01 + fu * fw * h11
             gx += ((1 - fw) * (h10 - h00) + fw * (h11 - h01)) / self.hf_spacing
             gy += ((1 - fu) * (h01 - h00) + fu * (h11 - h10)) / self.hf_spacing
         return h, gx, gy
+
+    @ti.func
+    def _smooth_slope(self, px, py):
+        """The ground's slope (dh/dx, dh/dy) differenced across one cell centred on
+        (px, py): the way down that a ring's contact is looked for along. The bilinear
+        surface's own slope jumps at every edge of its cells, so a ring whose centre lay
+        on an edge (the body starts on the line y = 0, one of the grid's) took its way
+        down, and so its contact point, from the rounding: two worms 1e-15 m apart on
+        rough ground were 0.14 mm apart after 10 ms. Differenced across a cell the slope
+        turns continuously with the point; on a plane it is the plane's."""
+        u = (px - self.hf_origin[0]) / self.hf_spacing
+        w = (py - self.hf_origin[1]) / self.hf_spacing
+        gx = self.plane[0] + (self._heightfield(u + 0.5, w) - self._heightfield(u - 0.5, w)) / self.hf_spacing
+        gy = self.plane[1] + (self._heightfield(u, w + 0.5) - self._heightfield(u, w - 0.5)) / self.hf_spacing
+        return gx, gy
 
     @ti.func
     def _friction_scale(self, px, py):
@@ -422,7 +448,7 @@ class Body:
         j = k * self.sectors + (i - k * self.sectors + 1) % self.sectors
         a = self.axis[b]
         c = self.ring_centre[b, k]
-        h0, gx0, gy0 = self._ground(c[0], c[1])
+        gx0, gy0 = self._smooth_slope(c[0], c[1])
         n = ti.Vector([-gx0, -gy0, 1.0]).normalized()
         u = -n + n.dot(a) * a  # the way down, in the ring's plane
         if u.norm() > 1e-9:

@@ -15,20 +15,21 @@ from dataclasses import dataclass
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
 DT_MAX = 2e-3  # s
-SUBSTEP = 1e-3  # s, the substep the default body is calibrated at
-
-# The round body (mechanics/CALIBRATION.md, "Round sections"): stiffer rings, end caps,
-# contact on the rings' arcs and half its mass a payload along the belly, at the substep
-# its stiffness needs. One relaxed Jacobi pass a substep gives a soft spring the
-# stiffness omega / (compliance + 2 w dt^2), w a node's inverse mass; at 1 ms every soft
-# spring is capped near 450 N/m whatever its compliance, and the default body's squeezed
-# rings sag into ovals. Without the payload a round tube has no roll stiffness, and
-# every turn rolls it ("Roll under the turn"). Not yet the default: its closed-loop
-# tests and the suite are still to be recalibrated. Beyond 0.5 ms its motion is chaotic
+# The substep the body is calibrated at (mechanics/CALIBRATION.md, "Round sections"): one
+# relaxed Jacobi pass a substep gives a soft spring the stiffness
+# omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep caps every soft
+# spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms); the rings' compliances
+# below use what 0.25 ms allows. Beyond 0.5 ms the body's motion is chaotic
 # (``python benchmarks/probe_substep.py``).
-ROUND_BODY = dict(ring_compliance=2e-4, ring_bending_compliance=2e-5, fiber_bending_compliance=5e-6,
-                  end_caps=True, arc_contact=True, payload_share=0.5)
-ROUND_SUBSTEP = 2.5e-4  # s
+SUBSTEP = 2.5e-4  # s
+
+# The soft body, for comparison: the same mesh with the ring and bending compliances that
+# 1 ms allows, no end caps, contact at the nodes only and its mass shared equally, at
+# 1 ms. Its squeezed rings sag into ovals under its weight and it rolls by itself
+# (mechanics/CALIBRATION.md); the probe scripts' ``--soft`` runs it.
+SOFT_BODY = dict(ring_compliance=1e-3, ring_bending_compliance=2e-4, fiber_bending_compliance=5e-5,
+                 end_caps=False, arc_contact=False, payload_share=0.0)
+SOFT_SUBSTEP = 1e-3  # s
 
 
 @dataclass(frozen=True)
@@ -42,24 +43,25 @@ class BodyParams:
     # the share of the mass carried along the belly (a robot's battery, electronics and
     # motors below its axis), on each ring's lower nodes in proportion to their depth
     # below the axis at rest; the rest shared equally by all nodes. 0: a uniform tube,
-    # which a round section leaves without any roll stiffness (mechanics/CALIBRATION.md)
-    payload_share: float = 0.0
+    # which a round section leaves without any roll stiffness (mechanics/CALIBRATION.md,
+    # "Roll under the turn"); 0.5 puts the centre of mass 3.9 cm below the axis
+    payload_share: float = 0.5
     node_radius: float = 0.005  # contact radius of a node (the mesh's thickness), m
 
     # --- materials, as XPBD compliances (1 / stiffness); ~0 = inextensible ---
     fiber_compliance: float = 1e-7  # helical fiber segments, m/N
-    fiber_bending_compliance: float = 5e-5  # springs over two fiber segments, m/N
-    ring_compliance: float = 1e-3  # circumferential actuators, m/N
-    ring_bending_compliance: float = 2e-4  # springs over two ring segments (roundness), m/N
+    fiber_bending_compliance: float = 5e-6  # springs over two fiber segments, m/N
+    ring_compliance: float = 2e-4  # circumferential actuators, m/N
+    ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
 
-    # --- the round body's parts (ROUND_BODY), off by default ---
-    end_caps: bool = False  # chords over a quarter turn on the end rings (the robot's end caps)
-    arc_contact: bool = False  # the rings touch the ground on their arcs, not only at the nodes
+    # --- what keeps the end rings round and the contact smooth (mechanics/CALIBRATION.md) ---
+    end_caps: bool = True  # chords over a quarter turn on the end rings (the robot's end caps)
+    arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
     actuator_tau: float = 0.05  # s, first-order lag of the actuators behind their commands

@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import FieldParams
-from wormfield.mechanics.params import ROUND_BODY, ROUND_SUBSTEP, SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
@@ -374,10 +374,10 @@ def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
     return from_dict(data)
 
 
-def round_body_overrides() -> list[str]:
-    """The ``KEY=VALUE`` overrides (as ``--set`` takes them) that run the round body,
-    ``mechanics.params.ROUND_BODY`` at ``ROUND_SUBSTEP``."""
-    return [f"body.{k}={_toml_value(v)}" for k, v in ROUND_BODY.items()] + [f"simulation.substep={ROUND_SUBSTEP!r}"]
+def soft_body_overrides() -> list[str]:
+    """The ``KEY=VALUE`` overrides (as ``--set`` takes them) that run the soft body,
+    ``mechanics.params.SOFT_BODY`` at ``SOFT_SUBSTEP``, for comparison with the default."""
+    return [f"body.{k}={_toml_value(v)}" for k, v in SOFT_BODY.items()] + [f"simulation.substep={SOFT_SUBSTEP!r}"]
 
 
 def _merge(base: dict, new: dict) -> dict:

@@ -140,7 +140,7 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     control steps and the field's block after the next takes it, so running ahead
     (blocks cut where a reading is due, calls of uneven counts) is bit for bit one
     control step at a time; the body starts rolled by 40 degrees, so the turn is
-    rotated."""
+    rotated (its payload swings it back through upright: -25 degrees read at 0.4 s)."""
     from wormfield.simulation import FRAME_EVERY
 
     c = cfg('descending.turn_frame="ground"', "descending.turn=0.9", duration=1.0)
@@ -163,7 +163,7 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
     assert np.array_equal(ahead.body.positions(), single.body.positions())
     assert np.array_equal(ahead.coupling.field_state(), single.field.read_all())
     roll = single.rolls[max(single.rolls)][0]
-    assert abs(np.degrees(roll) - 40.0) < 15.0, np.degrees(roll)  # the reading: about the 40 degrees
+    assert abs(np.degrees(roll)) > 10.0, np.degrees(roll)  # a roll was read, not the upright start
     assert len(set(sent)) >= 2  # the command was sent rotated (unrolled at step 0's block, then by the reading)
 
 
@@ -297,7 +297,7 @@ def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain
     """The default run's last 8 s: its speed along its initial heading against eq. 3's
     no-slip speed from the strain wave measured on its own body (each ring's strain
     averaged around, the end rings left out) and the wave speed measured from its squeeze
-    (``Metrics.wave_speed``). Within 15 %, the bound the prescribed wave's crawl earned
+    (``Metrics.wave_speed``). Within 15 %, the goal the prescribed wave's crawl is held to
     (tests/physics/test_body.py): the same contact physics under another controller."""
     from wormfield.mechanics import observe, theory
 
@@ -324,13 +324,13 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
     """The body turns toward the named side, and keeps more than half its straight speed:
     the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
     keeps each ring's squeeze coherent; the other way round an uneven drive broke the
-    rings into static stripes along the body and the worm stopped. In 12 s: 7.3 and
-    -7.3 degrees, against -0.06 straight (the default's drift, noise off); the bound, 5,
-    is two thirds of the turn and many times the drift."""
+    rings into static stripes along the body and the worm stopped. In 12 s: 5.3 and
+    -5.3 degrees, against a drift straight under 0.01 (noise off); the bound, 3.5, is two
+    thirds of the turn and many times the drift."""
     m, _ = crawls[(1.25, 0.55, turn)]
     straight, _ = crawls[(1.25, 0.55, 0.0)]
     change = m.summary()["heading_change_deg"]
-    assert np.sign(change) == np.sign(turn) and abs(change) > 5.0, change
+    assert np.sign(change) == np.sign(turn) and abs(change) > 3.5, change
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
@@ -338,23 +338,25 @@ def test_the_turn_grows_with_the_command_on_both_sides(crawls):
     """The turn's calibration (descending.turn_gain 0.2, turn_squeeze 0.25, with the
     blurred readout and the field margin; benchmarks/sweeps/turning_symmetric.toml): a
     command of 0.9 turns the worm further than 0.45, to the left and to the right (in
-    12 s, noise off, 4.0 and 7.3 degrees). Body, field and readout are mirror-symmetric,
+    12 s, noise off, 2.9 and 5.3 degrees). Body, field and readout are mirror-symmetric,
     so without noise a right turn is a left one's mirror image: the headings' sum is
-    rounding (f64; mechanics/CALIBRATION.md, "Left and right")."""
+    rounding (f64; mechanics/CALIBRATION.md, "Left and right"), grown over the run's
+    48,000 substeps to 1.7e-7 and 2.8e-6 degrees; bound 1e-4, 36 times the larger."""
     change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
     assert 0 < change[0.45] < change[0.9] - 1.0, change
-    assert abs(change[0.45] + change[-0.45]) < 1e-6 and abs(change[0.9] + change[-0.9]) < 1e-6, change
+    assert abs(change[0.45] + change[-0.45]) < 1e-4 and abs(change[0.9] + change[-0.9]) < 1e-4, change
 
 
-@pytest.mark.parametrize("frame, least, most", [("ground", 4.0, 12.0), ("body", -1.0, 1.6)])
-def test_a_rolled_body_turns_as_told_only_in_the_grounds_frame(frame, least, most):
+@pytest.mark.parametrize("frame", ["ground", "body"])
+def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
-    a left turn of 0.9 in the body's frame lowers the inhibition on the side that now
-    faces up, mostly a pitch command: -0.5 degrees in 12 s (7.3 unrolled). In the
-    ground's frame the contacts' roll turns it back into a turn: 6.9 degrees, near the
-    unrolled worm's (bounds: from about half the unrolled turn to about 1.6 times it)."""
+    the payload on the belly rolls the body back upright within a second (4 degrees at
+    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 4.8 degrees in
+    the ground's frame, 4.2 in the body's (which steers the top while it is rolled),
+    against 5.3 unrolled. Bounds: from half the unrolled turn to 1.6 times it."""
     from wormfield.mechanics import observe
 
+    least, most = 2.6, 8.5
     sim = Simulation(cfg("descending.turn=0.9", f'descending.turn_frame="{frame}"', duration=12.0))
     rolled_start(sim, 90.0)
     before = observe.heading(sim.geometry, sim.body.positions())[0]
