@@ -15,13 +15,13 @@ class SensorParams:
     feedback: bool = False  # off: nothing is injected (the run equals an open-loop one)
     # gains of each reading into Ia / Ip (the same for both actuator groups); a positive
     # gain adds inhibition where the reading is high. The defaults are the calibrated set
-    # (sensors/CALIBRATION.md, "The feedback gains"), what ``feedback = true`` injects
-    # unless gains are given: contact inhibits more from behind and less from ahead, a
-    # stretched segment inhibits less
-    strain_Ia: float = -0.75  # local axial strain (dimensionless)
-    strain_Ip: float = -0.6
-    contact_Ia: float = -0.3  # local ground contact, the fraction of nodes touching (0..1)
-    contact_Ip: float = 1.0
+    # (sensors/CALIBRATION.md, "The feedback gains": a tuning search, rounded to two
+    # places), what ``feedback = true`` injects unless gains are given: contact inhibits
+    # more from behind and from ahead, a stretched segment inhibits less
+    strain_Ia: float = -0.40  # local axial strain (dimensionless)
+    strain_Ip: float = -0.69
+    contact_Ia: float = 0.43  # local ground contact, the fraction of nodes touching (0..1)
+    contact_Ip: float = 1.83
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
     noise: float = 0.0  # std of normal noise on every reading
     # around the body, what each field cell is given: "local", its own readings; "mirror",

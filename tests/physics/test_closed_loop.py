@@ -181,7 +181,7 @@ def test_feedback_with_zero_gains_equals_the_open_loop_run():
 def test_feedback_on_alone_injects_the_calibrated_gains():
     c = cfg("sensors.feedback=true", duration=1.0)
     assert c.sensors.injects and not c.warnings()
-    assert (c.sensors.contact_Ip, c.sensors.strain_Ia) == (1.0, -0.75)  # sensors/CALIBRATION.md
+    assert (c.sensors.contact_Ip, c.sensors.strain_Ia) == (1.83, -0.40)  # sensors/CALIBRATION.md
 
 
 @pytest.mark.slow
