@@ -34,13 +34,13 @@ def main() -> int:
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, cpu_max_num_threads=1,
             log_level=ti.WARN, offline_cache=False)
-    import wormfield.fields.field
+    from wormfield.fields import field as field_module
     from wormfield.fields import FieldParams, NeuralField
 
     if a.lanes is not None:
-        fields.field.LANES = a.lanes  # read when the field is built and its kernels compiled
+        field_module.LANES = a.lanes  # read when the field is built and its kernels compiled
     if a.update_lanes is not None:
-        fields.field.UPDATE_LANES = a.update_lanes
+        field_module.UPDATE_LANES = a.update_lanes
 
     f = NeuralField(FieldParams(n_axial=a.n_axial, n_circ=a.n_circ), schedule="fused")
     f.set_descending(1.3, 0.7)
@@ -68,7 +68,7 @@ def main() -> int:
         stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
     stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(f._drives_worm)),
                ("  the sigmoids", repeated(f._chunks_worm, 0)), ("whole step", lambda n: f._advance_fused(n, 0))]
-    print(f"field {f.N} x {f.M}, {a.precision}, {fields.field.LANES} lanes, {f.UL} per update chunk: first compile of the step "
+    print(f"field {f.N} x {f.M}, {a.precision}, {field_module.LANES} lanes, {f.UL} per update chunk: first compile of the step "
           f"{compile_s:.2f} s; one worm, one thread: us per step")
     for name, k in stages:
         k(1)

@@ -26,12 +26,12 @@ def main() -> int:
 
     ti.init(arch=ti.cpu, default_fp=ti.f32 if a.precision == "f32" else ti.f64, log_level=ti.ERROR,
             unrolling_limit=0)  # wide kernels around the body unroll many taps: no warning
-    import wormfield.fields.field
+    from wormfield.fields import field as field_module
     from wormfield.fields import FieldParams, NeuralField
     from wormfield.fields import kernels as K
 
     if a.update_lanes is not None:
-        fields.field.UPDATE_LANES = a.update_lanes  # read when a field is built
+        field_module.UPDATE_LANES = a.update_lanes  # read when a field is built
 
     def best_rate(f):
         f.step(2)

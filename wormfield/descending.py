@@ -22,9 +22,9 @@ the neural worm's square pulses turn it away. Unlike the field's own turn, which
 the bands' width alone until the weights around the body differ by about 15 % and then
 turns the worm sharply, this response grows with the command.
 
-The sides are the body's own columns and sectors, and a round body rolls as it turns
-(``python benchmarks/probe_roll.py`` measures it), which turns a turn command
-partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
+The sides are the body's own columns and sectors. The body's payload keeps it upright
+(a few degrees of roll under a turn; ``python benchmarks/probe_roll.py`` measures it);
+a body that rolls further turns a turn command partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in
 ``wormfield.simulation``). It keeps a rolled body turning as told, but the squeeze's
