@@ -331,9 +331,10 @@ class Body:
         (px, py): the way down that a ring's contact is looked for along. The bilinear
         surface's own slope jumps at every edge of its cells, so a ring whose centre lay
         on an edge (the body starts on the line y = 0, one of the grid's) took its way
-        down, and so its contact point, from the rounding: two worms 1e-15 m apart on
-        rough ground were 0.14 mm apart after 10 ms. Differenced across a cell the slope
-        turns continuously with the point; on a plane it is the plane's."""
+        down, and so its contact point, from the rounding: worms 1e-15 m apart on rough
+        ground were 0.14 mm apart after 10 ms (``benchmarks/probe_nudge.py``).
+        Differenced across a cell the slope turns continuously with the point; on a
+        plane it is the plane's."""
         u = (px - self.hf_origin[0]) / self.hf_spacing
         w = (py - self.hf_origin[1]) / self.hf_spacing
         gx = self.plane[0] + (self._heightfield(u + 0.5, w) - self._heightfield(u - 0.5, w)) / self.hf_spacing
