@@ -311,16 +311,17 @@ class Body:
     @ti.func
     def _ground(self, px, py):
         """Ground height and its gradient (dh/dx, dh/dy) at (px, py)."""
+        h = self.plane[0] * px + self.plane[1] * py
+        gx, gy = self.plane[0], self.plane[1]
         u = (px - self.hf_origin[0]) / self.hf_spacing
         w = (py - self.hf_origin[1]) / self.hf_spacing
-        h = self.plane[0] * px + self.plane[1] * py + self._heightfield(u, w)
-        gx, gy = self.plane[0], self.plane[1]
         if 0.0 <= u and u <= self.hf_nx - 1 and 0.0 <= w and w <= self.hf_ny - 1:
             i = ti.min(ti.cast(ti.floor(u), ti.i32), self.hf_nx - 2)
             j = ti.min(ti.cast(ti.floor(w), ti.i32), self.hf_ny - 2)
             fu, fw = u - i, w - j
             h00, h10 = self.hf[i, j], self.hf[i + 1, j]
             h01, h11 = self.hf[i, j + 1], self.hf[i + 1, j + 1]
+            h += (1 - fu) * (1 - fw) * h00 + fu * (1 - fw) * h10 + (1 - fu) * fw * h01 + fu * fw * h11
             gx += ((1 - fw) * (h10 - h00) + fw * (h11 - h01)) / self.hf_spacing
             gy += ((1 - fu) * (h01 - h00) + fu * (h11 - h10)) / self.hf_spacing
         return h, gx, gy
