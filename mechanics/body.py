@@ -112,7 +112,12 @@ class Body:
         self.v_undamped = mem.field(float, (B, self.N), n=3)  # what the damping pass reads
         self.f_normal = mem.field(float, (B, self.N), n=3)
         self.f_friction = mem.field(float, (B, self.N), n=3)
-        self.in_contact = mem.field(ti.i32, (B, self.N))
+        # each node's share of the ground's touch in the last substep: 1 where the node
+        # touches, where a ring's arc touches between two nodes its weight at each (the
+        # larger where both happen). Continuous as the touching point moves along the arc,
+        # so that the contact sensors' reading does not jump from node to node (and the
+        # symmetric tube's lowest point, half-way between two nodes, is read by both)
+        self.contact_share = mem.field(float, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
         self.ring_centre = mem.field(float, (B, self.rings), n=3)  # for the arcs' contact
         self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
@@ -184,7 +189,7 @@ class Body:
         self.x_prev.from_numpy(np.ascontiguousarray(x, self.dtype))
         for f in (self.v, self.f_normal, self.f_friction):
             f.fill(0.0)
-        self.in_contact.fill(0)
+        self.contact_share.fill(0.0)
         for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work):
             f.fill(0.0)
         self.time = 0.0
@@ -237,31 +242,33 @@ class Body:
 
     def contacts(self):
         """(in_contact (batch, N) bool, normal force (batch, N, 3) N, friction force
-        (batch, N, 3) N), averaged over the substeps of the last ``step``."""
-        return (self.in_contact.to_numpy().astype(bool), self.f_normal.to_numpy().astype(np.float64),
+        (batch, N, 3) N), averaged over the substeps of the last ``step``; in_contact: the
+        nodes with a share of the touch (``contact_share``)."""
+        return (self.contact_share.to_numpy() > 0, self.f_normal.to_numpy().astype(np.float64),
                 self.f_friction.to_numpy().astype(np.float64))
 
     def snapshot(self) -> dict:
         """What a record reads, copied to the host in one kernel launch (separate
         ``to_numpy`` calls cost a launch each): x
-        (positions), in_contact, f_normal, f_friction (as ``contacts``), cmd_c, cmd_l (the
-        actuator commands) and work (``actuator_work``); float64 arrays."""
+        (positions), contact_share (each node's share of the touch), in_contact, f_normal,
+        f_friction (as ``contacts``), cmd_c, cmd_l (the actuator commands) and work
+        (``actuator_work``); float64 arrays."""
         B, N = self.batch, self.N
-        out = dict(x=np.empty((B, N, 3)), in_contact=np.empty((B, N), np.int32), f_normal=np.empty((B, N, 3)),
+        out = dict(x=np.empty((B, N, 3)), contact_share=np.empty((B, N)), f_normal=np.empty((B, N, 3)),
                    f_friction=np.empty((B, N, 3)), cmd_c=np.empty((B, self.rings, self.sectors)),
                    cmd_l=np.empty((B, self.rings, self.sectors)), work=np.empty(B))
         self._snapshot(*out.values())
-        out["in_contact"] = out["in_contact"].astype(bool)
+        out["in_contact"] = out["contact_share"] > 0
         return out
 
     @ti.kernel
-    def _snapshot(self, x: ti.types.ndarray(dtype=ti.f64, ndim=3), contact: ti.types.ndarray(dtype=ti.i32, ndim=2),
+    def _snapshot(self, x: ti.types.ndarray(dtype=ti.f64, ndim=3), share: ti.types.ndarray(dtype=ti.f64, ndim=2),
                   fn: ti.types.ndarray(dtype=ti.f64, ndim=3), ft: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   cc: ti.types.ndarray(dtype=ti.f64, ndim=3), cl: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   work: ti.types.ndarray(dtype=ti.f64, ndim=1)):
         ti.loop_config(serialize=self.serial_copies)  # each loop is a dispatch (wormfield/device.py)
         for b, i in ti.ndrange(self.batch, self.N):
-            contact[b, i] = self.in_contact[b, i]
+            share[b, i] = self.contact_share[b, i]
             for d in ti.static(range(3)):
                 x[b, i, d] = self.x[b, i][d]
                 fn[b, i, d] = self.f_normal[b, i][d]
@@ -290,7 +297,7 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.in_contact,
+        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.contact_share,
                     self.axis, self.ring_centre, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
                     self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
@@ -498,7 +505,8 @@ class Body:
             self.f_friction[b, node] = self.f_friction[b, node] - scale * share * held
         self.x[b, i] = xi - si * held
         self.x[b, j] = xj - sj * held
-        self.in_contact[b, i if wi >= wj else j] = 1
+        self.contact_share[b, i] = ti.max(self.contact_share[b, i], wi)
+        self.contact_share[b, j] = ti.max(self.contact_share[b, j], wj)
 
     @ti.func
     def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
@@ -507,7 +515,7 @@ class Body:
         n = ti.Vector([-gx, -gy, 1.0]).normalized()
         phi = (p[2] - self.node_radius - h) * n[2]  # distance along the normal (exact on a plane)
         if phi < 0.0:
-            self.in_contact[b, i] = 1
+            self.contact_share[b, i] = 1.0
             dn = -phi
             p += dn * n
             slip = p - self.x_prev[b, i]
@@ -650,7 +658,7 @@ class Body:
             self._soft_springs_jacobi(b)
             self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
-                self.in_contact[b, i] = 0
+                self.contact_share[b, i] = 0.0
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
                 self._ring_centres(b)
                 for i in range(self.N):

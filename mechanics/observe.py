@@ -39,11 +39,12 @@ def _on_grid(g: BodyGeometry, x, kind):
     return on_grid(g, strain, g.ring_of[sel], g.sector_of[sel], g.sector_frac[sel])
 
 
-def contact_fraction(g: BodyGeometry, in_contact: np.ndarray) -> np.ndarray:
-    """(batch, rings, sectors) in [0, 1]: the share of the nodes near each cell that touch
-    the ground, from ``in_contact`` (batch, N)."""
+def contact_fraction(g: BodyGeometry, contact: np.ndarray) -> np.ndarray:
+    """(batch, rings, sectors) in [0, 1]: how much of the nodes near each cell touches the
+    ground, from ``contact`` (batch, N): each node's share of the touch
+    (``Body.contact_share``, 0 to 1) or whether it touches (bool)."""
     ring = np.arange(g.n_nodes) // g.grid[1]  # nodes ring by ring, a sector's worth each
-    return on_grid(g, np.asarray(in_contact, np.float64).reshape(-1, g.n_nodes), ring, g.node_sector,
+    return on_grid(g, np.asarray(contact, np.float64).reshape(-1, g.n_nodes), ring, g.node_sector,
                    g.node_sector_frac)
 
 

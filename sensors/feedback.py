@@ -1,10 +1,10 @@
 """Strain and contact sensing on the field grid, and what it injects into Ia and Ip.
 
 Readings come from the body (host arrays, once per control step): local axial strain
-(the longitudinal springs around each ring and sector) and ground contact (the share of
-a ring's nodes near each sector that touch the ground, ``mechanics.observe.contact_fraction``),
-mapped onto the field grid. With
-``feedback`` off nothing is injected, so a run is exactly the open-loop one.
+(the longitudinal springs around each ring and sector) and ground contact (how much of a
+ring's nodes near each sector touches the ground, each node's share of the touch,
+``mechanics.observe.contact_fraction``), mapped onto the field grid. With ``feedback``
+off nothing is injected, so a run is exactly the open-loop one.
 """
 
 from __future__ import annotations

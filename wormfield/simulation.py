@@ -82,6 +82,7 @@ class Observation:
     t: float
     positions: np.ndarray  # (batch, N, 3) m
     in_contact: np.ndarray  # (batch, N) bool
+    contact_share: np.ndarray  # (batch, N) each node's share of the touch, 0 to 1 (mechanics.Body.contact_share)
     f_normal: np.ndarray  # (batch, N, 3) N
     f_friction: np.ndarray  # (batch, N, 3) N
     act_c: np.ndarray  # (batch, rings, sectors) circumferential commands, 0 (none) to 1 (full squeeze)
@@ -301,7 +302,7 @@ class Simulation:
         keeps its last reading). Called where the body has just reached ``self.steps``."""
         if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
             return
-        roll = contact_roll(self.geometry, device.read(self.body.in_contact))  # a serial copy
+        roll = contact_roll(self.geometry, device.read(self.body.contact_share))  # a serial copy
         if self.rolls:
             roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
         self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}
@@ -333,7 +334,7 @@ class Simulation:
     def _feed_sensors(self) -> None:
         state = self.body.snapshot()  # one launch
         x = state["x"]
-        contact = observe.contact_fraction(self.geometry, state["in_contact"])
+        contact = observe.contact_fraction(self.geometry, state["contact_share"])
         self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
         inj = self.sensors.injection(self.last_maps)
         if inj is not None:
@@ -348,7 +349,7 @@ class Simulation:
         if self.neural:  # the commands live on the device; copied only for the record
             self.act_c, self.act_l = state["cmd_c"], state["cmd_l"]
         self.last_observation = Observation(
-            t=self.t, positions=x, in_contact=state["in_contact"], f_normal=state["f_normal"],
+            t=self.t, positions=x, in_contact=state["in_contact"], contact_share=state["contact_share"], f_normal=state["f_normal"],
             f_friction=state["f_friction"], act_c=self.act_c, act_l=self.act_l,
             axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
             work=state["work"])
@@ -376,7 +377,7 @@ class Simulation:
         """The whole batch's field state and sensor maps of ``obs``, copied and mapped
         once per record however many worms are recorded."""
         if self._maps_of is not obs:
-            contact = observe.contact_fraction(self.geometry, obs.in_contact)
+            contact = observe.contact_fraction(self.geometry, obs.contact_share)
             self._maps = (self.coupling.field_state() if self.field is not None else None,
                           self.grid.to_field(np.nan_to_num(obs.axial_strain)), self.grid.to_field(contact))
             self._maps_of = obs

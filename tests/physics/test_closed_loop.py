@@ -220,20 +220,19 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     sideways by centimetres within the second. The runs differ by rounding only, which
     the stick/slip switches amplify; the bound is measured here: four more worms of the
     same batch, their nodes started off by random 1e-15 to 1e-12 m (from a few tens of
-    roundings of a coordinate up), end as far as 1.7e-7 m from the first (a contact that
-    switches a substep earlier or later); the mirror image must stay within ten times the
-    farthest. The Ia injection's sign flipped gave 1.1e-4 m, a sensor readout turned by
-    a tenth of a sector 3e-3 m. The contact reading's gain into Ia is 0 here: with the
-    calibrated 0.43 the image jumps from 1.6e-13 to 1.3e-9 m between 0.5 and 0.6 s, a
-    discrete event the nudged worms do not share (a tie broken one way in the run and
-    the other in its image, likely a grazing node's binary contact flag; not found yet,
-    sensors/CALIBRATION.md)."""
+    roundings of a coordinate up), end as far as 3e-12 m from the first; the mirror
+    image must stay within ten times the farthest (9e-14 m measured). The Ia
+    injection's sign flipped gave 1.1e-4 m, a sensor readout turned by a tenth of a
+    sector 3e-3 m. While a ring's touch between two nodes was read by the nearer node
+    alone, the image jumped to 1.3e-9 m between 0.5 and 0.6 s: the symmetric tube's
+    lowest point lies half-way between two nodes, and rounding gave it to one node in
+    the run and to the other's image in the mirror (``Body.contact_share``)."""
     import dataclasses
 
     from wormfield import simulation
 
     make_terrain = simulation.make_terrain
-    c = cfg("sensors.feedback=true", "sensors.contact_Ia=0.0", 'terrain.kind="rough"', "terrain.rms=0.02",
+    c = cfg("sensors.feedback=true", 'terrain.kind="rough"', "terrain.rms=0.02",
             "terrain.seed=4", duration=1.0)
     scales = (1e-15, 1e-14, 1e-13, 1e-12)
     sim = Simulation(c, batch=1 + len(scales))

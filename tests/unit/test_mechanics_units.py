@@ -279,7 +279,8 @@ def test_a_snapshot_holds_what_the_single_reads_return():
     s = b.snapshot()
     contact, fn, ft = b.contacts()
     assert contact.any() and s["in_contact"].dtype == bool
-    for key, want in (("x", b.positions()), ("in_contact", contact), ("f_normal", fn), ("f_friction", ft),
+    for key, want in (("x", b.positions()), ("in_contact", contact), ("contact_share", b.contact_share.to_numpy()),
+                      ("f_normal", fn), ("f_friction", ft),
                       ("cmd_c", b.cmd_c.to_numpy()), ("cmd_l", b.cmd_l.to_numpy()), ("work", b.actuator_work())):
         assert np.array_equal(s[key], want), key
 
@@ -347,3 +348,35 @@ def test_ring_sections_of_a_round_ring_and_of_one_with_a_node_pushed_in():
     x[0, k * p.strands + j, 2] -= 0.02
     expected = 0.02 - p.radius * (1 - np.cos(2 * np.pi / p.strands))
     assert observe.ring_sections(g, x)[2][0, k] == pytest.approx(expected, abs=1e-9)
+
+
+@pytest.mark.parametrize("roll_deg", [0.0, 6.0, -10.0])
+def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(roll_deg):
+    """Body.contact_share: a ring's lowest point touches the ground between two nodes;
+    each reads the share of the touch that its nearness gives it, linear in angle. The
+    rest tube rolled by r and put down (then one substep): in the rings offset by half a
+    strand (nodes at 255 + r and 285 + r degrees around from +y, the bottom at 270) the
+    two lowest read (15 + r) / 30 and (15 - r) / 30. At r = 0 both read a half: the
+    symmetric tube's touch is read as symmetric, not given to one node by rounding (a
+    flag on the nearer node alone took it from whichever rounding said)."""
+    from wormfield.mechanics.body import Body
+
+    p = BodyParams()
+    g = build(p)
+    r = math.radians(roll_deg)
+    x = placed(g, terrain.flat())
+    c = x.mean(axis=0)
+    rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    x = (x - c) @ rx.T + c
+    x[:, 2] -= x[:, 2].min() - p.node_radius  # the lowest node on the ground
+    b = Body(g, terrain=terrain.flat())
+    b.reset(x)
+    b.step(1)
+    share = b.snapshot()["contact_share"][0].reshape(p.rings, p.strands)
+    odd = share[1::2]
+    n8, n9 = (15 + roll_deg) / 30, (15 - roll_deg) / 30
+    # one substep of gravity moves the nodes by g dt^2 ~ 1e-6 m, turning the touching
+    # point by ~1e-5 rad of the 0.52 rad between the nodes
+    assert np.abs(odd[:, 8] - n8).max() < 1e-4 and np.abs(odd[:, 9] - n9).max() < 1e-4
+    others = np.delete(odd, [8, 9], axis=1)
+    assert others.max() == 0.0

@@ -31,6 +31,7 @@ def test_the_summary_reads_the_roll_unwrapped_its_largest_and_when_it_rolled_ove
     upright = wormfield.Metrics(sim)
     for k, a in enumerate(angles):
         obs = Observation(t=0.1 * k, positions=_rolled(x0, a)[None], in_contact=np.zeros((1, n), bool),
+                          contact_share=np.zeros((1, n)),
                           f_normal=np.zeros((1, n, 3)), f_friction=np.zeros((1, n, 3)),
                           act_c=np.zeros((1, rings, sectors)), act_l=np.zeros((1, rings, sectors)),
                           axial_strain=np.zeros((1, rings, sectors)), descending=[{}], work=np.zeros(1))
