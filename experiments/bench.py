@@ -15,10 +15,10 @@ heading change and turning radius (path length over heading change; "-" when the
 heading changes by less than 5 degrees), cost of transport (the actuators' positive work
 over weight times distance), time to the scenario's goal (a point, or ``goal_m`` along the
 initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
-success (stable, not flipped, not stuck (a tenth of a body length forward), the goal
-reached); the mean and spread over seeds in the tables. A scenario may set its own
-``duration`` (s) and ``seeds`` (how many, where the default 2 is too few: random
-ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
+the largest roll about the body's axis, success (stable, not rolled over (past 90
+degrees at any time), not stuck (a tenth of a body length forward), the goal reached);
+the mean and spread over seeds in the tables. A scenario may set its own ``duration``
+(s) and ``seeds`` (how many, where the default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
 the readout) across the whole suite.
 
 Each run's row is also appended to ``DIR/rows.jsonl`` as it finishes, under its key (a
@@ -157,14 +157,14 @@ def aggregate(results: list[dict]) -> list[dict]:
     out = []
     for (sc, ctrl), rs in rows.items():
         def stat(key):
-            v = [x[key] for x in rs if x[key] is not None and not (isinstance(x[key], float) and math.isnan(x[key]))]
+            v = [x[key] for x in rs if x.get(key) is not None and not (isinstance(x[key], float) and math.isnan(x[key]))]
             if not v:
                 return float("nan"), float("nan")
             return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
         row = dict(scenario=sc, controller=ctrl, runs=len(rs), success=sum(x["success"] for x in rs) / len(rs))
         row["reached"] = sum(not math.isnan(x["time_to_goal_s"]) for x in rs) / len(rs)
         for key in ("speed_bl_min", "slip", "heading_change_deg", "turning_radius_bl", "forward_m",
-                    "cost_of_transport", "time_to_goal_s"):
+                    "cost_of_transport", "time_to_goal_s", "largest_roll_deg"):
             row[key], row[key + "_sd"] = stat(key)
         out.append(row)
     return out
@@ -183,15 +183,16 @@ def markdown(rows: list[dict]) -> str:
         return "-" if math.isnan(v) else format(v, fmt)
 
     out = ["| scenario | controller | runs | success | speed (BL/min) | vs flat | slip | heading change (deg) "
-           "| turning radius (BL) | cost of transport | time to goal (s) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| turning radius (BL) | cost of transport | time to goal (s) | largest roll (deg) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         vs = rel.get((r["scenario"], r["controller"]))
         out.append(f"| {r['scenario']} | {r['controller']} | {r['runs']} | {100 * r['success']:.0f} % | "
                    f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {'-' if vs is None else f'{100 * vs:.0f} %'} | "
                    f"{r['slip']:.2f} | {r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
                    f"{opt(r['turning_radius_bl'], '.1f')} | {opt(r['cost_of_transport'], '.1f')} | "
-                   f"{opt(r['time_to_goal_s'], '.1f')} ({100 * r['reached']:.0f} %) |")
+                   f"{opt(r['time_to_goal_s'], '.1f')} ({100 * r['reached']:.0f} %) | "
+                   f"{opt(r['largest_roll_deg'], '.1f')} |")
     return "\n".join(out)
 
 

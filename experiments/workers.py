@@ -80,12 +80,13 @@ def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
 
 def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_s: float) -> dict:
     """One run's row: distance, signed speed along the initial heading, slip, heading
-    change, turning radius, cost of transport, time to the job's goal, success (stable,
-    not flipped, not stuck (a tenth of a body length on), the goal reached)."""
+    change, turning radius, cost of transport, time to the job's goal, the largest roll,
+    success (stable, not rolled over (past 90 degrees at any time, or upside down at the
+    end), not stuck (a tenth of a body length on), the goal reached)."""
     from ..metrics import rolled_over, stuck, succeeded, time_to_goal
 
     s = metrics.summary()
-    flipped = rolled_over(sim.body.positions()[worm], sim.rings, sim.sectors)
+    flipped = s["rolled_over_at_s"] is not None or rolled_over(sim.body.positions()[worm], sim.rings, sim.sectors)
     L = cfg.body.length
     turn_rad = math.radians(s["heading_change_deg"])
     xy = metrics.trajectory()[:, :2]
@@ -101,6 +102,7 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
                 slip=s["slip"],
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
+                largest_roll_deg=s["largest_roll_deg"],
                 success=succeeded(error is None, flipped, is_stuck, to_goal),
                 trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
 
@@ -110,7 +112,7 @@ def failed_row(job: dict, error: str) -> dict:
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
                 flipped=False, stuck=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
                 heading_change_deg=nan, turning_radius_bl=nan, cost_of_transport=nan, time_to_goal_s=nan,
-                success=False, trajectory=[], mcap=job["mcap"], wall_s=nan)
+                largest_roll_deg=nan, success=False, trajectory=[], mcap=job["mcap"], wall_s=nan)
 
 
 class UnitTimeout(Exception):
