@@ -38,18 +38,20 @@ def bench_section() -> list[str]:
     out = [f"The suite (`{data['command']}`, f32, copied into `{os.path.dirname(BENCH)}/`: every run",
            "in `results.json`, the full table with slip, cost of transport and time to goal in",
            "`results.md`, the paths in `trajectories.png`): speed along the initial",
-           "heading in body lengths per minute (mean ± spread over seeds), heading change in",
-           "degrees, and the share of runs that succeeded (stable, not rolled over, not stuck,",
-           "the goal reached).",
+           "heading in body lengths per minute (mean ± spread over seeds), heading change and",
+           "largest roll in degrees, and the share of runs that succeeded (stable, never rolled",
+           "past 90 degrees, not stuck, the goal reached).",
            "",
-           "| scenario | runs | open loop | feedback | sine | heading (open / feedback) | success (o / f / s) |",
-           "|---|---|---|---|---|---|---|"]
+           "| scenario | runs | open loop | feedback | sine | heading (o / f) | largest roll (o / f) "
+           "| success (o / f / s) |",
+           "|---|---|---|---|---|---|---|---|"]
     for s in scenarios:
         r = [rows[(s, c)] for c in CONTROLLERS]
         speeds = [f"{_num(x['speed_bl_min'], '.2f')} ± {_num(x['speed_bl_min_sd'], '.2f')}" for x in r]
         heading = f"{_num(r[0]['heading_change_deg'], '.1f')} / {_num(r[1]['heading_change_deg'], '.1f')}"
+        roll = f"{_num(r[0].get('largest_roll_deg'), '.1f')} / {_num(r[1].get('largest_roll_deg'), '.1f')}"
         success = " / ".join(f"{100 * x['success']:.0f} %" for x in r)
-        out.append(f"| {s} | {r[0]['runs']} | {' | '.join(speeds)} | {heading} | {success} |")
+        out.append(f"| {s} | {r[0]['runs']} | {' | '.join(speeds)} | {heading} | {roll} | {success} |")
     return out
 
 

@@ -16,7 +16,8 @@ heading changes by less than 5 degrees), cost of transport (the actuators' posit
 over weight times distance), time to the scenario's goal (a point, or ``goal_m`` along the
 initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
 the largest roll about the body's axis, success (stable, not rolled over (past 90
-degrees at any time), not stuck (a tenth of a body length forward), the goal reached);
+degrees at any time), not stuck (a tenth of a body length forward), the goal reached,
+within the scenario's ``goal_within_s`` where it sets one);
 the mean and spread over seeds in the tables. A scenario may set its own ``duration``
 (s) and ``seeds`` (how many, where the default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
 the readout) across the whole suite.
@@ -59,7 +60,8 @@ CONTROLLERS = {
 }
 SUITES = ("turning", "terrain", "all")
 QUICK_SCENARIOS = ("flat", "bumps")
-SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "goal_m", "goal_xy", "goal_radius")
+SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "goal_m", "goal_xy", "goal_radius",
+                 "goal_within_s")
 SEEDS = 2  # seeds per scenario and controller, unless the scenario or --seeds says otherwise
 GOAL_M = 0.2  # m along the initial heading: the default goal, 0.29 body lengths
 NOISE = "fields.noise_std=0.005"
@@ -86,6 +88,9 @@ def load_scenarios(suite: str) -> dict:
         seeds = meta.get("seeds", SEEDS)
         if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
             raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
+        within = meta.get("goal_within_s", 1.0)
+        if isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0:
+            raise ValueError(f"{path}: scenario.goal_within_s = {within!r}: must be a number of seconds > 0")
         if suite in ("all", meta["suite"]):
             out[name] = data
     return out
@@ -105,11 +110,17 @@ def overrides_of(scenario: dict, controller: str) -> list[str]:
 
 def goal_of(scenario: dict) -> dict:
     """The run's goal (``wormfield.metrics.time_to_goal``): a point of the scenario, or a distance
-    along the initial heading (``goal_m``, default ``GOAL_M``)."""
+    along the initial heading (``goal_m``, default ``GOAL_M``); with ``goal_within_s`` a
+    run succeeds only if it got there within that many simulated seconds (the run may go
+    on longer, so that the time to the goal of one that is late is measured too)."""
     meta = scenario.get("scenario", {})
     if "goal_xy" in meta:
-        return {"xy": list(meta["goal_xy"]), "radius": float(meta.get("goal_radius", 0.2))}
-    return {"forward_m": float(meta.get("goal_m", GOAL_M))}
+        goal = {"xy": list(meta["goal_xy"]), "radius": float(meta.get("goal_radius", 0.2))}
+    else:
+        goal = {"forward_m": float(meta.get("goal_m", GOAL_M))}
+    if "goal_within_s" in meta:
+        goal["within_s"] = float(meta["goal_within_s"])
+    return goal
 
 
 def seed_sets(seed: int) -> list[str]:

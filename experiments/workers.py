@@ -82,7 +82,8 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
     """One run's row: distance, signed speed along the initial heading, slip, heading
     change, turning radius, cost of transport, time to the job's goal, the largest roll,
     success (stable, not rolled over (past 90 degrees at any time, or upside down at the
-    end), not stuck (a tenth of a body length on), the goal reached)."""
+    end), not stuck (a tenth of a body length on), the goal reached, within the goal's
+    ``within_s`` where it has one)."""
     from ..metrics import rolled_over, stuck, succeeded, time_to_goal
 
     s = metrics.summary()
@@ -103,7 +104,8 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
                 largest_roll_deg=s["largest_roll_deg"],
-                success=succeeded(error is None, flipped, is_stuck, to_goal),
+                success=succeeded(error is None, flipped, is_stuck, to_goal,
+                                  (job.get("goal") or {}).get("within_s", math.inf)),
                 trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
 
 

@@ -207,6 +207,9 @@ def stuck(forward_m: float, body_length: float) -> bool:
     return not forward_m > 0.1 * body_length
 
 
-def succeeded(stable: bool, flipped: bool, is_stuck: bool, time_to_goal_s: float) -> bool:
-    """The suite's success: stable, not rolled over, not stuck, the goal reached."""
-    return bool(stable and not flipped and not is_stuck and not math.isnan(time_to_goal_s))
+def succeeded(stable: bool, flipped: bool, is_stuck: bool, time_to_goal_s: float,
+              within_s: float = math.inf) -> bool:
+    """The suite's success: stable, not rolled over, not stuck, the goal reached (within
+    ``within_s`` simulated seconds)."""
+    reached = not math.isnan(time_to_goal_s) and time_to_goal_s <= within_s
+    return bool(stable and not flipped and not is_stuck and reached)

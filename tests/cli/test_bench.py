@@ -19,12 +19,25 @@ def test_scenarios_load_and_bad_suite_is_named():
 @pytest.mark.slow
 @pytest.mark.parametrize("line, message", [("seeds = 0", "scenario.seeds = 0: must be a whole number of at least 1"),
                                            ("seeds = 2.5", "scenario.seeds = 2.5: must be a whole number"),
-                                           ("seed = 3", "scenario.seed is not a known key; allowed: suite, ")])
+                                           ("seed = 3", "scenario.seed is not a known key; allowed: suite, "),
+                                           ("goal_within_s = 0", "scenario.goal_within_s = 0: must be a number of seconds")])
 def test_a_bad_scenario_key_or_seed_count_is_named(tmp_path, monkeypatch, line, message):
     (tmp_path / "odd.toml").write_text(f'[scenario]\nsuite = "terrain"\n{line}\n')
     monkeypatch.setattr(bench, "scenario_dir", lambda: str(tmp_path))
     with pytest.raises(ValueError, match=message):
         bench.load_scenarios("all")
+
+
+def test_a_goal_with_a_time_limit_counts_a_late_arrival_as_reached_but_not_succeeded():
+    from wormfield.metrics import succeeded
+
+    goal = bench.goal_of({"scenario": {"goal_xy": [2.2, 1.4], "goal_within_s": 60}})
+    assert goal == {"xy": [2.2, 1.4], "radius": 0.2, "within_s": 60.0}
+    assert succeeded(True, False, False, 59.9, goal["within_s"])
+    assert not succeeded(True, False, False, 60.1, goal["within_s"]) and succeeded(True, False, False, 60.1)
+    assert not succeeded(True, False, False, math.nan) and not succeeded(True, True, False, 10.0)
+    bend = bench.load_scenarios("terrain")["bend"]["scenario"]
+    assert bend["goal_within_s"] < bend["duration"]  # a late exit is still timed
 
 
 def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
