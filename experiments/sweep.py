@@ -47,7 +47,7 @@ from .workers import UNIT_TIMEOUT_S
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
 METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",
-           "cost_of_transport", "time_to_goal_s", "stuck", "flipped",
+           "cost_of_transport", "time_to_goal_s", "largest_roll_deg", "stuck", "flipped",
            "success", "stable")
 DEFAULT_METRICS = ("speed_bl_min", "slip", "heading_change_deg")
 

@@ -56,8 +56,8 @@ from .workers import worker_failed
 
 TUNE_KEYS = {"scenarios", "controller", "seeds", "duration", "trials", "parallel", "sampler", "sampler_seed",
              "direction", "objective", "params"}
-OBJECTIVE_METRICS = ("speed_bl_min", "forward_m", "distance_m", "heading_change_deg", "success", "reached",
-                     "flipped", "stuck")
+OBJECTIVE_METRICS = ("speed_bl_min", "forward_m", "distance_m", "heading_change_deg", "largest_roll_deg",
+                     "success", "reached", "flipped", "stuck")
 SAMPLERS = ("tpe", "cmaes", "random")
 BUDGET_KEYS = ("tune.trials", "tune.parallel")  # may change between runs of one search
 

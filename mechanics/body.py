@@ -112,11 +112,13 @@ class Body:
         self.v_undamped = mem.field(float, (B, self.N), n=3)  # what the damping pass reads
         self.f_normal = mem.field(float, (B, self.N), n=3)
         self.f_friction = mem.field(float, (B, self.N), n=3)
-        # each node's share of the ground's touch in the last substep: 1 where the node
-        # touches, where a ring's arc touches between two nodes its weight at each (the
-        # larger where both happen). Continuous as the touching point moves along the arc,
-        # so that the contact sensors' reading does not jump from node to node (and the
-        # symmetric tube's lowest point, half-way between two nodes, is read by both)
+        # the ground's touch in the last substep, two ways: in_contact, 1 at the nodes that
+        # touch and, where a ring's arc touches between two nodes, at the nearer one (a
+        # tie: the arc's first); contact_share, 1 at the nodes that touch and, for an arc,
+        # each node's weight (the larger where both happen), continuous as the touching
+        # point moves along the arc. The symmetric tube's lowest point lies half-way
+        # between two nodes: in_contact gives it to one side, contact_share to both
+        self.in_contact = mem.field(ti.i32, (B, self.N))
         self.contact_share = mem.field(float, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
         self.ring_centre = mem.field(float, (B, self.rings), n=3)  # for the arcs' contact
@@ -189,6 +191,7 @@ class Body:
         self.x_prev.from_numpy(np.ascontiguousarray(x, self.dtype))
         for f in (self.v, self.f_normal, self.f_friction):
             f.fill(0.0)
+        self.in_contact.fill(0)
         self.contact_share.fill(0.0)
         for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work):
             f.fill(0.0)
@@ -242,32 +245,33 @@ class Body:
 
     def contacts(self):
         """(in_contact (batch, N) bool, normal force (batch, N, 3) N, friction force
-        (batch, N, 3) N), averaged over the substeps of the last ``step``; in_contact: the
-        nodes with a share of the touch (``contact_share``)."""
-        return (self.contact_share.to_numpy() > 0, self.f_normal.to_numpy().astype(np.float64),
+        (batch, N, 3) N), averaged over the substeps of the last ``step``."""
+        return (self.in_contact.to_numpy().astype(bool), self.f_normal.to_numpy().astype(np.float64),
                 self.f_friction.to_numpy().astype(np.float64))
 
     def snapshot(self) -> dict:
         """What a record reads, copied to the host in one kernel launch (separate
         ``to_numpy`` calls cost a launch each): x
-        (positions), contact_share (each node's share of the touch), in_contact, f_normal,
-        f_friction (as ``contacts``), cmd_c, cmd_l (the actuator commands) and work
+        (positions), in_contact, f_normal, f_friction (as ``contacts``), contact_share
+        (each node's share of the touch), cmd_c, cmd_l (the actuator commands) and work
         (``actuator_work``); float64 arrays."""
         B, N = self.batch, self.N
-        out = dict(x=np.empty((B, N, 3)), contact_share=np.empty((B, N)), f_normal=np.empty((B, N, 3)),
-                   f_friction=np.empty((B, N, 3)), cmd_c=np.empty((B, self.rings, self.sectors)),
+        out = dict(x=np.empty((B, N, 3)), in_contact=np.empty((B, N), np.int32), contact_share=np.empty((B, N)),
+                   f_normal=np.empty((B, N, 3)), f_friction=np.empty((B, N, 3)), cmd_c=np.empty((B, self.rings, self.sectors)),
                    cmd_l=np.empty((B, self.rings, self.sectors)), work=np.empty(B))
         self._snapshot(*out.values())
-        out["in_contact"] = out["contact_share"] > 0
+        out["in_contact"] = out["in_contact"].astype(bool)
         return out
 
     @ti.kernel
-    def _snapshot(self, x: ti.types.ndarray(dtype=ti.f64, ndim=3), share: ti.types.ndarray(dtype=ti.f64, ndim=2),
+    def _snapshot(self, x: ti.types.ndarray(dtype=ti.f64, ndim=3), contact: ti.types.ndarray(dtype=ti.i32, ndim=2),
+                  share: ti.types.ndarray(dtype=ti.f64, ndim=2),
                   fn: ti.types.ndarray(dtype=ti.f64, ndim=3), ft: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   cc: ti.types.ndarray(dtype=ti.f64, ndim=3), cl: ti.types.ndarray(dtype=ti.f64, ndim=3),
                   work: ti.types.ndarray(dtype=ti.f64, ndim=1)):
         ti.loop_config(serialize=self.serial_copies)  # each loop is a dispatch (wormfield/device.py)
         for b, i in ti.ndrange(self.batch, self.N):
+            contact[b, i] = self.in_contact[b, i]
             share[b, i] = self.contact_share[b, i]
             for d in ti.static(range(3)):
                 x[b, i, d] = self.x[b, i][d]
@@ -297,7 +301,8 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.contact_share,
+        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.in_contact,
+                    self.contact_share,
                     self.axis, self.ring_centre, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
                     self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
@@ -505,6 +510,7 @@ class Body:
             self.f_friction[b, node] = self.f_friction[b, node] - scale * share * held
         self.x[b, i] = xi - si * held
         self.x[b, j] = xj - sj * held
+        self.in_contact[b, i if wi >= wj else j] = 1
         self.contact_share[b, i] = ti.max(self.contact_share[b, i], wi)
         self.contact_share[b, j] = ti.max(self.contact_share[b, j], wj)
 
@@ -515,6 +521,7 @@ class Body:
         n = ti.Vector([-gx, -gy, 1.0]).normalized()
         phi = (p[2] - self.node_radius - h) * n[2]  # distance along the normal (exact on a plane)
         if phi < 0.0:
+            self.in_contact[b, i] = 1
             self.contact_share[b, i] = 1.0
             dn = -phi
             p += dn * n
@@ -658,6 +665,7 @@ class Body:
             self._soft_springs_jacobi(b)
             self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
+                self.in_contact[b, i] = 0
                 self.contact_share[b, i] = 0.0
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
                 self._ring_centres(b)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 
 AROUND = ("local", "mean", "mirror")
+CONTACT_READINGS = ("nearest", "share")
 GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip")
 
 
@@ -30,6 +31,14 @@ class SensorParams:
     # the worm; "mean", each ring's mean around the body (sensors/CALIBRATION.md, "Readings
     # around the body": both slower than "local" on rough ground, "mean" on every terrain)
     around: str = "local"
+    # how a node reads a ring touching the ground between it and its neighbour:
+    # "nearest", the nearer node reads 1 (the calibrated gains were found with it; the
+    # symmetric tube's lowest point, half-way between two nodes, is given to one of
+    # them, so the reading of a straight tube is not its own mirror image); "share",
+    # each node reads its share of the touch by its nearness, continuous and symmetric
+    # (``mechanics.body.Body``; sensors/CALIBRATION.md, "How a touch between two nodes
+    # is read": with the calibrated gains it no longer climbs the step)
+    contact_reading: str = "nearest"
 
     @property
     def injects(self) -> bool:
@@ -44,5 +53,8 @@ class SensorParams:
         for name in ("delay", "noise"):
             if getattr(self, name) < 0:
                 raise ValueError(f"SensorParams.{name} = {getattr(self, name)!r}: must be >= 0")
+        if self.contact_reading not in CONTACT_READINGS:
+            raise ValueError(f"SensorParams.contact_reading = {self.contact_reading!r}: must be one of "
+                             f"{', '.join(map(repr, CONTACT_READINGS))}")
         if self.around not in AROUND:
             raise ValueError(f"SensorParams.around = {self.around!r}: must be one of {', '.join(map(repr, AROUND))}")

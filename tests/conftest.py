@@ -1,7 +1,17 @@
 """Tests run on the CPU in f64 unless a test says otherwise (f32 runs in a subprocess,
-since Taichi's precision is fixed once per process)."""
+since Taichi's precision is fixed once per process).
+
+Their kernels are compiled without Taichi's advanced optimizations (the environment
+variable ``TI_ADVANCED_OPTIMIZATION=0``, which the test's subprocesses inherit; set it
+to 1 to test the optimised build). Each simulation compiles its kernels anew (they are
+bound to its fields) and compiling dominated the suite: the default config's first
+step took 20.5 s to compile, 4.9 s without (``tests/unit/test_optimised_build.py``'s
+docstring has the command), while a step runs about 15 % slower. The two builds round
+differently; that test bounds the difference on a closed-loop run."""
 
 import os
+
+os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 
 
 def pytest_configure(config):

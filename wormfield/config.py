@@ -28,7 +28,7 @@ import tomllib
 
 from wormfield.fields.params import FieldParams
 from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams, ContactParams
-from wormfield.sensors.params import AROUND, SensorParams
+from wormfield.sensors.params import AROUND, CONTACT_READINGS, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
 
@@ -202,7 +202,7 @@ CHOICES = {
     "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
-    "sensors.around": AROUND,
+    "sensors.around": AROUND, "sensors.contact_reading": CONTACT_READINGS,
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")

@@ -302,7 +302,7 @@ class Simulation:
         keeps its last reading). Called where the body has just reached ``self.steps``."""
         if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
             return
-        roll = contact_roll(self.geometry, device.read(self.body.contact_share))  # a serial copy
+        roll = contact_roll(self.geometry, device.read(getattr(self.body, self._contact_key())))  # a serial copy
         if self.rolls:
             roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
         self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}
@@ -331,10 +331,15 @@ class Simulation:
         self.act_l = np.broadcast_to(long, self.act_l.shape).copy()
         self.body.set_activation(self.act_c, self.act_l)
 
+    def _contact_key(self) -> str:
+        """What the contact sensors read (``sensors.contact_reading``): the name of the
+        body's field, and of a snapshot's or an observation's entry."""
+        return "contact_share" if self.cfg.sensors.contact_reading == "share" else "in_contact"
+
     def _feed_sensors(self) -> None:
         state = self.body.snapshot()  # one launch
         x = state["x"]
-        contact = observe.contact_fraction(self.geometry, state["contact_share"])
+        contact = observe.contact_fraction(self.geometry, state[self._contact_key()])
         self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
         inj = self.sensors.injection(self.last_maps)
         if inj is not None:
@@ -349,8 +354,8 @@ class Simulation:
         if self.neural:  # the commands live on the device; copied only for the record
             self.act_c, self.act_l = state["cmd_c"], state["cmd_l"]
         self.last_observation = Observation(
-            t=self.t, positions=x, in_contact=state["in_contact"], contact_share=state["contact_share"], f_normal=state["f_normal"],
-            f_friction=state["f_friction"], act_c=self.act_c, act_l=self.act_l,
+            t=self.t, positions=x, in_contact=state["in_contact"], contact_share=state["contact_share"],
+            f_normal=state["f_normal"], f_friction=state["f_friction"], act_c=self.act_c, act_l=self.act_l,
             axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
             work=state["work"])
         return self.last_observation
@@ -377,7 +382,7 @@ class Simulation:
         """The whole batch's field state and sensor maps of ``obs``, copied and mapped
         once per record however many worms are recorded."""
         if self._maps_of is not obs:
-            contact = observe.contact_fraction(self.geometry, obs.contact_share)
+            contact = observe.contact_fraction(self.geometry, getattr(obs, self._contact_key()))
             self._maps = (self.coupling.field_state() if self.field is not None else None,
                           self.grid.to_field(np.nan_to_num(obs.axial_strain)), self.grid.to_field(contact))
             self._maps_of = obs

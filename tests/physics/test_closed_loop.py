@@ -223,16 +223,18 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     roundings of a coordinate up), end as far as 3e-12 m from the first; the mirror
     image must stay within ten times the farthest (9e-14 m measured). The Ia
     injection's sign flipped gave 1.1e-4 m, a sensor readout turned by a tenth of a
-    sector 3e-3 m. While a ring's touch between two nodes was read by the nearer node
-    alone, the image jumped to 1.3e-9 m between 0.5 and 0.6 s: the symmetric tube's
-    lowest point lies half-way between two nodes, and rounding gave it to one node in
-    the run and to the other's image in the mirror (``Body.contact_share``)."""
+    sector 3e-3 m. The contact read as shares (``sensors.contact_reading = "share"``):
+    with the default reading, the nearer node of a touching arc, the image jumps to
+    1.3e-9 m between 0.5 and 0.6 s, since the symmetric tube's lowest point lies half-way
+    between two nodes and rounding gives it to one node in the run and to the other's
+    image in the mirror (test_mechanics_units: the nearer-node reading of the symmetric
+    tube is one-sided)."""
     import dataclasses
 
     from wormfield import simulation
 
     make_terrain = simulation.make_terrain
-    c = cfg("sensors.feedback=true", 'terrain.kind="rough"', "terrain.rms=0.02",
+    c = cfg("sensors.feedback=true", 'sensors.contact_reading="share"', 'terrain.kind="rough"', "terrain.rms=0.02",
             "terrain.seed=4", duration=1.0)
     scales = (1e-15, 1e-14, 1e-13, 1e-12)
     sim = Simulation(c, batch=1 + len(scales))

@@ -17,14 +17,14 @@ from wormfield.simulation import Simulation
 from tests.tolerances import TOL
 
 
-def hand_injection(sim, x, contact_share):
+def hand_injection(sim, x, in_contact):
     """(Ia, Ip) inputs on the field grid from one worm's body state, by the sensors'
-    definition: the ring-to-ring strain and how much of each sector touches the ground
-    (the nodes' shares of the touch), resampled onto the field's cells, times the
-    config's gains."""
+    definition: the ring-to-ring strain and the share of each sector's nodes touching
+    the ground (the default reading, "nearest"), resampled onto the field's cells, times
+    the config's gains."""
     p = sim.cfg.sensors
     strain = sim.grid.to_field(np.nan_to_num(observe.axial_strain(sim.geometry, x)))
-    contact = sim.grid.to_field(observe.contact_fraction(sim.geometry, contact_share))
+    contact = sim.grid.to_field(observe.contact_fraction(sim.geometry, in_contact))
     return p.strain_Ia * strain + p.contact_Ia * contact, p.strain_Ip * strain + p.contact_Ip * contact
 
 
@@ -46,7 +46,7 @@ def test_the_coupled_field_follows_the_reference_fed_the_same_sensors(turn):
     worst = 0.0
     for _ in range(100):
         state = sim.body.snapshot()
-        ia, ip = hand_injection(sim, state["x"], state["contact_share"])
+        ia, ip = hand_injection(sim, state["x"], state["in_contact"])
         for group in ("circumferential", "longitudinal"):
             ref.inject(group, "Ia", ia)
             ref.inject(group, "Ip", ip)

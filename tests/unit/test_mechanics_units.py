@@ -358,7 +358,8 @@ def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(rol
     strand (nodes at 255 + r and 285 + r degrees around from +y, the bottom at 270) the
     two lowest read (15 + r) / 30 and (15 - r) / 30. At r = 0 both read a half: the
     symmetric tube's touch is read as symmetric, not given to one node by rounding (a
-    flag on the nearer node alone took it from whichever rounding said)."""
+    flag on the nearer node alone, ``in_contact``, gives it to one of the two, as
+    rounding has it: a one-sided reading of a symmetric body, asserted here)."""
     from wormfield.mechanics.body import Body
 
     p = BodyParams()
@@ -380,3 +381,8 @@ def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(rol
     assert np.abs(odd[:, 8] - n8).max() < 1e-4 and np.abs(odd[:, 9] - n9).max() < 1e-4
     others = np.delete(odd, [8, 9], axis=1)
     assert others.max() == 0.0
+    nearest = b.snapshot()["in_contact"][0].reshape(p.rings, p.strands)[1::2]
+    if roll_deg:  # the nearer node alone
+        assert (nearest[:, 8] == (roll_deg > 0)).all() and (nearest[:, 9] == (roll_deg < 0)).all()
+    else:  # a tie: one node of the two, whichever rounding made nearer, never both
+        assert (nearest[:, 8] != nearest[:, 9]).all()
