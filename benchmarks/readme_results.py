@@ -36,11 +36,10 @@ def bench_section() -> list[str]:
     rows = {(r["scenario"], r["controller"]): r for r in data["table"]}
     scenarios = sorted({s for s, _ in rows})
     out = [f"The suite (`{data['command']}`, f32, copied into `{os.path.dirname(BENCH)}/`: every run",
-           "in `results.json`, the full table with slip, cost of transport and time to goal in",
-           "`results.md`, the paths in `trajectories.png`): speed along the initial",
-           "heading in body lengths per minute (mean ± spread over seeds), heading change and",
-           "largest roll in degrees, and the share of runs that succeeded (stable, never rolled",
-           "past 90 degrees, not stuck, the goal reached).",
+           "in `results.json`, the full table with slip, cost of transport and time to goal in `results.md`,",
+           "the paths in `trajectories.png`): speed along the initial heading in body lengths per minute",
+           "(mean ± spread over seeds), heading change and largest roll in degrees, and the share of runs",
+           "that succeeded (stable, never rolled past 90 degrees, not stuck, the goal reached in time).",
            "",
            "| scenario | runs | open loop | feedback | sine | heading (o / f) | largest roll (o / f) "
            "| success (o / f / s) |",
