@@ -10,17 +10,17 @@ one simulation, units in processes of their own or as Ray tasks; every run write
 MCAP file.
 
 Metrics per run: distance, and speed along the initial heading (body lengths per minute,
-negative when the worm goes backward or slides back), slip against the theory,
-heading change and turning radius (path length over heading change; "-" when the
-heading changes by less than 5 degrees), cost of transport (the actuators' positive work
-over weight times distance), time to the scenario's goal (a point, or ``goal_m`` along the
-initial heading, default 0.2 m; "-" when no seed reached it, with the share that did),
-the largest roll about the body's axis, success (stable, not rolled over (past 90
-degrees at any time), not stuck (a tenth of a body length forward), the goal reached,
-within the scenario's ``goal_within_s`` where it sets one);
-the mean and spread over seeds in the tables. A scenario may set its own ``duration``
-(s) and ``seeds`` (how many, where the default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare a variant (a body, the field,
-the readout) across the whole suite.
+negative when the worm goes backward or slides back), slip against the theory, heading
+change and turning radius (path length over heading change; "-" when the heading changes
+by less than 5 degrees), cost of transport (the actuators' positive work over weight
+times distance), time to the scenario's goal (a point, or ``goal_m`` along the initial
+heading, default 0.2 m; "-" when no seed reached it, with the share that did), the
+largest roll about the body's axis, success (stable, not rolled over (past 90 degrees at
+any time), not stuck (a tenth of a body length forward), the goal reached, within the
+scenario's ``goal_within_s`` where it sets one); the mean and spread over seeds in the
+tables. A scenario may set its own ``duration`` (s) and ``seeds`` (how many, where the
+default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare
+a variant (a body, the field, the readout) across the whole suite.
 
 Each run's row is also appended to ``DIR/rows.jsonl`` as it finishes, under its key (a
 hash of its resolved config, ``workers.job_key``); ``resume`` takes the rows of the same

@@ -2,8 +2,9 @@
 
 Readings come from the body (host arrays, once per control step): local axial strain
 (the longitudinal springs around each ring and sector) and ground contact (how much of a
-ring's nodes near each sector touches the ground, each node's share of the touch,
-``mechanics.observe.contact_fraction``), mapped onto the field grid. With ``feedback``
+ring's nodes near each sector touches the ground, a touch between two nodes read as
+``SensorParams.contact_reading`` says, ``mechanics.observe.contact_fraction``), mapped
+onto the field grid. With ``feedback``
 off nothing is injected, so a run is exactly the open-loop one.
 """
 

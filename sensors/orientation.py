@@ -4,8 +4,8 @@ A round tube on flat ground has nothing that holds its roll, and a worm that tur
 (with the field's square pulses as commands, 100 degrees in 40 s at a turn of 0.3). The
 turn's sides are the body's own sectors, so a rolled body turns a turn command partly
 into a pitch command. The contacts say which side is down: the circular mean of the
-rest angles of the nodes touching the ground, each weighted by its share of the touch,
-points at the ground, -90 degrees (-z) in an unrolled body. It needs nothing a robot
+rest angles of the nodes touching the ground, each weighted by what the sensors read of
+it (``SensorParams.contact_reading``), points at the ground, -90 degrees (-z) in an unrolled body. It needs nothing a robot
 would not have (``descending.turn_frame``).
 """
 

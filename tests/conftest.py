@@ -5,9 +5,10 @@ Their kernels are compiled without Taichi's advanced optimizations (the environm
 variable ``TI_ADVANCED_OPTIMIZATION=0``, which the test's subprocesses inherit; set it
 to 1 to test the optimised build). Each simulation compiles its kernels anew (they are
 bound to its fields) and compiling dominated the suite: the default config's first
-step took 20.5 s to compile, 4.9 s without (``tests/unit/test_optimised_build.py``'s
-docstring has the command), while a step runs about 15 % slower. The two builds round
-differently; that test bounds the difference on a closed-loop run."""
+control step, which compiles, takes 15.6 s with them and 3.5 s without, the next 100
+steps 0.50 and 0.52 s (``python benchmarks/bench_compile.py``). The two builds round
+differently; ``tests/unit/test_optimised_build.py`` bounds the difference on a
+closed-loop run."""
 
 import os
 

@@ -224,7 +224,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
     image must stay within ten times the farthest (9e-14 m measured). The Ia
     injection's sign flipped gave 1.1e-4 m, a sensor readout turned by a tenth of a
     sector 3e-3 m. The contact read as shares (``sensors.contact_reading = "share"``):
-    with the default reading, the nearer node of a touching arc, the image jumps to
+    with the default reading, the nearer node of a touching arc, the image jumped to
     1.3e-9 m between 0.5 and 0.6 s, since the symmetric tube's lowest point lies half-way
     between two nodes and rounding gives it to one node in the run and to the other's
     image in the mirror (test_mechanics_units: the nearer-node reading of the symmetric
