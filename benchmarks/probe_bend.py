@@ -1,7 +1,7 @@
 """How far each controller gets through a channel bend, and whether the sensors steer it:
 
     python benchmarks/probe_bend.py [--radius 1.4] [--duration 60] [--seeds 0 1]
-                                    [--turn 0.3 0.6 0.9] [--workers 2]
+                                    [--turn 0.3 0.6 0.9] [--workers 2] [--set KEY=VALUE ...]
 
 Runs the suite's ``bend`` scenario (its channel, its field noise; ``--radius`` changes the
 arc's radius) with: the open loop; feedback with the default gains, readings ``local``

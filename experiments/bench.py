@@ -88,8 +88,8 @@ def load_scenarios(suite: str) -> dict:
         seeds = meta.get("seeds", SEEDS)
         if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
             raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
-        within = meta.get("goal_within_s", 1.0)
-        if isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0:
+        within = meta.get("goal_within_s")
+        if within is not None and (isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0):
             raise ValueError(f"{path}: scenario.goal_within_s = {within!r}: must be a number of seconds > 0")
         if suite in ("all", meta["suite"]):
             out[name] = data

@@ -93,7 +93,8 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
     xy = metrics.trajectory()[:, :2]
     path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
     radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
-    to_goal = time_to_goal(metrics, job.get("goal") or {}, L)
+    goal = job.get("goal") or {}
+    to_goal = time_to_goal(metrics, goal, L)
     is_stuck = stuck(s["forward_m"], L)
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
                 stable=error is None, flipped=flipped, stuck=is_stuck, error=error or "",
@@ -104,8 +105,7 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
                 heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
                 cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
                 largest_roll_deg=s["largest_roll_deg"],
-                success=succeeded(error is None, flipped, is_stuck, to_goal,
-                                  (job.get("goal") or {}).get("within_s", math.inf)),
+                success=succeeded(error is None, flipped, is_stuck, to_goal, goal.get("within_s", math.inf)),
                 trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
 
 
