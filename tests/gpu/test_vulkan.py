@@ -33,9 +33,9 @@ def vulkan():
                     "mesa-vulkan-drivers libvulkan1, Mesa's lavapipe)")
 
 
-def _checks(arch: str, tmp: str) -> dict:
+def _checks(arch: str, tmp: str, *only: str) -> dict:
     out = os.path.join(tmp, f"{arch}.npz")
-    r = subprocess.run([sys.executable, os.path.join(HERE, "vulkan_checks.py"), arch, out],
+    r = subprocess.run([sys.executable, os.path.join(HERE, "vulkan_checks.py"), arch, out, *only],
                        capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stderr[-3000:]
     return dict(np.load(out))
@@ -44,7 +44,7 @@ def _checks(arch: str, tmp: str) -> dict:
 @pytest.fixture(scope="module")
 def runs(vulkan, tmp_path_factory):
     tmp = str(tmp_path_factory.mktemp("gpu"))
-    return {"cpu": _checks("cpu", tmp), "vulkan": _checks(ARCH, tmp)}
+    return {"cpu": _checks("cpu", tmp, "body"), "vulkan": _checks(ARCH, tmp)}
 
 
 def test_the_checks_ran_on_a_vulkan_device(runs):
@@ -90,36 +90,45 @@ def _run(arch: str, out: str) -> dict:
     return json.loads(r.stdout)
 
 
-def test_the_default_run_goes_the_cpus_distance_and_is_recorded(vulkan, tmp_path):
+@pytest.fixture(scope="module")
+def cpu_run(vulkan, tmp_path_factory):
+    """The default run, 2 s, f32, on the CPU: the reference of the command-line tests."""
+    return _run("cpu", str(tmp_path_factory.mktemp("cpu") / "cpu.mcap"))
+
+
+def test_the_default_run_goes_the_cpus_distance_and_is_recorded(cpu_run, tmp_path):
     """``wormfield run --arch vulkan --duration 2`` against the same on the CPU, f32:
     the distance within 2 % (rounding grown by stick and slip; a wrong kernel gives a
     worm that does not move), and the recording names the device."""
     from wormfield.logs.reader import read_run
 
-    gpu, cpu = _run(ARCH, str(tmp_path / "gpu.mcap")), _run("cpu", str(tmp_path / "cpu.mcap"))
-    assert gpu["device"] == ARCH and cpu["distance_m"] > 0.05
-    assert abs(gpu["distance_m"] / cpu["distance_m"] - 1) < 0.02
+    gpu = _run(ARCH, str(tmp_path / "gpu.mcap"))
+    assert gpu["device"] == ARCH and cpu_run["distance_m"] > 0.05
+    assert abs(gpu["distance_m"] / cpu_run["distance_m"] - 1) < 0.02
     run = read_run(str(tmp_path / "gpu.mcap"))
     assert run.metadata["run"]["device"] == ARCH
     assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9
 
 
-def test_a_sweep_runs_on_the_gpu_and_gives_the_cpus_rows(vulkan, tmp_path):
-    """``wormfield sweep --arch vulkan``: two runs of 1 s, their speeds within 2 % of the
-    same sweep on the CPU (the tolerance of the run above); the arch is part of each
-    run's key, so the two folders' keys differ."""
+def test_a_sweep_runs_on_the_gpu_and_gives_the_cpus_row(cpu_run, tmp_path):
+    """``wormfield sweep --arch vulkan`` of the default run (one axis, the default's
+    value): its row's forward distance within 2 % of the CPU's run (the tolerance above; the sweep's
+    row equals ``wormfield run`` of its config on the CPU: tests/cli/test_sweep.py). The
+    arch is part of each run's key, so the row's key is not the CPU's."""
     import csv
 
-    sweep = tmp_path / "s.toml"
-    sweep.write_text('[sweep]\nduration = 1.0\n[sweep.axes]\n"descending.w_iae" = [1.25, 1.35]\n')
-    rows = {}
-    for arch in (ARCH, "cpu"):
-        r = subprocess.run([sys.executable, "-m", "wormfield.cli", "sweep", str(sweep), "--arch", arch,
-                            "--out", str(tmp_path / arch)], capture_output=True, text=True, timeout=1200)
-        assert r.returncode == 0, r.stderr[-3000:]
-        with open(tmp_path / arch / "results.csv", newline="") as fh:
-            rows[arch] = list(csv.DictReader(fh))
-    for gpu, cpu in zip(rows[ARCH], rows["cpu"]):
-        assert gpu["error"] == "" and gpu["descending.w_iae"] == cpu["descending.w_iae"]
-        assert abs(float(gpu["speed_bl_min"]) / float(cpu["speed_bl_min"]) - 1) < 0.02
-        assert gpu["key"] != cpu["key"]
+    from wormfield import config
+    from wormfield.experiments import sweep
+
+    w_iae = config.load(None).descending.w_iae
+    f = tmp_path / "s.toml"
+    f.write_text(f'[sweep]\nduration = 2.0\nmetrics = ["forward_m"]\n[sweep.axes]\n"descending.w_iae" = [{w_iae!r}]\n'
+                 '[config]\nsimulation = {precision = "f32"}\n')
+    r = subprocess.run([sys.executable, "-m", "wormfield.cli", "sweep", str(f), "--arch", ARCH,
+                        "--out", str(tmp_path / "gpu")], capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 0, r.stderr[-3000:]
+    with open(tmp_path / "gpu" / "results.csv", newline="") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert row["error"] == "" and abs(float(row["forward_m"]) / cpu_run["forward_m"] - 1) < 0.02
+    (cpu_job,) = sweep._jobs(sweep.read_sweep(str(f)), str(tmp_path / "cpu"), "cpu", "f32")
+    assert row["key"] != cpu_job["key"]

@@ -1,6 +1,8 @@
 """The GPU code path's checks, run in a process of their own on ``sys.argv[1]`` (an
 arch of ``wormfield.runtime``), f32; writes its arrays to the npz ``sys.argv[2]``.
-``tests/gpu/test_vulkan.py`` runs it once on the CPU and once on Vulkan and compares."""
+``tests/gpu/test_vulkan.py`` runs it on Vulkan, and on the CPU with ``body`` as
+``sys.argv[3]``: the one check whose reference is the CPU's run (the field's is the
+NumPy reference, the batch's its own single runs)."""
 
 import sys
 
@@ -9,6 +11,7 @@ import numpy as np
 from wormfield import runtime
 
 arch, out = sys.argv[1], sys.argv[2]
+body_only = sys.argv[3:] == ["body"]
 rt = runtime.init(arch=arch, precision="f32")
 
 from wormfield import config  # noqa: E402  (Taichi first: it fixes the arch per process)
@@ -23,7 +26,7 @@ from wormfield.simulation import Simulation  # noqa: E402
 result = {"device": np.array(rt.device)}
 
 # the field, both schedules, three identical worms, against the NumPy reference
-for grid in ((150, 1), (60, 8)):
+for grid in () if body_only else ((150, 1), (60, 8)):
     p = FieldParams(n_axial=grid[0], n_circ=grid[1])
     ref = ReferenceField(p)
     ref.set_descending(1.4, 0.6)
@@ -47,6 +50,10 @@ for k in range(100):
     body.step(int(round(0.01 / body.dt)))
 result["body_x"] = body.positions()
 result["body_work"] = body.actuator_work()
+
+if body_only:
+    np.savez(out, **result)
+    sys.exit(0)
 
 # the coupled simulation: a batch of two configs against each of them alone, 0.3 s
 a = config.load(None, ["simulation.duration=0.3", 'simulation.precision="f32"'])

@@ -16,13 +16,13 @@ prog = ti.lang.impl.get_runtime().prog
 g = build(BodyParams())
 kept = [(NeuralField(FieldParams(n_axial=30, n_circ=2)), Body(g))]  # and the process's one-off trees
 before = prog.get_snode_tree_size()
-kept += [(NeuralField(FieldParams(n_axial=30, n_circ=2)), Body(g)) for _ in range(11)]
-print("trees per pair", (prog.get_snode_tree_size() - before) / 11)
+kept += [(NeuralField(FieldParams(n_axial=30, n_circ=2)), Body(g)) for _ in range(3)]
+print("trees per pair", (prog.get_snode_tree_size() - before) / 3)
 """
 
 
 def test_a_field_and_a_body_take_one_snode_tree_each():
-    """11 fields and bodies built after a first pair: Taichi's count of SNode trees grows
+    """3 fields and bodies built after a first pair: Taichi's count of SNode trees grows
     by 2 a pair (each object's fields in one tree, ``device.FieldGroup``). A field
     allocated on its own (``ti.field(shape=...)``, a tree each) would add one per field,
     some 45 a pair, and a dozen simulations would crash Taichi past its 512. Run in a

@@ -110,8 +110,8 @@ def test_worm_of_a_batch_equals_a_single_field_with_its_seed(schedule):
     w = np.array([1.1, 1.25, 1.4])[:, None] * np.ones((3, p.n_circ))
     batch.set_descending(w, 0.6)
     batch.step(300)
+    one = NeuralField(p, schedule=schedule)  # reset in place per seed: one build of its kernels
     for b, seed in enumerate([7, 8, 9]):
-        one = NeuralField(p, schedule=schedule)
         one.reset(seed=seed)
         one.set_descending(w[b:b + 1], 0.6)
         one.step(300)
