@@ -81,8 +81,10 @@ class Control:
 class Descending:
     section: ClassVar[str] = "descending"
 
-    w_iae: float = 1.25
-    w_ipe: float = 0.55
+    # the descending drive: of the drives swept, the fastest crawl on level ground with
+    # feedback and without (sensors/CALIBRATION.md, "The descending drive")
+    w_iae: float = 1.35
+    w_ipe: float = 0.40
     turn: float = 0.0  # -1 (right) to 1 (left)
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
     # how far a full turn or pitch command scales one side's inhibition: 0.2, of the gains

@@ -359,11 +359,13 @@ def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(frame):
     the payload on the belly rolls the body back upright within a second (4 degrees at
     1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 4.8 degrees in
     the ground's frame, 4.2 in the body's (which steers the top while it is rolled),
-    against 5.3 unrolled. Bounds: from half the unrolled turn to 1.6 times it."""
+    against 5.3 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
+    from half the unrolled turn to 1.6 times it."""
     from wormfield.mechanics import observe
 
     least, most = 2.6, 8.5
-    sim = Simulation(cfg("descending.turn=0.9", f'descending.turn_frame="{frame}"', duration=12.0))
+    sim = Simulation(cfg("descending.w_iae=1.25", "descending.w_ipe=0.55", "descending.turn=0.9",
+                         f'descending.turn_frame="{frame}"', duration=12.0))
     rolled_start(sim, 90.0)
     before = observe.heading(sim.geometry, sim.body.positions())[0]
     sim.advance(1200)
