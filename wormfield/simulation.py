@@ -14,7 +14,6 @@ record is made (``observe``).
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 
 import numpy as np
