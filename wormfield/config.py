@@ -82,7 +82,8 @@ class Descending:
     section: ClassVar[str] = "descending"
 
     # the descending drive: of the drives swept, the fastest crawl on level ground with
-    # feedback and without (sensors/CALIBRATION.md, "The descending drive")
+    # feedback, within 3 % of the fastest without (sensors/CALIBRATION.md, "The
+    # descending drive")
     w_iae: float = 1.35
     w_ipe: float = 0.40
     turn: float = 0.0  # -1 (right) to 1 (left)

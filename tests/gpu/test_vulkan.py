@@ -112,9 +112,10 @@ def test_the_default_run_goes_the_cpus_distance_and_is_recorded(cpu_run, tmp_pat
 
 def test_a_sweep_runs_on_the_gpu_and_gives_the_cpus_row(cpu_run, tmp_path):
     """``wormfield sweep --arch vulkan`` of the default run (one axis, the default's
-    value): its row's forward distance within 2 % of the CPU's run (the tolerance above; the sweep's
-    row equals ``wormfield run`` of its config on the CPU: tests/cli/test_sweep.py). The
-    arch is part of each run's key, so the row's key is not the CPU's."""
+    value): its row's forward distance within 2 % of the CPU's run (the tolerance above;
+    on the CPU a sweep's row equals ``wormfield run`` of its config:
+    tests/cli/test_sweep.py). The arch is part of each run's key, so the row's key is
+    not the CPU's."""
     import csv
 
     from wormfield import config
