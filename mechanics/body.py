@@ -256,9 +256,10 @@ class Body:
         (each node's share of the touch), cmd_c, cmd_l (the actuator commands) and work
         (``actuator_work``); float64 arrays."""
         B, N = self.batch, self.N
+        grid = (B, self.rings, self.sectors)
         out = dict(x=np.empty((B, N, 3)), in_contact=np.empty((B, N), np.int32), contact_share=np.empty((B, N)),
-                   f_normal=np.empty((B, N, 3)), f_friction=np.empty((B, N, 3)), cmd_c=np.empty((B, self.rings, self.sectors)),
-                   cmd_l=np.empty((B, self.rings, self.sectors)), work=np.empty(B))
+                   f_normal=np.empty((B, N, 3)), f_friction=np.empty((B, N, 3)), cmd_c=np.empty(grid),
+                   cmd_l=np.empty(grid), work=np.empty(B))
         self._snapshot(*out.values())
         out["in_contact"] = out["in_contact"].astype(bool)
         return out
@@ -301,10 +302,9 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction, self.in_contact,
-                    self.contact_share,
-                    self.axis, self.ring_centre, self.corr, self.rest_now, self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c,
-                    self.dact_l, self.work]
+        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction,
+                    self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now,
+                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
 
     # --- kernels ----------------------------------------------------------------------

@@ -5,8 +5,8 @@ A round tube on flat ground has nothing that holds its roll, and a worm that tur
 turn's sides are the body's own sectors, so a rolled body turns a turn command partly
 into a pitch command. The contacts say which side is down: the circular mean of the
 rest angles of the nodes touching the ground, each weighted by what the sensors read of
-it (``SensorParams.contact_reading``), points at the ground, -90 degrees (-z) in an unrolled body. It needs nothing a robot
-would not have (``descending.turn_frame``).
+it (``SensorParams.contact_reading``), points at the ground, -90 degrees (-z) in an
+unrolled body. It needs nothing a robot would not have (``descending.turn_frame``).
 """
 
 from __future__ import annotations
