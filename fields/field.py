@@ -161,6 +161,7 @@ class NeuralField:
         self._step = (M, M, self.CSE, self.CSI)
         self.noise_scale = p.noise_std * math.sqrt(p.dt)
         mem.finalize()
+        self._set_weights = device.Writer(self.wa, self.wp)  # one kernel for both
         self.set_descending(1.0, 1.0)
         self.reset()
 
@@ -184,7 +185,8 @@ class NeuralField:
     def set_descending(self, w_iae, w_ipe) -> None:
         """Descending signals: floats, arrays of shape (batch, n_circ) for both actuator
         groups, or (2, batch, n_circ), the circumferential group first."""
-        for name, v, f in (("w_iae", w_iae, self.wa), ("w_ipe", w_ipe, self.wp)):
+        both = []
+        for name, v in (("w_iae", w_iae), ("w_ipe", w_ipe)):
             a = np.asarray(v, dtype=np.float64)
             try:
                 a = np.broadcast_to(a, (2, self.B, self.M))
@@ -193,7 +195,8 @@ class NeuralField:
                                  f"({self.B}, {self.M}) or (2, batch, n_circ)") from None
             if not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} holds non-finite values")
-            f.from_numpy(np.ascontiguousarray(a, self.dtype))
+            both.append(a)
+        self._set_weights(*both)
 
     def inject(self, group: str, pop: str, values) -> None:
         """Sensor input added inside the sigmoid of ``pop`` ("Ia" or "Ip") of ``group``,

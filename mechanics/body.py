@@ -169,6 +169,10 @@ class Body:
         self.hf_spacing = float(t.spacing)
         self.plane = (float(t.slope_x), float(t.slope_y))
         mem.finalize()
+        # what reset sets: the positions (twice), all else zero (one kernel: wormfield/device.py)
+        self._reset_state = device.Writer(self.x, self.x_prev, self.v, self.f_normal, self.f_friction,
+                                          self.in_contact, self.contact_share, self.cmd_c, self.cmd_l, self.act_c,
+                                          self.act_l, self.dact_c, self.dact_l, self.work)
         self._dt_constants(self.dt)
         self.set_gravity(gravity)
         self.reset()
@@ -187,14 +191,7 @@ class Body:
         x = np.broadcast_to(x, (self.batch, self.N, 3))
         if not np.all(np.isfinite(x)):
             raise ValueError("positions hold non-finite values")
-        self.x.from_numpy(np.ascontiguousarray(x, self.dtype))
-        self.x_prev.from_numpy(np.ascontiguousarray(x, self.dtype))
-        for f in (self.v, self.f_normal, self.f_friction):
-            f.fill(0.0)
-        self.in_contact.fill(0)
-        self.contact_share.fill(0.0)
-        for f in (self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work):
-            f.fill(0.0)
+        self._reset_state(x, x, *[0] * (len(self._reset_state.fields) - 2))
         self.time = 0.0
 
     def set_gravity(self, g) -> None:

@@ -22,6 +22,12 @@ A small copy is the other way round: each top-level parallel loop costs the CPU 
 more to hand out to its threads than a whole launch with a serial loop
 (``python benchmarks/bench_launch.py``), so the copies a record makes run serially on the
 CPU (``serial_copies``).
+
+Setting fields from the host. Taichi's ``from_numpy`` and ``fill`` compile a kernel per
+field they are called on (the field is the kernel's template argument), and a simulation
+is built and reset through some sixty of them: 2.2 s of the 5.9 s its kernels took to
+compile, at about 40 ms each (a throwaway timing of the default simulation). A ``Writer``
+sets a fixed list of fields in one kernel, compiled once.
 """
 
 import numpy as np
@@ -112,6 +118,61 @@ def np_float():
     return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
 
 
+class Writer:
+    """Sets ``fields`` (scalar or vector fields of any shape and type) from the host in
+    one launch of one kernel: ``writer(a, b, ...)``, one value per field, each either a
+    number (every element) or an array broadcast to the field's shape (a vector field's
+    with its components last). The values travel as f64 and are cast to each field's
+    type, as ``from_numpy`` casts: exact for integers to 2**53 and for floats of the
+    field's precision. A kernel is compiled at the first call with each pattern of
+    numbers and arrays (a number costs the host no array of the field's size)."""
+
+    def __init__(self, *fields):
+        self.fields = fields
+        self.shapes = tuple(tuple(f.shape) for f in fields)
+        self.components = tuple(f.n if isinstance(f, ti.MatrixField) else 1 for f in fields)
+        self._kernels = {}
+
+    def __call__(self, *values) -> None:
+        if len(values) != len(self.fields):
+            raise TypeError(f"{len(values)} values for {len(self.fields)} fields")
+        arrays = [np.asarray(v, np.float64) for v in values]
+        pattern = tuple(a.ndim > 0 for a in arrays)
+        parts, offsets, at = [], [], 0
+        for a, whole, shape, c in zip(arrays, pattern, self.shapes, self.components):
+            part = np.broadcast_to(a, shape + ((c,) if c > 1 else ())).ravel() if whole else a.reshape(1)
+            parts.append(part)
+            offsets.append(at)
+            at += part.size
+        key = (pattern, tuple(offsets))
+        if key not in self._kernels:
+            self._kernels[key] = self._compile(pattern, offsets)
+        self._kernels[key](np.concatenate(parts))
+
+    def _compile(self, pattern, offsets):
+        fields, shapes, components = self.fields, self.shapes, self.components
+
+        @ti.kernel
+        def write(flat: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+            for k in ti.static(range(len(fields))):
+                f = ti.static(fields[k])
+                shape = ti.static(shapes[k])
+                for I in ti.grouped(ti.ndrange(*shape)):
+                    at = offsets[k]
+                    if ti.static(pattern[k]):  # an array: this element's place in it
+                        cell = 0
+                        for d in ti.static(range(len(shape))):
+                            cell = cell * shape[d] + I[d]
+                        at += cell * components[k]
+                    if ti.static(isinstance(f, ti.MatrixField)):
+                        for c in ti.static(range(components[k])):
+                            f[I][c] = ti.cast(flat[at + (c if ti.static(pattern[k]) else 0)], f.dtype)
+                    else:
+                        f[I] = ti.cast(flat[at], f.dtype)
+
+        return write
+
+
 class FieldGroup:
     def __init__(self):
         self._builder = ti.FieldsBuilder()
@@ -134,6 +195,7 @@ class FieldGroup:
     def finalize(self) -> None:
         """Allocate the tree (the fields are usable from here on) and fill the constants."""
         self.tree = self._builder.finalize()
-        for f, values in self._fills:
-            f.from_numpy(values)
+        if self._fills:
+            fields, values = zip(*self._fills)
+            Writer(*fields)(*values)
         self._fills = []

@@ -46,6 +46,9 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
 
     import taichi as ti
 
+    from wormfield import source_excerpts
+
+    source_excerpts.memoise()  # the same kernels compiled faster (wormfield/source_excerpts.py)
     fp = ti.f64 if precision == "f64" else ti.f32
     common = dict(default_fp=fp, default_ip=ti.i32, debug=debug, log_level=ti.WARN,
                   offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)

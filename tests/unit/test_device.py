@@ -1,0 +1,39 @@
+"""wormfield.device's Writer: several fields set in one kernel, as from_numpy sets each."""
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from wormfield.device import FieldGroup, Writer
+
+
+def test_a_writer_sets_each_field_as_from_numpy_would():
+    """Scalar and vector fields of different shapes and types (f64, f32, i32, u32),
+    arrays, arrays broadcast and numbers: each field holds what its own ``from_numpy``
+    of the same values gives (the f32 field rounded as NumPy rounds); a call with
+    another pattern of numbers and arrays overwrites the first."""
+    mem = FieldGroup()
+    fields = (mem.field(ti.f64, (3, 4)), mem.field(ti.f32, 5), mem.field(ti.i32, (2, 3), n=2),
+              mem.field(ti.u32, 4), mem.field(ti.f64, (2, 2), n=3))
+    mem.finalize()
+    rng = np.random.default_rng(1)
+    values = (rng.normal(size=(3, 4)), rng.normal(size=5), rng.integers(-9, 9, (2, 3, 2)),
+              np.array([0, 1, 2**31 + 7, 2**32 - 1]), 2.5)
+    assert not isinstance(values[-1], np.ndarray)  # a number, the vector field's every component
+    write = Writer(*fields)
+    write(*[np.zeros(1)] * len(fields))
+    assert fields[4].to_numpy().max() == 0.0
+    write(*values)
+    for f, v in zip(fields, values):
+        got = f.to_numpy()
+        want = np.broadcast_to(np.asarray(v), got.shape).astype(got.dtype)
+        assert np.array_equal(got, want), (f.dtype, got, want)
+    assert fields[1].to_numpy().dtype == np.float32 and fields[3].to_numpy()[2] == 2**31 + 7
+
+
+def test_a_writer_refuses_the_wrong_number_of_arrays():
+    mem = FieldGroup()
+    a = mem.field(ti.f64, 2)
+    mem.finalize()
+    with pytest.raises(TypeError, match="1 values for 2 fields"):
+        Writer(a, a)(1.0)
