@@ -92,6 +92,14 @@ MUTATIONS = {
     "a sweep's failed-worker rows kept on resume": (
         "experiments/sweep.py", 'if r["key"] in planned and not worker_failed(r["error"]) and',
         'if r["key"] in planned and', ["tests/cli/test_resume.py::test_a_row_whose_worker_failed_is_rerun_on_resume"]),
+    "a field set by the writer one component per element": (
+        "wormfield/device.py", "at += cell * components[k]", "at += cell", ["tests/unit/test_device.py"]),
+    "the body reset with its previous positions at zero": (
+        "mechanics/body.py", "self._reset_state(x, x, ", "self._reset_state(x, 0, ",
+        ["tests/physics/test_body.py::test_resting_on_flat_ground_carries_its_weight_without_drift"]),
+    "a source excerpt cached without its line": (
+        "wormfield/source_excerpts.py", "            node.lineno, node.col_offset,", "            node.col_offset,",
+        ["tests/unit/test_source_excerpts.py"]),
 }
 
 
