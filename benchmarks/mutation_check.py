@@ -94,11 +94,12 @@ MUTATIONS = {
         'if r["key"] in planned and', ["tests/cli/test_resume.py::test_a_row_whose_worker_failed_is_rerun_on_resume"]),
     "a field set by the writer one component per element": (
         "wormfield/device.py", "at += cell * components[k]", "at += cell", ["tests/unit/test_device.py"]),
-    "the body reset with its previous positions at zero": (
-        "mechanics/body.py", "self._reset_state(x, x, ", "self._reset_state(x, 0, ",
+    "the body reset with its velocities at its positions": (
+        "mechanics/body.py", "device.Writer(self.x, self.x_prev, self.v,", "device.Writer(self.x, self.v, self.x_prev,",
         ["tests/physics/test_body.py::test_resting_on_flat_ground_carries_its_weight_without_drift"]),
-    "a source excerpt cached without its line": (
-        "wormfield/source_excerpts.py", "            node.lineno, node.col_offset,", "            node.col_offset,",
+    "a source excerpt cached without its lines": (
+        "wormfield/source_excerpts.py", 'node.lineno, node.col_offset, getattr(node, "end_lineno", None),',
+        "node.col_offset,",
         ["tests/unit/test_source_excerpts.py"]),
 }
 
