@@ -96,7 +96,7 @@ MUTATIONS = {
         "wormfield/device.py", "at += cell * components[k]", "at += cell", ["tests/unit/test_device.py"]),
     "the body reset with its velocities at its positions": (
         "mechanics/body.py", "device.Writer(self.x, self.x_prev, self.v,", "device.Writer(self.x, self.v, self.x_prev,",
-        ["tests/physics/test_body.py::test_resting_on_flat_ground_carries_its_weight_without_drift"]),
+        ["tests/unit/test_mechanics_units.py::test_a_reset_puts_the_body_at_rest_where_told"]),
     "a source excerpt cached without its lines": (
         "wormfield/source_excerpts.py", 'node.lineno, node.col_offset, getattr(node, "end_lineno", None),',
         "node.col_offset,",

@@ -386,3 +386,28 @@ def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(rol
         assert (nearest[:, 8] == (roll_deg > 0)).all() and (nearest[:, 9] == (roll_deg < 0)).all()
     else:  # a tie: one node of the two, whichever rounding made nearer, never both
         assert (nearest[:, 8] != nearest[:, 9]).all()
+
+
+def test_a_reset_puts_the_body_at_rest_where_told():
+    """After a run has moved, squeezed and touched, ``reset(positions)``: the positions
+    given, every velocity, force, contact, command, activation and the work zero."""
+    from wormfield.mechanics.body import Body
+
+    g = build(BodyParams())
+    b = Body(g)
+    start = placed(g, terrain.flat())
+    b.reset(start)
+    b.set_activation(0.5, 0.2)
+    b.step(2000)
+    assert b.contacts()[0].any() and np.abs(b.velocities()).max() > 0 and b.actuator_work()[0] > 0
+    there = start + np.array([0.5, -0.2, 0.0])
+    b.reset(there)
+    contact, fn, ft = b.contacts()
+    assert np.array_equal(b.positions()[0], there) and b.time == 0.0
+    assert not contact.any() and not b.contact_share.to_numpy().any()
+    for name, a in (("v", b.velocities()), ("f_normal", fn), ("f_friction", ft), ("work", b.actuator_work()),
+                    *((n, getattr(b, n).to_numpy()) for n in ("x_prev", "cmd_c", "cmd_l", "act_c", "act_l"))):
+        if name == "x_prev":
+            assert np.array_equal(a[0], there), name
+        else:
+            assert not np.any(a), name
