@@ -24,10 +24,11 @@ more to hand out to its threads than a whole launch with a serial loop
 CPU (``serial_copies``).
 
 Setting fields from the host. Taichi's ``from_numpy`` and ``fill`` compile a kernel per
-field they are called on (the field is the kernel's template argument), and a simulation
-is built and reset through some sixty of them: 2.2 s of the 5.9 s its kernels took to
-compile, at about 40 ms each (a throwaway timing of the default simulation). A ``Writer``
-sets a fixed list of fields in one kernel, compiled once.
+field they are called on (the field is the kernel's template argument; some 35 ms each
+here), and a simulation sets some fifty fields while it is built and reset. A ``Writer``
+sets a fixed list of fields in one kernel, compiled once: a simulation compiles seven
+(``python benchmarks/bench_compile.py`` lists the kernels a simulation compiles and
+their time).
 """
 
 import numpy as np

@@ -4,14 +4,14 @@ While it turns a kernel's Python into its IR, Taichi 1.7 formats, for every stat
 expression it visits, the source excerpt its error messages would show (file, line, the
 line wrapped with a caret marker under the node). A ``ti.func`` is parsed anew at every
 call site and a ``ti.static`` loop visits its body once per unrolled pass, so the same
-excerpts are formatted over and over: building the default simulation's kernels formats
-22,428 excerpts, 4,903 of them distinct, and the formatting (``textwrap``) was 1.9 s of
-the 6.4 s its first control step takes to compile (``python benchmarks/bench_compile.py``
-times a simulation's compile).
+excerpts are formatted over and over: building the default simulation and its first
+control step asks for 24,370 excerpts, 4,735 of them distinct, and without the cache
+the two took 6.3 s against 5.6 s with it, a second simulation in the same process 6.0 s
+against 4.9 s (``python benchmarks/bench_compile.py``, compiled as the tests compile).
 
 ``memoise`` wraps Taichi's formatting in a cache keyed by everything the excerpt is made
-from, so the text is Taichi's own, character for character (``tests/unit/test_runtime.py``
-compares the two on every node of a simulation's kernels); only the repeats are saved.
+from, so the text is Taichi's own, character for character (``tests/unit/test_source_excerpts.py``
+compares the two on every node of the body's kernel); only the repeats are saved.
 Where Taichi's front end is not the one this was written against, nothing is changed.
 """
 
