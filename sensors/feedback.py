@@ -33,6 +33,9 @@ class SensorFeedback:
         self.seeds = seeds
         self.queue = deque()
         self.mirror = mirror_weights(grid.n_circ)
+        theta = 2 * np.pi * (np.arange(grid.n_circ) + 0.5) / grid.n_circ  # sensors/grid.py's angles
+        self.contact_weight = (np.maximum(0.0, np.cos(2 * theta)) if params.contact_sensors == "flanks"
+                               else np.ones(grid.n_circ))
         self.reset()
 
     def reset(self) -> None:
@@ -44,7 +47,7 @@ class SensorFeedback:
         """Maps on the field grid (batch, n_axial, n_circ) from body-grid readings
         (batch, rings, sectors): axial strain and contact fraction, noise added."""
         maps = {"axial_strain": self.grid.to_field(axial_strain),
-                "contact": self.grid.to_field(contact.astype(np.float64))}
+                "contact": self.grid.to_field(contact.astype(np.float64)) * self.contact_weight}
         if self.params.noise > 0:
             for k in maps:
                 maps[k] = maps[k] + np.stack([g.normal(0.0, self.params.noise, maps[k].shape[1:])

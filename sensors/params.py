@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 AROUND = ("local", "mean", "mirror")
 CONTACT_READINGS = ("nearest", "share")
+CONTACT_SENSORS = ("everywhere", "flanks")
 GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip")
 
 
@@ -39,6 +40,12 @@ class SensorParams:
     # (``mechanics.body.Body``; sensors/CALIBRATION.md, "How a touch between two nodes
     # is read": with the calibrated gains it no longer climbs the step)
     contact_reading: str = "nearest"
+    # where around the body the contact sensors sit: "everywhere"; "flanks", within 45
+    # degrees of either side's horizontal, each field column's reading weighted by
+    # max(0, cos 2 theta) (theta its angle from the left side), so that walls are felt
+    # and the ground under the belly is not (sensors/CALIBRATION.md, "Which channels hold
+    # the worm back uphill")
+    contact_sensors: str = "everywhere"
 
     @property
     def injects(self) -> bool:
@@ -56,5 +63,8 @@ class SensorParams:
         if self.contact_reading not in CONTACT_READINGS:
             raise ValueError(f"SensorParams.contact_reading = {self.contact_reading!r}: must be one of "
                              f"{', '.join(map(repr, CONTACT_READINGS))}")
+        if self.contact_sensors not in CONTACT_SENSORS:
+            raise ValueError(f"SensorParams.contact_sensors = {self.contact_sensors!r}: must be one of "
+                             f"{', '.join(map(repr, CONTACT_SENSORS))}")
         if self.around not in AROUND:
             raise ValueError(f"SensorParams.around = {self.around!r}: must be one of {', '.join(map(repr, AROUND))}")

@@ -114,3 +114,28 @@ def test_the_delay_holds_an_injection_back_its_exact_number_of_control_steps():
     assert got[:3] == [None, None, None]
     for k in range(3, 6):
         assert np.allclose(got[k][0], 0.01 * (k - 2))  # the reading of call k - 3
+
+
+def test_flank_sensors_feel_a_wall_and_not_the_ground_under_the_belly():
+    """``contact_sensors = "flanks"`` on 8 field columns (angles 22.5 + 45 j degrees from
+    the left side, through the top): the bottom sectors touching (a tube on the ground)
+    read nothing; the left sectors touching (a wall) read on the left flank, the columns
+    at 22.5 degrees either side of the horizontal weighted cos 45 degrees, as
+    "everywhere" reads them but for that weight."""
+    grid = GridMap(60, 8, RINGS, SECTORS)
+    flanks = SensorFeedback(SensorParams(feedback=True, contact_sensors="flanks"), grid, batch=1, control_dt=0.01)
+    everywhere = SensorFeedback(SensorParams(feedback=True), grid, batch=1, control_dt=0.01)
+    angle = np.degrees(2 * np.pi * (np.arange(SECTORS) + 0.5) / SECTORS)
+    strain = np.zeros((1, RINGS, SECTORS))
+    belly = np.broadcast_to(((angle > 225) & (angle < 315)).astype(float), (1, RINGS, SECTORS))
+    assert everywhere.read(strain, belly)["contact"].max() > 0.5
+    assert flanks.read(strain, belly)["contact"].max() < 1e-12
+    wall = np.broadcast_to(((angle < 45) | (angle > 315)).astype(float), (1, RINGS, SECTORS))
+    felt, full = flanks.read(strain, wall)["contact"], everywhere.read(strain, wall)["contact"]
+    assert np.allclose(felt[..., [0, 7]], np.cos(np.radians(45)) * full[..., [0, 7]]) and full[..., [0, 7]].min() > 0.5
+    assert np.all(felt[..., 1:7] <= 1e-12 + full[..., 1:7] * np.cos(np.radians(45)))
+
+
+def test_an_unknown_contact_sensor_placement_is_refused():
+    with pytest.raises(ValueError, match="contact_sensors = 'belly'.*'everywhere', 'flanks'"):
+        SensorParams(contact_sensors="belly")
