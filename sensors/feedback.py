@@ -4,7 +4,8 @@ Readings come from the body (host arrays, once per control step): local axial st
 (the longitudinal springs around each ring and sector) and ground contact (how much of a
 ring's nodes near each sector touches the ground, a touch between two nodes read as
 ``SensorParams.contact_reading`` says, ``mechanics.observe.contact_fraction``), mapped
-onto the field grid. With ``feedback``
+onto the field grid, the contact weighted around the body by where its sensors sit
+(``SensorParams.contact_sensors``). With ``feedback``
 off nothing is injected, so a run is exactly the open-loop one.
 """
 
