@@ -120,7 +120,7 @@ def np_float():
 
 
 class Writer:
-    """Sets ``fields`` (scalar or vector fields of any shape and type) from the host in
+    """Sets ``fields`` (scalar or vector fields of one or more axes, any type) from the host in
     one launch of one kernel: ``writer(a, b, ...)``, one value per field, each either a
     number (every element) or an array broadcast to the field's shape (a vector field's
     with its components last). The values travel as f64 and are cast to each field's
@@ -131,6 +131,8 @@ class Writer:
     def __init__(self, *fields):
         self.fields = fields
         self.shapes = tuple(tuple(f.shape) for f in fields)
+        if not all(self.shapes):
+            raise ValueError("a Writer sets fields of one or more axes (a 0-d field: assign f[None])")
         self.components = tuple(f.n if isinstance(f, ti.MatrixField) else 1 for f in fields)
         self._kernels = {}
 
@@ -139,19 +141,15 @@ class Writer:
             raise TypeError(f"{len(values)} values for {len(self.fields)} fields")
         arrays = [np.asarray(v, np.float64) for v in values]
         pattern = tuple(a.ndim > 0 for a in arrays)
-        parts, offsets, at = [], [], 0
-        for a, whole, shape, c in zip(arrays, pattern, self.shapes, self.components):
-            part = np.broadcast_to(a, shape + ((c,) if c > 1 else ())).ravel() if whole else a.reshape(1)
-            parts.append(part)
-            offsets.append(at)
-            at += part.size
-        key = (pattern, tuple(offsets))
-        if key not in self._kernels:
-            self._kernels[key] = self._compile(pattern, offsets)
-        self._kernels[key](np.concatenate(parts))
+        parts = [np.broadcast_to(a, shape + ((c,) if c > 1 else ())).ravel() if whole else a.reshape(1)
+                 for a, whole, shape, c in zip(arrays, pattern, self.shapes, self.components)]
+        if pattern not in self._kernels:  # the pattern fixes every part's size, so its offset
+            self._kernels[pattern] = self._compile(pattern, [p.size for p in parts])
+        self._kernels[pattern](np.concatenate(parts))
 
-    def _compile(self, pattern, offsets):
+    def _compile(self, pattern, sizes):
         fields, shapes, components = self.fields, self.shapes, self.components
+        offsets = [int(o) for o in np.cumsum([0] + sizes[:-1])]
 
         @ti.kernel
         def write(flat: ti.types.ndarray(dtype=ti.f64, ndim=1)):

@@ -37,3 +37,11 @@ def test_a_writer_refuses_the_wrong_number_of_arrays():
     mem.finalize()
     with pytest.raises(TypeError, match="1 values for 2 fields"):
         Writer(a, a)(1.0)
+
+
+def test_a_writer_refuses_a_0d_field():
+    mem = FieldGroup()
+    a = mem.field(ti.f64, ())
+    mem.finalize()
+    with pytest.raises(ValueError, match="one or more axes"):
+        Writer(a)
