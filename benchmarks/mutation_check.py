@@ -34,8 +34,18 @@ MUTATIONS = {
         "self.x[b, j] = self.x[b, j] - self.inv_mass[i] * corr",
         ["tests/physics/test_body.py::test_momentum_is_conserved_without_gravity_and_contact"]),
     "the damping impulse shared equally whatever the masses": (
-        "mechanics/body.py", "self.v[b, j] = self.v[b, j] + (wj * dv) * n", "self.v[b, j] = self.v[b, j] + (wi * dv) * n",
+        "mechanics/body.py", "self.v[b, j] = self.v[b, j] + (self.inv_mass[j] * dv) * n",
+        "self.v[b, j] = self.v[b, j] + (self.inv_mass[i] * dv) * n",
         ["tests/physics/test_body.py::test_momentum_is_conserved_without_gravity_and_contact"]),
+    "the wide schedule's damping gathered with end 1's sign flipped": (
+        "mechanics/body_wide.py", "                    v = v + impulse", "                    v = v - impulse",
+        ["tests/physics/test_body_wide.py"]),
+    "a fiber colour left out of the wide schedule's sweep": (
+        "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
+        "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),
+    "the fibers left in the lattice's order, not by colour": (
+        "mechanics/geometry.py", "    rows[first:], spring_frac[first:] = rows[by_colour], spring_frac[by_colour]\n", "",
+        ["tests/physics/test_body_wide.py"]),
     "the payload on the top instead of the belly": (
         "mechanics/geometry.py", "depth = np.maximum(-np.sin(node_angles(p)), 0.0)",
         "depth = np.maximum(np.sin(node_angles(p)), 0.0)",

@@ -10,7 +10,8 @@
   cores can do, measured here with a matrix product);
 - body: substeps per second and simulated seconds per wall second, default and 4x finer;
 - coupled: the default run with and without logging (overhead, log size);
-- batch: worm-seconds per wall second of B worms against B = 1, and state per worm.
+- batch: worm-seconds per wall second of B worms against B = 1, and state per worm; on a
+  GPU up to 4,096 worms, the wide schedule and the fused one side by side.
 
 The field's and the body's rates are the best of five timings, the field's two sides
 timed in turn (``_rates``); the coupled and batch rows time whole runs once.
@@ -200,36 +201,49 @@ def format_coupled_rows(rows) -> str:
     return "\n".join(out)
 
 
-def batch_rows(quick: bool = False, sizes=(1, 8, 64)) -> list[dict]:
+def batch_rows(quick: bool = False, sizes=(1, 8, 64), schedules=("auto",)) -> list[dict]:
     """Throughput of B independent default worms advanced together (the batch axis of
-    field and body), in worm-seconds simulated per wall second, against B = 1."""
+    field and body), in worm-seconds simulated per wall second, against B = 1 under the
+    same schedule (``simulation.kernel_schedule``), and the wide schedule against the fused one
+    at the same B where both are asked for (a GPU's table)."""
+    import taichi as ti
+
     from .. import config, runtime
     from ..simulation import Simulation
 
     rt = runtime.current()
-    same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
-    cfg = config.load(None, same)
     seconds = 0.5 if quick else 2.0
     rows = []
-    for B in sizes:
-        sim = Simulation(cfg, batch=B)
-        sim.control_step()  # compile
-        every = cfg.log.every  # control steps between a run's records: what a run advances at once
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            sim.advance(every)
-            n += every
-        wall = time.perf_counter() - t0
-        worm_s = B * n * cfg.simulation.control_dt / wall
-        rows.append(dict(batch=B, worm_seconds_per_s=worm_s, state_bytes=sim.body.state_bytes + sim.field.state_bytes + sim.coupling.state_bytes))
+    for schedule in schedules:
+        cfg = config.load(None, [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"',
+                                 f'simulation.kernel_schedule="{schedule}"'])
+        for B in sizes:
+            sim = Simulation(cfg, batch=B)
+            sim.control_step()  # compile
+            every = cfg.log.every  # control steps between a run's records: what a run advances at once
+            n, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                sim.advance(every)
+                n += every
+            ti.sync()  # the device's queue done
+            wall = time.perf_counter() - t0
+            rows.append(dict(batch=B, schedule=f"{sim.field.schedule} / {sim.body.schedule}",
+                             worm_seconds_per_s=B * n * cfg.simulation.control_dt / wall,
+                             state_bytes=sim.body.state_bytes + sim.field.state_bytes + sim.coupling.state_bytes))
     for r in rows:
-        r["vs_one"] = r["worm_seconds_per_s"] / rows[0]["worm_seconds_per_s"]
+        same = [q for q in rows if q["schedule"] == r["schedule"]]
+        r["vs_one"] = r["worm_seconds_per_s"] / same[0]["worm_seconds_per_s"]
+        fused = [q for q in rows if q["schedule"] == "fused / fused" and q["batch"] == r["batch"]]
+        if fused and r is not fused[0]:
+            r["vs_fused"] = r["worm_seconds_per_s"] / fused[0]["worm_seconds_per_s"]
     return rows
 
 
 def format_batch_rows(rows) -> str:
-    out = ["| worms B | worm-s per wall s | vs B = 1 | state per worm |", "|---|---|---|---|"]
+    out = ["| worms B | schedule (field / body) | worm-s per wall s | vs B = 1 | vs fused | state per worm |",
+           "|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['batch']} | {r['worm_seconds_per_s']:.2f} | {r['vs_one']:.2f}x | "
-                   f"{r['state_bytes'] / r['batch'] / 1024:.0f} KiB |")
+        vs_fused = f"{r['vs_fused']:.2f}x" if "vs_fused" in r else "-"
+        out.append(f"| {r['batch']} | {r['schedule']} | {r['worm_seconds_per_s']:.2f} | {r['vs_one']:.2f}x | "
+                   f"{vs_fused} | {r['state_bytes'] / r['batch'] / 1024:.0f} KiB |")
     return "\n".join(out)

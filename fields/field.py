@@ -20,13 +20,14 @@ Two schedules of the same per-cell functions:
 - ``fused``: one kernel launch for any number of steps, parallel over the worms of the
   batch (one worm per CPU task: ``wormfield/device.py``), each worm's grid serial. On the CPU
   worms whose step takes up to FUSED_MAX_MACS multiply-adds, or any batch of two or
-  more (on a GPU, where neither has been timed, grids up to FUSED_MAX_CELLS_GPU cells).
+  more.
 - ``wide``: one launch per stage per step, each stage's rows or convolution chunks shared
-  out over the CPU's threads (``device.Runs``): one worm on a large grid. Each of its
+  out over the CPU's threads (``device.Runs``), on a GPU a thread each: one worm on a
+  large grid on the CPU, and every field on a GPU, where a thread per worm would leave
+  most of the device idle (the body likewise: ``mechanics/body_wide.py``). Each of its
   ten parallel loops a step costs the CPU backend a dispatch to its threads, so on a
   2-core CPU it catches up with the fused schedule only at tens of millions of
   multiply-adds a step (``python benchmarks/bench_schedules.py`` measures where).
-  More cores, or a GPU, favour it sooner.
 
 The convolutions read and write flat 1-D copies, LANES consecutive outputs at a time
 (``_conv_chunk``), code that LLVM turns into SIMD instructions; the comments there and at
@@ -46,8 +47,7 @@ from wormfield.device import FieldGroup
 from .params import GROUPS, POPULATIONS, FieldParams
 
 FUSED_MAX_MACS = 40_000_000  # "auto" on the CPU: fused when one worm's step is at most this many multiply-adds...
-FUSED_MAX_CELLS_GPU = 8192  # ...on a GPU, when its grid is at most this many cells...
-FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy
+FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy (off the CPU: wide)
 # outputs of one convolution chunk. 8 ran the default field 14 % faster in f32 (10,675
 # against 9,134 steps/s) but took 7.8 s to compile it instead of 3.0 (the unrolled code is
 # lanes x taps long), which made the test suite's first run several times longer
@@ -75,11 +75,7 @@ class NeuralField:
         self.batch = B = batch
         N, M = p.n_axial, p.n_circ
         if schedule == "auto":
-            if device.on_cpu():
-                small = K.convolution_macs(p) <= FUSED_MAX_MACS
-            else:  # not measured on a GPU: the rule from before, by cells
-                small = N * M <= FUSED_MAX_CELLS_GPU
-            fused = small or B >= FUSED_MIN_BATCH
+            fused = device.on_cpu() and (K.convolution_macs(p) <= FUSED_MAX_MACS or B >= FUSED_MIN_BATCH)
             schedule = "fused" if fused else "wide"
         self.schedule = schedule
         # convolution taps as a static unroll with the weights compiled in (what lets LLVM

@@ -26,11 +26,16 @@ One substep, per worm:
    every spring reads the velocities of step 4 (in series, one spring after another, the
    order made a worm's motion differ from its mirror image's: mechanics/CALIBRATION.md)
 
-Schedule: one launch advances any number of substeps, parallel over the worms of the
-batch (one worm per CPU task: ``wormfield/device.py``), each worm's springs in series
-(Gauss-Seidel needs the order; no atomics). Writes
-are plain stores (``a[i] = a[i] + d``), never ``a[i] += d``: Taichi compiles ``+=`` on a
-field to an atomic add even in a serial loop, about 8x slower here.
+Two schedules of the same per-item stages (``schedule``; "auto": fused on the CPU, wide
+elsewhere):
+- fused: one launch advances any number of substeps, parallel over the worms of the
+  batch (one worm per CPU task: ``wormfield/device.py``), each worm's springs in series
+  (Gauss-Seidel needs the order; no atomics);
+- wide: a launch a substep, each stage parallel over worms x items (a GPU's:
+  ``mechanics/body_wide.py``); the fibers are sorted by colour (``geometry.fiber_colours``)
+  so that their sweep is the same in series and a colour at a time.
+Writes are plain stores (``a[i] = a[i] + d``), never ``a[i] += d``: Taichi compiles
+``+=`` on a field to an atomic add even in a serial loop, about 8x slower here.
 """
 
 import math
@@ -44,6 +49,9 @@ from wormfield.device import FieldGroup
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
 from .params import DT_MAX, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
 from .terrain import Terrain, flat
+
+
+SCHEDULES = ("auto", "fused", "wide")
 
 
 def _bytes(f) -> int:
@@ -64,9 +72,11 @@ class Body:
 
     def __init__(self, geometry: BodyGeometry, contact: ContactParams = ContactParams(),
                  terrain: Terrain | None = None, batch: int = 1, dt: float = SUBSTEP,
-                 gravity=(0.0, 0.0, -9.81)):
+                 gravity=(0.0, 0.0, -9.81), schedule: str = "auto"):
         if not isinstance(batch, int) or batch < 1:
             raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+        if schedule not in SCHEDULES:
+            raise ValueError(f"schedule = {schedule!r}: must be one of {', '.join(map(repr, SCHEDULES))}")
         if not (isinstance(dt, (int, float)) and 0 < dt <= DT_MAX):
             raise ValueError(f"dt = {dt!r}: must be in (0, {DT_MAX}] s (beyond it the fibers stretch "
                              f"by more than 1 % with one constraint pass per substep)")
@@ -101,6 +111,7 @@ class Body:
         # Vulkan an f64 field in a tree of f32 fields corrupted its neighbours
         self._work_mem = mem if device.on_cpu() or self.dtype == np.float64 else FieldGroup()
         self.work = self._work_mem.field(ti.f64, B)
+        self.work_acc = self._work_mem.field(ti.f64, B)  # the wide schedule's sum over a step call
         if self._work_mem is not mem:
             self._work_mem.finalize()  # before any other tree is filled
         self._mem = mem
@@ -175,6 +186,13 @@ class Body:
                                           self.act_l, self.dact_c, self.dact_l, self.work)
         self._dt_constants(self.dt)
         self.set_gravity(gravity)
+        # "fused" on the CPU (a worm a task, its springs in series), "wide" elsewhere (the
+        # stages parallel over worms x items: mechanics/body_wide.py)
+        self.schedule = ("fused" if device.on_cpu() else "wide") if schedule == "auto" else schedule
+        self._wide = None
+        if self.schedule == "wide":
+            from .body_wide import WideSteps
+            self._wide = WideSteps(self)
         self.reset()
 
     def _const(self, a):
@@ -222,7 +240,10 @@ class Body:
     def step(self, n: int = 1) -> None:
         """Advance ``n`` substeps of ``dt``."""
         n = int(n)
-        if n > 0 and device.many_steps_per_launch():
+        if self._wide is not None:
+            if n > 0:
+                self._wide.step(n)
+        elif n > 0 and device.many_steps_per_launch():
             self._advance(n, *self.friction_args())
         else:
             for _ in range(max(n, 0)):
@@ -302,7 +323,7 @@ class Body:
         per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now,
                     self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
-        return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm)
+        return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
     # --- kernels ----------------------------------------------------------------------
     @ti.func
@@ -412,25 +433,42 @@ class Body:
             x[b, j] = xj - wj * corr
 
     @ti.func
-    def _damp_spring(self, b, c, keep):
+    def _damping_impulse(self, b, c, keep):
+        """Spring c's damping: its unit direction n (end 1 to end 0) and dv, each end's
+        velocity change along n times its inverse mass being the impulse (0 and a zero
+        n for a spring of no length)."""
         i, j = self.ends[c][0], self.ends[c][1]
         d = self.x[b, i] - self.x[b, j]
         length = d.norm()
+        n = ti.Vector([0.0, 0.0, 0.0])
+        dv = 0.0
         if length > 1e-12:
             n = d / length
-            wi, wj = self.inv_mass[i], self.inv_mass[j]
-            dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) / (wi + wj)
-            self.v[b, i] = self.v[b, i] - (wi * dv) * n  # an impulse along the spring: momentum kept
-            self.v[b, j] = self.v[b, j] + (wj * dv) * n
+            dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) / (
+                self.inv_mass[i] + self.inv_mass[j])
+        return dv, n
 
     @ti.func
-    def _ring_centres(self, b):
-        """Each ring's centre (for the arcs' contact)."""
-        for k in range(self.rings):
-            c = ti.Vector([0.0, 0.0, 0.0])
-            for j in range(self.sectors):
-                c += self.x[b, k * self.sectors + j]
-            self.ring_centre[b, k] = c / self.sectors
+    def _damp_spring(self, b, c, keep):
+        dv, n = self._damping_impulse(b, c, keep)
+        i, j = self.ends[c][0], self.ends[c][1]
+        self.v[b, i] = self.v[b, i] - (self.inv_mass[i] * dv) * n  # an impulse along the spring: momentum kept
+        self.v[b, j] = self.v[b, j] + (self.inv_mass[j] * dv) * n
+
+    @ti.func
+    def _ring_centre(self, b, k):
+        """Ring k's centre (for the arcs' contact)."""
+        c = ti.Vector([0.0, 0.0, 0.0])
+        for j in range(self.sectors):
+            c += self.x[b, k * self.sectors + j]
+        self.ring_centre[b, k] = c / self.sectors
+
+    @ti.func
+    def _contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
+        """The arcs of ring k, in order round the ring (each moves its two nodes: an arc
+        reads what the arc before it left)."""
+        for j in range(self.sectors):
+            self._contact_arc(b, k * self.sectors + j, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
     def _friction_multiplier(self, b, px, py, slip, lt, fwd, bwd, side):
@@ -631,6 +669,40 @@ class Body:
         between the field's steps. ``dt`` s and the friction coefficients as
         ``friction_args()`` gives them; the worm's commands ``cmd_c``, ``cmd_l``
         (batch, rings, sectors), in [0, 1], are read as they stand."""
+        self._begin_worm(b)
+        keep = self._keep(dt)
+        fiber_alpha = self.geometry.params.fiber_compliance / (dt * dt)
+        work = ti.cast(0.0, ti.f64)
+        for sub in range(n):
+            for k, j in ti.ndrange(self.rings, self.sectors):
+                self._actuator_cell(b, k, j, dt)
+            work += self._rest_lengths_and_work(b)
+            for i in range(self.N):
+                self._predict_node(b, i, dt)
+            self._soft_springs_jacobi(b)
+            self._fibers_mirrored(b, fiber_alpha)
+            for i in range(self.N):
+                self._clear_contact_node(b, i)
+            if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
+                for k in range(self.rings):
+                    self._ring_centre(b, k)
+                for k in range(self.rings):
+                    self._contact_ring_arcs(b, k, dt, mu_s, mu_k, fwd, bwd, side)
+            for i in range(self.N):
+                self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
+            for i in range(self.N):
+                self._velocity_node(b, i, dt)
+            for c in range(self.S):
+                self._damp_spring(b, c, keep)
+        for i in range(self.N):
+            self._average_forces_node(b, i, n)
+        self.work[b] = self.work[b] + work
+
+    # --- the substep's stages, item by item (both schedules: mechanics/body_wide.py) ----
+    @ti.func
+    def _begin_worm(self, b):
+        """At the start of a ``step`` call: the body's axis (the anisotropy's), the forces
+        cleared for the call's average."""
         head = ti.Vector([0.0, 0.0, 0.0])
         tail = ti.Vector([0.0, 0.0, 0.0])
         for j in range(self.n_end):
@@ -640,42 +712,41 @@ class Body:
         for i in range(self.N):
             self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
             self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
-        keep = ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
-        drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
-        g = self.gravity[None]
+
+    @ti.func
+    def _keep(self, dt):
+        """The share of a spring's relative velocity its damping keeps over a substep."""
+        return ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
+
+    @ti.func
+    def _actuator_cell(self, b, k, j, dt):
+        """Ring k, sector j's actuators one substep toward their commands."""
         follow = ti.min(dt / self.actuator_tau, 1.0)
-        fiber_alpha = self.geometry.params.fiber_compliance / (dt * dt)
-        work = ti.cast(0.0, ti.f64)
-        for sub in range(n):
-            for k, j in ti.ndrange(self.rings, self.sectors):
-                ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
-                dc, dl = follow * (self.cmd_c[b, k, j] - ac), follow * (self.cmd_l[b, k, j] - al)
-                self.act_c[b, k, j] = ac + dc
-                self.act_l[b, k, j] = al + dl
-                self.dact_c[b, k, j] = dc
-                self.dact_l[b, k, j] = dl
-            work += self._rest_lengths_and_work(b)
-            for i in range(self.N):
-                self.v[b, i] = self.v[b, i] * drag_keep + g * dt
-                self.x_prev[b, i] = self.x[b, i]
-                self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
-            self._soft_springs_jacobi(b)
-            self._fibers_mirrored(b, fiber_alpha)
-            for i in range(self.N):
-                self.in_contact[b, i] = 0
-                self.contact_share[b, i] = 0.0
-            if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
-                self._ring_centres(b)
-                for i in range(self.N):
-                    self._contact_arc(b, i, dt, mu_s, mu_k, fwd, bwd, side)
-            for i in range(self.N):
-                self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
-            for i in range(self.N):
-                self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
-                self.v_undamped[b, i] = self.v[b, i]
-            for c in range(self.S):
-                self._damp_spring(b, c, keep)
-        for i in range(self.N):
-            self.f_normal[b, i] = self.f_normal[b, i] / n
-            self.f_friction[b, i] = self.f_friction[b, i] / n
-        self.work[b] = self.work[b] + work
+        ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
+        dc, dl = follow * (self.cmd_c[b, k, j] - ac), follow * (self.cmd_l[b, k, j] - al)
+        self.act_c[b, k, j] = ac + dc
+        self.act_l[b, k, j] = al + dl
+        self.dact_c[b, k, j] = dc
+        self.dact_l[b, k, j] = dl
+
+    @ti.func
+    def _predict_node(self, b, i, dt):
+        drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
+        self.v[b, i] = self.v[b, i] * drag_keep + self.gravity[None] * dt
+        self.x_prev[b, i] = self.x[b, i]
+        self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
+
+    @ti.func
+    def _clear_contact_node(self, b, i):
+        self.in_contact[b, i] = 0
+        self.contact_share[b, i] = 0.0
+
+    @ti.func
+    def _velocity_node(self, b, i, dt):
+        self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
+        self.v_undamped[b, i] = self.v[b, i]
+
+    @ti.func
+    def _average_forces_node(self, b, i, n):
+        self.f_normal[b, i] = self.f_normal[b, i] / n
+        self.f_friction[b, i] = self.f_friction[b, i] / n

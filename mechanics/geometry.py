@@ -145,6 +145,12 @@ def build(p: BodyParams) -> BodyGeometry:
     # pass the nearly inextensible fibers are the constraints left satisfied.
     order = np.argsort(np.array(SOLVE_RANK)[rows[:, 2]], kind="stable")
     rows, spring_frac = rows[order], spring_frac[order]
+    # the fibers (last) by colour (fiber_colours): the fibers of one colour share no node,
+    # so the Gauss-Seidel sweep is the same one serial (the CPU's fused schedule) or
+    # colour by colour in parallel (mechanics/body_wide.py)
+    first = int(np.sum(rows[:, 2] != FIBER))
+    by_colour = first + np.argsort(fiber_colours(rows[first:, :2], R * n), kind="stable")
+    rows[first:], spring_frac[first:] = rows[by_colour], spring_frac[by_colour]
     springs = rows[:, :2]
     rest = np.linalg.norm(pos[springs[:, 0]] - pos[springs[:, 1]], axis=1)
 
@@ -157,6 +163,24 @@ def build(p: BodyParams) -> BodyGeometry:
                         fiber_mirror=_fiber_mirror(springs, rows[:, 2], n),
                         head_nodes=np.arange(n, dtype=np.int32),
                         tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32))
+
+
+def fiber_colours(fibers: np.ndarray, n_nodes: int) -> np.ndarray:
+    """A colour per fiber (``fibers`` (F, 2) node indices, in the solve order) such that
+    no two fibers of a colour share a node: greedy in the solve order, each fiber the
+    lowest colour its two nodes do not hold yet (on fibers already sorted by colour it
+    gives the same colours). The braid's fibers join rings k and k + 1, four at a node:
+    four colours."""
+    used = [set() for _ in range(n_nodes)]
+    colours = np.empty(len(fibers), np.int32)
+    for c, (i, j) in enumerate(fibers):
+        k = 0
+        while k in used[i] or k in used[j]:
+            k += 1
+        colours[c] = k
+        used[i].add(k)
+        used[j].add(k)
+    return colours
 
 
 def _sector_position(theta: np.ndarray, n: int):

@@ -65,7 +65,8 @@ def cmd_perf(args) -> int:
     coupled = perf.coupled_rows(quick=args.quick)
     print(perf.format_coupled_rows(coupled) + "\n", flush=True)
     on_gpu = rt.device not in ("x64", "arm64")
-    batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024, 4096) if on_gpu else ()))
+    batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024, 4096) if on_gpu else ()),
+                            schedules=("wide", "fused") if on_gpu else ("auto",))
     print(perf.format_batch_rows(batch))
     if args.json:
         with open(args.json, "w") as fh:

@@ -47,6 +47,11 @@ class Simulation:
     arch: str = "cpu"
     precision: str = "f64"
     seed: int = 0
+    # how the field's and the body's kernels share out the work: "fused", a worm a task
+    # (the CPU's); "wide", each stage parallel over worms x cells / nodes / springs (a
+    # GPU's: mechanics/body_wide.py, fields/field.py); "auto", fused on the CPU and wide
+    # elsewhere. The same physics either way, to rounding (tests/physics/test_body_wide.py)
+    kernel_schedule: str = "auto"
 
     def __post_init__(self):
         check_section(self)
@@ -202,7 +207,7 @@ RANGES = {
     "log.every": (1, 10 ** 9, False),
 }
 CHOICES = {
-    "simulation.arch": ARCHES, "simulation.precision": PRECISIONS,
+    "simulation.arch": ARCHES, "simulation.precision": PRECISIONS, "simulation.kernel_schedule": ("auto", "fused", "wide"),
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
     "sensors.around": AROUND, "sensors.contact_reading": CONTACT_READINGS,

@@ -128,13 +128,13 @@ class Simulation:
         self.geometry = build(cfg.body)
         self.ground = make_terrain(cfg.terrain)
         self.body = Body(self.geometry, cfg.contact, self.ground, batch=batch, dt=s.substep,
-                         gravity=(0.0, 0.0, -cfg.world.gravity))
+                         gravity=(0.0, 0.0, -cfg.world.gravity), schedule=s.kernel_schedule)
         self.start_positions = placed(self.geometry, self.ground)
         self.rings, self.sectors = self.geometry.grid
         self.neural = cfg.control.mode == "neural"
         self.substeps = int(round(s.control_dt / s.substep))
         self.field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
-        self.field = NeuralField(cfg.fields, batch=batch) if self.neural else None
+        self.field = NeuralField(cfg.fields, batch=batch, schedule=s.kernel_schedule) if self.neural else None
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors,
                             margin=cfg.control.field_margin)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)

@@ -64,14 +64,20 @@ def test_the_field_equals_the_reference_under_both_schedules(runs, schedule, gri
     assert np.array_equal(X[:, :, 0], X[:, :, 1]) and np.array_equal(X[:, :, 0], X[:, :, 2])
 
 
-def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs):
-    """1 s of the prescribed wave, two identical worms: identical to each other, finite,
-    and within the CPU's f32 run by TOL["body_gpu_vs_cpu_f32"] (the CPU's worm crawls
-    centimetres in that time); the actuators' work within 1 %."""
-    x, x_cpu = runs["vulkan"]["body_x"], runs["cpu"]["body_x"]
+@pytest.mark.parametrize("schedule", ["fused", "wide"])
+def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs, schedule):
+    """1 s of the prescribed wave, two identical worms, under each schedule (a thread per
+    worm; a thread per item, mechanics/body_wide.py): identical to each other, finite,
+    and within the CPU's f32 run (fused) by TOL["body_gpu_vs_cpu_f32"] (the CPU's worm
+    crawls centimetres in that time); the actuators' work within 1 %."""
+    x, x_cpu = runs["vulkan"][f"body_x_{schedule}"], runs["cpu"]["body_x_fused"]
     assert np.isfinite(x).all() and np.array_equal(x[0], x[1])
     assert np.abs(x - x_cpu).max() < TOL["body_gpu_vs_cpu_f32"]
-    assert abs(runs["vulkan"]["body_work"][0] / runs["cpu"]["body_work"][0] - 1) < 0.01
+    assert abs(runs["vulkan"][f"body_work_{schedule}"][0] / runs["cpu"]["body_work_fused"][0] - 1) < 0.01
+
+
+def test_off_the_cpu_a_simulation_runs_the_wide_schedules(runs):
+    assert list(runs["vulkan"]["auto_schedules"]) == ["wide", "wide"]
 
 
 def test_a_batch_equals_its_single_runs(runs):

@@ -38,18 +38,20 @@ for grid in () if body_only else ((150, 1), (60, 8)):
         f.step(200)  # one call: the fused schedule's steps as it launches them
         result[f"field_{schedule}_{grid[0]}x{grid[1]}"] = f.read_all()
 
-# the body alone: two identical worms under the prescribed wave for 1 s
+# the body alone: two identical worms under the prescribed wave for 1 s, under each
+# schedule (on the CPU the fused one, the reference)
 g = build(BodyParams())
 ground = terrain.flat()
-body = Body(g, terrain=ground, batch=2)  # the default substep
-body.reset(placed(g, ground))
 rings, sectors = g.grid
-for k in range(100):
-    c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
-    body.set_activation(c, l_)
-    body.step(int(round(0.01 / body.dt)))
-result["body_x"] = body.positions()
-result["body_work"] = body.actuator_work()
+for schedule in ("fused",) if body_only else ("fused", "wide"):
+    body = Body(g, terrain=ground, batch=2, schedule=schedule)  # the default substep
+    body.reset(placed(g, ground))
+    for k in range(100):
+        c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
+        body.set_activation(c, l_)
+        body.step(int(round(0.01 / body.dt)))
+    result[f"body_x_{schedule}"] = body.positions()
+    result[f"body_work_{schedule}"] = body.actuator_work()
 
 if body_only:
     np.savez(out, **result)
@@ -67,4 +69,6 @@ for name, cfg in (("single_a_x", a), ("single_b_x", b)):
     sim.advance(30)
     result[name] = sim.observe().positions[0]
 
+# the schedules a simulation picks by itself ("auto": wide off the CPU)
+result["auto_schedules"] = np.array([batch.field.schedule, batch.body.schedule])
 np.savez(out, **result)

@@ -357,8 +357,8 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
 
 
 # How far the body's crawl may fall short of eq. 3's no-slip speed: its contact patches
-# slip by 15.5 % under the prescribed wave (0.845 of the theory; the soft body 0.87), so
-# 16 %. The goal, 15 %, is missed by half a point (mechanics/CALIBRATION.md, "Still open").
+# slip by 15.6 % under the prescribed wave (0.844 of the theory; the soft body 0.87), so
+# 16 %. The goal, 15 %, is missed by 0.6 points (mechanics/CALIBRATION.md, "Still open").
 SLIP_BOUND = 0.16
 
 
@@ -516,9 +516,13 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     (k, j) <-> (k, n/2 - j - k mod 2), y negated. This holds only if each actuated spring
     takes its command at its own angle (half the rings' springs lie between two sectors,
     geometry._sector_position) and the fibers' two sweeps are mirror images under
-    y -> -y. Tolerance: 1 um against a sideways drift of centimetres; the two runs differ
-    only by rounding (f64), which the contacts' stick and slip amplify. Then one substep
-    from a state and from its image: the same to f64 rounding (1e-14 m)."""
+    y -> -y. The two runs differ only by rounding (f64), which the contacts' stick and
+    slip amplify by jumps: measured 2e-15 m after 0.1 s, 2e-13 m at 2.3 s, 5e-9 m at
+    2.8 s and 4e-6 m at 3 s (with the fibers in the lattice's order instead of by
+    colour, 3e-10 m from the start and 5e-8 m at 3 s), so 2e-5 m against a sideways
+    drift of centimetres (the asymmetries this test was written against were 5 cm).
+    Then one substep from a state and from its image: the same to f64 rounding
+    (1e-14 m)."""
     n, image = P.strands, G.mirror_nodes
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8), batch=2)
     start = placed(G, terrain.flat())
@@ -530,7 +534,7 @@ def test_a_right_turn_is_the_mirror_image_of_a_left_turn():
     left, right = b.positions()
     flip = np.array([1.0, -1.0, 1.0])
     assert observe.centre_of_mass(left[None])[0][1] - start[:, 1].mean() > 0.01  # it turned left
-    assert np.abs(left - right[image] * flip).max() < 1e-6
+    assert np.abs(left - right[image] * flip).max() < 2e-5
     v = b.velocities()[0]
     b.reset(np.stack([left, left[image] * flip]))  # one substep from a state and its image
     b.set_velocities(np.stack([v, v[image] * flip]))

@@ -346,11 +346,14 @@ def test_the_turn_grows_with_the_command_on_both_sides(crawls):
     command of 0.9 turns the worm further than 0.45, to the left and to the right (in
     12 s, noise off, 2.9 and 5.3 degrees). Body, field and readout are mirror-symmetric,
     so without noise a right turn is a left one's mirror image: the headings' sum is
-    rounding (f64; mechanics/CALIBRATION.md, "Left and right"), grown over the run's
-    48,000 substeps to 1.7e-7 and 2.8e-6 degrees; bound 1e-4, 36 times the larger."""
+    rounding (f64; mechanics/CALIBRATION.md, "Left and right"), grown by the contacts'
+    stick and slip over the run's 48,000 substeps, by jumps: 6.8e-3 and 2.7e-8 degrees
+    with the fibers swept by colour (1.7e-7 and 2.8e-6 in the lattice's order); bound
+    0.03, 4 times the larger and 1 % of the smaller turn (the asymmetries of
+    mechanics/CALIBRATION.md's "Left and right" were degrees)."""
     change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
     assert 0 < change[0.45] < change[0.9] - 1.0, change
-    assert abs(change[0.45] + change[-0.45]) < 1e-4 and abs(change[0.9] + change[-0.9]) < 1e-4, change
+    assert abs(change[0.45] + change[-0.45]) < 0.03 and abs(change[0.9] + change[-0.9]) < 0.03, change
 
 
 @pytest.mark.parametrize("frame", ["ground", "body"])

@@ -1,0 +1,81 @@
+"""The body's wide schedule (a GPU's: mechanics/body_wide.py) against its fused one (the
+CPU's), both run here on the CPU in f64: the same stages in the same order, a node
+gathering its springs' corrections where the fused schedule scatters them, the fibers
+swept colour by colour."""
+
+import numpy as np
+import pytest
+
+from wormfield.mechanics import prescribed, terrain
+from wormfield.mechanics.body import Body
+from wormfield.mechanics.body_wide import node_springs
+from wormfield.mechanics.geometry import FIBER, build, fiber_colours, placed
+from wormfield.mechanics.params import BodyParams
+
+G = build(BodyParams())
+
+
+def _crawl(schedule: str, seconds: float) -> Body:
+    """Two worms under prescribed waves of different phase and amplitude (so that a stage
+    that mixed up the worms would show), on flat ground."""
+    ground = terrain.flat()
+    body = Body(G, terrain=ground, batch=2, schedule=schedule)
+    body.reset(placed(G, ground))
+    rings, sectors = G.grid
+    for k in range(int(round(seconds / 0.01))):
+        waves = [prescribed.wave(rings, sectors, 0.01 * k + phase, amp, 0.67, 0.5, 0.0)
+                 for phase, amp in ((0.0, 1.0), (0.4, 0.8))]
+        body.set_activation(np.stack([w[0] for w in waves]), np.stack([w[1] for w in waves]))
+        body.step(int(round(0.01 / body.dt)))
+    return body
+
+
+def test_the_wide_schedule_computes_what_the_fused_one_does():
+    """0.5 s of crawling (2,000 substeps). The two schedules add the same terms in the
+    same order; the compiler rounds the two codes differently (1e-16 m after one
+    substep), and stick and slip at the contacts grow that to 7e-11 m in the positions,
+    2e-8 m/s in the velocities, 3e-7 N in the contact forces (of 6 N) and 6e-10 of the
+    actuators' work at the end (measured), so the bounds below, a hundred times those;
+    a stage out of order or a correction lost parts them by millimetres (the fibers in
+    the geometry's order before it was sorted by colour: 0.15 mm after 1 s)."""
+    fused, wide = _crawl("fused", 0.5), _crawl("wide", 0.5)
+    assert wide.schedule == "wide" and fused.schedule == "fused"
+    moved = np.abs(fused.positions()[:, :, 0].mean(axis=1) - placed(G, terrain.flat())[:, 0].mean())
+    assert moved.min() > 5e-3  # both worms crawled
+    assert np.abs(wide.positions() - fused.positions()).max() < 1e-8
+    assert np.abs(wide.velocities() - fused.velocities()).max() < 2e-6
+    np.testing.assert_allclose(wide.actuator_work(), fused.actuator_work(), rtol=1e-7)
+    (touch_w, *forces_w), (touch_f, *forces_f) = wide.contacts(), fused.contacts()
+    assert np.array_equal(touch_w, touch_f) and touch_f.any()
+    for a, b in zip(forces_w, forces_f):
+        assert np.abs(a - b).max() < 3e-5
+
+
+def test_no_two_fibers_of_a_colour_share_a_node_and_the_geometry_sweeps_by_colour():
+    """The colouring the wide schedule's parallel fiber loops rest on: within a colour (and
+    within its mirror image, the mirrored sweep's) no node is touched twice; the braid
+    takes four colours (four fibers meet at a node); the geometry's fibers are in colour
+    order, so the fused schedule's serial sweep is the wide one's."""
+    first = int(np.sum(G.kinds != FIBER))
+    fibers = G.springs[first:]
+    colours = fiber_colours(fibers, G.n_nodes)
+    assert colours.max() + 1 == 4 and np.all(np.diff(colours) >= 0)
+    for k in range(4):
+        for members in (fibers[colours == k], fibers[G.fiber_mirror[colours == k]]):
+            assert len(np.unique(members)) == members.size, k
+
+
+def test_each_node_lists_its_springs_in_their_order():
+    """The gather table against the springs: node i's entries are exactly the springs with
+    an end at i, in increasing order, each marked with the end it is."""
+    start, spring, end0 = node_springs(G.springs, G.n_nodes)
+    for i in (0, 5, G.n_nodes // 2, G.n_nodes - 1):
+        mine = spring[start[i]:start[i + 1]]
+        expect = np.nonzero((G.springs == i).any(axis=1))[0]
+        assert np.array_equal(mine, expect)
+        assert np.array_equal(end0[start[i]:start[i + 1]] == 1, G.springs[expect, 0] == i)
+
+
+def test_a_schedule_not_known_is_refused():
+    with pytest.raises(ValueError, match="schedule = 'gpu': must be one of 'auto', 'fused', 'wide'"):
+        Body(G, schedule="gpu")
