@@ -18,10 +18,11 @@ class SensorParams:
     # gains of each reading into Ia / Ip (the same for both actuator groups); a positive
     # gain adds inhibition where the reading is high. The defaults are the calibrated set
     # (sensors/CALIBRATION.md, "The feedback gains": a tuning search, rounded to two
-    # places), what ``feedback = true`` injects unless gains are given: contact inhibits
-    # more from behind and from ahead, a stretched segment inhibits less
+    # places, then strain_Ip 0, which slipped uphill), what ``feedback = true`` injects
+    # unless gains are given: contact on the flanks inhibits more from behind and from
+    # ahead, a stretched segment inhibits less from behind
     strain_Ia: float = -0.40  # local axial strain (dimensionless)
-    strain_Ip: float = -0.69
+    strain_Ip: float = 0.0
     contact_Ia: float = 0.43  # local ground contact, the fraction of nodes touching (0..1)
     contact_Ip: float = 1.83
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
@@ -44,8 +45,8 @@ class SensorParams:
     # degrees of either side's horizontal, each field column's reading weighted by
     # max(0, cos 2 theta) (theta its angle from the left side), so that walls are felt
     # and the ground under the belly is not (sensors/CALIBRATION.md, "Which channels hold
-    # the worm back uphill")
-    contact_sensors: str = "everywhere"
+    # the worm back uphill"; "everywhere" slipped uphill)
+    contact_sensors: str = "flanks"
 
     @property
     def injects(self) -> bool:

@@ -59,8 +59,8 @@ def test_contact_is_the_share_of_the_nodes_near_each_cell_that_touch():
 
 def only(**given) -> SensorParams:
     """Feedback on with the gains given and every other gain 0 (not the calibrated
-    defaults)."""
-    return SensorParams(feedback=True, **{**{g: 0.0 for g in GAINS}, **given})
+    defaults), contact read all round the body unless given."""
+    return SensorParams(feedback=True, **{"contact_sensors": "everywhere", **{g: 0.0 for g in GAINS}, **given})
 
 
 def _feedback(**gains):
@@ -124,7 +124,8 @@ def test_flank_sensors_feel_a_wall_and_not_the_ground_under_the_belly():
     "everywhere" reads them but for that weight."""
     grid = GridMap(60, 8, RINGS, SECTORS)
     flanks = SensorFeedback(SensorParams(feedback=True, contact_sensors="flanks"), grid, batch=1, control_dt=0.01)
-    everywhere = SensorFeedback(SensorParams(feedback=True), grid, batch=1, control_dt=0.01)
+    everywhere = SensorFeedback(SensorParams(feedback=True, contact_sensors="everywhere"), grid, batch=1,
+                                control_dt=0.01)
     angle = np.degrees(2 * np.pi * (np.arange(SECTORS) + 0.5) / SECTORS)
     strain = np.zeros((1, RINGS, SECTORS))
     belly = np.broadcast_to(((angle > 225) & (angle < 315)).astype(float), (1, RINGS, SECTORS))
