@@ -79,3 +79,25 @@ def test_each_node_lists_its_springs_in_their_order():
 def test_a_schedule_not_known_is_refused():
     with pytest.raises(ValueError, match="schedule = 'gpu': must be one of 'auto', 'fused', 'wide'"):
         Body(G, schedule="gpu")
+
+
+def test_a_simulation_under_the_wide_schedules_follows_the_fused_one():
+    """``simulation.kernel_schedule = "wide"`` on the CPU: the field's stages and the
+    body's parallel over worms x items, the control step in three launches (field,
+    readout, body) instead of one. 0.3 s of the closed loop, two worms of different
+    seeds (field noise on): both schedules' worms end within the rounding bound above
+    (measured 3e-14 m after this shorter run), and the worms differ from each other
+    (0.4 mm)."""
+    from wormfield import config
+    from wormfield.simulation import Simulation
+
+    ends = {}
+    for schedule in ("fused", "wide"):
+        cfgs = [config.load(None, ["sensors.feedback=true", f'simulation.kernel_schedule="{schedule}"',
+                                   f"simulation.seed={seed}", "fields.noise_std=0.01"]) for seed in (0, 1)]
+        sim = Simulation(cfgs[0], worms=cfgs)
+        assert (sim.field.schedule, sim.body.schedule) == (schedule, schedule)
+        sim.advance(30)
+        ends[schedule] = sim.observe().positions
+    assert np.abs(ends["wide"] - ends["fused"]).max() < 1e-8
+    assert np.abs(ends["fused"][0] - ends["fused"][1]).max() > 1e-6
