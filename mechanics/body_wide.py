@@ -75,8 +75,9 @@ class WideSteps:
     def state_bytes(self) -> int:
         """Bytes of the schedule's per-worm scratch (the springs' work, the damping's
         impulses)."""
-        size = np.dtype(self.body.dtype).itemsize
-        return size * sum(int(np.prod(f.shape)) * getattr(f, "n", 1) for f in (self.spring_work, self.damp_dv, self.damp_n))
+        from .body import _bytes
+
+        return sum(int(np.prod(f.shape)) * _bytes(f) for f in (self.spring_work, self.damp_dv, self.damp_n))
 
     def step(self, n: int) -> None:
         """``n`` substeps of every worm: a launch each, between a launch that begins the
