@@ -64,7 +64,9 @@ class BodyParams:
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
-    actuator_tau: float = 0.05  # s, first-order lag of the actuators behind their commands
+    # s, first-order lag of the actuators behind their commands (mechanics/CALIBRATION.md,
+    # "Actuator lag": a slower one slips more)
+    actuator_tau: float = 0.03
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
     contract_max: float = 0.3  # longitudinal actuators
 
