@@ -28,6 +28,8 @@ CANDIDATES = [
     dict(jacobi_omega=0.5),
     dict(fiber_passes=1),
     dict(dt=2e-3),  # the substep, not a body parameter
+    dict(actuator_tau=0.05),  # the actuators' lag: slower, then faster
+    dict(actuator_tau=0.02),
 ]
 
 
@@ -98,7 +100,7 @@ def main(argv=None) -> int:
             dt, kw = 5e-4, {**kw, "dt": 5e-4}  # the default body's bound
         speed, predicted, wide = crawl(p, dt=dt)
         print(f"{str(kw or 'default'):40s} {100 * sag(p, dt):5.1f}% {speed:10.4f} {predicted:8.4f} "
-              f"{speed / predicted:6.2f} {100 * wide:5.1f}%", flush=True)
+              f"{speed / predicted:6.3f} {100 * wide:5.1f}%", flush=True)
     return 0
 
 

@@ -465,10 +465,29 @@ class Body:
 
     @ti.func
     def _contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
-        """The arcs of ring k, in order round the ring (each moves its two nodes: an arc
-        reads what the arc before it left)."""
+        """Ring k's contact on its arcs: the circle's lowest point, on the one arc that
+        holds it (``_arc_bottom``; where a dented ring has it on more, the deepest), found
+        from the ring as it stands before any correction, then projected out. One touch
+        per ring, whatever the order of its arcs: arcs corrected one after the other
+        each read what the one before had moved, so that a lowest point close to a node
+        touched on both of its arcs in one order and on one in the other, and a run and
+        its mirror image parted (tests/physics/test_closed_loop.py)."""
+        best_i, best_depth = -1, 0.0
+        best_wi, best_wj = 0.0, 0.0
+        best_p, best_n = ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 1.0])
         for j in range(self.sectors):
-            self._contact_arc(b, k * self.sectors + j, dt, mu_s, mu_k, fwd, bwd, side)
+            i = k * self.sectors + j
+            found, wi, wj, p, n, depth = self._arc_bottom(b, i)
+            if found and depth > best_depth:
+                best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
+        if best_i >= 0:
+            self._arc_contact(b, best_i, self._next_in_ring(best_i), best_wi, best_wj, best_p, best_n, best_depth,
+                              dt, mu_s, mu_k, fwd, bwd, side)
+
+    @ti.func
+    def _next_in_ring(self, i):
+        k = i // self.sectors
+        return k * self.sectors + (i - k * self.sectors + 1) % self.sectors
 
     @ti.func
     def _friction_multiplier(self, b, px, py, slip, lt, fwd, bwd, side):
@@ -481,20 +500,24 @@ class Body:
         return mult
 
     @ti.func
-    def _contact_arc(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
-        """Contact of the ring's arc from node i to the next node of its ring. The fibers
+    def _arc_bottom(self, b, i):
+        """Where the ring's arc from node i to the next node of its ring touches the ground,
+        if it does: (found, wi, wj, the point, the ground's normal there, its depth). The fibers
         between the crossings run round the tube, not straight, so each ring's contact
         surface is the circle through its nodes (about the ring's centre, across the
         body's axis; the radius interpolated between the arc's ends). Where the circle's
         lowest point lies between the two nodes (at node i, or on toward the next) and
-        below the ground, that point is projected out and held by Coulomb friction, its
-        correction shared by the two nodes in proportion to its place between them (a
-        point between two equal masses): the force acts where the ring touches, with its
-        moment. With
-        contact at the crossings alone, the section is a polygon standing on a line of
-        crossings, which rolls off it (mechanics/CALIBRATION.md, "Roll")."""
+        below the ground, that point is the touch (``_arc_contact`` projects it out and
+        holds it by Coulomb friction, its correction shared by the two nodes in
+        proportion to its place between them: the force acts where the ring touches,
+        with its moment). With contact at the crossings alone, the section is a polygon
+        standing on a line of crossings, which rolls off it (mechanics/CALIBRATION.md,
+        "Roll")."""
         k = i // self.sectors
-        j = k * self.sectors + (i - k * self.sectors + 1) % self.sectors
+        j = self._next_in_ring(i)
+        found = False
+        wi, wj, depth = 0.0, 0.0, 0.0
+        p = ti.Vector([0.0, 0.0, 0.0])
         a = self.axis[b]
         c = self.ring_centre[b, k]
         gx0, gy0 = self._smooth_slope(c[0], c[1])
@@ -516,7 +539,8 @@ class Body:
                 n = ti.Vector([-gx, -gy, 1.0]).normalized()
                 phi = (p[2] - self.node_radius - h) * n[2]
                 if phi < 0.0:
-                    self._arc_contact(b, i, j, wi, wj, p, n, -phi, dt, mu_s, mu_k, fwd, bwd, side)
+                    found, depth = True, -phi
+        return found, wi, wj, p, n, depth
 
     @ti.func
     def _arc_contact(self, b, i, j, wi, wj, p, n, depth, dt, mu_s, mu_k, fwd, bwd, side):

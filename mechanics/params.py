@@ -60,13 +60,13 @@ class BodyParams:
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
 
     # --- what keeps the end rings round and the contact smooth (mechanics/CALIBRATION.md) ---
-    end_caps: bool = True  # chords over a quarter turn on the end rings (the robot's end caps)
+    end_caps: bool = True  # chords across the end rings, from a quarter to under half a turn (the robot's end caps)
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
     # s, first-order lag of the actuators behind their commands (mechanics/CALIBRATION.md,
     # "Actuator lag": a slower one slips more)
-    actuator_tau: float = 0.03
+    actuator_tau: float = 0.025
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
     contract_max: float = 0.3  # longitudinal actuators
 
