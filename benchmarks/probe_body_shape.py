@@ -102,7 +102,7 @@ def main() -> int:
               f"{1e3 * np.percentile(c['dent'], 95):.1f} mm")
     else:
         print(f"crawling {a.duration:g} s: no middle ring reached a squeeze of 0.95")
-    print(f"  end rings        widest {c['end_width'].max():.4f} m (rest diameter {c['diameter']:.4f} m)")
+    print(f"  end rings        widest {c['end_width'].max():.5f} m (rest diameter {c['diameter']:.5f} m)")
     print(f"  node centroid    height {c['com_z'].mean():.4f} m (mean), rest {c['rest_height']:.4f} m")
     print(f"  roll             largest |roll| {np.abs(c['roll']).max():.1f} deg, at the end {c['roll'][-1]:.1f} deg")
     if a.rest > 0:

@@ -17,8 +17,10 @@ Springs (every one a distance constraint, see ``Spring`` kinds):
 - RING: circumferential actuator between neighbours of one ring;
 - RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
   with ``end_caps`` also chords over a quarter to just under half a turn on the two end
-  rings: the robot's end caps, stiff discs which hold the mesh's ends round (without them an end ring, which no fiber bending
-  spring spans, flattens under the pull of the longitudinal springs);
+  rings: the robot's end caps, stiff discs which hold the mesh's ends round (without
+  them an end ring, which no fiber bending spring spans, flattens under the pull of the
+  longitudinal springs; with chords over a quarter turn alone it ran 1 % wider than at
+  rest: mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag");
 - LONG: longitudinal return spring / actuator between (k, j) and (k + 2, j), straight
   along the body; its ring position k + 1.
 

@@ -54,7 +54,7 @@ class BodyParams:
     ring_compliance: float = 2e-4  # circumferential actuators, m/N
     ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
-    jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
+    jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs (0.5 blows the end caps up)
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
@@ -64,9 +64,10 @@ class BodyParams:
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
-    # s, first-order lag of the actuators behind their commands (mechanics/CALIBRATION.md,
-    # "Actuator lag": a slower one slips more)
-    actuator_tau: float = 0.025
+    # s, first-order lag of the actuators behind their commands; a faster one slips less
+    # but costs the feedback worm its climb at the gains found for this one
+    # (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")
+    actuator_tau: float = 0.05
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
     contract_max: float = 0.3  # longitudinal actuators
 
