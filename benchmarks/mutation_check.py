@@ -40,6 +40,17 @@ MUTATIONS = {
     "the wide schedule's damping gathered with end 1's sign flipped": (
         "mechanics/body_wide.py", "                    v = v + impulse", "                    v = v - impulse",
         ["tests/physics/test_body_wide.py"]),
+    "a ring's arcs touching one after another, each reading the last one's correction": (
+        "mechanics/body.py",
+        "            if found and depth > best_depth:\n"
+        "                best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n\n",
+        "            if found:\n"
+        "                self._arc_contact(b, i, self._next_in_ring(i), wi, wj, p, n, depth, dt, mu_s, mu_k, fwd,\n"
+        "                                  bwd, side)\n",
+        ["tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),
+    "the end caps over a quarter turn only": (
+        "mechanics/geometry.py", "for span in range(n // 4, n // 2):", "for span in range(n // 4, n // 4 + 1):",
+        ["tests/physics/test_body.py::test_squeezed_sections_stay_round_under_the_weight"]),
     "a fiber colour left out of the wide schedule's sweep": (
         "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
         "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),
