@@ -189,6 +189,21 @@ def test_squeezed_sections_stay_round_under_the_weight():
         assert abs(width[end] / rest_width[end] - 1) < 1e-3, (end, width[end], rest_width[end])
 
 
+def test_the_end_rings_keep_their_rest_width_while_crawling():
+    """The prescribed wave, 4 s: as an end ring touches down under its share of the
+    weight its caps (stiff discs) keep it as wide as at rest, to 0.2 % (0.04 % measured;
+    with chords over a quarter turn alone it flattened, 1.8 % wider)."""
+    b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8))
+    rest_width = observe.ring_sections(G, G.rest_positions[None])[1][0]
+    widest = 0.0
+    for k in range(400):
+        b.set_activation(*prescribed.wave(P.rings, P.strands, 0.01 * k, 1.0, 0.67, 0.5))
+        b.step(PER_10MS)
+        width = observe.ring_sections(G, b.positions())[1][0]
+        widest = max(widest, width[0] / rest_width[0], width[-1] / rest_width[-1])
+    assert widest < 1.002, widest
+
+
 def test_holds_still_on_a_slope_below_the_static_friction_angle():
     contact = ContactParams(mu_static=0.6, mu_kinetic=0.5)  # static angle 31 deg
     ground = terrain.slope(25.0)
