@@ -16,8 +16,8 @@ item changes:
   differs by more than rounding: each fiber reads what the fibers before it moved). The
   mirrored sweep (``Body._fibers_mirrored``) runs the mirror image of each colour, as
   the fused one does;
-- the arcs' contact runs ring by ring (one thread a ring, its arcs in order round it, as
-  the fused schedule takes them: an arc moves its two nodes, the next arc reads them);
+- the arcs' contact runs ring by ring (one thread a ring: it finds the arc that holds
+  the ring's lowest point, then projects that one, as the fused schedule does);
 - the actuators' work is summed per worm by one thread, spring by spring, in f64, as the
   fused schedule sums it.
 """
