@@ -48,9 +48,6 @@ MUTATIONS = {
         "                self._arc_contact(b, i, self._next_in_ring(i), wi, wj, p, n, depth, dt, mu_s, mu_k, fwd,\n"
         "                                  bwd, side)\n",
         ["tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),
-    "the end caps over a quarter turn only": (
-        "mechanics/geometry.py", "for span in range(n // 4, n // 2):", "for span in range(n // 4, n // 4 + 1):",
-        ["tests/physics/test_body.py::test_the_end_rings_keep_their_rest_width_while_crawling"]),
     "a fiber colour left out of the wide schedule's sweep": (
         "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
         "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),

@@ -16,11 +16,11 @@ Springs (every one a distance constraint, see ``Spring`` kinds):
   squeeze itself;
 - RING: circumferential actuator between neighbours of one ring;
 - RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
-  with ``end_caps`` also chords over a quarter to just under half a turn on the two end
-  rings: the robot's end caps, stiff discs which hold the mesh's ends round (without
-  them an end ring, which no fiber bending spring spans, flattens under the pull of the
-  longitudinal springs; with chords over a quarter turn alone it ran 1 % wider than at
-  rest: mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag");
+  with ``end_caps`` also over a quarter turn on the two end rings: the robot's end caps,
+  which hold the mesh's ends round (without them an end ring, which no fiber bending
+  spring spans, flattens under the pull of the longitudinal springs; caps as stiff discs
+  kept it round but stopped the worm at the step: mechanics/CALIBRATION.md, "End caps,
+  one touch a ring, the actuators' lag");
 - LONG: longitudinal return spring / actuator between (k, j) and (k + 2, j), straight
   along the body; its ring position k + 1.
 
@@ -135,8 +135,7 @@ def build(p: BodyParams) -> BodyGeometry:
             rows.append((a, node((k, j + 1)), RING, k, j))
             rows.append((a, node((k, j + 2)), RING_BEND, k, (j + 1) % n))
             if p.end_caps and k in (0, R - 1):  # the end caps (see the module's docstring)
-                for span in range(n // 4, n // 2):
-                    rows.append((a, node((k, j + span)), RING_BEND, k, j))
+                rows.append((a, node((k, j + n // 4)), RING_BEND, k, j))
     rows = np.array(rows, dtype=np.int64)
     theta = node_angles(p).ravel()
     actuated = rows[:, 4] >= 0  # a spring's angle: its ends' circular mean

@@ -54,13 +54,13 @@ class BodyParams:
     ring_compliance: float = 2e-4  # circumferential actuators, m/N
     ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
-    jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs (0.5 blows the end caps up)
+    jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
 
     # --- what keeps the end rings round and the contact smooth (mechanics/CALIBRATION.md) ---
-    end_caps: bool = True  # chords across the end rings, from a quarter to under half a turn (the robot's end caps)
+    end_caps: bool = True  # chords over a quarter turn on the end rings (the robot's end caps)
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
