@@ -144,10 +144,10 @@ def test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_wee
     the same at 12 s), and a sideways gravity g_y rolls it only to where the centre
     of mass is over the contact along the tilted gravity: a hoop of contact radius R_c
     on a cross-slope alpha = atan(g_y / g) rests at phi = alpha - asin(R_c sin(alpha) / d)
-    (d measured at rest). Within 20 % of that: 0.86 of it measured for share 0.5 (the
+    (d measured at rest). Within 15 % of that: 0.86 of it measured for share 0.5 (the
     mesh gives under the sideways load; the hoop-rolling test above finds its rolling
     radius 0.92 of R_c, and R_c so shortened in the formula makes it 0.87 of the
-    hoop's); 0.88 before a ring touched the ground once, which put it close to 15 %."""
+    hoop's); 0.88 before a ring touched the ground once)."""
     p = P.replace(payload_share=share)
     g = build(p)
     b = Body(g, dt=SUBSTEP)
@@ -162,7 +162,7 @@ def test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_wee
     settle(b, 4.0)
     alpha, r_c = math.atan2(gy, 9.81), p.radius + p.node_radius
     weeble = alpha - math.asin(r_c * math.sin(alpha) / d)
-    assert observe.roll(g, b.positions())[0] == pytest.approx(weeble, rel=0.2)
+    assert observe.roll(g, b.positions())[0] == pytest.approx(weeble, rel=0.15)
 
 
 def test_squeezed_sections_stay_round_under_the_weight():
