@@ -42,9 +42,9 @@ MUTATIONS = {
         ["tests/physics/test_body_wide.py"]),
     "a ring's arcs touching one after another, each reading the last one's correction": (
         "mechanics/body.py",
-        "            if depth > best_depth:\n"
+        "            if found and depth > best_depth:\n"
         "                best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n\n",
-        "            if depth > 0.0:\n"
+        "            if found:\n"
         "                self._arc_contact(b, i, self._next_in_ring(i), wi, wj, p, n, depth, dt, mu_s, mu_k, fwd,\n"
         "                                  bwd, side)\n",
         ["tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),

@@ -477,8 +477,8 @@ class Body:
         best_p, best_n = ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 1.0])
         for j in range(self.sectors):
             i = k * self.sectors + j
-            wi, wj, p, n, depth = self._arc_bottom(b, i)
-            if depth > best_depth:
+            found, wi, wj, p, n, depth = self._arc_bottom(b, i)
+            if found and depth > best_depth:
                 best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
         if best_i >= 0:
             self._arc_contact(b, best_i, self._next_in_ring(best_i), best_wi, best_wj, best_p, best_n, best_depth,
@@ -502,7 +502,7 @@ class Body:
     @ti.func
     def _arc_bottom(self, b, i):
         """Where the ring's arc from node i to the next node of its ring touches the ground,
-        if it does: (wi, wj, the point, the ground's normal there, its depth; 0: no touch). The fibers
+        if it does: (found, wi, wj, the point, the ground's normal there, its depth). The fibers
         between the crossings run round the tube, not straight, so each ring's contact
         surface is the circle through its nodes (about the ring's centre, across the
         body's axis; the radius interpolated between the arc's ends). Where the circle's
@@ -515,6 +515,7 @@ class Body:
         "Roll")."""
         k = i // self.sectors
         j = self._next_in_ring(i)
+        found = False
         wi, wj, depth = 0.0, 0.0, 0.0
         p = ti.Vector([0.0, 0.0, 0.0])
         a = self.axis[b]
@@ -538,8 +539,8 @@ class Body:
                 n = ti.Vector([-gx, -gy, 1.0]).normalized()
                 phi = (p[2] - self.node_radius - h) * n[2]
                 if phi < 0.0:
-                    depth = -phi
-        return wi, wj, p, n, depth
+                    found, depth = True, -phi
+        return found, wi, wj, p, n, depth
 
     @ti.func
     def _arc_contact(self, b, i, j, wi, wj, p, n, depth, dt, mu_s, mu_k, fwd, bwd, side):
