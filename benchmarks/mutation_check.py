@@ -47,7 +47,8 @@ MUTATIONS = {
         "            if found:\n"
         "                self._arc_contact(b, i, self._next_in_ring(i), wi, wj, p, n, depth, dt, mu_s, mu_k, fwd,\n"
         "                                  bwd, side)\n",
-        ["tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),
+        ["tests/unit/test_mechanics_units.py::test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_once",
+         "tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),
     "a fiber colour left out of the wide schedule's sweep": (
         "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
         "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),

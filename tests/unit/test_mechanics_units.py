@@ -388,6 +388,48 @@ def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(rol
         assert (nearest[:, 8] != nearest[:, 9]).all()
 
 
+def test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_once():
+    """Body._contact_ring_arcs: one touch a ring, on the arc holding its lowest point, in
+    whatever order the ring's arcs are visited. The rest tube rolled by +-0.02 degrees puts
+    the even rings' lowest point 35 um beside a node; pressed 2 mm into flat ground and
+    sliding sideways at +-1 m/s, one substep's friction moves that node by about a
+    quarter millimetre (the kinetic limit, mu_k times the depth), across the lowest point.
+    Arcs projected one after another, each reading the one before's correction, then
+    touch a second time on the node's other arc (a third node with a share, the shares
+    summing to more than 1), in one direction of slide and not in its mirror image: the
+    seam that parted a run on rough ground from its mirror image. One touch gives each
+    touching ring two neighbouring nodes with shares summing to 1 exactly (wi + wj =
+    1); the touch lifts the node beside it out of the ground, so it does not touch
+    again on its own."""
+    from wormfield.mechanics.body import Body
+
+    p = BodyParams()
+    g = build(p)
+    cases = [(roll, vy) for roll in (0.02, -0.02) for vy in (1.0, -1.0)]
+    start, velocity = [], []
+    for roll_deg, vy in cases:
+        r = math.radians(roll_deg)
+        x = placed(g, terrain.flat())
+        c = x.mean(axis=0)
+        rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+        x = (x - c) @ rx.T + c
+        x[:, 2] -= x[:, 2].min() - p.node_radius + 0.002  # 2 mm into the ground
+        start.append(x)
+        velocity.append(np.broadcast_to([0.0, vy, 0.0], x.shape))
+    b = Body(g, terrain=terrain.flat(), batch=len(cases))
+    b.reset(np.stack(start))
+    b.v.from_numpy(np.stack(velocity))
+    b.step(1)
+    shares = b.snapshot()["contact_share"].reshape(len(cases), p.rings, p.strands)
+    for case, share in zip(cases, shares):
+        touching = share.sum(axis=1) > 0
+        assert touching.all(), case
+        for ring in share:
+            nodes = np.nonzero(ring)[0]
+            assert len(nodes) == 2 and nodes[1] - nodes[0] in (1, p.strands - 1), (case, nodes)
+            assert abs(ring.sum() - 1.0) < 1e-12, (case, ring.sum())
+
+
 def test_a_reset_puts_the_body_at_rest_where_told():
     """After a run has moved, squeezed and touched, ``reset(positions)``: the positions
     given, every velocity, force, contact, command, activation and the work zero."""
