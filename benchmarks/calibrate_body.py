@@ -28,10 +28,11 @@ CANDIDATES = [
     dict(jacobi_omega=0.5),
     dict(fiber_passes=1),
     dict(dt=2e-3),  # the substep, not a body parameter
-    dict(actuator_tau=0.03),  # the actuators' lag (default 0.05 s), faster
+    dict(actuator_tau=0.05),  # the actuators' lag (default 35 ms), slower
+    dict(actuator_tau=0.04),
+    dict(actuator_tau=0.03),  # ... faster
     dict(actuator_tau=0.025),
     dict(actuator_tau=0.02),
-    dict(actuator_tau=0.015),
 ]
 
 

@@ -25,6 +25,12 @@ class SensorParams:
     strain_Ip: float = 0.0
     contact_Ia: float = 0.43  # local ground contact, the fraction of nodes touching (0..1)
     contact_Ip: float = 1.83
+    # the head's pitch reflex (sensors/head.py): a touch of a surface facing back against
+    # the axis at the head ring adds head_pitch times its share of the ring's nodes to the
+    # descending pitch, held head_hold s after (sensors/CALIBRATION.md, "The head's pitch
+    # reflex"); 0: no reflex
+    head_pitch: float = 0.5
+    head_hold: float = 1.0
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
     noise: float = 0.0  # std of normal noise on every reading
     # around the body, what each field cell is given: "local", its own readings; "mirror",
@@ -51,14 +57,14 @@ class SensorParams:
     @property
     def injects(self) -> bool:
         """Whether anything reaches the fields: feedback on and some gain not zero."""
-        return self.feedback and any(getattr(self, g) != 0 for g in GAINS)
+        return self.feedback and any(getattr(self, g) != 0 for g in GAINS + ("head_pitch",))
 
     def __post_init__(self):
-        for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "delay", "noise"):
+        for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch", "head_hold", "delay", "noise"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"SensorParams.{name} = {v!r}: must be a finite number")
-        for name in ("delay", "noise"):
+        for name in ("head_hold", "delay", "noise"):
             if getattr(self, name) < 0:
                 raise ValueError(f"SensorParams.{name} = {getattr(self, name)!r}: must be >= 0")
         if self.contact_reading not in CONTACT_READINGS:

@@ -180,7 +180,7 @@ class Config:
         out = []
         if self.sensors.feedback and not self.sensors.injects:
             out.append("sensors.feedback = true, but every gain (sensors.strain_Ia, strain_Ip, contact_Ia, "
-                       "contact_Ip) is 0: nothing is injected, and the run equals the open loop")
+                       "contact_Ip, head_pitch) is 0: nothing is injected, and the run equals the open loop")
         return out
 
 
@@ -204,6 +204,7 @@ RANGES = {
     "terrain.radius": (0, 100, True), "terrain.angle_deg": (0, 180, True),
     "terrain.friction_scale": (0, 10, False), "terrain.length": (0, 100, True),
     "world.gravity": (0, 100, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
+    "sensors.head_pitch": (0, 1, False), "sensors.head_hold": (0, 100, False),
     "log.every": (1, 10 ** 9, False),
 }
 CHOICES = {

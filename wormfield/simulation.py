@@ -22,6 +22,7 @@ from wormfield import device
 from wormfield.mechanics import observe, prescribed, terrain
 from wormfield.mechanics.geometry import FIBER, build, placed
 from wormfield.sensors import GridMap, SensorFeedback
+from wormfield.sensors.head import PitchReflex, obstacle_ahead
 from wormfield.sensors.orientation import contact_roll
 
 from .config import Config
@@ -138,6 +139,8 @@ class Simulation:
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors,
                             margin=cfg.control.field_margin)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
+        self.reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
+                       if cfg.sensors.feedback and cfg.sensors.head_pitch else None)
         self.coupling = None
         # the field's steps, the readout and the body's substeps of a control step in one
         # launch (FieldToBody): on the CPU, with the fused schedule; elsewhere one launch
@@ -158,6 +161,8 @@ class Simulation:
             self.field.reset(seed=self.seeds)
             self.coupling.reset()
         self.sensors.reset()
+        if self.reflex is not None:
+            self.reflex.reset()
         self.t, self.steps = 0.0, 0
         self.act_c = np.zeros((self.batch, self.rings, self.sectors))
         self.act_l = np.zeros_like(self.act_c)
@@ -271,11 +276,15 @@ class Simulation:
         self.coupling.apply()  # E -> actuator commands, on the device
 
     def _neural_inputs(self) -> None:
-        """The descending signals and the sensors' injection, into the field."""
+        """The descending signals (with the head's pitch reflex) and the sensors'
+        injection, into the field."""
         self.signals = self._signals_at(self.t)
+        state = self.body.snapshot() if self.cfg.sensors.feedback else None  # one launch
+        if self.reflex is not None:
+            self.signals = self.reflex.apply(self.signals, obstacle_ahead(self.geometry, state["x"], state["f_normal"]))
         self._send_descending(self.signals, self.steps)
-        if self.cfg.sensors.feedback:
-            self._feed_sensors()
+        if state is not None:
+            self._feed_sensors(state)
 
     def _send_descending(self, signals: list, start: int) -> None:
         """The field's weights around the body and the readout's squeeze for ``signals``
@@ -335,8 +344,7 @@ class Simulation:
         body's field, and of a snapshot's or an observation's entry."""
         return "contact_share" if self.cfg.sensors.contact_reading == "share" else "in_contact"
 
-    def _feed_sensors(self) -> None:
-        state = self.body.snapshot()  # one launch
+    def _feed_sensors(self, state: dict) -> None:
         x = state["x"]
         contact = observe.contact_fraction(self.geometry, state[self._contact_key()])
         self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)

@@ -1,0 +1,65 @@
+"""Contact sensing at the head, and the pitch reflex it drives.
+
+A step's face met head on stops the worm: the head's squeezed ring lifts its lowest point
+about as high as a 5 cm step, so whether it gets over the edge is decided by millimetres
+(sensors/CALIBRATION.md, "The head's pitch reflex"). The paper's tools for climbing are
+contact sensing at the head and the pitch command: here the head ring's touch of a
+surface facing back against the body's axis raises the descending pitch (head up) for as
+long as the touch lasts and ``head_hold`` seconds after, so that the head keeps rising
+while it clears the edge.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# a touch counts as an obstacle ahead where the surface's normal leans back against the
+# body's axis by more than 45 degrees from the vertical: a step's face (90 degrees), not
+# a 20 degree slope up (its normal leans back by 20 degrees)
+FACING_BACK = math.sin(math.radians(45.0))
+
+
+def obstacle_ahead(g, x: np.ndarray, f_normal: np.ndarray) -> np.ndarray:
+    """(batch,) in [0, 1]: the share of the head ring's contact force that comes from
+    surfaces facing back against the body's axis (tail -> head), from positions ``x``
+    and the ground's normal forces ``f_normal`` (both (batch, N, 3)); 0 where the head
+    touches nothing. A share of the force, not of the nodes: a step's face pushes on the
+    one or two nodes of the ring that meet it."""
+    n = g.grid[1]
+    head, tail = x[:, :n].mean(axis=1), x[:, -n:].mean(axis=1)
+    axis = head - tail
+    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
+    f = f_normal[:, :n]
+    size = np.linalg.norm(f, axis=2)
+    along = np.einsum("bnk,bk->bn", f, axis)
+    facing = np.where(along < -FACING_BACK * size, size, 0.0).sum(axis=1)
+    total = size.sum(axis=1)
+    return np.where(total > 0, facing / np.maximum(total, 1e-300), 0.0)
+
+
+class PitchReflex:
+    """Per worm, the pitch the head's touch adds: ``gain`` times the reading held at its
+    peak and fading with time constant ``hold`` s (it rises at once, so the head lifts
+    while it meets the face, and falls slowly, so the head is still up as it clears the
+    edge)."""
+
+    def __init__(self, gain: float, hold: float, batch: int, control_dt: float):
+        self.gain = gain
+        self.fade = math.exp(-control_dt / hold) if hold > 0 else 0.0
+        self.held = np.zeros(batch)
+
+    def reset(self) -> None:
+        self.held[:] = 0.0
+
+    def update(self, reading: np.ndarray) -> np.ndarray:
+        """(batch,) the pitch to add after this control step's ``reading``."""
+        self.held = np.maximum(np.asarray(reading, np.float64), self.held * self.fade)
+        return self.gain * self.held
+
+    def apply(self, signals: list, reading: np.ndarray) -> list:
+        """The descending ``signals`` (one dict per worm) with the reflex's pitch added,
+        the sum clipped to the command's range [-1, 1]."""
+        extra = self.update(reading)
+        return [dict(s, pitch=float(np.clip(s["pitch"] + e, -1.0, 1.0))) for s, e in zip(signals, extra)]
