@@ -49,6 +49,13 @@ MUTATIONS = {
         "                                  bwd, side)\n",
         ["tests/unit/test_mechanics_units.py::test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_once",
          "tests/physics/test_closed_loop.py::test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image"]),
+    "the head's reflex reading a face that looks ahead, not back": (
+        "sensors/head.py", "along < -FACING_BACK * size", "along > FACING_BACK * size",
+        ["tests/unit/test_head_reflex.py"]),
+    "the head's reflex pitching the head down": (
+        "sensors/head.py", "pitch=float(np.clip(s[\"pitch\"] + e, -1.0, 1.0))",
+        "pitch=float(np.clip(s[\"pitch\"] - e, -1.0, 1.0))",
+        ["tests/unit/test_head_reflex.py", "tests/physics/test_closed_loop.py::test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step"]),
     "a fiber colour left out of the wide schedule's sweep": (
         "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
         "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),

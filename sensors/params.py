@@ -9,7 +9,7 @@ from dataclasses import dataclass
 AROUND = ("local", "mean", "mirror")
 CONTACT_READINGS = ("nearest", "share")
 CONTACT_SENSORS = ("everywhere", "flanks")
-GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip")
+GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch")
 
 
 @dataclass(frozen=True)
@@ -25,10 +25,10 @@ class SensorParams:
     strain_Ip: float = 0.0
     contact_Ia: float = 0.43  # local ground contact, the fraction of nodes touching (0..1)
     contact_Ip: float = 1.83
-    # the head's pitch reflex (sensors/head.py): a touch of a surface facing back against
-    # the axis at the head ring adds head_pitch times its share of the ring's nodes to the
-    # descending pitch, held head_hold s after (sensors/CALIBRATION.md, "The head's pitch
-    # reflex"); 0: no reflex
+    # the head's pitch reflex (sensors/head.py): a surface facing back against the axis
+    # (a step's face) pushing on the head ring adds head_pitch times its share of the
+    # ring's contact force to the descending pitch, held head_hold s after
+    # (sensors/CALIBRATION.md, "The head's pitch reflex"); 0: no reflex
     head_pitch: float = 0.5
     head_hold: float = 1.0
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
@@ -57,7 +57,7 @@ class SensorParams:
     @property
     def injects(self) -> bool:
         """Whether anything reaches the fields: feedback on and some gain not zero."""
-        return self.feedback and any(getattr(self, g) != 0 for g in GAINS + ("head_pitch",))
+        return self.feedback and any(getattr(self, g) != 0 for g in GAINS)
 
     def __post_init__(self):
         for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch", "head_hold", "delay", "noise"):

@@ -185,6 +185,31 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
 
 
 @pytest.mark.slow
+def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
+    """The 5 cm step 5 cm ahead of the head, the feedback worm for 5 s. Without the
+    reflex its squeezed head lifts its lowest point about as high as the step and stays
+    pressed to the face (measured: the head ring at x = 0.747 m, the face at 0.75); with
+    it the face's push raises the pitch and the head rides onto the step (0.92 m
+    measured): the bounds are half-way. On level ground nothing faces back, so the
+    reflex never acts and the run is the run without it, bit for bit."""
+    step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true")
+    heads, pitches = [], []
+    for extra in ((), ("sensors.head_pitch=0.0",)):
+        seen = []
+        sim, _, _, error = simulate(cfg(*step, *extra, duration=5.0), lambda sim, row: seen.append(sim.signals[0]["pitch"]))
+        assert error is None
+        x = sim.body.positions()[0, :sim.sectors]
+        heads.append((x[:, 0].mean(), x[:, 2].min()))
+        pitches.append(max(seen))
+    (x_reflex, z_reflex), (x_without, _) = heads
+    assert x_reflex > 0.83 and z_reflex > 0.05 and x_without < 0.75, heads
+    assert pitches[0] > 0.0 and pitches[1] == 0.0, pitches
+    flat, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
+    flat_without, _ = final_positions(cfg("sensors.feedback=true", "sensors.head_pitch=0.0", duration=2.0))
+    assert np.array_equal(flat, flat_without)
+
+
+@pytest.mark.slow
 def test_a_batched_simulation_equals_single_runs():
     """Runs that differ in descending signals and seed, batched into one simulation
     (the sweep's local backend), give each single run's state and metrics bit for bit:
