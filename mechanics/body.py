@@ -152,6 +152,7 @@ class Body:
         self.inv_mass = self._const(1.0 / self.node_mass)
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
+        compliance[g.cap_chords] = p.end_cap_compliance
         self.compliance = self._const(compliance)
         # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
         # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection

@@ -16,11 +16,12 @@ Springs (every one a distance constraint, see ``Spring`` kinds):
   squeeze itself;
 - RING: circumferential actuator between neighbours of one ring;
 - RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
-  with ``end_caps`` also over a quarter turn on the two end rings: the robot's end caps,
-  which hold the mesh's ends round (without them an end ring, which no fiber bending
-  spring spans, flattens under the pull of the longitudinal springs; caps as stiff discs
-  kept it round but stopped the worm at the step: mechanics/CALIBRATION.md, "End caps,
-  one touch a ring, the actuators' lag");
+  with ``end_caps`` also chords across the two end rings, over a quarter turn or, as a
+  disc, over a quarter to just under half a turn (``end_cap_chords``; their compliance
+  ``end_cap_compliance``): the robot's end caps, which hold the mesh's ends round
+  (without them an end ring, which no fiber bending spring spans, flattens under the
+  pull of the longitudinal springs; mechanics/CALIBRATION.md, "End caps, one touch a
+  ring, the actuators' lag");
 - LONG: longitudinal return spring / actuator between (k, j) and (k + 2, j), straight
   along the body; its ring position k + 1.
 
@@ -61,6 +62,7 @@ class BodyGeometry:
     fiber_mirror: np.ndarray  # (F,) int: for the k-th fiber of the solve order, the position of its mirror image (y -> -y)
     head_nodes: np.ndarray  # (h,) int: the nodes whose centre is the head (the body axis's front)
     tail_nodes: np.ndarray  # (h,) int: ... the tail
+    cap_chords: np.ndarray  # (S,) bool: the end caps' chords (RING_BEND springs, BodyParams.end_cap_compliance)
 
     @property
     def n_nodes(self) -> int:
@@ -121,22 +123,26 @@ def build(p: BodyParams) -> BodyGeometry:
         return (k + 1, j - 1 + (k % 2))
 
     node = lambda kj: kj[0] * n + kj[1] % n
+    # the end caps' chords: over a quarter turn, or as a disc over a quarter to just under
+    # half a turn (BodyParams.end_cap_chords)
+    cap_spans = [n // 4] if p.end_cap_chords == "quarter" else list(range(n // 4, n // 2))
     rows = []  # (a, b, kind, ring, sector)
     for k in range(R):
         for j in range(n):
             a = node((k, j))
             if k + 1 < R:
-                rows.append((a, node(plus(k, j)), FIBER, -1, -1))
-                rows.append((a, node(minus(k, j)), FIBER, -1, -1))
+                rows.append((a, node(plus(k, j)), FIBER, -1, -1, 0))
+                rows.append((a, node(minus(k, j)), FIBER, -1, -1, 0))
             if k + 2 < R:
-                rows.append((a, node(plus(*plus(k, j))), FIBER_BEND, k + 1, j))
-                rows.append((a, node(minus(*minus(k, j))), FIBER_BEND, k + 1, j))
-                rows.append((a, node((k + 2, j)), LONG, k + 1, j))
-            rows.append((a, node((k, j + 1)), RING, k, j))
-            rows.append((a, node((k, j + 2)), RING_BEND, k, (j + 1) % n))
+                rows.append((a, node(plus(*plus(k, j))), FIBER_BEND, k + 1, j, 0))
+                rows.append((a, node(minus(*minus(k, j))), FIBER_BEND, k + 1, j, 0))
+                rows.append((a, node((k + 2, j)), LONG, k + 1, j, 0))
+            rows.append((a, node((k, j + 1)), RING, k, j, 0))
+            rows.append((a, node((k, j + 2)), RING_BEND, k, (j + 1) % n, 0))
             if p.end_caps and k in (0, R - 1):  # the end caps (see the module's docstring)
-                rows.append((a, node((k, j + n // 4)), RING_BEND, k, j))
-    rows = np.array(rows, dtype=np.int64)
+                for span in cap_spans:
+                    rows.append((a, node((k, j + span)), RING_BEND, k, j, 1))
+    rows = np.array(rows, dtype=np.int64)  # (a, b, kind, ring, sector, whether an end cap's chord)
     theta = node_angles(p).ravel()
     actuated = rows[:, 4] >= 0  # a spring's angle: its ends' circular mean
     sector, spring_frac = _sector_position(np.angle(np.exp(1j * theta[rows[:, 0]]) + np.exp(1j * theta[rows[:, 1]])), n)
@@ -164,7 +170,7 @@ def build(p: BodyParams) -> BodyGeometry:
                         node_sector=node_sector, node_sector_frac=node_frac, triangles=tris,
                         fiber_mirror=_fiber_mirror(springs, rows[:, 2], n),
                         head_nodes=np.arange(n, dtype=np.int32),
-                        tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32))
+                        tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32), cap_chords=rows[:, 5] == 1)
 
 
 def fiber_colours(fibers: np.ndarray, n_nodes: int) -> np.ndarray:
@@ -224,7 +230,8 @@ def block(p: BodyParams, size: float = 0.1) -> BodyGeometry:
                         ring_of=zero, sector_of=zero, sector_frac=np.zeros(len(zero)),
                         node_sector=np.zeros(4, np.int32), node_sector_frac=np.zeros(4), triangles=np.array([[0, 1, 2], [0, 2, 3]], np.int32),
                         fiber_mirror=np.array([2, 1, 0, 3], np.int32),  # (y -> -y swaps edges 0-1.. as listed)
-                        head_nodes=np.array([0, 1], np.int32), tail_nodes=np.array([2, 3], np.int32))
+                        head_nodes=np.array([0, 1], np.int32), tail_nodes=np.array([2, 3], np.int32),
+                        cap_chords=np.zeros(6, bool))
 
 
 def placed(g: BodyGeometry, terrain, x: float = 0.0, y: float = 0.0, heading_deg: float = 0.0,

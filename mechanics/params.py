@@ -22,6 +22,7 @@ DT_MAX = 2e-3  # s
 # below use what 0.25 ms allows. Beyond 0.5 ms the body's motion is chaotic
 # (``python benchmarks/probe_substep.py``).
 SUBSTEP = 2.5e-4  # s
+END_CAP_CHORDS = ("quarter", "disc")
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
 # 1 ms allows, no end caps, contact at the nodes only and its mass shared equally, at
@@ -60,7 +61,12 @@ class BodyParams:
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
 
     # --- what keeps the end rings round and the contact smooth (mechanics/CALIBRATION.md) ---
-    end_caps: bool = True  # chords over a quarter turn on the end rings (the robot's end caps)
+    end_caps: bool = True  # chords across the end rings (the robot's end caps)
+    # "quarter": chords over a quarter turn; "disc": over a quarter to just under half a
+    # turn, a stiffer cap (mechanics/CALIBRATION.md, "End caps, one touch a ring, the
+    # actuators' lag": rounder end rings, more slip)
+    end_cap_chords: str = "quarter"
+    end_cap_compliance: float = 2e-5  # the caps' chords, m/N (as the rings' bending)
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
@@ -74,7 +80,7 @@ class BodyParams:
     def __post_init__(self) -> None:
         for name in ("length", "radius", "mass", "node_radius", "fiber_compliance",
                      "fiber_bending_compliance", "ring_compliance", "ring_bending_compliance",
-                     "longitudinal_compliance", "actuator_tau"):
+                     "longitudinal_compliance", "end_cap_compliance", "actuator_tau"):
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise ValueError(f"BodyParams.{name} = {v!r}: must be a number > 0")
@@ -92,6 +98,9 @@ class BodyParams:
         for name in ("end_caps", "arc_contact"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be true or false")
+        if self.end_cap_chords not in END_CAP_CHORDS:
+            raise ValueError(f"BodyParams.end_cap_chords = {self.end_cap_chords!r}: must be one of "
+                             f"{', '.join(map(repr, END_CAP_CHORDS))}")
         if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
             raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
         for name in ("squeeze_max", "contract_max"):

@@ -27,7 +27,7 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import FieldParams
-from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
@@ -212,7 +212,7 @@ CHOICES = {
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
     "sensors.around": AROUND, "sensors.contact_reading": CONTACT_READINGS,
-    "sensors.contact_sensors": CONTACT_SENSORS,
+    "sensors.contact_sensors": CONTACT_SENSORS, "body.end_cap_chords": END_CAP_CHORDS,
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")

@@ -26,6 +26,31 @@ def test_lattice_counts_and_rest_lengths():
     assert g.triangles.max() < g.n_nodes
 
 
+@pytest.mark.parametrize("chords, spans", [("quarter", {3}), ("disc", {3, 4, 5})])
+def test_the_end_caps_are_chords_across_the_end_rings_alone(chords, spans):
+    """BodyParams.end_cap_chords: from every node of the two end rings a chord over a
+    quarter turn (3 of 12 nodes), or over 3, 4 and 5 nodes for a disc (a chord over
+    half a turn, 6, would be counted twice); each as long as the circle's chord, and
+    given end_cap_compliance, not the rings' bending's."""
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import RING_BEND
+
+    p = BodyParams(end_cap_chords=chords, end_cap_compliance=7e-4)
+    g = build(p)
+    n, R = p.strands, p.rings
+    caps = g.springs[g.cap_chords]
+    assert len(caps) == 2 * n * len(spans) and (g.kinds[g.cap_chords] == RING_BEND).all()
+    ring = caps // n
+    assert (ring[:, 0] == ring[:, 1]).all() and set(ring[:, 0]) == {0, R - 1}
+    assert {int(min(d, n - d)) for d in (caps[:, 1] - caps[:, 0]) % n} == spans
+    span = (caps[:, 1] - caps[:, 0]) % n
+    assert np.allclose(g.rest_lengths[g.cap_chords], 2 * p.radius * np.sin(np.pi * span / n), rtol=1e-12)
+    compliance = Body(g).compliance.to_numpy()
+    assert (compliance[g.cap_chords] == 7e-4).all()
+    assert (compliance[~g.cap_chords & (g.kinds == RING_BEND)] == p.ring_bending_compliance).all()
+    assert not build(BodyParams(end_caps=False)).cap_chords.any()
+
+
 def test_actuated_springs_and_nodes_take_their_sector_by_their_angle():
     """sector s centred at 2 pi (s + 0.5) / n: a spring's (sector_of + sector_frac) puts
     it at its ends' mean angle, a node's at its own; half of each lie between two
