@@ -443,7 +443,7 @@ def test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_o
         velocity.append(np.broadcast_to([0.0, vy, 0.0], x.shape))
     b = Body(g, terrain=terrain.flat(), batch=len(cases))
     b.reset(np.stack(start))
-    b.v.from_numpy(np.stack(velocity))
+    b.set_velocities(np.stack(velocity))
     b.step(1)
     shares = b.snapshot()["contact_share"].reshape(len(cases), p.rings, p.strands)
     for case, share in zip(cases, shares):
