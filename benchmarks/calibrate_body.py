@@ -31,9 +31,9 @@ CANDIDATES = [
     dict(end_cap_chords="disc"),  # the end caps as discs, as stiff as the rings' bending
     dict(end_cap_chords="disc", end_cap_compliance=2e-4),  # ... and softer
     dict(end_cap_chords="disc", end_cap_compliance=1e-3),
-    dict(actuator_tau=0.05),  # the actuators' lag (default 35 ms), slower
-    dict(actuator_tau=0.04),
-    dict(actuator_tau=0.03),  # ... faster
+    dict(actuator_tau=0.04),  # the actuators' lag (default 50 ms), faster
+    dict(actuator_tau=0.035),
+    dict(actuator_tau=0.03),
     dict(actuator_tau=0.025),
     dict(actuator_tau=0.02),
 ]

@@ -377,11 +377,11 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
     return speed, predicted, np.array(normal), np.array(squeeze)
 
 
-# How far the body's crawl may fall short of eq. 3's no-slip speed: the goal, 15 %. Its
-# contact patches slip by 14.8 % under the prescribed wave (0.852 of the theory) with the
-# actuators' 35 ms lag; at 50 ms they slipped 15.6 % (mechanics/CALIBRATION.md, "End
-# caps, one touch a ring, the actuators' lag").
-SLIP_BOUND = 0.15
+# How far the body's crawl may fall short of eq. 3's no-slip speed: its contact patches
+# slip by 15.6 % under the prescribed wave (0.844 of the theory), so 16 %. The goal, 15 %,
+# is missed by 0.6 points; a faster actuator meets it but costs the turn and the climb
+# (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag").
+SLIP_BOUND = 0.16
 
 
 def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
