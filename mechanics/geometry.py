@@ -126,7 +126,7 @@ def build(p: BodyParams) -> BodyGeometry:
     # the end caps' chords: over a quarter turn, or as a disc over a quarter to just under
     # half a turn (BodyParams.end_cap_chords)
     cap_spans = [n // 4] if p.end_cap_chords == "quarter" else list(range(n // 4, n // 2))
-    rows = []  # (a, b, kind, ring, sector)
+    rows = []  # (a, b, kind, ring, sector, 1 for an end cap's chord)
     for k in range(R):
         for j in range(n):
             a = node((k, j))
@@ -142,7 +142,7 @@ def build(p: BodyParams) -> BodyGeometry:
             if p.end_caps and k in (0, R - 1):  # the end caps (see the module's docstring)
                 for span in cap_spans:
                     rows.append((a, node((k, j + span)), RING_BEND, k, j, 1))
-    rows = np.array(rows, dtype=np.int64)  # (a, b, kind, ring, sector, whether an end cap's chord)
+    rows = np.array(rows, dtype=np.int64)
     theta = node_angles(p).ravel()
     actuated = rows[:, 4] >= 0  # a spring's angle: its ends' circular mean
     sector, spring_frac = _sector_position(np.angle(np.exp(1j * theta[rows[:, 0]]) + np.exp(1j * theta[rows[:, 1]])), n)

@@ -186,13 +186,16 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
 
 @pytest.mark.slow
 def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
-    """The 5 cm step 5 cm ahead of the head, the feedback worm for 5 s. Without the
-    reflex its squeezed head lifts its lowest point about as high as the step and stays
-    pressed to the face (measured: the head ring at x = 0.747 m, the face at 0.75); with
-    it the face's push raises the pitch and the head rides onto the step (0.92 m
-    measured): the bounds are half-way. On level ground nothing faces back, so the
-    reflex never acts and the run is the run without it, bit for bit."""
-    step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true")
+    """The 5 cm step 5 cm ahead of the head, the feedback worm for 5 s, the actuators'
+    lag at 35 ms. Without the reflex its squeezed head lifts its lowest point about as
+    high as the step and stays pressed to the face (measured: the head ring at x =
+    0.747 m, the face at 0.75; at this lag in every seed of the suite's, at the default
+    50 ms in some: sensors/CALIBRATION.md, "The head's pitch reflex"); with it the
+    face's push raises the pitch and the head rides onto the step (0.92 m measured): the
+    bounds are half-way. On level ground nothing faces back, so the reflex never acts
+    and the run is the run without it, bit for bit."""
+    step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true",
+            "body.actuator_tau=0.035")
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
         seen = []
