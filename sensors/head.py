@@ -27,11 +27,9 @@ def obstacle_ahead(g, x: np.ndarray, f_normal: np.ndarray) -> np.ndarray:
     and the ground's normal forces ``f_normal`` (both (batch, N, 3)); 0 where the head
     touches nothing. A share of the force, not of the nodes: a step's face pushes on the
     one or two nodes of the ring that meet it."""
-    n = g.grid[1]
-    head, tail = x[:, :n].mean(axis=1), x[:, -n:].mean(axis=1)
-    axis = head - tail
+    axis = x[:, g.head_nodes].mean(axis=1) - x[:, g.tail_nodes].mean(axis=1)
     axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
-    f = f_normal[:, :n]
+    f = f_normal[:, g.head_nodes]
     size = np.linalg.norm(f, axis=2)
     along = np.einsum("bnk,bk->bn", f, axis)
     facing = np.where(along < -FACING_BACK * size, size, 0.0).sum(axis=1)
