@@ -62,10 +62,11 @@ class BodyParams:
 
     # --- what keeps the end rings round and the contact smooth (mechanics/CALIBRATION.md) ---
     end_caps: bool = True  # chords across the end rings (the robot's end caps)
-    # "quarter": chords over a quarter turn; "disc": over a quarter to just under half a
-    # turn, a stiffer cap that holds the end rings at their rest width
-    # (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")
-    end_cap_chords: str = "quarter"
+    # "disc": chords over a quarter to just under half a turn, a stiff cap that holds the
+    # end rings at their rest width while they carry the body's ends; "quarter": over a
+    # quarter turn alone, 1 % wider end rings (mechanics/CALIBRATION.md, "End caps, one
+    # touch a ring, the actuators' lag")
+    end_cap_chords: str = "disc"
     end_cap_compliance: float = 2e-5  # the caps' chords, m/N (as the rings' bending)
     arc_contact: bool = True  # the rings touch the ground on their arcs, not only at the nodes
 

@@ -20,6 +20,11 @@ import numpy as np
 # a 20 degree slope up (its normal leans back by 20 degrees)
 FACING_BACK = math.sin(math.radians(45.0))
 
+# a held reading under this counts as faded out: the pitch returns exactly to the
+# descending command (about 7 hold times after the last touch) instead of creeping
+# towards it for ever
+FADED = 1e-3
+
 
 def obstacle_ahead(g, x: np.ndarray, f_normal: np.ndarray) -> np.ndarray:
     """(batch,) in [0, 1]: the share of the head ring's contact force that comes from
@@ -41,7 +46,7 @@ class PitchReflex:
     """Per worm, the pitch the head's touch adds: ``gain`` times the reading held at its
     peak and fading with time constant ``hold`` s (it rises at once, so the head lifts
     while it meets the face, and falls slowly, so the head is still up as it clears the
-    edge)."""
+    edge); a held reading that has faded below ``FADED`` is dropped to 0."""
 
     def __init__(self, gain: float, hold: float, batch: int, control_dt: float):
         self.gain = gain
@@ -53,7 +58,9 @@ class PitchReflex:
 
     def update(self, reading: np.ndarray) -> np.ndarray:
         """(batch,) the pitch to add after this control step's ``reading``."""
-        self.held = np.maximum(np.asarray(reading, np.float64), self.held * self.fade)
+        faded = self.held * self.fade
+        faded[faded < FADED] = 0.0
+        self.held = np.maximum(np.asarray(reading, np.float64), faded)
         return self.gain * self.held
 
     def apply(self, signals: list, reading: np.ndarray) -> list:

@@ -8,7 +8,7 @@ import pytest
 
 from wormfield.mechanics.geometry import build
 from wormfield.mechanics.params import BodyParams
-from wormfield.sensors.head import FACING_BACK, PitchReflex, obstacle_ahead
+from wormfield.sensors.head import FACING_BACK, FADED, PitchReflex, obstacle_ahead
 
 
 def body_turned(heading_deg):
@@ -47,13 +47,20 @@ def test_the_head_reads_the_share_of_its_contact_force_from_a_face_ahead(heading
 
 
 def test_the_reflex_rises_at_once_fades_with_its_hold_and_keeps_the_pitch_in_range():
-    """held(t) = max(reading, held(t - dt) exp(-dt / hold)); pitch + gain held, clipped."""
+    """held(t) = max(reading, held(t - dt) exp(-dt / hold)), dropped to 0 once under
+    FADED; pitch + gain held, clipped."""
     dt, hold, gain = 0.01, 0.5, 0.6
     r = PitchReflex(gain, hold, batch=2, control_dt=dt)
     assert r.update(np.array([1.0, 0.25])) == pytest.approx([gain, 0.25 * gain], abs=1e-15)
     for _ in range(50):
         out = r.update(np.zeros(2))
     assert out == pytest.approx(gain * np.array([1.0, 0.25]) * math.exp(-50 * dt / hold), rel=1e-12)
+    steps_to_fade = math.ceil(math.log(0.25 / FADED) * hold / dt)  # the weaker one's
+    for _ in range(steps_to_fade - 51):
+        out = r.update(np.zeros(2))
+    assert out[1] > 0.0
+    out = r.update(np.zeros(2))
+    assert out[1] == 0.0 and out[0] > 0.0
     r.reset()
     s = r.apply([{"pitch": 0.7, "turn": 0.1}, {"pitch": -0.2, "turn": 0.0}], np.array([1.0, 0.5]))
     assert s[0] == {"pitch": 1.0, "turn": 0.1} and s[1]["pitch"] == pytest.approx(-0.2 + 0.3, abs=1e-15)
