@@ -16,6 +16,12 @@ def sector_angles(sectors: int) -> np.ndarray:
     return 2 * np.pi * (np.arange(sectors) + 0.5) / sectors
 
 
+def within_reach(rings: int, reach: float) -> np.ndarray:
+    """(rings,) bool: the rings within ``reach`` body lengths of the head (ring 0),
+    to the nearest ring."""
+    return np.arange(rings) / (rings - 1) <= reach + 0.5 / (rings - 1)
+
+
 def uniform(rings: int, sectors: int, amplitude: float):
     """The circumferential group at ``amplitude`` everywhere, the longitudinal group off."""
     _check_amplitude(amplitude)
@@ -40,16 +46,20 @@ def wave(rings: int, sectors: int, t: float, amplitude: float, wavelength: float
 
 
 def turn(rings: int, sectors: int, t: float, amplitude: float, wavelength: float, frequency: float,
-         bias: float, longitudinal: float = 0.0):
-    """The travelling wave with the sides squeezed unequally. ``bias`` in [-1, 1]:
-    positive weakens the squeeze on the left (+y) side, which then elongates less, so the
-    body curves and turns to the left (counter-clockwise seen from above)."""
+         bias: float, longitudinal: float = 0.0, reach: float = 1.0):
+    """The travelling wave with the sides squeezed unequally on the rings within
+    ``reach`` body lengths of the head. ``bias`` in [-1, 1]: positive weakens the squeeze
+    on the left (+y) side, which then elongates less, so that part of the body curves
+    to the left. Ahead of the body's first anchor that swings the head to the left, and
+    the body turns left (counter-clockwise seen from above); behind it, with the head
+    anchored, it swings the tail, and turns the body the other way (mechanics/
+    CALIBRATION.md, "Where along the body a turn is made")."""
     if not -1 <= bias <= 1:
         raise ValueError(f"bias = {bias}: must be in [-1, 1]")
     circ, long = wave(rings, sectors, t, amplitude, wavelength, frequency, longitudinal)
     left = 0.5 * (1 + np.cos(sector_angles(sectors)))  # 1 on the left, 0 on the right
     side = 1 - max(bias, 0) * left - max(-bias, 0) * (1 - left)
-    return circ * side[None, :], long
+    return np.where(within_reach(rings, reach)[:, None], circ * side[None, :], circ), long
 
 
 def _check_amplitude(a):

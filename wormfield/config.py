@@ -67,6 +67,7 @@ class Control:
     wavelength: float = 0.67  # body lengths
     frequency: float = 0.5  # Hz, positive: waves to the tail (forward)
     bias: float = 0.0  # prescribed "turn": -1 (right) to 1 (left)
+    bias_reach: float = 1.0  # prescribed "turn": body lengths from the head where the bias acts
     longitudinal: float = 0.0  # prescribed: longitudinal group's share of the amplitude
     # neural: E of each group blurred along the body before it becomes the commands, a
     # Gaussian of this standard deviation in field cells (0: none). The field's pulses are
@@ -99,7 +100,14 @@ class Descending:
     # up at 0.9 stop the wave)
     turn_gain: float = 0.2
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
-    turn_squeeze: float = 0.25  # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
+    # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
+    # on the rings within turn_reach body lengths of the head, and, times the command's
+    # size, behind them: ahead of the body's first anchor the weaker side swings the
+    # head toward it, behind it the tail, which turns the body the other way
+    # (benchmarks/sweeps/turning_reach.toml; sensors/CALIBRATION.md, "The turn's mapping")
+    turn_squeeze: float = 1.0
+    turn_squeeze_behind: float = -0.6
+    turn_reach: float = 0.25
     turn_frame: str = "body"  # "body": the body's own sectors; "ground": turned by the roll the contacts sense
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
@@ -192,12 +200,14 @@ RANGES = {
     "simulation.substep": (0, 1.0, True), "simulation.tau_e": (0, 100.0, True),
     "control.amplitude": (0, 1, False), "control.wavelength": (0, 100, True),
     "control.frequency": (-100, 100, False), "control.bias": (-1, 1, False),
+    "control.bias_reach": (0, 1, False),
     "control.longitudinal": (0, 1, False), "control.readout_blur": (0, 100, False),
     "control.field_margin": (0, 10 ** 6, False),
     "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
     "descending.turn_gain": (0, 1, False), "descending.turn_circ": (-1, 1, False),
-    "descending.turn_squeeze": (-1, 1, False),
+    "descending.turn_squeeze": (-1, 1, False), "descending.turn_reach": (0, 1, False),
+    "descending.turn_squeeze_behind": (-1, 1, False),
     "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
     "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),

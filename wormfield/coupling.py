@@ -76,7 +76,7 @@ class FieldToBody:
         self.c_idx = mem.field(ti.i32, c_idx.shape, fill=c_idx)
         self.c_w = mem.field(float, c_w.shape, fill=c_w.astype(body.dtype))
         self.ring_e = mem.field(float, (2, body.batch, self.rings, self.n_circ))  # E along the body, onto the rings
-        self.squeeze = mem.field(float, (body.batch, sectors), fill=np.ones((body.batch, sectors), body.dtype))
+        self.squeeze = mem.field(float, (body.batch, rings, sectors), fill=np.ones((body.batch, rings, sectors), body.dtype))
         # running the field ahead of the body (run_ahead): the queued commands, a ring of
         # QUEUE control steps, and the field's state at the body's time
         self.queue_c = mem.field(float, (body.batch, QUEUE, rings, sectors))
@@ -96,8 +96,9 @@ class FieldToBody:
                                                           self.ring_e))
 
     def set_squeeze(self, gains) -> None:
-        """Per worm and sector, the factor on the circumferential commands (the turn's
-        weaker side, ``wormfield.descending.squeeze``); shape (batch, sectors), in [0, 1]."""
+        """Per worm, ring and sector, the factor on the circumferential commands (the
+        turn's weaker side, ``wormfield.descending.squeeze``); shape (batch, rings,
+        sectors), in [0, 1]."""
         g = np.broadcast_to(np.asarray(gains, np.float64), self.squeeze.shape)
         if not np.all((g >= 0) & (g <= 1)):
             raise ValueError("squeeze gains must lie in [0, 1]")
@@ -228,7 +229,7 @@ class FieldToBody:
     @ti.kernel
     def apply(self):
         """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1), the
-        circumferential one times its sector's squeeze gain."""
+        circumferential one times its cell's squeeze gain."""
         for b in range(self.body.batch):  # worm by worm, as the run-ahead kernel reads out
             self._readout_worm(b, 0, False)
 
@@ -251,4 +252,4 @@ class FieldToBody:
             j = self.c_idx[s, t]
             ec += self.c_w[s, t] * self.ring_e[0, b, k, j]
             el += self.c_w[s, t] * self.ring_e[1, b, k, j]
-        return ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, s], ti.min(ti.max(el, 0.0), 1.0)
+        return ti.min(ti.max(ec, 0.0), 1.0) * self.squeeze[b, k, s], ti.min(ti.max(el, 0.0), 1.0)

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wormfield.mechanics.prescribed import sector_angles
+from wormfield.mechanics.prescribed import sector_angles, within_reach
 
 from .config import Descending
 
@@ -67,15 +67,27 @@ def column_angles(n_circ: int) -> np.ndarray:
     return 2 * np.pi * (np.arange(n_circ) + 0.5) / n_circ
 
 
-def squeeze(s: dict, turn_squeeze: float, sectors: int) -> np.ndarray:
-    """(sectors,): the factor on each body sector's circumferential command, for the
-    signals ``s``. Turn and pitch together are one direction around the body (as in
-    ``per_column``), so a command rotated with the body (``in_body_frame``) rotates the
-    squeeze with it."""
+def squeeze(s: dict, ahead: float, behind: float, reach: float, rings: int, sectors: int) -> np.ndarray:
+    """(rings, sectors): the factor on each body cell's circumferential command, for the
+    signals ``s``: on the rings within ``reach`` body lengths of the head the side the
+    ``ahead`` amount weakens (``side_weakening``), on the rings behind them the side
+    ``behind`` times the command's size weakens (so there it grows with the square of
+    the command)."""
+    within = within_reach(rings, reach)[:, None]
+    size = np.hypot(s["turn"], s["pitch"])
+    return np.where(within, side_weakening(s, ahead, sectors)[None, :],
+                    side_weakening(s, behind * size, sectors)[None, :])
+
+
+def side_weakening(s: dict, amount: float, sectors: int) -> np.ndarray:
+    """(sectors,): 1 less ``|amount|`` times the turn's size at the middle of the
+    command's side (``amount`` > 0) or of the far side (< 0), fading to 1 on the other.
+    Turn and pitch together are one direction around the body (as in ``per_column``), so
+    a command rotated with the body (``in_body_frame``) rotates the squeeze with it."""
     th = sector_angles(sectors)
-    way = np.sign(turn_squeeze)  # +1: the command's own side, -1: the far side
+    way = np.sign(amount)  # +1: the command's own side, -1: the far side
     weak = 0.5 * (np.hypot(s["turn"], s["pitch"]) + way * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th)))
-    return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)
+    return np.clip(1.0 - abs(amount) * weak, 0.0, 1.0)
 
 
 def in_body_frame(s: dict, roll: float) -> dict:

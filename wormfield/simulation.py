@@ -300,8 +300,9 @@ class Simulation:
             cols = [per_column(s, w.descending.turn_gain, n_circ, w.descending.turn_circ)
                     for s, w in zip(signals, self.worms)]  # per worm: (2 groups, n_circ)
             self.field.set_descending(np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1))
-            self.coupling.set_squeeze([squeeze(s, w.descending.turn_squeeze, self.sectors)
-                                       for s, w in zip(signals, self.worms)])
+            d = [w.descending for w in self.worms]
+            self.coupling.set_squeeze([squeeze(s, w.turn_squeeze, w.turn_squeeze_behind, w.turn_reach, self.rings,
+                                               self.sectors) for s, w in zip(signals, d)])
             self._descending_sent = key
 
     def _sense_roll(self) -> None:
@@ -334,7 +335,7 @@ class Simulation:
                                          c.frequency, c.longitudinal)
         else:
             circ, long = prescribed.turn(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
-                                         c.frequency, c.bias, c.longitudinal)
+                                         c.frequency, c.bias, c.longitudinal, c.bias_reach)
         self.act_c = np.broadcast_to(circ, self.act_c.shape).copy()
         self.act_l = np.broadcast_to(long, self.act_l.shape).copy()
         self.body.set_activation(self.act_c, self.act_l)
