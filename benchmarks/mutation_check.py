@@ -85,8 +85,15 @@ MUTATIONS = {
         "wormfield/descending.py", 'side = s["turn"] * np.cos(th)', 'side = -s["turn"] * np.cos(th)',
         ["tests/unit/test_descending.py"]),
     "the squeeze not clipped to [0, 1]": (
-        "wormfield/descending.py", "return np.clip(1.0 - abs(turn_squeeze) * weak, 0.0, 1.0)",
-        "return 1.0 - abs(turn_squeeze) * weak", ["tests/unit/test_descending.py"]),
+        "wormfield/descending.py", "return np.clip(1.0 - abs(amount) * weak, 0.0, 1.0)",
+        "return 1.0 - abs(amount) * weak", ["tests/unit/test_descending.py"]),
+    "the squeeze behind the reach not grown with the command": (
+        "wormfield/descending.py", "side_weakening(s, behind * size, sectors)", "side_weakening(s, behind, sectors)",
+        ["tests/unit/test_descending.py"]),
+    "the prescribed bias over the whole body whatever its reach": (
+        "mechanics/prescribed.py", "np.where(within_reach(rings, reach)[:, None], circ * side[None, :], circ)",
+        "circ * side[None, :]",
+        ["tests/physics/test_closed_loop.py::test_an_uneven_squeeze_ahead_of_the_first_anchor_turns_the_body_and_behind_it_turns_it_back"]),
     "a set_descending change not rerun where the field ran ahead": (
         "wormfield/simulation.py", "        if self.coupling is not None:\n            self.coupling.rewind()\n", "",
         ["tests/api/test_public_api.py::test_a_signal_changed_mid_run_reruns_what_the_field_ran_ahead"]),

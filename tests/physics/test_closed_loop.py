@@ -358,43 +358,59 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
     """The body turns toward the named side, and keeps more than half its straight speed:
     the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
     keeps each ring's squeeze coherent; the other way round an uneven drive broke the
-    rings into static stripes along the body and the worm stopped. In 12 s: 5.3 and
-    -5.3 degrees, against a drift straight under 0.01 (noise off); the bound, 3.5, is two
-    thirds of the turn and many times the drift."""
+    rings into static stripes along the body and the worm stopped. In 12 s: 14.5 and
+    -14.5 degrees, against a drift straight under 0.01 (noise off); the bound, 9.6, is
+    two thirds of the turn and many times the drift."""
     m, _ = crawls[(1.25, 0.55, turn)]
     straight, _ = crawls[(1.25, 0.55, 0.0)]
     change = m.summary()["heading_change_deg"]
-    assert np.sign(change) == np.sign(turn) and abs(change) > 3.5, change
+    assert np.sign(change) == np.sign(turn) and abs(change) > 9.6, change
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
 def test_the_turn_grows_with_the_command_on_both_sides(crawls):
-    """The turn's calibration (descending.turn_gain 0.2, turn_squeeze 0.25, with the
-    blurred readout and the field margin; benchmarks/sweeps/turning_symmetric.toml): a
-    command of 0.9 turns the worm further than 0.45, to the left and to the right (in
-    12 s, noise off, 2.9 and 5.3 degrees). Body, field and readout are mirror-symmetric,
-    so without noise a right turn is a left one's mirror image: the headings' sum is
-    rounding (f64; mechanics/CALIBRATION.md, "Left and right"), grown by the contacts'
-    stick and slip over the run's 48,000 substeps, by jumps: 6.8e-3 and 2.7e-8 degrees
-    with the fibers swept by colour (1.7e-7 and 2.8e-6 in the lattice's order); bound
-    0.03, 4 times the larger and 1 % of the smaller turn (the asymmetries of
-    mechanics/CALIBRATION.md's "Left and right" were degrees)."""
+    """The turn's calibration (descending.turn_gain 0.2, the squeeze 1 within 0.25 body
+    lengths of the head and -0.6 behind, with the blurred readout and the field margin;
+    benchmarks/sweeps/turning_reach.toml): a command of 0.9 turns the worm further than
+    0.45, to the left and to the right (in 12 s, noise off, 5.7 and 14.5 degrees). Body,
+    field and readout are mirror-symmetric, so without noise a right turn is a left
+    one's mirror image: the headings' sum is rounding (f64; mechanics/CALIBRATION.md,
+    "Left and right"), which the contacts' stick and slip over the run's 48,000 substeps
+    can grow by jumps: 4.3e-11 and 5.0e-11 degrees here, up to 6.8e-3 with the squeeze
+    over the whole body (turn_reach 1); bound 0.03, 4 times that and 0.5 % of the smaller turn (the
+    asymmetries of mechanics/CALIBRATION.md's "Left and right" were degrees)."""
     change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
     assert 0 < change[0.45] < change[0.9] - 1.0, change
     assert abs(change[0.45] + change[-0.45]) < 0.03 and abs(change[0.9] + change[-0.9]) < 0.03, change
+
+
+@pytest.mark.slow
+def test_an_uneven_squeeze_ahead_of_the_first_anchor_turns_the_body_and_behind_it_turns_it_back():
+    """The prescribed turn (bias 0.9: the left side squeezed a tenth as far), 10 s. On
+    the head's third alone (``control.bias_reach`` 0.34, about half the wave's length)
+    the left side elongating less swings the head to the left; over the whole body the
+    same bias behind the first anchor swings the tail and turns the body back, and the
+    two nearly cancel: 18.2 degrees against 1.0 (f64). This is why the readout's squeeze
+    steers with the turn's side near the head only (``descending.turn_reach``). Bounds:
+    12 degrees (two thirds) and 4 times the whole body's turn."""
+    front, whole = (final_positions(cfg('control.mode="prescribed"', 'control.pattern="turn"', "control.bias=0.9",
+                                        f"control.bias_reach={reach}", duration=10.0))[1].summary()
+                    for reach in (0.34, 1.0))
+    assert front["heading_change_deg"] > 12.0, front
+    assert abs(whole["heading_change_deg"]) < 0.25 * front["heading_change_deg"], whole
 
 
 @pytest.mark.parametrize("frame", ["ground", "body"])
 def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
     the payload on the belly rolls the body back upright within a second (4 degrees at
-    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 4.8 degrees in
-    the ground's frame, 4.2 in the body's (which steers the top while it is rolled),
-    against 5.3 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
+    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 14.6 degrees in
+    the ground's frame, 15.3 in the body's (which steers the top while it is rolled),
+    against 14.5 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
     from half the unrolled turn to 1.6 times it."""
     from wormfield.mechanics import observe
 
-    least, most = 2.6, 8.5
+    least, most = 7.2, 23.2
     sim = Simulation(cfg("descending.w_iae=1.25", "descending.w_ipe=0.55", "descending.turn=0.9",
                          f'descending.turn_frame="{frame}"', duration=12.0))
     rolled_start(sim, 90.0)
