@@ -28,9 +28,9 @@ CANDIDATES = [
     dict(jacobi_omega=0.5),
     dict(fiber_passes=1),
     dict(dt=2e-3),  # the substep, not a body parameter
-    dict(end_cap_chords="disc"),  # the end caps as discs, as stiff as the rings' bending
-    dict(end_cap_chords="disc", end_cap_compliance=2e-4),  # ... and softer
-    dict(end_cap_chords="disc", end_cap_compliance=1e-3),
+    dict(end_cap_chords="quarter"),  # the end caps over a quarter turn only (default: discs)
+    dict(end_cap_compliance=2e-4),  # softer discs (default: as stiff as the rings' bending)
+    dict(end_cap_compliance=1e-3),
     dict(actuator_tau=0.04),  # the actuators' lag (default 50 ms), faster
     dict(actuator_tau=0.035),
     dict(actuator_tau=0.03),

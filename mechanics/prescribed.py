@@ -52,8 +52,8 @@ def turn(rings: int, sectors: int, t: float, amplitude: float, wavelength: float
     on the left (+y) side, which then elongates less, so that part of the body curves
     to the left. Ahead of the body's first anchor that swings the head to the left, and
     the body turns left (counter-clockwise seen from above); behind it, with the head
-    anchored, it swings the tail, and turns the body the other way (mechanics/
-    CALIBRATION.md, "Where along the body a turn is made")."""
+    anchored, it swings the tail, and turns the body the other way (sensors/
+    CALIBRATION.md, "The turn's mapping")."""
     if not -1 <= bias <= 1:
         raise ValueError(f"bias = {bias}: must be in [-1, 1]")
     circ, long = wave(rings, sectors, t, amplitude, wavelength, frequency, longitudinal)

@@ -14,13 +14,18 @@ way; 0, the default, leaves the circumferential group's weights alone
 
 At the readout (``squeeze``), the turn also weakens the circumferential commands on one
 side, by ``|turn_squeeze * turn|`` at that side's middle, fading to none on the other:
-on the turn's side for a positive ``turn_squeeze``, as the prescribed sine's ``bias``
-(mechanics/prescribed.py), on the far side for a negative one. Which way the worm then
-turns depends on the commands' shape (sensors/CALIBRATION.md, "The turn's mapping"): the
-sine, and the neural worm with a blurred readout, turn toward the side squeezed less;
-the neural worm's square pulses turn it away. Unlike the field's own turn, which leaves
-the bands' width alone until the weights around the body differ by about 15 % and then
-turns the worm sharply, this response grows with the command.
+on the turn's side for a positive ``turn_squeeze`` (as the prescribed sine's ``bias``,
+mechanics/prescribed.py), on the far side for a negative one. It does so on the rings
+within ``turn_reach`` body lengths of the head; behind them ``turn_squeeze_behind``
+times the command's size does the same. Where the uneven squeeze is made decides which
+way it turns the body: ahead of the body's first anchor (the first wide section,
+about half a wave behind the head) the side squeezed less elongates less and swings
+the head toward it; behind that anchor, with the head held, it swings the tail, and
+the body turns the other way; over the whole body the two nearly cancel
+(sensors/CALIBRATION.md, "The turn's mapping"). So the turn's side is weakened near the
+head, and, for large commands, the far side behind. The field's own turn leaves the
+bands' width alone until the weights around the body differ by about 15 % and then
+adds to the turn.
 
 The sides are the body's own columns and sectors. The body's payload keeps it upright
 (a few degrees of roll under a turn; ``python benchmarks/probe_roll.py`` measures it);
