@@ -87,6 +87,10 @@ MUTATIONS = {
     "the squeeze not clipped to [0, 1]": (
         "wormfield/descending.py", "return np.clip(1.0 - abs(amount) * weak, 0.0, 1.0)",
         "return 1.0 - abs(amount) * weak", ["tests/unit/test_descending.py"]),
+    "the disc end caps only a quarter turn's chords": (
+        "mechanics/geometry.py", 'cap_spans = [n // 4] if p.end_cap_chords == "quarter" else list(range(n // 4, n // 2))',
+        "cap_spans = [n // 4]",
+        ["tests/physics/test_body.py::test_the_end_rings_keep_their_rest_width_while_crawling"]),
     "the squeeze behind the reach not grown with the command": (
         "wormfield/descending.py", "side_weakening(s, behind * size, sectors)", "side_weakening(s, behind, sectors)",
         ["tests/unit/test_descending.py"]),

@@ -171,8 +171,8 @@ def test_squeezed_sections_stay_round_under_the_weight():
     the wide ends keep the rest diameter. Bounds: height / width >= 0.9 (the soft body,
     ``SOFT_BODY``: 0.93 here, 0.47 crawling; mechanics/CALIBRATION.md), no node more than 1 mm
     inside its ring's convex hull, the end rings as wide as at rest to 0.2 % (the head's
-    12-gon spans the diameter, the tail's, turned by half a node, 0.966 of it; both 0.09
-    % narrower measured)."""
+    12-gon spans the diameter, the tail's, turned by half a node, 0.966 of it; with the
+    disc caps both within 0.005 % measured, f64; 0.999 height / width)."""
     b = Body(G)
     circ = np.zeros((P.rings, P.strands))
     circ[8:20] = 1.0
@@ -190,9 +190,9 @@ def test_squeezed_sections_stay_round_under_the_weight():
 
 def test_the_end_rings_keep_their_rest_width_while_crawling():
     """The prescribed wave, 4 s: as an end ring touches down under its share of the
-    weight its caps hold it within 2.5 % of its rest width (1.8 % wider measured; the
-    goal, no wider, is not met: caps as stiff discs, 0.04 %, stopped the worm at the
-    step, mechanics/CALIBRATION.md)."""
+    weight its caps, stiff discs, hold it at its rest width: 0.04 % wider measured (f64),
+    0.08 mm; bound 0.2 %, five times that (the caps over a quarter turn only: 1.8 %,
+    mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")."""
     b = Body(G, ContactParams(mu_static=1.0, mu_kinetic=0.8))
     rest_width = observe.ring_sections(G, G.rest_positions[None])[1][0]
     widest = 0.0
@@ -201,7 +201,7 @@ def test_the_end_rings_keep_their_rest_width_while_crawling():
         b.step(PER_10MS)
         width = observe.ring_sections(G, b.positions())[1][0]
         widest = max(widest, width[0] / rest_width[0], width[-1] / rest_width[-1])
-    assert widest < 1.025, widest
+    assert widest < 1.002, widest
 
 
 def test_holds_still_on_a_slope_below_the_static_friction_angle():
