@@ -108,6 +108,10 @@ class Descending:
     turn_squeeze: float = 1.0
     turn_squeeze_behind: float = -0.6
     turn_reach: float = 0.25
+    # how far a full pitch weakens the squeeze on its side (head up: the top) over the
+    # whole body; the head's pitch reflex climbs the step through it (sensors/
+    # CALIBRATION.md, "The turn's mapping")
+    pitch_squeeze: float = 0.25
     turn_frame: str = "body"  # "body": the body's own sectors; "ground": turned by the roll the contacts sense
     schedule: tuple = ()  # ({t, w_iae, w_ipe, turn, pitch}, ...) from t = 0 s, sorted by t
     interpolation: str = "step"  # "step" (piecewise constant) or "linear"
@@ -207,7 +211,7 @@ RANGES = {
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
     "descending.turn_gain": (0, 1, False), "descending.turn_circ": (-1, 1, False),
     "descending.turn_squeeze": (-1, 1, False), "descending.turn_reach": (0, 1, False),
-    "descending.turn_squeeze_behind": (-1, 1, False),
+    "descending.turn_squeeze_behind": (-1, 1, False), "descending.pitch_squeeze": (-1, 1, False),
     "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
     "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),

@@ -72,16 +72,18 @@ def column_angles(n_circ: int) -> np.ndarray:
     return 2 * np.pi * (np.arange(n_circ) + 0.5) / n_circ
 
 
-def squeeze(s: dict, ahead: float, behind: float, reach: float, rings: int, sectors: int) -> np.ndarray:
+def squeeze(s: dict, d: Descending, rings: int, sectors: int) -> np.ndarray:
     """(rings, sectors): the factor on each body cell's circumferential command, for the
-    signals ``s``: on the rings within ``reach`` body lengths of the head the side the
-    ``ahead`` amount weakens (``side_weakening``), on the rings behind them the side
-    ``behind`` times the command's size weakens (so there it grows with the square of
-    the command)."""
-    within = within_reach(rings, reach)[:, None]
-    size = np.hypot(s["turn"], s["pitch"])
-    return np.where(within, side_weakening(s, ahead, sectors)[None, :],
-                    side_weakening(s, behind * size, sectors)[None, :])
+    signals ``s`` under the mapping ``d``: the turn's factor times the pitch's. The
+    turn: on the rings within ``d.turn_reach`` body lengths of the head, the side that
+    ``d.turn_squeeze`` weakens (``side_weakening``); on the rings behind them, the side
+    ``d.turn_squeeze_behind`` times the turn's size weakens (so there it grows with the
+    square of the command). The pitch: ``d.pitch_squeeze`` over the whole body."""
+    turn, pitch = dict(s, pitch=0.0), dict(s, turn=0.0)
+    within = within_reach(rings, d.turn_reach)[:, None]
+    ahead = side_weakening(turn, d.turn_squeeze, sectors)[None, :]
+    behind = side_weakening(turn, d.turn_squeeze_behind * abs(s["turn"]), sectors)[None, :]
+    return np.where(within, ahead, behind) * side_weakening(pitch, d.pitch_squeeze, sectors)[None, :]
 
 
 def side_weakening(s: dict, amount: float, sectors: int) -> np.ndarray:

@@ -300,9 +300,8 @@ class Simulation:
             cols = [per_column(s, w.descending.turn_gain, n_circ, w.descending.turn_circ)
                     for s, w in zip(signals, self.worms)]  # per worm: (2 groups, n_circ)
             self.field.set_descending(np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1))
-            d = [w.descending for w in self.worms]
-            self.coupling.set_squeeze([squeeze(s, w.turn_squeeze, w.turn_squeeze_behind, w.turn_reach, self.rings,
-                                               self.sectors) for s, w in zip(signals, d)])
+            self.coupling.set_squeeze([squeeze(s, w.descending, self.rings, self.sectors)
+                                       for s, w in zip(signals, self.worms)])
             self._descending_sent = key
 
     def _sense_roll(self) -> None:
