@@ -91,8 +91,11 @@ MUTATIONS = {
         "mechanics/geometry.py", 'cap_spans = [n // 4] if p.end_cap_chords == "quarter" else list(range(n // 4, n // 2))',
         "cap_spans = [n // 4]",
         ["tests/physics/test_body.py::test_the_end_rings_keep_their_rest_width_while_crawling"]),
+    "the pitch's squeeze left out": (
+        "wormfield/descending.py", "np.where(within, ahead, behind) * side_weakening(pitch, d.pitch_squeeze, sectors)[None, :]",
+        "np.where(within, ahead, behind)", ["tests/unit/test_descending.py"]),
     "the squeeze behind the reach not grown with the command": (
-        "wormfield/descending.py", "side_weakening(s, behind * size, sectors)", "side_weakening(s, behind, sectors)",
+        "wormfield/descending.py", 'd.turn_squeeze_behind * abs(s["turn"])', "d.turn_squeeze_behind",
         ["tests/unit/test_descending.py"]),
     "the prescribed bias over the whole body whatever its reach": (
         "mechanics/prescribed.py", "np.where(within_reach(rings, reach)[:, None], circ * side[None, :], circ)",

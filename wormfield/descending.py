@@ -17,15 +17,18 @@ side, by ``|turn_squeeze * turn|`` at that side's middle, fading to none on the 
 on the turn's side for a positive ``turn_squeeze`` (as the prescribed sine's ``bias``,
 mechanics/prescribed.py), on the far side for a negative one. It does so on the rings
 within ``turn_reach`` body lengths of the head; behind them ``turn_squeeze_behind``
-times the command's size does the same. Where the uneven squeeze is made decides which
+times the command's size does the same. The pitch weakens its side (the top, for the
+head up) by ``|pitch_squeeze * pitch|`` on every ring, a factor of its own times the
+turn's. Where the uneven squeeze is made decides which
 way it turns the body: ahead of the body's first anchor (the first wide section,
 about half a wave behind the head) the side squeezed less elongates less and swings
 the head toward it; behind that anchor, with the head held, it swings the tail, and
 the body turns the other way; over the whole body the two nearly cancel
 (sensors/CALIBRATION.md, "The turn's mapping"). So the turn's side is weakened near the
-head, and, for large commands, the far side behind. The field's own turn leaves the
-bands' width alone until the weights around the body differ by about 15 % and then
-adds to the turn.
+head, and, for large commands, the far side behind. The pitch keeps the whole body: by
+place, the head's pitch reflex no longer got the worm up a step. The field's own turn
+leaves the bands' width alone until the weights around the body differ by about 15 %
+and then adds to the turn.
 
 The sides are the body's own columns and sectors. The body's payload keeps it upright
 (a few degrees of roll under a turn; ``python benchmarks/probe_roll.py`` measures it);
@@ -87,10 +90,10 @@ def squeeze(s: dict, d: Descending, rings: int, sectors: int) -> np.ndarray:
 
 
 def side_weakening(s: dict, amount: float, sectors: int) -> np.ndarray:
-    """(sectors,): 1 less ``|amount|`` times the turn's size at the middle of the
-    command's side (``amount`` > 0) or of the far side (< 0), fading to 1 on the other.
-    Turn and pitch together are one direction around the body (as in ``per_column``), so
-    a command rotated with the body (``in_body_frame``) rotates the squeeze with it."""
+    """(sectors,): 1 less ``|amount|`` times the command's size at the middle of the
+    command's side (``amount`` > 0) or of the far side (< 0), fading to 1 on the other;
+    the command is turn and pitch together, one direction around the body (as in
+    ``per_column``; ``squeeze`` passes each alone)."""
     th = sector_angles(sectors)
     way = np.sign(amount)  # +1: the command's own side, -1: the far side
     weak = 0.5 * (np.hypot(s["turn"], s["pitch"]) + way * (s["turn"] * np.cos(th) + s["pitch"] * np.sin(th)))

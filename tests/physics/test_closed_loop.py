@@ -404,7 +404,7 @@ def test_an_uneven_squeeze_ahead_of_the_first_anchor_turns_the_body_and_behind_i
 def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
     the payload on the belly rolls the body back upright within a second (4 degrees at
-    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 14.6 degrees in
+    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 15.1 degrees in
     the ground's frame, 15.3 in the body's (which steers the top while it is rolled),
     against 14.5 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
     from half the unrolled turn to 1.6 times it."""

@@ -4,6 +4,7 @@ inhibitory weights per group and column, and the readout's squeeze per body cell
 import numpy as np
 import pytest
 
+from wormfield.config import Descending
 from wormfield.descending import column_angles, in_body_frame, per_column, side_weakening, squeeze
 from wormfield.mechanics.prescribed import within_reach
 
@@ -41,23 +42,31 @@ def test_the_squeeze_weakens_the_named_side_and_its_sign_picks_the_side():
     np.testing.assert_allclose(right, far[(3 - np.arange(8)) % 8])
 
 
-def test_the_squeeze_ahead_of_the_reach_and_behind_it():
-    """``squeeze``: the rings within ``reach`` body lengths of the head (to the nearest
-    ring) take the ``ahead`` amount's factor, the rings behind them the ``behind`` amount
-    times the command's size (a left turn of 0.5, behind -0.6: the amount -0.3, the far
-    side's factor 1 - 0.3 x 0.5 at its middle); no turn, no squeeze anywhere."""
+def test_the_squeeze_ahead_of_the_reach_and_behind_it_and_the_pitch_over_the_whole_body():
+    """``squeeze``: the rings within ``turn_reach`` body lengths of the head (to the
+    nearest ring) take the ``turn_squeeze`` factor, the rings behind them
+    ``turn_squeeze_behind`` times the turn's size (a left turn of 0.5, behind -0.6: the
+    amount -0.3, the far side's factor 1 - 0.3 x 0.5 at its middle); a pitch takes
+    ``pitch_squeeze`` on every ring, times the turn's factor; no command, no squeeze."""
     rings, sectors = 28, 8
     assert [int(within_reach(rings, r).sum()) for r in (0.0, 0.25, 1 / 27 * 7.49, 1 / 27 * 7.51, 1.0)] == [1, 8, 8, 9, 28]
+    d = Descending(turn_squeeze=1.0, turn_squeeze_behind=-0.6, turn_reach=0.25, pitch_squeeze=0.4)
     left = dict(SIGNALS, turn=0.5)
-    g = squeeze(left, 1.0, -0.6, 0.25, rings, sectors)
+    g = squeeze(left, d, rings, sectors)
     assert g.shape == (rings, sectors)
     np.testing.assert_allclose(g[:8], np.broadcast_to(side_weakening(left, 1.0, sectors), (8, sectors)))
     np.testing.assert_allclose(g[8:], np.broadcast_to(side_weakening(left, -0.3, sectors), (20, sectors)))
     cos = np.cos(column_angles(sectors))
     assert g[0][cos > 0].mean() < g[0][cos < 0].mean() and g[-1][cos < 0].mean() < g[-1][cos > 0].mean()
-    np.testing.assert_array_equal(squeeze(SIGNALS, 1.0, -0.6, 0.25, rings, sectors), 1.0)
-    # reach 1: the whole body takes the ahead amount
-    np.testing.assert_array_equal(squeeze(left, 0.4, -0.6, 1.0, rings, sectors),
+    np.testing.assert_array_equal(squeeze(SIGNALS, d, rings, sectors), 1.0)
+    up = dict(SIGNALS, pitch=0.5)
+    np.testing.assert_allclose(squeeze(up, d, rings, sectors), np.broadcast_to(side_weakening(up, 0.4, sectors),
+                                                                              (rings, sectors)))
+    both = dict(SIGNALS, turn=0.5, pitch=0.5)
+    np.testing.assert_allclose(squeeze(both, d, rings, sectors), g * side_weakening(up, 0.4, sectors)[None, :])
+    # reach 1: the whole body takes the turn_squeeze amount
+    whole = Descending(turn_squeeze=0.4, turn_reach=1.0)
+    np.testing.assert_array_equal(squeeze(left, whole, rings, sectors),
                                   np.broadcast_to(side_weakening(left, 0.4, sectors), (rings, sectors)))
 
 
