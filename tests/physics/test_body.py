@@ -142,27 +142,35 @@ def test_a_payload_on_the_belly_gives_the_round_tube_the_roll_stiffness_of_a_wee
     back to within 1 degree of upright in 6 s, where the slight flattening of its rings
     under the weight holds it: 0.6 and 0.4 degrees measured for shares 0.3 and 0.5, and
     the same at 12 s), and a sideways gravity g_y rolls it only to where the centre
-    of mass is over the contact along the tilted gravity: a hoop of contact radius R_c
-    on a cross-slope alpha = atan(g_y / g) rests at phi = alpha - asin(R_c sin(alpha) / d)
-    (d measured at rest). Within 15 % of that: 0.86 of it measured for share 0.5 (the
-    mesh gives under the sideways load; the hoop-rolling test above finds its rolling
-    radius 0.92 of R_c, and R_c so shortened in the formula makes it 0.87 of the
-    hoop's); 0.88 before a ring touched the ground once)."""
+    of mass is over the contact along the tilted gravity: a hoop rolling on a radius
+    R_r over a cross-slope alpha = atan(g_y / g) rests at phi = alpha - asin(R_r sin(alpha)
+    / d), counted from where it settled (d measured there). R_r is measured too, as the
+    axis's sideways move per radian rolled: the mesh gives under the load, 0.93 of the
+    contact radius R_c measured for both shares (the hoop-rolling test above: within 10 %);
+    with R_c itself the formula overstates the roll by 14 %, the difference of two
+    angles (0.05 and 0.14 rad) magnifying the radius's 7 %. With R_r: 0.97 and 1.00 of
+    the formula measured for shares 0.3 and 0.5; bound 5 %."""
     p = P.replace(payload_share=share)
     g = build(p)
     b = Body(g, dt=SUBSTEP)
     b.reset(tilted(10.0))
     settle(b, 6.0)
     x = b.positions()
-    assert abs(math.degrees(observe.roll(g, x)[0])) < 1.0
-    d = observe.ring_centres(g, x)[0].mean(axis=0)[2] - observe.centre_of_mass(x, g.node_mass)[0][2]
+    roll0 = observe.roll(g, x)[0]
+    assert abs(math.degrees(roll0)) < 1.0
+    axis0 = observe.ring_centres(g, x)[0].mean(axis=0)
+    d = axis0[2] - observe.centre_of_mass(x, g.node_mass)[0][2]
     assert d > 0.02  # a real offset: 2 cm or more below the axis
     gy = 0.5
     b.set_gravity((0.0, gy, -9.81))
     settle(b, 4.0)
-    alpha, r_c = math.atan2(gy, 9.81), p.radius + p.node_radius
-    weeble = alpha - math.asin(r_c * math.sin(alpha) / d)
-    assert observe.roll(g, b.positions())[0] == pytest.approx(weeble, rel=0.15)
+    x = b.positions()
+    rolled = observe.roll(g, x)[0] - roll0
+    r_rolling = (observe.ring_centres(g, x)[0].mean(axis=0)[1] - axis0[1]) / -rolled
+    assert r_rolling == pytest.approx(p.radius + p.node_radius, rel=0.1)
+    alpha = math.atan2(gy, 9.81)
+    weeble = alpha - math.asin(r_rolling * math.sin(alpha) / d)
+    assert rolled == pytest.approx(weeble, rel=0.05)
 
 
 def test_squeezed_sections_stay_round_under_the_weight():
