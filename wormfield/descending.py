@@ -19,12 +19,11 @@ mechanics/prescribed.py), on the far side for a negative one. It does so on the 
 within ``turn_reach`` body lengths of the head; behind them ``turn_squeeze_behind``
 times the command's size does the same. The pitch weakens its side (the top, for the
 head up) by ``|pitch_squeeze * pitch|`` on every ring, a factor of its own times the
-turn's. Where the uneven squeeze is made decides which
-way it turns the body: ahead of the body's first anchor (the first wide section,
-about half a wave behind the head) the side squeezed less elongates less and swings
-the head toward it; behind that anchor, with the head held, it swings the tail, and
-the body turns the other way; over the whole body the two nearly cancel
-(sensors/CALIBRATION.md, "The turn's mapping"). So the turn's side is weakened near the
+turn's. Where the uneven squeeze is made decides which way it turns the body: ahead of
+the body's first anchor (the first wide section, about half a wave behind the head)
+the side squeezed less elongates less and swings the head toward it; behind that
+anchor, with the head held, it swings the tail, and the body turns the other way; over
+the whole body the two nearly cancel (sensors/CALIBRATION.md, "The turn's mapping"). So the turn's side is weakened near the
 head, and, for large commands, the far side behind. The pitch keeps the whole body: by
 place, the head's pitch reflex no longer got the worm up a step. The field's own turn
 leaves the bands' width alone until the weights around the body differ by about 15 %
