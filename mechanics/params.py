@@ -72,8 +72,8 @@ class BodyParams:
 
     # --- actuation: activation 1 shortens the rest length by these fractions ---
     # s, first-order lag of the actuators behind their commands; a faster one slips less
-    # but turns less sharply at large commands and climbs slower (mechanics/CALIBRATION.md,
-    # "End caps, one touch a ring, the actuators' lag")
+    # but climbs slower, and turned less sharply under the squeeze over the whole body
+    # (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")
     actuator_tau: float = 0.05
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
     contract_max: float = 0.3  # longitudinal actuators
