@@ -7,7 +7,8 @@ For each candidate (the default, and the variations in CANDIDATES) it measures:
   the diameter);
 - speed / theory: prescribed wave (0.67 body lengths, 0.5 Hz, full amplitude) on mu = 1
   ground, 2 s to settle and 6 s measured; the centre of mass's speed over the theory's
-  no-slip speed (wave speed times the measured mean axial strain);
+  no-slip speed (wave speed times the sections' mean strain along the body,
+  ``observe.section_strain``);
 - weight on wide sections: the share of the normal force on rings whose squeeze
   activation is below 0.2 (the squeezed ones should be lifted).
 The default body's candidate substep of 2 ms is replaced by 0.5 ms (beyond it the body's
@@ -50,7 +51,14 @@ def sag(params, dt) -> float:
     return 1.0 - top / (2 * params.radius)
 
 
-def crawl(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
+def crawl_record(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0) -> dict:
+    """The prescribed wave's crawl of ``calibrate``'s measure, every 10 ms after 2 s: the
+    rings' axial centres ``ring_x`` (m), the sections' strain along the body ``section``
+    (samples, rings - 1; ``observe.section_strain``), the longitudinal springs' strain
+    ``surface`` and the normal forces ``normal`` (N), each (samples, rings), the
+    commanded squeeze ``squeeze``; ``speed`` (m/s, the centre of mass's), ``wave_speed``
+    V (m/s) and ``predicted``, eq. 3's no-slip speed from the sections' strain relative
+    to the rest length."""
     from wormfield.mechanics import observe, prescribed, theory
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build
@@ -60,7 +68,7 @@ def crawl(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
     b = Body(g, ContactParams(mu_static=mu, mu_kinetic=0.8 * mu), dt=dt)
     R, S = g.grid
     n = int(round(0.01 / dt))
-    strains, normal, squeeze = [], [], []
+    rec = {"ring_x": [], "section": [], "surface": [], "normal": [], "squeeze": []}
     x0 = t0 = None
     for k in range(800):
         t = 0.01 * k
@@ -71,14 +79,24 @@ def crawl(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0):
             x = b.positions()
             if x0 is None:
                 x0, t0 = observe.centre_of_mass(x)[0], b.time
-            strains.append(observe.axial_strain(g, x)[0].mean(axis=1))
-            normal.append(b.contacts()[1][0, :, 2].reshape(R, S).sum(axis=1))
-            squeeze.append(circ[:, 0])
-    speed = (observe.centre_of_mass(b.positions())[0][0] - x0[0]) / (b.time - t0)
-    predicted = theory.predicted_speed(np.array(strains)[:, 2:-2], theory.wave_speed(wavelength * params.length, frequency))
-    normal, squeeze = np.array(normal), np.array(squeeze)
+            rec["ring_x"].append(observe.ring_centres(g, x)[0, :, 0])
+            rec["section"].append(observe.section_strain(g, x)[0])
+            rec["surface"].append(observe.axial_strain(g, x)[0].mean(axis=1))
+            rec["normal"].append(b.contacts()[1][0, :, 2].reshape(R, S).sum(axis=1))
+            rec["squeeze"].append(circ[:, 0])
+    rec = {k: np.array(v) for k, v in rec.items()}
+    rec["speed"] = (observe.centre_of_mass(b.positions())[0][0] - x0[0]) / (b.time - t0)
+    rec["wave_speed"] = theory.wave_speed(wavelength * params.length, frequency)
+    rec["predicted"] = theory.predicted_speed(rec["section"], rec["wave_speed"])
+    return rec
+
+
+def crawl(params, dt, **wave):
+    """(speed, eq. 3's speed, the share of the normal force on rings squeezed below 0.2)."""
+    rec = crawl_record(params, dt, **wave)
+    normal, squeeze = rec["normal"], rec["squeeze"]
     wide = normal[squeeze < 0.2].sum() / normal.sum()
-    return speed, predicted, wide
+    return rec["speed"], rec["predicted"], wide
 
 
 def main(argv=None) -> int:

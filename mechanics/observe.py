@@ -101,6 +101,17 @@ def roll(g: BodyGeometry, x) -> np.ndarray:
     return np.arctan2((top * np.cross(axis, up)).sum(-1), top @ up)
 
 
+def section_strain(g: BodyGeometry, x) -> np.ndarray:
+    """(batch, rings - 1): each section's strain along the body, the distance between
+    consecutive ring centres over their rest distance, less 1: the strain of eq. 3
+    (mechanics/theory.py). The longitudinal springs (``axial_strain``) run on the surface
+    between rings of different radii, so they read longer than the section wherever the
+    tube narrows or widens (by 1.9 points on average under the prescribed wave:
+    ``python benchmarks/probe_slip.py``)."""
+    c = ring_centres(g, x)
+    return np.linalg.norm(np.diff(c, axis=1), axis=-1) / g.params.ring_spacing - 1.0
+
+
 def body_length(g: BodyGeometry, x) -> np.ndarray:
     """(batch,) m: length of the polyline through the ring centres."""
     c = ring_centres(g, x)

@@ -11,7 +11,10 @@ moves forward (away from the tail) with
     F     = rho V^2 eps(-tV)                                                (5)
 
 and, averaged over a period, the body advances at ``V`` times the mean strain over one
-wavelength: the no-slip speed every crawling result is judged against.
+wavelength: the no-slip speed every crawling result is judged against. ``eps`` is the
+strain of the sections along the body (``observe.section_strain``), and its zero is the
+rest length: a body that touches down on sections still strained by ``eps_0`` advances
+at ``V`` times (mean strain - ``eps_0``) at most (``standing_strain`` measures ``eps_0``).
 """
 
 from __future__ import annotations
@@ -54,6 +57,16 @@ def predicted_speed(strain_over_wavelength, V: float) -> float:
     """Mean crawling speed without slip: V times the mean strain (relative to the anchored
     sections) over one wavelength. Direction: opposite to the wave."""
     return float(V * np.mean(strain_over_wavelength))
+
+
+def standing_strain(section_strain, normal) -> float:
+    """The strain of the sections the body stands on where one anchor hands it on to the
+    next: the mean of ``section_strain`` (samples, rings - 1) over the sections whose two
+    rings both carry weight, each weighted by the lesser of its rings' normal forces
+    ``normal`` (samples, rings), N."""
+    section_strain, normal = np.asarray(section_strain, float), np.asarray(normal, float)
+    both = np.minimum(normal[:, :-1], normal[:, 1:])
+    return float((both * section_strain).sum() / both.sum())
 
 
 def slip(simulated_displacement: float, predicted_displacement: float) -> float:

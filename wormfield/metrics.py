@@ -122,7 +122,9 @@ class Metrics:
     def slip(self, window: int | None = None) -> float:
         """1 - distance / the theory's no-slip distance, over the last ``window`` records
         (default: all those kept): the theory's speed is the measured wave speed times the
-        measured mean strain."""
+        mean strain of the longitudinal springs (``observe.axial_strain``, the end rings
+        left out). Those run on the surface and read more than the sections' own strain
+        where the tube narrows (mechanics/CALIBRATION.md, "The crawl against eq. 3")."""
         n = self._window(window)
         if n < 8:
             return float("nan")

@@ -2,6 +2,7 @@
 CPU, f64; the body's default substep (``mechanics.params.SUBSTEP``) unless a test says
 otherwise."""
 
+import functools
 import math
 
 import numpy as np
@@ -359,12 +360,15 @@ def test_no_tunnelling_through_a_step():
     assert worst > -2e-3  # never deeper than 2 mm inside the ground (one step's correction)
 
 
-def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, warmup=2.0):
-    """Prescribed wave toward the tail; returns speed (m/s, +x forward), the theory's
-    no-slip speed from the measured strain wave, and the normal force per ring."""
+@functools.lru_cache(maxsize=None)  # two tests read the same crawl
+def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, warmup=2.0) -> dict:
+    """Prescribed wave toward the tail, sampled every 10 ms after ``warmup``: ``speed``
+    (m/s, +x forward), the wave's speed ``V`` (m/s), the sections' strain along the body
+    ``section`` (samples, rings - 1), the normal force per ring ``normal`` (samples,
+    rings) and the commanded squeeze ``squeeze``."""
     b = Body(G, ContactParams(mu_static=mu, mu_kinetic=0.8 * mu))
     settle(b, 0.5)
-    strains, normal, squeeze = [], [], []
+    section, normal, squeeze = [], [], []
     x_start = None
     for k in range(int(seconds / 0.01)):
         t = 0.01 * k
@@ -375,31 +379,38 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
             x = b.positions()
             if x_start is None:
                 x_start, t_start = observe.centre_of_mass(x)[0], b.time
-            strains.append(observe.axial_strain(G, x)[0].mean(axis=1))
+            section.append(observe.section_strain(G, x)[0])
             normal.append(b.contacts()[1][0, :, 2].reshape(P.rings, P.strands).sum(axis=1))
             squeeze.append(circ[:, 0])
     speed = (observe.centre_of_mass(b.positions())[0][0] - x_start[0]) / (b.time - t_start)
-    V = theory.wave_speed(wavelength * P.length, frequency)
-    # the strain wave relative to the relaxed body (the wide sections that touch down)
-    predicted = theory.predicted_speed(np.array(strains)[:, 2:-2], V)
-    return speed, predicted, np.array(normal), np.array(squeeze)
-
-
-# How far the body's crawl may fall short of eq. 3's no-slip speed: its contact patches
-# slip by 15.6 % under the prescribed wave (0.844 of the theory), so 16 %. The goal, 15 %,
-# is missed by 0.6 points; a faster actuator meets it but costs the turn and the climb
-# (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag").
-SLIP_BOUND = 0.16
+    return dict(speed=speed, V=theory.wave_speed(wavelength * P.length, frequency), section=np.array(section),
+                normal=np.array(normal), squeeze=np.array(squeeze))
 
 
 def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
-    speed, predicted, _, _ = crawl()
-    assert speed > 0  # the wave runs to the tail, the body forward
-    assert speed == pytest.approx(predicted, rel=SLIP_BOUND)
+    """Within 15 % of eq. 3's no-slip speed from the rest length (the body's goal; 5.6 %
+    short, measured: ``python benchmarks/probe_slip.py``)."""
+    c = crawl()
+    assert c["speed"] > 0  # the wave runs to the tail, the body forward
+    assert c["speed"] == pytest.approx(theory.predicted_speed(c["section"], c["V"]), rel=0.15)
+
+
+def test_the_crawl_falls_short_of_eq_3_by_the_strain_it_stands_on_and_no_more():
+    """The sections where one anchor hands the body on to the next are still strained by
+    0.9 % (the wave's trough lies between two rings, the actuators lag 50 ms): eq. 3 with
+    that as its zero is the speed of a body that does not slip where it stands. Within
+    2 %: the anchors drift forward by about 0.5 mm/s, 1.5 % of the speed (0.5 % faster
+    than that speed measured, f64); a contact that let the anchors slide back, or a
+    strain measure off the sections' own, misses it."""
+    c = crawl()
+    standing = theory.standing_strain(c["section"], c["normal"])
+    assert 0 < standing < 0.2 * c["section"].mean()
+    assert c["speed"] == pytest.approx(c["V"] * (c["section"].mean() - standing), rel=0.02)
 
 
 def test_weight_rests_on_the_wide_sections():
-    _, _, normal, squeeze = crawl(seconds=5.0)
+    c = crawl(seconds=5.0)
+    normal, squeeze = c["normal"], c["squeeze"]
     total = normal.sum()
     assert normal[squeeze > 0.5].sum() < 0.1 * total  # squeezed, thin sections are lifted
     assert normal[squeeze < 0.2].sum() > 0.6 * total

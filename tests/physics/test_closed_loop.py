@@ -332,7 +332,11 @@ def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain
     no-slip speed from the strain wave measured on its own body (each ring's strain
     averaged around, the end rings left out) and the wave speed measured from its squeeze
     (``Metrics.wave_speed``). Within 15 %, the goal the prescribed wave's crawl is held to
-    (tests/physics/test_body.py): the same contact physics under another controller."""
+    (tests/physics/test_body.py): the same contact physics under another controller.
+    The strain is the longitudinal springs' (``observe.axial_strain``, as ``Metrics.slip``
+    reads it), which reads more than the sections' own where the tube narrows; by the
+    sections' (``observe.section_strain``) this crawl goes faster than eq. 3, which
+    mechanics/CALIBRATION.md ("The crawl against eq. 3") leaves open."""
     from wormfield.mechanics import observe, theory
 
     m, x = crawls[(1.25, 0.55, 0.0)]
@@ -351,7 +355,6 @@ def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain
     assert speed == pytest.approx(predicted, rel=0.15), (speed, predicted)
 
 
-@pytest.mark.slow
 @pytest.mark.slow
 @pytest.mark.parametrize("turn", [0.9, -0.9])
 def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, turn):

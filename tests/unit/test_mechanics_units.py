@@ -145,6 +145,14 @@ def test_theory_for_a_constant_strain_wave():
     assert np.allclose(theory.ground_reaction(eps, 2.0, V, t), 2.0 * V ** 2 * eps0)
 
 
+def test_the_standing_strain_is_read_where_both_rings_of_a_section_carry_weight():
+    """Three rings: weight on rings 0 and 1 only (2 N and 1 N) weighs section 0 by 1 N and
+    section 1 by none; a second sample with rings 1 and 2 (1 N each) weighs section 1."""
+    section = np.array([[0.01, 0.5], [0.3, 0.02]])
+    normal = np.array([[2.0, 1.0, 0.0], [0.0, 1.0, 1.0]])
+    assert theory.standing_strain(section, normal) == pytest.approx((0.01 + 0.02) / 2, rel=1e-12)
+
+
 def test_theory_for_a_sine_wave():
     lam, V, a = 0.5, 0.2, 0.1
     k = 2 * math.pi / lam

@@ -2,6 +2,8 @@
 rings widened by a known amount, the contact share of known nodes touching, each gain's
 sign, and the delay to its exact number of control steps."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -33,6 +35,28 @@ def test_a_uniform_stretch_is_read_everywhere():
     x = G.rest_positions.copy()
     x[:, 0] *= 1.03
     assert np.allclose(observe.axial_strain(G, x[None]), 0.03, atol=1e-12)
+
+
+def test_the_sections_strain_is_along_the_body_where_the_surface_springs_read_more():
+    """Ring c squeezed to half its radius: the sections on either side keep their length
+    (0 along the body), while the longitudinal springs crossing them, from radius R to
+    R / 2 over 2h, read sqrt((2h)^2 + (R/2)^2) / 2h - 1 at their middle rings (the end
+    ring of such a spring: c - 1 and c + 1). A gap widened by d reads d / h on its own
+    section alone."""
+    c, d = 10, 0.004
+    x = G.rest_positions.copy()
+    ring = slice(c * SECTORS, (c + 1) * SECTORS)
+    centre = x[ring].mean(axis=0)
+    x[ring] = centre + 0.5 * (x[ring] - centre)
+    assert np.allclose(observe.section_strain(G, x[None]), 0.0, atol=1e-12)
+    surface = observe.axial_strain(G, x[None])[0]
+    R = G.params.radius
+    assert np.allclose(surface[[c - 1, c + 1]], math.hypot(2 * H, R / 2) / (2 * H) - 1, atol=1e-12)
+    x = G.rest_positions.copy()
+    x[:c * SECTORS, 0] += d
+    expected = np.zeros(RINGS - 1)
+    expected[c - 1] = d / H
+    assert np.allclose(observe.section_strain(G, x[None])[0], expected, atol=1e-12)
 
 
 def test_contact_is_the_share_of_the_nodes_near_each_cell_that_touch():
