@@ -81,6 +81,14 @@ MUTATIONS = {
     "the end rings' strain not copied": (
         "mechanics/observe.py", "    e[:, 0], e[:, -1] = e[:, 1], e[:, -2]\n", "",
         ["tests/unit/test_sensors.py"]),
+    "the sections' strain read off the surface springs": (
+        "mechanics/observe.py", "return np.linalg.norm(np.diff(c, axis=1), axis=-1) / g.params.ring_spacing - 1.0",
+        "return axial_strain(g, x).mean(axis=2)[:, 1:]",
+        ["tests/unit/test_sensors.py::test_the_sections_strain_is_along_the_body_where_the_surface_springs_read_more"]),
+    "a ring's touch held to nine tenths of its slip (a creeping anchor)": (
+        "mechanics/body.py", "held = slip  # static: the point held where it was (tangentially)",
+        "held = 0.9 * slip  # static: the point held where it was (tangentially)",
+        ["tests/physics/test_body.py::test_the_crawl_falls_short_of_eq_3_by_the_strain_it_stands_on_and_no_more"]),
     "the turn's side flipped in the field weights": (
         "wormfield/descending.py", 'side = s["turn"] * np.cos(th)', 'side = -s["turn"] * np.cos(th)',
         ["tests/unit/test_descending.py"]),
