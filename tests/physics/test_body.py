@@ -397,15 +397,16 @@ def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
 
 def test_the_crawl_falls_short_of_eq_3_by_the_strain_it_stands_on_and_no_more():
     """The sections where one anchor hands the body on to the next are still strained by
-    0.9 % (the wave's trough lies between two rings, the actuators lag 50 ms): eq. 3 with
+    0.9 % (the wave's trough between two rings, the actuators' 50 ms lag): eq. 3 with
     that as its zero is the speed of a body that does not slip where it stands. Within
-    2 %: the anchors drift forward by about 0.5 mm/s, 1.5 % of the speed (0.5 % faster
-    than that speed measured, f64); a contact that let the anchors slide back, or a
-    strain measure off the sections' own, misses it."""
+    1 %: 0.5 % faster measured (f64; the anchors drift forward by about 0.5 mm/s, and
+    the standing strain is sampled every 10 ms); an anchor creeping back by a tenth of
+    its slip each substep gives 1.2 % slower, and a strain measure off the sections'
+    own misses it by far (mechanics/CALIBRATION.md, "The crawl against eq. 3")."""
     c = crawl()
     standing = theory.standing_strain(c["section"], c["normal"])
     assert 0 < standing < 0.2 * c["section"].mean()
-    assert c["speed"] == pytest.approx(c["V"] * (c["section"].mean() - standing), rel=0.02)
+    assert c["speed"] == pytest.approx(c["V"] * (c["section"].mean() - standing), rel=0.01)
 
 
 def test_weight_rests_on_the_wide_sections():
