@@ -56,9 +56,9 @@ def crawl_record(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1
     rings' axial centres ``ring_x`` (m), the sections' strain along the body ``section``
     (samples, rings - 1; ``observe.section_strain``), the longitudinal springs' strain
     ``surface`` and the normal forces ``normal`` (N), each (samples, rings), the
-    commanded squeeze ``squeeze``; ``speed`` (m/s, the centre of mass's), ``wave_speed``
-    V (m/s) and ``predicted``, eq. 3's no-slip speed from the sections' strain relative
-    to the rest length."""
+    commanded squeeze ``squeeze``, ``dt`` the samples' interval (s); ``speed`` (m/s, the
+    centre of mass's), ``wave_speed`` V (m/s), ``waves_on_body`` and ``predicted``, eq.
+    3's no-slip speed from the sections' strain relative to the rest length."""
     from wormfield.mechanics import observe, prescribed, theory
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build
@@ -85,8 +85,10 @@ def crawl_record(params, dt, amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1
             rec["normal"].append(b.contacts()[1][0, :, 2].reshape(R, S).sum(axis=1))
             rec["squeeze"].append(circ[:, 0])
     rec = {k: np.array(v) for k, v in rec.items()}
+    rec["dt"] = 0.01  # s between samples
     rec["speed"] = (observe.centre_of_mass(b.positions())[0][0] - x0[0]) / (b.time - t0)
     rec["wave_speed"] = theory.wave_speed(wavelength * params.length, frequency)
+    rec["waves_on_body"] = 1.0 / wavelength
     rec["predicted"] = theory.predicted_speed(rec["section"], rec["wave_speed"])
     return rec
 

@@ -71,7 +71,8 @@ def standing_strain(section_strain, normal) -> float:
 
 def slip(simulated_displacement: float, predicted_displacement: float) -> float:
     """1 - simulated / predicted: 0 is crawling without slip, 1 is no progress at all,
-    negative is faster than the theory (impossible without another propulsion)."""
+    negative is faster than the theory (sections that slide forward while they carry
+    weight, or another propulsion)."""
     if predicted_displacement == 0:
         return float("nan")
     return float(1.0 - simulated_displacement / predicted_displacement)

@@ -44,7 +44,7 @@ class Metrics:
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
         keep = min(self.KYMOGRAPH_RECORDS, records)
         self.recent = RecentRows(keep, 8)
-        self.strain = RecentRows(keep, sim.rings)
+        self.strain = RecentRows(keep, sim.rings - 1)  # the sections' strain along the body
         self.squeeze = RecentRows(keep, sim.rings)
         self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
         self.first = None  # the first record's row
@@ -91,7 +91,7 @@ class Metrics:
             self.record_dt = row[self.T] - self.first[self.T]
         self.recent.add(row)
         self.path.add(row[:4])
-        self.strain.add(np.nanmean(obs.axial_strain[w], axis=1))
+        self.strain.add(observe.section_strain(self.g, x)[0])
         self.squeeze.add(obs.act_c[w].mean(axis=1))
         speed = 0.0
         if self.count > 1:
@@ -122,14 +122,14 @@ class Metrics:
     def slip(self, window: int | None = None) -> float:
         """1 - distance / the theory's no-slip distance, over the last ``window`` records
         (default: all those kept): the theory's speed is the measured wave speed times the
-        mean strain of the longitudinal springs (``observe.axial_strain``, the end rings
-        left out). Those run on the surface and read more than the sections' own strain
-        where the tube narrows (mechanics/CALIBRATION.md, "The crawl against eq. 3")."""
+        sections' mean strain along the body (``observe.section_strain``, eq. 3's). Negative
+        where sections slide forward while they carry weight, as the neural crawl's end
+        rings do (mechanics/CALIBRATION.md, "The crawl against eq. 3")."""
         n = self._window(window)
         if n < 8:
             return float("nan")
         V = self.wave_speed(n)
-        predicted = theory.predicted_speed(self.strain.last(n)[:, 2:-2], abs(V))
+        predicted = theory.predicted_speed(self.strain.last(n), abs(V))
         actual = self.forward_distance(n) / (self.recent.row(-1)[self.T] - self.recent.row(-n)[self.T])
         return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
 

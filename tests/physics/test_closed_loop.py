@@ -39,15 +39,21 @@ CRAWLS = [(1.25, 0.55, 0.0), (0.55, 1.25, 0.0), (1.25, 0.55, 0.45), (1.25, 0.55,
 
 @pytest.fixture(scope="module")
 def crawls():
-    """{(w_iae, w_ipe, turn): (metrics, positions at each record)}, 12 s each."""
+    """{(w_iae, w_ipe, turn): (metrics, positions, normal force per ring at each record)},
+    12 s each."""
     cfgs = [cfg(f"descending.w_iae={a}", f"descending.w_ipe={p}", f"descending.turn={t}", duration=12.0)
             for a, p, t in CRAWLS]
-    positions = [[] for _ in CRAWLS]
-    records = [lambda sim, row, b=b: positions[b].append(sim.last_observation.positions[b].copy())
-               for b in range(len(CRAWLS))]
+    positions, normal = [[] for _ in CRAWLS], [[] for _ in CRAWLS]
+
+    def record(sim, b):
+        obs = sim.last_observation
+        positions[b].append(obs.positions[b].copy())
+        normal[b].append(obs.f_normal[b][:, 2].reshape(sim.rings, -1).sum(axis=1))
+
+    records = [lambda sim, row, b=b: record(sim, b) for b in range(len(CRAWLS))]
     sim, metrics, _, errors = simulate_batch(cfgs, records)
     assert errors == [None] * len(CRAWLS)
-    return {key: (m, np.array(x)) for key, m, x in zip(CRAWLS, metrics, positions)}
+    return {key: (m, np.array(x), np.array(n)) for key, m, x, n in zip(CRAWLS, metrics, positions, normal)}
 
 
 def test_same_config_and_seed_give_the_same_run():
@@ -312,7 +318,7 @@ def test_sensor_delay_holds_the_injection_back():
 
 @pytest.mark.slow
 def test_neural_default_crawls_forward(crawls):
-    m, _ = crawls[(1.25, 0.55, 0.0)]
+    m = crawls[(1.25, 0.55, 0.0)][0]
     s = m.summary()
     assert s["forward_m"] > 0.05  # several centimetres forward in 12 s
     assert s["wave_speed_m_s"] > 0  # the waves run to the tail, the body the other way
@@ -321,38 +327,43 @@ def test_neural_default_crawls_forward(crawls):
 
 @pytest.mark.slow
 def test_reversed_signals_crawl_backward(crawls):
-    m, _ = crawls[(0.55, 1.25, 0.0)]
+    m = crawls[(0.55, 1.25, 0.0)][0]
     s = m.summary()
     assert s["wave_speed_m_s"] < 0 and s["forward_m"] < -0.01
 
 
 @pytest.mark.slow
-def test_the_neural_crawl_goes_at_the_theorys_speed_from_its_own_wave_and_strain(crawls):
-    """The default run's last 8 s: its speed along its initial heading against eq. 3's
-    no-slip speed from the strain wave measured on its own body (each ring's strain
-    averaged around, the end rings left out) and the wave speed measured from its squeeze
-    (``Metrics.wave_speed``). Within 15 %, the goal the prescribed wave's crawl is held to
-    (tests/physics/test_body.py): the same contact physics under another controller.
-    The strain is the longitudinal springs' (``observe.axial_strain``, as ``Metrics.slip``
-    reads it), which reads more than the sections' own where the tube narrows; by the
-    sections' (``observe.section_strain``) this crawl goes faster than eq. 3, which
-    mechanics/CALIBRATION.md ("The crawl against eq. 3") leaves open."""
+def test_the_neural_crawl_outruns_eq_3_where_its_end_rings_slide_forward_under_load(crawls):
+    """The default drive's last 8 s. Its wave is about as long as the body, so for part
+    of each period the body stands on its end rings while the wave stretches it between
+    them, and they slide forward under load: it goes faster than eq. 3 from its own
+    sections' strain and measured wave speed (``Metrics.slip``'s measure), while the
+    rings between stand still. ``python benchmarks/probe_slip.py --neural --set
+    descending.w_iae=1.25 --set descending.w_ipe=0.55`` (the same run, f64): 1.25 x eq. 3;
+    the rings' velocity weighted by their share of the weight +6.5 mm/s, of which the
+    head ring +3.6 and the tail ring +2.8, the rings between +0.2 mm/s; the end rings
+    move at +35 and +58 mm/s while they carry more than 5 % of it. Asserted: at least
+    10 % faster than eq. 3, each end ring forward at more than 10 mm/s while loaded, and
+    the rings between within 1 mm/s of standing still (3 % of the speed)."""
     from wormfield.mechanics import observe, theory
 
-    m, x = crawls[(1.25, 0.55, 0.0)]
+    m, x, normal = crawls[(1.25, 0.55, 0.0)]
     assert len(x) == len(m.trajectory_times())  # a position per record
     geometry = build(config.Config().body)
-    later = m.trajectory_times() >= 4.0 - 1e-9
-    x = x[later]
-    strains = np.array([observe.axial_strain(geometry, xi[None])[0].mean(axis=1) for xi in x])
-    com = x.mean(axis=1)
-    heading = m.initial_heading
-    duration = m.trajectory_times()[-1] - m.trajectory_times()[later][0]
-    speed = ((com[-1] - com[0])[:2] @ np.array([math.cos(heading), math.sin(heading)])) / duration
-    wave = m.wave_speed()
-    predicted = theory.predicted_speed(strains[:, 2:-2], wave)
-    assert wave > 0 and speed > 0
-    assert speed == pytest.approx(predicted, rel=0.15), (speed, predicted)
+    t = m.trajectory_times()
+    later = t >= 4.0 - 1e-9
+    x, normal, t = x[later], normal[later], t[later]
+    assert abs(m.initial_heading) < 1e-6  # it crawls along +x: the axial velocity is x's
+    speed = (x[-1, :, 0].mean() - x[0, :, 0].mean()) / (t[-1] - t[0])
+    predicted = theory.predicted_speed(observe.section_strain(geometry, x), m.wave_speed())
+    assert predicted > 0 and speed > 1.1 * predicted, (speed, predicted)
+    velocity = np.gradient(observe.ring_centres(geometry, x)[:, :, 0], t, axis=0)
+    share = normal / normal.sum(axis=1, keepdims=True)
+    for end in (0, -1):
+        loaded = share[:, end] > 0.05
+        assert loaded.mean() > 0.1 and velocity[loaded, end].mean() > 0.01
+    between = (share[:, 1:-1] * velocity[:, 1:-1]).sum(axis=1).mean()
+    assert abs(between) < 1e-3, between
 
 
 @pytest.mark.slow
@@ -364,8 +375,8 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
     rings into static stripes along the body and the worm stopped. In 12 s: 14.5 and
     -14.5 degrees, against a drift straight under 0.01 (noise off); the bound, 9.6, is
     two thirds of the turn and many times the drift."""
-    m, _ = crawls[(1.25, 0.55, turn)]
-    straight, _ = crawls[(1.25, 0.55, 0.0)]
+    m = crawls[(1.25, 0.55, turn)][0]
+    straight = crawls[(1.25, 0.55, 0.0)][0]
     change = m.summary()["heading_change_deg"]
     assert np.sign(change) == np.sign(turn) and abs(change) > 9.6, change
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
