@@ -1,6 +1,7 @@
-"""Where the prescribed wave's crawl falls short of eq. 3: the strain the body stands on.
+"""Where a crawl departs from eq. 3: the strain it stands on, and what slides under load.
 
     python benchmarks/probe_slip.py [--set body.KEY=VALUE ...]
+    python benchmarks/probe_slip.py --neural [--set KEY=VALUE ...]
 
 Eq. 3 assumes that a section touches the ground when its strain has returned to zero
 (the paper: "if ground contact occurs at some other point in the cycle ... something must

@@ -39,10 +39,10 @@ def test_a_uniform_stretch_is_read_everywhere():
 
 def test_the_sections_strain_is_along_the_body_where_the_surface_springs_read_more():
     """Ring c squeezed to half its radius: the sections on either side keep their length
-    (0 along the body), while the longitudinal springs crossing them, from radius R to
-    R / 2 over 2h, read sqrt((2h)^2 + (R/2)^2) / 2h - 1 at their middle rings (the end
-    ring of such a spring: c - 1 and c + 1). A gap widened by d reads d / h on its own
-    section alone."""
+    (0 along the body), while the longitudinal springs that end on it (from ring c - 2
+    and to ring c + 2, reported at rings c - 1 and c + 1) run from radius R to R / 2 over
+    2h and read sqrt((2h)^2 + (R/2)^2) / 2h - 1. A gap widened by d reads d / h on its
+    own section alone."""
     c, d = 10, 0.004
     x = G.rest_positions.copy()
     ring = slice(c * SECTORS, (c + 1) * SECTORS)
