@@ -89,6 +89,10 @@ MUTATIONS = {
         "mechanics/body.py", "held = slip  # static: the point held where it was (tangentially)",
         "held = 0.9 * slip  # static: the point held where it was (tangentially)",
         ["tests/physics/test_body.py::test_the_crawl_falls_short_of_eq_3_by_the_strain_it_stands_on_and_no_more"]),
+    "a GPU's readout writes the circumferential command into the longitudinal one": (
+        "wormfield/coupling.py", "            self.body.cmd_c[b, k, s] = c\n            self.body.cmd_l[b, k, s] = l\n",
+        "            self.body.cmd_c[b, k, s] = c\n            self.body.cmd_l[b, k, s] = c\n",
+        ["tests/unit/test_mechanics_units.py::test_grid_maps_preserve_constants_and_agree_with_the_device_coupling"]),
     "the turn's side flipped in the field weights": (
         "wormfield/descending.py", 'side = s["turn"] * np.cos(th)', 'side = -s["turn"] * np.cos(th)',
         ["tests/unit/test_descending.py"]),

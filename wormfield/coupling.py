@@ -84,6 +84,7 @@ class FieldToBody:
         self.held = mem.field(float, (2, 3, field.B, field.N, field.M))
         mem.finalize()
         self.serial_copies = device.serial_copies()
+        self.by_worm = device.on_cpu()  # ``apply``'s loop
         self.ahead, self.head, self._ahead_field_steps = 0, 0, 0  # control steps queued; the body's next slot
 
     @property
@@ -226,12 +227,29 @@ class FieldToBody:
         for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
             self.field.X[g, q, b, i, j] = self.held[g, q, b, i, j]
 
-    @ti.kernel
-    def apply(self):
+    def apply(self) -> None:
         """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1), the
-        circumferential one times its cell's squeeze gain."""
-        for b in range(self.body.batch):  # worm by worm, as the run-ahead kernel reads out
+        circumferential one times its cell's squeeze gain. On the CPU worm by worm, as
+        the run-ahead kernel reads out (the same sums to the last bit); elsewhere a
+        thread a body cell (a GPU's: one thread a worm would leave it idle)."""
+        if self.by_worm:
+            self._apply_by_worm()
+        else:
+            self._apply_by_cell()
+
+    @ti.kernel
+    def _apply_by_worm(self):
+        for b in range(self.body.batch):
             self._readout_worm(b, 0, False)
+
+    @ti.kernel
+    def _apply_by_cell(self):
+        for b, k, j in ti.ndrange(self.body.batch, self.rings, self.n_circ):
+            self._ring_cell(b, k, j)
+        for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):  # after all of the above
+            c, l = self._commands(b, k, s)
+            self.body.cmd_c[b, k, s] = c
+            self.body.cmd_l[b, k, s] = l
 
     @ti.func
     def _ring_cell(self, b, k, j):

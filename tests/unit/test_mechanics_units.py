@@ -203,12 +203,16 @@ def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
     f, b = NeuralField(FieldParams(n_circ=8)), Body(g)
     f.set_descending(1.3, 0.7)
     f.step(300)
-    FieldToBody(f, b, grid).apply()
     expect_c = np.clip(grid.to_body(f.read("circumferential", "E")), 0, 1)
     expect_l = np.clip(grid.to_body(f.read("longitudinal", "E")), 0, 1)
     assert expect_c.max() > 0.5
-    assert np.abs(b.cmd_c.to_numpy() - expect_c).max() < 1e-12
-    assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
+    for by_worm in (True, False):  # the CPU's loop, and a GPU's (a thread a body cell)
+        coupling = FieldToBody(f, b, grid)
+        coupling.by_worm = by_worm
+        b.set_activation(np.zeros((p.rings, p.strands)), np.zeros((p.rings, p.strands)))
+        coupling.apply()
+        assert np.abs(b.cmd_c.to_numpy() - expect_c).max() < 1e-12
+        assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
 
 
 def test_a_field_margin_puts_the_body_between_the_margins():
