@@ -20,7 +20,9 @@ mu = 1, f64, 6 s measured) is split into:
 - ``anchor velocity``: the rings' axial velocity weighted by their normal force, the
   drift of what stands on the ground (positive: forward), and its parts from the head
   ring, the tail ring and the rings between; each end ring's velocity while it carries
-  more than 5 % of the weight;
+  more than 5 % of the weight; the ground's total normal force, its mean (the weight)
+  and its range over the samples (the body's vertical accelerations as the rings widen
+  and narrow under it, and the solver's contact impulses, read at one substep);
 - the weight's share on the rings by their commanded squeeze, those rings' strain (the
   mean of the sections on either side) and their axial velocity weighted by their
   normal force (a loaded ring moving is a section dragged over the ground).
@@ -60,11 +62,13 @@ def decompose(rec: dict) -> dict:
     ends = (("head", 0), ("tail", -1))
     loaded = {end: velocity[weight[:, k] > 0.05, k].mean() for end, k in ends}
     end_share = {end: (weight[:, k].mean(), weight[:, k].max()) for end, k in ends}
+    total = normal.sum(axis=1)
     return dict(speed=rec["speed"], predicted=rec["predicted"], mean_strain=mean_strain,
                 surface=V * rec["surface"][:, 2:-2].mean(), standing=standing,
                 from_standing=V * (mean_strain - standing), anchor_velocity=drift.sum(),
                 drift_parts=(drift[0], drift[-1], drift[1:-1].sum()), end_loaded=loaded,
-                end_share=end_share, waves_on_body=rec["waves_on_body"], bins=bins)
+                end_share=end_share, total_normal=(total.mean(), total.min(), total.max()),
+                waves_on_body=rec["waves_on_body"], bins=bins)
 
 
 def report(name: str, d: dict) -> None:
@@ -84,6 +88,8 @@ def report(name: str, d: dict) -> None:
     (hm, hx), (tm, tx) = d["end_share"]["head"], d["end_share"]["tail"]
     print(f"  the end rings' share of the weight: head {hm:.1%} on average (at most {hx:.1%}), "
           f"tail {tm:.1%} ({tx:.1%})")
+    mean, low, high = d["total_normal"]
+    print(f"  the ground's normal force {mean:.2f} N on average, {low:.2f} to {high:.2f} N")
     print("  commanded squeeze   weight share   strain   loaded velocity, mm/s")
     for lo, hi, share, eps, vel in d["bins"]:
         print(f"  {lo:4.2f} to {min(hi, 1.0):4.2f}       {share:8.1%}      {eps:.4f}   {vel * 1e3:+8.2f}")
