@@ -93,6 +93,9 @@ MUTATIONS = {
         "wormfield/coupling.py", "            self.body.cmd_c[b, k, s] = c\n            self.body.cmd_l[b, k, s] = l\n",
         "            self.body.cmd_c[b, k, s] = c\n            self.body.cmd_l[b, k, s] = c\n",
         ["tests/unit/test_mechanics_units.py::test_grid_maps_preserve_constants_and_agree_with_the_device_coupling"]),
+    "Vulkan's work groups left at Taichi's 128 threads": (
+        "wormfield/runtime.py", "VULKAN_BLOCK_DIM = 1024", "VULKAN_BLOCK_DIM = 128",
+        ["tests/gpu/test_vulkan.py::test_a_field_too_large_for_taichis_default_work_groups_runs_and_its_worms_agree"]),
     "the turn's side flipped in the field weights": (
         "wormfield/descending.py", 'side = s["turn"] * np.cos(th)', 'side = -s["turn"] * np.cos(th)',
         ["tests/unit/test_descending.py"]),

@@ -522,15 +522,28 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:  # a second Ctrl-C
         print(f"wormfield {args.command}: stopped by SIGINT", file=sys.stderr)
         return 130
+    except RuntimeError as e:
+        if runtime.LAUNCH_REFUSED not in str(e):
+            return internal_error(args)
+        print(f"wormfield {args.command}: error: the GPU device refused to launch a kernel this large "
+              f"({e.__class__.__name__}: {e}): a loop over more elements than the device allows in one "
+              f"launch ({65535 * runtime.VULKAN_BLOCK_DIM:,} where it allows 65,535 work groups, the "
+              "Vulkan minimum); use fewer worms or a smaller field, or CUDA", file=sys.stderr)
+        return 2
     except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except Exception:
-        import traceback
+        return internal_error(args)
 
-        print(f"wormfield {args.command}: internal error: this is a bug; the traceback follows", file=sys.stderr)
-        traceback.print_exc()
-        return 3
+
+def internal_error(args) -> int:
+    """Exit code 3, after the traceback of the exception being handled."""
+    import traceback
+
+    print(f"wormfield {args.command}: internal error: this is a bug; the traceback follows", file=sys.stderr)
+    traceback.print_exc()
+    return 3
 
 
 if __name__ == "__main__":

@@ -18,6 +18,16 @@ from dataclasses import dataclass
 ARCHES = ("cpu", "gpu", "cuda", "vulkan")
 PRECISIONS = ("f32", "f64")
 
+# Threads in a work group on Vulkan. Taichi launches a loop over fixed bounds there as one
+# thread an element, in groups of this size, and a Vulkan device may allow as few as
+# 65,535 groups in a launch (the standard's minimum, and lavapipe's): at Taichi's 128 a
+# loop over more than 8.4 million elements, the field of 1,024 default worms, is refused
+# at launch. 1,024 a group (lavapipe's limit and the common desktop GPUs'; the standard
+# asks for 128) takes loops up to 67 million elements. CUDA is left at Taichi's default:
+# it runs such loops grid-stride, and a large block can exceed a kernel's registers.
+VULKAN_BLOCK_DIM = 1024
+LAUNCH_REFUSED = "RhiResult(not_supported)"  # Taichi's message where a Vulkan launch is too large
+
 
 @dataclass(frozen=True)
 class Runtime:
@@ -54,6 +64,9 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
                   offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)
     ti.init(arch={"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch], **common)
     device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    if device == "vulkan":  # known only now where arch is "gpu"; nothing is allocated yet
+        ti.reset()
+        ti.init(arch=ti.vulkan, default_gpu_block_dim=VULKAN_BLOCK_DIM, **common)
     on_cpu = device in ("x64", "arm64")
     if arch == "gpu" and on_cpu:
         warnings.warn("arch='gpu' asked for, but no GPU backend is available: running on the CPU",

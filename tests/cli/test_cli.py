@@ -104,3 +104,24 @@ def test_an_unreadable_config_is_named_even_where_root_could_read_it(tmp_path, m
     monkeypatch.setattr(config_module, "open", refuse, raising=False)
     with pytest.raises(config_module.ConfigError, match=r"c\.toml'?: cannot be read \(Permission denied\)"):
         config_module.load(str(path))
+
+
+@pytest.mark.parametrize("message,code,needle", [
+    ("[runtime.cpp:launch_kernel@572] Dispatch error : RhiResult(not_supported)", 2,
+     "the GPU device refused to launch a kernel this large"),
+    ("something else went wrong", 3, "internal error: this is a bug"),
+])
+def test_a_launch_the_gpu_refuses_is_bad_input_and_other_runtime_errors_are_bugs(monkeypatch, capsys, message,
+                                                                                  code, needle):
+    """A Vulkan device refuses a loop over more elements than it allows in one launch
+    (wormfield/runtime.py, VULKAN_BLOCK_DIM): a config too large for the device, exit 2
+    with what to change; any other RuntimeError is a bug, exit 3 with its traceback."""
+    from wormfield import cli
+
+    def fail(args):
+        raise RuntimeError(message)
+
+    monkeypatch.setattr(cli, "cmd_check", fail)
+    assert cli.main(["check"]) == code
+    err = capsys.readouterr().err
+    assert needle in err and ("fewer worms" in err) == (code == 2) and ("Traceback" in err) == (code == 3)

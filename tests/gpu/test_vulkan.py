@@ -88,6 +88,18 @@ def test_a_batch_equals_its_single_runs(runs):
     assert np.array_equal(v["batch_x"][1], v["single_b_x"])
 
 
+def test_a_field_too_large_for_taichis_default_work_groups_runs_and_its_worms_agree(runs):
+    """1,024 default worms' field, more elements than 65,535 groups of 128 threads (a
+    Vulkan device may refuse such a launch: wormfield/runtime.py, VULKAN_BLOCK_DIM): it
+    launches, and its first and last worms equal one worm alone to the bit after 4 steps."""
+    v = runs["vulkan"]
+    assert int(v["large_batch_elements"]) > 65535 * 128
+    single = v["large_batch_single"]
+    assert np.abs(single).max() > 0.1  # the pattern has started
+    for end in (0, 1):
+        assert np.array_equal(v["large_batch_ends"][:, :, end], single)
+
+
 def _run(arch: str, out: str) -> dict:
     r = subprocess.run([sys.executable, "-m", "wormfield.cli", "run", "--arch", arch, "--precision", "f32",
                         "--duration", "2", "--json", "--quiet", "--out", out],

@@ -38,6 +38,20 @@ for grid in () if body_only else ((150, 1), (60, 8)):
         f.step(200)  # one call: the fused schedule's steps as it launches them
         result[f"field_{schedule}_{grid[0]}x{grid[1]}"] = f.read_all()
 
+# a field with more elements than 65,535 work groups of Taichi's default 128 threads take
+# (a launch a Vulkan device may refuse: wormfield/runtime.py, VULKAN_BLOCK_DIM): 1,024
+# default worms, their first and last against one worm alone
+if not body_only:
+    fields = {B: NeuralField(config.load(None).fields, batch=B) for B in (1, 1024)}
+    for f in fields.values():
+        f.set_descending(1.4, 0.6)
+        f.step(4)
+    X = fields[1024].read_all()
+    result["large_batch_elements"] = np.array(X.size)
+    result["large_batch_ends"] = X[:, :, [0, -1]]
+    result["large_batch_single"] = fields[1].read_all()[:, :, 0]
+    del fields, X
+
 # the body alone: two identical worms under the prescribed wave for 1 s, under each
 # schedule (on the CPU the fused one, the reference)
 g = build(BodyParams())
