@@ -24,9 +24,11 @@ PRECISIONS = ("f32", "f64")
 # loop over more than 8.4 million elements, the field of 1,024 default worms, is refused
 # at launch. 1,024 a group (lavapipe's limit and the common desktop GPUs'; the standard
 # asks for 128) takes loops up to 67 million elements. CUDA is left at Taichi's default:
-# it runs such loops grid-stride, and a large block can exceed a kernel's registers.
+# it runs such loops grid-stride, and a large block can exceed a kernel's registers. On
+# lavapipe the larger groups run one worm at 0.74 of the speed, 64 worms at 1.08
+# (benchmarks/vulkan_block_dim.py).
 VULKAN_BLOCK_DIM = 1024
-LAUNCH_REFUSED = "RhiResult(not_supported)"  # Taichi's message where a Vulkan launch is too large
+LAUNCH_REFUSED = "Dispatch error : RhiResult(not_supported)"  # Taichi's, where a Vulkan launch is too large
 
 
 @dataclass(frozen=True)
