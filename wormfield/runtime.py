@@ -64,9 +64,10 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
     fp = ti.f64 if precision == "f64" else ti.f32
     common = dict(default_fp=fp, default_ip=ti.i32, debug=debug, log_level=ti.WARN,
                   offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)
-    ti.init(arch={"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch], **common)
+    groups = dict(default_gpu_block_dim=VULKAN_BLOCK_DIM) if arch == "vulkan" else {}
+    ti.init(arch={"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch], **common, **groups)
     device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
-    if device == "vulkan":  # known only now where arch is "gpu"; nothing is allocated yet
+    if device == "vulkan" and not groups:  # "gpu" that found Vulkan: known only now, nothing allocated yet
         ti.reset()
         ti.init(arch=ti.vulkan, default_gpu_block_dim=VULKAN_BLOCK_DIM, **common)
     on_cpu = device in ("x64", "arm64")
