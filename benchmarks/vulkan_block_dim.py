@@ -21,8 +21,6 @@ import os
 import subprocess
 import sys
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-
 
 def child(dim: int, sizes: list[int]) -> None:
     """One block size's rows, as JSON on stdout: {batch: worm-seconds per wall second or None}."""

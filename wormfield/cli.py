@@ -527,8 +527,9 @@ def main(argv=None) -> int:
             return internal_error(args)
         print(f"wormfield {args.command}: error: the GPU device refused to launch a kernel this large "
               f"({e.__class__.__name__}: {e}): a loop over more elements than the device allows in one "
-              f"launch ({65535 * runtime.VULKAN_BLOCK_DIM:,} where it allows 65,535 work groups, the "
-              "Vulkan minimum); use fewer worms or a smaller field, or CUDA", file=sys.stderr)
+              f"launch ({runtime.VULKAN_MIN_GROUPS * runtime.VULKAN_BLOCK_DIM:,} where it allows "
+              f"{runtime.VULKAN_MIN_GROUPS:,} work groups, the Vulkan minimum); use fewer worms or a "
+              "smaller field, or CUDA", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -28,6 +28,7 @@ PRECISIONS = ("f32", "f64")
 # lavapipe the larger groups run one worm at 0.74 of the speed, 64 worms at 1.08
 # (benchmarks/vulkan_block_dim.py).
 VULKAN_BLOCK_DIM = 1024
+VULKAN_MIN_GROUPS = 65535  # work groups a launch every Vulkan device allows (the standard's minimum)
 LAUNCH_REFUSED = "Dispatch error : RhiResult(not_supported)"  # Taichi's, where a Vulkan launch is too large
 
 

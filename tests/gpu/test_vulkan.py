@@ -92,8 +92,10 @@ def test_a_field_too_large_for_taichis_default_work_groups_runs_and_its_worms_ag
     """1,024 default worms' field, more elements than 65,535 groups of 128 threads (a
     Vulkan device may refuse such a launch: wormfield/runtime.py, VULKAN_BLOCK_DIM): it
     launches, and its first and last worms equal one worm alone to the bit after 4 steps."""
+    from wormfield import runtime
+
     v = runs["vulkan"]
-    assert int(v["large_batch_elements"]) > 65535 * 128
+    assert int(v["large_batch_elements"]) > runtime.VULKAN_MIN_GROUPS * 128  # Taichi's default group
     single = v["large_batch_single"]
     assert np.abs(single).max() > 0.1  # the pattern has started
     for end in (0, 1):
