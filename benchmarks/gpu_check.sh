@@ -1,14 +1,61 @@
 #!/usr/bin/env bash
-# The device check, for a machine with a CUDA GPU (about 8 minutes): the GPU tests on
+# The device check, for a machine with a CUDA GPU (under 9 minutes): the GPU tests on
 # CUDA, then the performance table with the batch up to 4,096 worms. Run from the
-# repository root with the project installed (.venv); writes benchmarks/results/.
+# repository root:
 #
-#     bash benchmarks/gpu_check.sh [ARCH]      # ARCH: cuda (default), vulkan or gpu
-set -euo pipefail
+#     bash benchmarks/gpu_check.sh [ARCH] [RESULTS]
+#
+# ARCH: cuda (default), vulkan or gpu, on a real GPU (lavapipe needs longer than the
+# timeouts below: there run `pytest -m gpu tests/gpu`). RESULTS: where the log
+# (gpu_check_ARCH.log: the device, the versions, the tests' and the table's output) and
+# the table (perf_ARCH_f32.json) go; default benchmarks/results.
+#
+# Python: .venv/bin/python where the checkout has one; else $PYTHON (default python3),
+# which needs numpy, scipy, matplotlib, pytest, rich and colorama, and gets the rest from
+# .gpu_bundle/ (made by benchmarks/gpu_bundle.sh where pip reaches a registry) when it
+# has no Taichi. A machine that cannot install anything runs it so: carry .gpu_bundle
+# along with the working tree and name a RESULTS folder that comes back.
+set -uo pipefail
 cd "$(dirname "$0")/.."
 ARCH="${1:-cuda}"
-PY="${PYTHON:-.venv/bin/python}"
-"$PY" -c "import taichi" >/dev/null
-nvidia-smi --query-gpu=name,memory.total --format=csv,noheader 2>/dev/null || true
-WORMFIELD_GPU_ARCH="$ARCH" timeout 300 "$PY" -m pytest -q -o addopts="" tests/gpu
-timeout 240 "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "benchmarks/results/perf_${ARCH}_f32.json" --force
+RESULTS="${2:-benchmarks/results}"
+mkdir -p "$RESULTS"
+LOG="$RESULTS/gpu_check_${ARCH}.log"
+exec > >(tee "$LOG") 2>&1
+
+fail() { echo "gpu_check: $*"; exit 2; }
+
+if [[ -z "${PYTHON:-}" && -x .venv/bin/python ]]; then
+    PY=.venv/bin/python
+else
+    PY="${PYTHON:-python3}"
+    if ! "$PY" -c "import taichi" 2>/dev/null; then
+        [[ -d .gpu_bundle ]] || fail "$PY has no Taichi and there is no .gpu_bundle/ (benchmarks/gpu_bundle.sh makes it)"
+        site=/tmp/wormfield_site
+        "$PY" -m pip install --quiet --no-index --no-deps --no-compile --no-cache-dir --upgrade --target "$site" .gpu_bundle/*.whl \
+            || fail "the wheels of .gpu_bundle/ do not install on $PY ($("$PY" -V)): remake it for this Python"
+        "$PY" -c "import sys, tarfile; tarfile.open(sys.argv[1]).extractall(sys.argv[2], filter='data')" \
+            .gpu_bundle/taichi-*.tar.xz "$site" || fail "Taichi from .gpu_bundle/ does not unpack"
+        export PYTHONPATH="$site${PYTHONPATH:+:$PYTHONPATH}"
+    fi
+    # wormfield uninstalled: its subpackages linked where Python looks
+    # (benchmarks/link_subpackages.py), the root on the path for scripts in other folders
+    if ! "$PY" -c "import wormfield.fields" 2>/dev/null; then
+        export PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}"
+        "$PY" benchmarks/link_subpackages.py || fail "wormfield's subpackages could not be linked"
+    fi
+fi
+"$PY" -c "import numpy, scipy, matplotlib, pytest, rich, colorama, taichi, mcap, wormfield.fields" \
+    || fail "$PY lacks a package (above) that the check needs"
+
+echo "== $(date -u +%FT%TZ), commit $(git rev-parse --short HEAD 2>/dev/null || echo '(no git here)')"
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo "(no nvidia-smi)"
+"$PY" -c "import sys, importlib.metadata as m; print('python', sys.version.split()[0], *(f'{p} {m.version(p)}' for p in ('numpy', 'taichi')))"
+
+status=0
+echo "== tests/gpu on $ARCH"
+WORMFIELD_GPU_ARCH="$ARCH" timeout 300 "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
+echo "== wormfield perf --quick --arch $ARCH"
+timeout 240 "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "$RESULTS/perf_${ARCH}_f32.json" --force || status=1
+echo "== gpu_check: $([[ $status == 0 ]] && echo passed || echo FAILED), log $LOG"
+exit $status

@@ -4,6 +4,7 @@ example run as it is written."""
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -111,3 +112,30 @@ def test_the_wheel_holds_one_top_level_package(tmp_path):
     for sub in ("fields", "mechanics", "sensors", "logs", "experiments"):
         assert f"wormfield/{sub}/__init__.py" in names
     assert "wormfield/experiments/scenarios/flat.toml" in names
+
+
+def test_the_source_tree_runs_uninstalled_once_its_subpackages_are_linked(tmp_path):
+    """The device check's way on a machine that cannot install
+    (``benchmarks/link_subpackages.py``): a copy of the tree, its subpackages linked
+    inside wormfield/, imports every ``wormfield.*`` from the copy. (This process's
+    editable install would find them in the checkout instead: the paths tell which.)"""
+    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    try:
+        from link_subpackages import link_subpackages
+    finally:
+        sys.path.pop(0)
+    shutil.copytree(os.path.join(ROOT, "wormfield"), tmp_path / "wormfield",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(os.path.join(ROOT, "pyproject.toml"), tmp_path)
+    subs = ("fields", "mechanics", "sensors", "logs", "experiments")
+    for sub in subs:
+        os.symlink(os.path.join(ROOT, sub), tmp_path / sub)
+    assert sorted(link_subpackages(str(tmp_path))) == sorted(os.path.join("wormfield", s) for s in subs)
+    assert link_subpackages(str(tmp_path)) == []  # a second time: nothing to do
+    code = ("import wormfield.fields, wormfield.mechanics.body, wormfield.sensors, wormfield.logs.reader, "
+            "wormfield.experiments.perf, sys; print(*('FILE ' + m.__file__ for n, m in sys.modules.items() "
+            "if n.startswith('wormfield')), sep='\\n')")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    files = [line[5:] for line in r.stdout.splitlines() if line.startswith("FILE ")]  # not Taichi's banner
+    assert len(files) > 10 and all(f.startswith(str(tmp_path)) for f in files), files
