@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The device check, for a machine with a CUDA GPU (under 9 minutes): the GPU tests on
-# CUDA, then the performance table with the batch up to 4,096 worms. Run from the
-# repository root:
+# The device check, for a machine with a CUDA GPU (9 minutes at most, its two timeouts):
+# the GPU tests on CUDA, then the performance table with the batch up to 4,096 worms.
+# Run from the repository root:
 #
 #     bash benchmarks/gpu_check.sh [ARCH] [RESULTS]
 #
@@ -48,7 +48,8 @@ fi
 "$PY" -c "import numpy, scipy, matplotlib, pytest, rich, colorama, taichi, mcap, wormfield.fields" \
     || fail "$PY lacks a package (above) that the check needs"
 
-echo "== $(date -u +%FT%TZ), commit $(git rev-parse --short HEAD 2>/dev/null || echo '(no git here)')"
+# COMMIT: the commit checked, for a copy of the tree without .git
+echo "== $(date -u +%FT%TZ), commit ${COMMIT:-$(git rev-parse --short HEAD 2>/dev/null || echo unknown)}"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || echo "(no nvidia-smi)"
 "$PY" -c "import sys, importlib.metadata as m; print('python', sys.version.split()[0], *(f'{p} {m.version(p)}' for p in ('numpy', 'taichi')))"
 
