@@ -8,6 +8,8 @@
 # The versions are the ones installed in this checkout's .venv, so that the device runs
 # what the tests here ran. Packages the device's image already holds (numpy, scipy,
 # matplotlib, pytest, rich, colorama) are left out; the check says so if one is missing.
+# protobuf travels all the same: the MCAP schemas' generated code checks that the
+# runtime is at least the version that generated it (5.29 for foxglove-schemas 0.4).
 #
 # Taichi's wheel (about 54 MiB) does not fit beside the working tree in a 64 MiB transfer,
 # so it travels unpacked and recompressed (xz) without what Python never loads: the C API
