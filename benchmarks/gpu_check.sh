@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
-# The device check, for a machine with a CUDA GPU (9 minutes at most, its two timeouts):
-# the GPU tests on CUDA, then the performance table with the batch up to 4,096 worms.
-# Run from the repository root:
+# The device check, for a machine with a CUDA GPU: the GPU tests on CUDA, then the
+# performance table with the batch up to 4,096 worms; 9 minutes at most (TESTS_TIMEOUT,
+# 300 s, and PERF_TIMEOUT, 240 s). Run from the repository root:
 #
 #     bash benchmarks/gpu_check.sh [ARCH] [RESULTS]
 #
-# ARCH: cuda (default), vulkan or gpu, on a real GPU (lavapipe needs longer than the
-# timeouts below: there run `pytest -m gpu tests/gpu`). RESULTS: where the log
-# (gpu_check_ARCH.log: the device, the versions, the tests' and the table's output) and
-# the table (perf_ARCH_f32.json) go; default benchmarks/results.
+# ARCH: cuda (default), vulkan or gpu, on a real GPU (on lavapipe the tests need about
+# TESTS_TIMEOUT=600 and the table does not finish: there run `pytest -m gpu tests/gpu`).
+# RESULTS: where the log (gpu_check_ARCH.log: the device, the versions, the tests' and
+# the table's output) and the table (perf_ARCH_f32.json) go; default benchmarks/results.
 #
 # Python: .venv/bin/python where the checkout has one; else $PYTHON (default python3),
 # which needs numpy, scipy, matplotlib, pytest, rich and colorama, and gets the rest from
@@ -56,8 +56,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>
 status=0
 echo "== tests/gpu on $ARCH"
 # the image's own pytest plugins left out: the tests need none
-WORMFIELD_GPU_ARCH="$ARCH" PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 timeout 300 "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
+WORMFIELD_GPU_ARCH="$ARCH" PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 timeout "${TESTS_TIMEOUT:-300}" "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
 echo "== wormfield perf --quick --arch $ARCH"
-timeout 240 "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "$RESULTS/perf_${ARCH}_f32.json" --force || status=1
+timeout "${PERF_TIMEOUT:-240}" "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "$RESULTS/perf_${ARCH}_f32.json" --force || status=1
 echo "== gpu_check: $([[ $status == 0 ]] && echo passed || echo FAILED), log $LOG"
 exit $status
