@@ -414,24 +414,34 @@ def test_an_uneven_squeeze_ahead_of_the_first_anchor_turns_the_body_and_behind_i
     assert abs(whole["heading_change_deg"]) < 0.25 * front["heading_change_deg"], whole
 
 
+@pytest.fixture(scope="module")
+def rolled_turns():
+    """{frame: degrees turned in 12 s}: the two frames' worms of one batched simulation
+    started rolled by 90 degrees (worm b computes what its single run computes:
+    test_a_batched_simulation_equals_single_runs)."""
+    from wormfield.mechanics import observe
+
+    frames = ("ground", "body")
+    worms = [cfg("descending.w_iae=1.25", "descending.w_ipe=0.55", "descending.turn=0.9",
+                 f'descending.turn_frame="{frame}"', duration=12.0) for frame in frames]
+    sim = Simulation(worms[0], worms=worms)
+    rolled_start(sim, 90.0)
+    before = observe.heading(sim.geometry, sim.body.positions())
+    sim.advance(1200)
+    after = observe.heading(sim.geometry, sim.body.positions())
+    return {f: np.degrees(math.remainder(after[b] - before[b], 2 * math.pi)) for b, f in enumerate(frames)}
+
+
 @pytest.mark.parametrize("frame", ["ground", "body"])
-def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(frame):
+def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(rolled_turns, frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
     the payload on the belly rolls the body back upright within a second (4 degrees at
     1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 15.1 degrees in
     the ground's frame, 15.3 in the body's (which steers the top while it is rolled),
     against 14.5 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
     from half the unrolled turn to 1.6 times it."""
-    from wormfield.mechanics import observe
-
     least, most = 7.2, 23.2
-    sim = Simulation(cfg("descending.w_iae=1.25", "descending.w_ipe=0.55", "descending.turn=0.9",
-                         f'descending.turn_frame="{frame}"', duration=12.0))
-    rolled_start(sim, 90.0)
-    before = observe.heading(sim.geometry, sim.body.positions())[0]
-    sim.advance(1200)
-    change = np.degrees(math.remainder(observe.heading(sim.geometry, sim.body.positions())[0] - before, 2 * math.pi))
-    assert least < change < most, change
+    assert least < rolled_turns[frame] < most, rolled_turns
 
 
 def test_prescribed_wave_baseline_crawls():
