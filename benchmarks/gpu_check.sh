@@ -55,8 +55,9 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>
 
 status=0
 echo "== tests/gpu on $ARCH"
-# the image's own pytest plugins left out: the tests need none
-WORMFIELD_GPU_ARCH="$ARCH" PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 timeout "${TESTS_TIMEOUT:-300}" "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
+# the image's own pytest plugins left out: the tests need none; a device that does not
+# start fails the tests rather than skipping them
+WORMFIELD_GPU_ARCH="$ARCH" WORMFIELD_GPU_REQUIRED=1 PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 timeout "${TESTS_TIMEOUT:-300}" "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
 echo "== wormfield perf --quick --arch $ARCH"
 timeout "${PERF_TIMEOUT:-240}" "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "$RESULTS/perf_${ARCH}_f32.json" --force || status=1
 echo "== gpu_check: $([[ $status == 0 ]] && echo passed || echo FAILED), log $LOG"

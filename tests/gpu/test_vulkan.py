@@ -5,7 +5,9 @@ the reason where no Vulkan device starts; CI installs lavapipe, so it runs there
 The checks run in two processes (Taichi's arch is fixed per process): the same script
 (``vulkan_checks.py``) on the CPU and on Vulkan, both f32, compared here; and the
 default run, 2 s, through the command line on both. ``WORMFIELD_GPU_ARCH=cuda`` runs
-them on CUDA instead (``benchmarks/gpu_check.sh``)."""
+them on CUDA instead (``benchmarks/gpu_check.sh``), and ``WORMFIELD_GPU_REQUIRED=1``
+makes a device that does not start a failure rather than a skip (a device check that
+skipped every test has checked nothing)."""
 
 import json
 import os
@@ -20,6 +22,7 @@ from tests.tolerances import TOL
 pytestmark = [pytest.mark.gpu, pytest.mark.slow]
 HERE = os.path.dirname(os.path.abspath(__file__))
 ARCH = os.environ.get("WORMFIELD_GPU_ARCH", "vulkan")  # "vulkan" or "cuda"
+REQUIRED = os.environ.get("WORMFIELD_GPU_REQUIRED") == "1"
 
 PROBE = (f"import taichi as ti; ti.init(arch=ti.{ARCH}, log_level=ti.ERROR); "
          "print('ARCH', ti.lang.impl.current_cfg().arch)")
@@ -29,8 +32,12 @@ PROBE = (f"import taichi as ti; ti.init(arch=ti.{ARCH}, log_level=ti.ERROR); "
 def vulkan():
     r = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=300)
     if f"ARCH Arch.{ARCH}" not in r.stdout:
-        pytest.skip(f"no {ARCH} device starts here (for Vulkan without a GPU: apt-get install "
-                    "mesa-vulkan-drivers libvulkan1, Mesa's lavapipe)")
+        why = f"no {ARCH} device starts here" + (" (for Vulkan without a GPU: apt-get install "
+                                                 "mesa-vulkan-drivers libvulkan1, Mesa's lavapipe)"
+                                                 if ARCH == "vulkan" else "")
+        if REQUIRED:
+            pytest.fail(f"{why}; WORMFIELD_GPU_REQUIRED=1 asks for one. Taichi said:\n{(r.stdout + r.stderr)[-2000:]}")
+        pytest.skip(why)
 
 
 def _checks(arch: str, tmp: str, *only: str) -> dict:
