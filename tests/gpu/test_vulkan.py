@@ -137,26 +137,29 @@ def test_the_default_run_goes_the_cpus_distance_and_is_recorded(cpu_run, tmp_pat
     assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9
 
 
-def test_a_sweep_runs_on_the_gpu_and_gives_the_cpus_row(cpu_run, tmp_path):
-    """``wormfield sweep --arch vulkan`` of the default run (one axis, the default's
-    value): its row's forward distance within 2 % of the CPU's run (the tolerance above;
-    on the CPU a sweep's row equals ``wormfield run`` of its config:
-    tests/cli/test_sweep.py). The arch is part of each run's key, so the row's key is
-    not the CPU's."""
+def test_a_sweep_runs_its_rows_on_the_gpu(vulkan, tmp_path):
+    """``wormfield sweep --arch vulkan``, one row of 0.3 s with its MCAP kept: the row's
+    worker ran on the device (the recording's metadata names it), and the arch is part
+    of the row's key, so that a CPU sweep in the same folder does not take it for its
+    own. What a GPU computes is the tests' above: the default run against the CPU's, a
+    batch against its single runs; on the CPU a sweep's row equals ``wormfield run`` of
+    its config (tests/cli/test_sweep.py)."""
     import csv
 
     from wormfield import config
     from wormfield.experiments import sweep
+    from wormfield.logs.reader import read_run
 
     w_iae = config.load(None).descending.w_iae
     f = tmp_path / "s.toml"
-    f.write_text(f'[sweep]\nduration = 2.0\nmetrics = ["forward_m"]\n[sweep.axes]\n"descending.w_iae" = [{w_iae!r}]\n'
-                 '[config]\nsimulation = {precision = "f32"}\n')
+    f.write_text(f'[sweep]\nduration = 0.3\nkeep_mcap = true\nmetrics = ["forward_m"]\n'
+                 f'[sweep.axes]\n"descending.w_iae" = [{w_iae!r}]\n[config]\nsimulation = {{precision = "f32"}}\n')
     r = subprocess.run([sys.executable, "-m", "wormfield.cli", "sweep", str(f), "--arch", ARCH,
                         "--out", str(tmp_path / "gpu")], capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stderr[-3000:]
     with open(tmp_path / "gpu" / "results.csv", newline="") as fh:
         (row,) = list(csv.DictReader(fh))
-    assert row["error"] == "" and abs(float(row["forward_m"]) / cpu_run["forward_m"] - 1) < 0.02
+    assert row["error"] == "" and np.isfinite(float(row["forward_m"]))
+    assert read_run(row["mcap"]).metadata["run"]["device"] == ARCH
     (cpu_job,) = sweep._jobs(sweep.read_sweep(str(f)), str(tmp_path / "cpu"), "cpu", "f32")
     assert row["key"] != cpu_job["key"]
