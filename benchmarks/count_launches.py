@@ -40,7 +40,9 @@ def main() -> int:
         counts[kernel.func.__qualname__] += 1
         return launch(kernel, *a, **k)
 
-    cfg = config.load(None, [f'simulation.kernel_schedule="{args.schedule}"'])
+    # the config says what runs (as wormfield run writes it): the arch and precision set up above
+    cfg = config.load(None, [f'simulation.kernel_schedule="{args.schedule}"', 'simulation.precision="f32"',
+                             f'simulation.arch="{rt.arch}"'])
     sim = Simulation(cfg, batch=args.batch)
     sim.advance(3)  # compiled
     kernel_impl.Kernel.launch_kernel = counted
