@@ -7,8 +7,9 @@ Each setting runs in a fresh process with an empty offline cache (Taichi's arch 
 options are fixed per process, and a cached kernel would not be compiled): building the
 default config's simulation, its first control step (which compiles the kernels), and
 ``--steps`` more. Then a second simulation in the same process: its kernels are bound to
-its own fields, so they compile again. The tests compile without the optimizations
-(``tests/conftest.py``).
+its own fields, so they compile again; and a third, built once the second is closed, on
+its parts (``Simulation.close``), which compiles nothing but the kernels that put the
+parts back as built. The tests compile without the optimizations (``tests/conftest.py``).
 
 Then, for the first simulation of the tests' setting, each kernel launched while it is
 built and takes its first step: how many kernels of that name, the seconds of their
@@ -52,7 +53,9 @@ ASTTransformerContext.counted_inner = ASTTransformerContext.get_pos_info
 ASTTransformerContext.get_pos_info = counted
 kernel_impl.Kernel.launch_kernel = timed
 out = []
-for k in range(2):
+for k in range(3):
+    if k == 2:
+        sim.close()  # the third takes the second's parts
     t0 = time.perf_counter()
     sim = Simulation(config.load(None))
     t1 = time.perf_counter()
@@ -88,7 +91,8 @@ def main() -> int:
             return 1
         result = json.loads(r.stdout.strip().splitlines()[-1])
         for k, t in enumerate(result["times"]):
-            print(f"{label:23s}  {k + 1:10d}  {t['build_s']:9.2f}  {t['first_step_s']:14.2f}  {t['steps_s']:9.2f}")
+            which = f"{k + 1}" if k < 2 else "3, on 2's"
+            print(f"{label:23s}  {which:>10s}  {t['build_s']:9.2f}  {t['first_step_s']:14.2f}  {t['steps_s']:9.2f}")
         if (flag, excerpts) == ("0", "cached"):
             breakdown = result["first"]
     print("\nthe first simulation, advanced optimization off: kernels launched in its build and first step")

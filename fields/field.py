@@ -160,6 +160,16 @@ class NeuralField:
         self._set_weights = device.Writer(self.wa, self.wp)  # one kernel for both
         self.set_descending(1.0, 1.0)
         self.reset()
+        device.remember(self)
+
+    def renew(self) -> None:
+        """Back to what the constructor left, its kernels still compiled (how a closed
+        ``Simulation`` hands its field on): every field as allocated and filled, the
+        attributes as set, the descending signals 1, the initial pattern."""
+        device.restore(self)
+        self._mem.renew()
+        self.set_descending(1.0, 1.0)
+        self.reset()
 
     def _const(self, a: np.ndarray):
         return self._mem.field(float, len(a), fill=a.astype(self.dtype))

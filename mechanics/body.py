@@ -186,7 +186,8 @@ class Body:
                                           self.in_contact, self.contact_share, self.cmd_c, self.cmd_l, self.act_c,
                                           self.act_l, self.dact_c, self.dact_l, self.work)
         self._dt_constants(self.dt)
-        self.set_gravity(gravity)
+        self._gravity = tuple(float(c) for c in gravity)
+        self.set_gravity(self._gravity)
         # "fused" on the CPU (a worm a task, its springs in series), "wide" elsewhere (the
         # stages parallel over worms x items: mechanics/body_wide.py)
         self.schedule = ("fused" if device.on_cpu() else "wide") if schedule == "auto" else schedule
@@ -194,6 +195,21 @@ class Body:
         if self.schedule == "wide":
             from .body_wide import WideSteps
             self._wide = WideSteps(self)
+        self.reset()
+        device.remember(self)
+
+    def renew(self) -> None:
+        """Back to what the constructor left, its kernels still compiled (how a closed
+        ``Simulation`` hands its body on): every field as allocated and filled, the
+        attributes as set, the gravity, at rest in the rest shape."""
+        device.restore(self)
+        self._work_mem.renew()
+        if self._mem is not self._work_mem:
+            self._mem.renew()
+        if self._wide is not None:
+            self._wide.renew()
+        self._dt_constants(self.dt)
+        self.set_gravity(self._gravity)
         self.reset()
 
     def _const(self, a):

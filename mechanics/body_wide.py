@@ -25,6 +25,7 @@ item changes:
 import numpy as np
 import taichi as ti
 
+from wormfield import device
 from wormfield.device import FieldGroup
 
 from .geometry import fiber_colours
@@ -60,7 +61,7 @@ class WideSteps:
         counts = np.bincount(colours)
         self.colour_spans = [(int(a), int(b)) for a, b in zip(np.cumsum(counts) - counts, np.cumsum(counts))]
         self.work_acc = bd.work_acc  # the actuators' work of a call, f64 (in the body's work tree)
-        mem = FieldGroup()
+        self._mem = mem = FieldGroup()
         self.node_start = mem.field(ti.i32, N + 1, fill=start)
         self.node_soft_end = mem.field(ti.i32, N, fill=start[:-1] + soft_count)
         self.node_spring = mem.field(ti.i32, len(spring), fill=spring)
@@ -70,6 +71,12 @@ class WideSteps:
         self.damp_dv = mem.field(float, (B, S))
         self.damp_n = mem.field(float, (B, S), n=3)
         mem.finalize()
+        device.remember(self)
+
+    def renew(self) -> None:
+        """Back to what the constructor left (``Body.renew``)."""
+        device.restore(self)
+        self._mem.renew()
 
     @property
     def state_bytes(self) -> int:

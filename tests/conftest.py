@@ -8,9 +8,16 @@ bound to its fields) and compiling dominated the suite: the default config's fir
 control step, which compiles, takes 21.7 s with them and 4.1 s without, the next 100
 steps 0.65 and 0.66 s (``python benchmarks/bench_compile.py``). The two builds round
 differently; ``tests/unit/test_optimised_build.py`` bounds the difference on a
-closed-loop run."""
+closed-loop run.
+
+A test's simulations are closed when it ends (``pytest_runtest_call``), so that a later
+test of the same parts takes them as built instead of compiling them again
+(``Simulation.close``; ``tests/api/test_public_api.py`` holds such a simulation to a new
+one, bit for bit)."""
 
 import os
+
+import pytest
 
 os.environ.setdefault("TI_ADVANCED_OPTIMIZATION", "0")
 
@@ -20,6 +27,26 @@ def pytest_configure(config):
     from wormfield import runtime
 
     runtime.init(arch="cpu", precision="f64")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_call(item):
+    """The simulations a test builds (not its fixtures'), closed when it ends."""
+    from wormfield.simulation import Simulation
+
+    built, init = [], Simulation.__init__
+
+    def recorded(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        built.append(self)
+
+    Simulation.__init__ = recorded
+    try:
+        yield
+    finally:
+        Simulation.__init__ = init
+        for sim in built:
+            sim.close()
 
 
 # the repository's root: where the tests find files of the checkout (never put on sys.path)

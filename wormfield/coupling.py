@@ -70,7 +70,7 @@ class FieldToBody:
         rings, sectors = self.rings, self.sectors = A.shape[0], C.shape[0]
         self.n_circ = C.shape[1]
         self.taps = a_idx.shape[1] * c_idx.shape[1]  # the field cells a body cell's command reads
-        mem = FieldGroup()  # one SNode tree (wormfield/device.py)
+        self._mem = mem = FieldGroup()  # one SNode tree (wormfield/device.py)
         self.a_idx = mem.field(ti.i32, a_idx.shape, fill=a_idx)
         self.a_w = mem.field(float, a_w.shape, fill=a_w.astype(body.dtype))
         self.c_idx = mem.field(ti.i32, c_idx.shape, fill=c_idx)
@@ -86,6 +86,13 @@ class FieldToBody:
         self.serial_copies = device.serial_copies()
         self.by_worm = device.on_cpu()  # ``apply``'s loop
         self.ahead, self.head, self._ahead_field_steps = 0, 0, 0  # control steps queued; the body's next slot
+        device.remember(self)
+
+    def renew(self) -> None:
+        """Back to what the constructor left, its kernels still compiled (after its
+        field's and body's own ``renew``: how a closed ``Simulation`` hands it on)."""
+        device.restore(self)
+        self._mem.renew()
 
     @property
     def state_bytes(self) -> int:

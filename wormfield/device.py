@@ -7,7 +7,11 @@ simulations (some 50 fields each) crashed inside Taichi. A ``FieldGroup`` places
 an object's fields in one tree and fills the constant ones once the tree exists: a
 simulation (field, body, coupling) takes three trees, so a process can build about 170.
 Trees are not freed: in Taichi 1.7.4, a field declared after ``SNodeTree.destroy()``
-came out with members of different shapes.
+came out with members of different shapes. They are used again instead: ``renew`` puts
+every field of a group back as ``finalize`` left it, ``remember`` and ``restore`` keep and
+put back an object's attributes, so that an object (a body, a field) can stand in for a new one of
+the same arguments, its kernels compiled (``Simulation.close``; a Taichi kernel of a
+data-oriented object is compiled for that object alone).
 
 Spreading a short parallel loop over the CPU's threads. Taichi 1.7.4's CPU backend cuts
 the outermost range-for of a kernel into tasks of 512 consecutive iterations, whatever
@@ -175,7 +179,9 @@ class Writer:
 class FieldGroup:
     def __init__(self):
         self._builder = ti.FieldsBuilder()
-        self._fills = []
+        self._fields = []
+        self._fills = {}  # id(field) -> its constant values
+        self._renew = None
         self.tree = None
 
     def field(self, dtype, shape, n: int | None = None, fill: np.ndarray | None = None):
@@ -187,14 +193,40 @@ class FieldGroup:
             self._builder.dense(ti.axes(*range(len(shape))), shape).place(f)
         else:
             self._builder.place(f)
+        self._fields.append(f)
         if fill is not None:
-            self._fills.append((f, fill))
+            self._fills[id(f)] = fill
         return f
 
     def finalize(self) -> None:
         """Allocate the tree (the fields are usable from here on) and fill the constants."""
         self.tree = self._builder.finalize()
-        if self._fills:
-            fields, values = zip(*self._fills)
-            Writer(*fields)(*values)
-        self._fills = []
+        filled = [f for f in self._fields if id(f) in self._fills]
+        if filled:
+            Writer(*filled)(*[self._fills[id(f)] for f in filled])
+
+    def renew(self) -> None:
+        """Every field back to what ``finalize`` left: the constants filled, the rest zero
+        (as Taichi allocates them), in one launch (and a 0-d field's assignment)."""
+        if self._renew is None:  # Taichi warns of static unrolls over 32 items: 32 fields a kernel
+            arrays = [f for f in self._fields if f.shape]
+            self._renew = [Writer(*arrays[k:k + 32]) for k in range(0, len(arrays), 32)]
+        for writer in self._renew:
+            writer(*[self._fills.get(id(f), 0) for f in writer.fields])
+        for f in self._fields:
+            if not f.shape:
+                f[None] = [0] * f.n if isinstance(f, ti.MatrixField) else 0
+
+
+def remember(obj) -> None:
+    """Keep ``obj``'s attributes as its constructor left them, for ``restore``."""
+    obj._as_built = dict(vars(obj))
+
+
+def restore(obj) -> None:
+    """``obj``'s attributes back to what ``remember`` kept: those set since dropped, those
+    rebound put back (a method replaced on the instance, a counter)."""
+    as_built = obj._as_built
+    vars(obj).clear()
+    vars(obj).update(as_built)
+    obj._as_built = as_built

@@ -37,8 +37,8 @@ class Metrics:
     ROLLED_OVER = math.pi / 2  # rad: past this the body lies on its back or side beyond
 
     def __init__(self, sim: Simulation, worm: int = 0):
-        self.sim = sim
         self.worm = worm
+        self.weight = sim.body.total_mass * sim.cfg.world.gravity  # N, for the cost of transport
         self.g = sim.geometry
         s = sim.cfg.simulation
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
@@ -176,8 +176,7 @@ class Metrics:
         dist = self._travel()
         if dist < 1e-3:
             return float("nan")
-        weight = self.sim.body.total_mass * self.sim.cfg.world.gravity
-        return self._change(self.WORK) / (weight * dist)
+        return self._change(self.WORK) / (self.weight * dist)
 
 
 def time_to_goal(metrics, goal: dict, body_length: float) -> float:

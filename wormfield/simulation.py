@@ -13,6 +13,8 @@ record is made (``observe``).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 from dataclasses import dataclass
 
@@ -50,6 +52,39 @@ def layout_key(cfg: Config) -> str:
         d["terrain"].pop("seed")
     d["log"].pop("out")
     return json.dumps(d, sort_keys=True, default=str)
+
+
+# parts key (``_parts_key``) -> [(body, field, coupling)] handed on by closed simulations
+_SPARE_PARTS: dict[str, list] = {}
+
+
+def _digest(h, value) -> None:
+    """Feed ``value`` (dataclasses, arrays, containers, scalars) into the hash ``h``."""
+    if dataclasses.is_dataclass(value):
+        h.update(type(value).__name__.encode())
+        for f in dataclasses.fields(value):
+            h.update(f.name.encode())
+            _digest(h, getattr(value, f.name))
+    elif isinstance(value, np.ndarray):
+        h.update(f"{value.dtype}{value.shape}".encode())
+        h.update(np.ascontiguousarray(value).tobytes())
+    elif isinstance(value, (list, tuple)):
+        h.update(b"[")
+        for v in value:
+            _digest(h, v)
+        h.update(b"]")
+    elif isinstance(value, dict):
+        _digest(h, sorted(value.items()))
+    else:
+        h.update(repr(value).encode())
+
+
+def _parts_key(*built_from) -> str:
+    """What the device parts are built from (the geometry and the ground themselves, not
+    the config that names them), hashed: parts of equal keys are interchangeable."""
+    h = hashlib.sha256()
+    _digest(h, list(built_from))
+    return h.hexdigest()
 
 
 def steers(d) -> bool:
@@ -107,12 +142,19 @@ class Simulation:
     worm's field populations and sensor maps on the field grid ((n_axial, n_circ), row 0
     at the head); ``reset()`` starts over. ``t`` (s), ``steps`` and ``batch`` say where
     it stands; ``geometry``, ``body``, ``field`` and ``sensors`` are the parts.
+
+    ``close()`` (or leaving a ``with Simulation(...) as sim:`` block) hands the body, field
+    and coupling on, their memory and compiled kernels, to the next Simulation built in
+    the process of the same body, ground, contact, field, batch, substep and schedule
+    (``_parts_key``: what the parts are built from, the sensors and signals aside); that one
+    starts as a new one would, bit for bit, without compiling (Taichi frees neither
+    memory nor kernels, so a process that builds simulations without closing them
+    compiles each anew, and after about 170 runs out of SNode trees:
+    ``wormfield/device.py``). A closed simulation, and the parts it held, must not be
+    used again.
     """
 
     def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None):
-        from wormfield.fields import NeuralField
-        from wormfield.mechanics.body import Body
-
         self.cfg = cfg
         s = cfg.simulation
         if worms is not None:
@@ -128,34 +170,74 @@ class Simulation:
         self.batch = batch
         self.geometry = build(cfg.body)
         self.ground = make_terrain(cfg.terrain)
-        self.body = Body(self.geometry, cfg.contact, self.ground, batch=batch, dt=s.substep,
-                         gravity=(0.0, 0.0, -cfg.world.gravity), schedule=s.kernel_schedule)
         self.start_positions = placed(self.geometry, self.ground)
         self.rings, self.sectors = self.geometry.grid
         self.neural = cfg.control.mode == "neural"
         self.substeps = int(round(s.control_dt / s.substep))
         self.field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
-        self.field = NeuralField(cfg.fields, batch=batch, schedule=s.kernel_schedule) if self.neural else None
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors,
                             margin=cfg.control.field_margin)
+        self.body, self.field, self.coupling = self._parts(cfg, batch)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
         self.reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
                        if cfg.sensors.feedback and cfg.sensors.head_pitch else None)
-        self.coupling = None
         # the field's steps, the readout and the body's substeps of a control step in one
         # launch (FieldToBody): on the CPU, with the fused schedule; elsewhere one launch
         # a step (wormfield/device.py, many_steps_per_launch)
         self.one_launch = self.neural and self.field.schedule == "fused" and device.many_steps_per_launch()
-        if self.neural:
-            from .coupling import FieldToBody
-            self.coupling = FieldToBody(self.field, self.body, self.grid, blur=cfg.control.readout_blur)
         self.ground_frame = np.array([w.descending.turn_frame == "ground" and steers(w.descending) for w in self.worms])
         self.last_maps = None
         self.last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
         self.reset()
 
+    def _parts(self, cfg: Config, batch: int) -> tuple:
+        """The body, field and coupling: a closed simulation's of the same key, renewed
+        (as built, without compiling), or new ones."""
+        from wormfield.fields import NeuralField
+        from wormfield.mechanics.body import Body
+
+        from .coupling import FieldToBody
+
+        s = cfg.simulation
+        gravity = (0.0, 0.0, -cfg.world.gravity)
+        fields = cfg.fields if self.neural else None
+        self._parts_key = _parts_key(self.geometry, cfg.contact, self.ground, batch, s.substep, gravity,
+                                     s.kernel_schedule, fields, cfg.control.field_margin, cfg.control.readout_blur,
+                                     str(device.np_float()))
+        spare = _SPARE_PARTS.get(self._parts_key)
+        if spare:
+            parts = spare.pop()
+            for part in parts:
+                if part is not None:
+                    part.renew()
+            return parts
+        body = Body(self.geometry, cfg.contact, self.ground, batch=batch, dt=s.substep, gravity=gravity,
+                    schedule=s.kernel_schedule)
+        if fields is None:
+            return body, None, None
+        field = NeuralField(fields, batch=batch, schedule=s.kernel_schedule)
+        return body, field, FieldToBody(field, body, self.grid, blur=cfg.control.readout_blur)
+
+    def close(self) -> None:
+        """Hand the body, field and coupling on to the next Simulation of the same parts
+        (the class's docstring); nothing of this one may be used after."""
+        if self.body is not None:
+            _SPARE_PARTS.setdefault(self._parts_key, []).append((self.body, self.field, self.coupling))
+            self.body = self.field = self.coupling = None
+
+    def __enter__(self) -> "Simulation":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _check_open(self) -> None:
+        if self.body is None:
+            raise RuntimeError("this Simulation was closed: its parts went on to another; build a new one")
+
     def reset(self) -> None:
+        self._check_open()
         self.body.reset(self.start_positions)
         if self.field is not None:
             self.field.reset(seed=self.seeds)
@@ -179,6 +261,7 @@ class Simulation:
         ``pitch`` (-1 head down to 1 head up); those not given keep following the config.
         ``reset`` drops what was held. Whatever the field had run ahead under the old
         signals is run again."""
+        self._check_open()
         from .config import RANGES
 
         worms = range(self.batch) if worm is None else [worm]
@@ -210,6 +293,7 @@ class Simulation:
         """``count`` control steps. In the neural mode (the field's fused schedule, on
         the CPU) without sensory feedback, the field runs ahead of the body
         (``_advance_ahead``); else one control step at a time."""
+        self._check_open()
         if self.one_launch and not self.cfg.sensors.feedback:
             self._advance_ahead(count)
             return
@@ -356,6 +440,7 @@ class Simulation:
     # --- records ---------------------------------------------------------------------------
     def observe(self) -> Observation:
         """Copy the state to the host (``problems`` checks it)."""
+        self._check_open()
         state = self.body.snapshot()  # one launch
         x = state["x"]
         if self.neural:  # the commands live on the device; copied only for the record

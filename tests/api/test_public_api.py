@@ -59,6 +59,59 @@ def test_a_held_descending_signal_equals_the_same_signal_from_the_config():
         sim.set_descending(2, turn=0.1)
 
 
+@pytest.mark.parametrize("schedule", ["auto", "wide"])
+def test_a_closed_simulations_parts_start_the_next_as_new_ones_would(schedule):
+    """A simulation built on a closed one's parts runs as that one did when it was new,
+    bit for bit, though the closed one ran on, pushed and patched (its gravity changed,
+    a method of its body replaced, a signal set while its field ran ahead): feedback,
+    noise and a turn, so that every part's state is read; under the fused and the wide
+    schedules."""
+    wormfield.init()
+    cfg = config.load(None, ["sensors.feedback=true", "sensors.noise=0.01", "fields.noise_std=0.005",
+                             "descending.turn=0.5", f'simulation.kernel_schedule="{schedule}"'])
+    names = ("positions", "f_normal", "f_friction", "act_c", "act_l", "axial_strain", "work")
+    first = wormfield.Simulation(cfg)
+    first.advance(30)
+    new = first.observe()
+    assert np.abs(new.positions - first.start_positions).max() > 1e-4  # it moved
+    first.body.set_gravity((0.0, 0.0, -3.0))
+    dt, mu_static, mu_kinetic, *multipliers = first.body.friction_args()
+    first.body.friction_args = lambda: (dt, 0.2 * mu_static, 0.2 * mu_kinetic, *multipliers)  # slippery
+    first.set_descending(0, turn=-0.5)
+    first.advance(5)
+    parts = (first.body, first.field, first.coupling)
+    first.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        first.advance(1)
+    with wormfield.Simulation(cfg) as reused:
+        assert (reused.body, reused.field, reused.coupling) == parts
+        reused.advance(30)
+        again = reused.observe()
+        for name in names:
+            assert np.array_equal(getattr(again, name), getattr(new, name)), name
+    assert reused.body is None  # closed: its parts spare again
+
+
+def test_parts_are_handed_on_only_to_the_same_ground_and_body():
+    """The key of a simulation's parts is made of what they are built from, not of the
+    config that names it: the same rough ground mirrored (another ground under the same
+    config, as tests/physics/test_closed_loop.py makes it), or a body of other rings,
+    takes other parts."""
+    import dataclasses
+
+    from wormfield.mechanics.geometry import build
+    from wormfield.simulation import _parts_key, make_terrain
+
+    cfg = config.load(None, ['terrain.kind="rough"'])
+    ground = make_terrain(cfg.terrain)
+    mirrored = dataclasses.replace(ground, heights=ground.heights[:, ::-1].copy())
+    shorter = build(dataclasses.replace(cfg.body, rings=cfg.body.rings - 2))
+    key = _parts_key(build(cfg.body), ground, 1)
+    assert key == _parts_key(build(cfg.body), make_terrain(cfg.terrain), 1)
+    assert key != _parts_key(build(cfg.body), mirrored, 1)
+    assert key != _parts_key(shorter, ground, 1) and key != _parts_key(build(cfg.body), ground, 2)
+
+
 def test_a_signal_changed_mid_run_reruns_what_the_field_ran_ahead():
     """Open loop the field runs ahead of the body under the signals it had: a change
     between two ``advance`` calls must apply from there on. Against a schedule that

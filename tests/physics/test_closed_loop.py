@@ -26,6 +26,7 @@ def final_positions(c):
         sim, metrics, _, error = simulate(c)
         assert error is None
         _RUNS[key] = sim.body.positions(), metrics
+        sim.close()  # its parts to the next run's simulation (Simulation.close)
     return _RUNS[key]
 
 
@@ -210,6 +211,7 @@ def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
         x = sim.body.positions()[0, :sim.sectors]
         heads.append((x[:, 0].mean(), x[:, 2].min()))
         pitches.append(max(seen))
+        sim.close()
     (x_reflex, z_reflex), (x_without, _) = heads
     assert x_reflex > 0.83 and z_reflex > 0.05 and x_without < 0.75, heads
     assert pitches[0] > 0.0 and pitches[1] == 0.0, pitches

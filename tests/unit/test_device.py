@@ -1,4 +1,5 @@
-"""wormfield.device's Writer: several fields set in one kernel, as from_numpy sets each."""
+"""wormfield.device: the Writer, which sets several fields in one kernel as from_numpy sets
+each, and a FieldGroup renewed to what it held when finalized."""
 
 import numpy as np
 import pytest
@@ -45,3 +46,24 @@ def test_a_writer_refuses_a_0d_field():
     mem.finalize()
     with pytest.raises(ValueError, match="one or more axes"):
         Writer(a)
+
+
+def test_a_renewed_group_holds_what_it_held_when_finalized():
+    """``FieldGroup.renew``: the constants filled again, every other field zero (as Taichi
+    allocates it), a 0-d vector field too, whatever was written since; 40 fields, more
+    than one kernel's 32 (a static unroll of more makes Taichi warn)."""
+    mem = FieldGroup()
+    const = mem.field(ti.f64, (3, 2), fill=np.arange(6.0).reshape(3, 2))
+    ints = mem.field(ti.i32, 4, n=2, fill=np.arange(8).reshape(4, 2))
+    state = [mem.field(ti.f64, 5) for _ in range(37)]
+    gravity = mem.field(ti.f64, (), n=3)
+    mem.finalize()
+    Writer(const, ints)(-1.0, 7)
+    for some in (state[:20], state[20:]):  # a Writer of 20 fields: no warning either
+        Writer(*some)(*[3.0] * len(some))
+    gravity[None] = [1.0, 2.0, 3.0]
+    mem.renew()
+    assert np.array_equal(const.to_numpy(), np.arange(6.0).reshape(3, 2))
+    assert np.array_equal(ints.to_numpy(), np.arange(8).reshape(4, 2))
+    assert all(f.to_numpy().max() == 0.0 == f.to_numpy().min() for f in state)
+    assert np.array_equal(gravity.to_numpy(), np.zeros(3))
