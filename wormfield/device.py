@@ -9,9 +9,9 @@ simulation (field, body, coupling) takes three trees, so a process can build abo
 Trees are not freed: in Taichi 1.7.4, a field declared after ``SNodeTree.destroy()``
 came out with members of different shapes. They are used again instead: ``renew`` puts
 every field of a group back as ``finalize`` left it, ``remember`` and ``restore`` keep and
-put back an object's attributes, so that an object (a body, a field) can stand in for a new one of
-the same arguments, its kernels compiled (``Simulation.close``; a Taichi kernel of a
-data-oriented object is compiled for that object alone).
+put back an object's attributes, so that an object (a body, a field) can stand in for a
+new one of the same arguments, its kernels compiled (``Simulation.close``; a Taichi
+kernel of a data-oriented object is compiled for that object alone).
 
 Spreading a short parallel loop over the CPU's threads. Taichi 1.7.4's CPU backend cuts
 the outermost range-for of a kernel into tasks of 512 consecutive iterations, whatever
@@ -207,7 +207,7 @@ class FieldGroup:
 
     def renew(self) -> None:
         """Every field back to what ``finalize`` left: the constants filled, the rest zero
-        (as Taichi allocates them), in one launch (and a 0-d field's assignment)."""
+        (as Taichi allocates them): a launch per 32 fields, an assignment per 0-d field."""
         if self._renew is None:  # Taichi warns of static unrolls over 32 items: 32 fields a kernel
             arrays = [f for f in self._fields if f.shape]
             self._renew = [Writer(*arrays[k:k + 32]) for k in range(0, len(arrays), 32)]
