@@ -95,6 +95,14 @@ def test_a_batch_equals_its_single_runs(runs):
     assert np.array_equal(v["batch_x"][1], v["single_b_x"])
 
 
+def test_a_closed_simulations_parts_start_the_next_as_a_new_one(runs):
+    """The second single run's body, field and coupling, closed and renewed under a new
+    simulation of its config (wide schedules, the work's f64 tree of its own): 0.3 s
+    equal to the bit to that run's, as on the CPU (tests/api/test_public_api.py)."""
+    v = runs["vulkan"]
+    assert bool(v["reused_parts"]) and np.array_equal(v["reused_b_x"], v["single_b_x"])
+
+
 def test_a_field_too_large_for_taichis_default_work_groups_runs_and_its_worms_agree(runs):
     """1,024 default worms' field, more elements than 65,535 groups of 128 threads (a
     Vulkan device may refuse such a launch: wormfield/runtime.py, VULKAN_BLOCK_DIM): it

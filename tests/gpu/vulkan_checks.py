@@ -82,6 +82,13 @@ for name, cfg in (("single_a_x", a), ("single_b_x", b)):
     sim = Simulation(cfg)
     sim.advance(30)
     result[name] = sim.observe().positions[0]
+# the last single run's parts, closed, under a new simulation of its config (Simulation.close)
+parts = (sim.body, sim.field, sim.coupling)
+sim.close()
+with Simulation(b) as reused:
+    result["reused_parts"] = np.array((reused.body, reused.field, reused.coupling) == parts)
+    reused.advance(30)
+    result["reused_b_x"] = reused.observe().positions[0]
 
 # the schedules a simulation picks by itself ("auto": wide off the CPU)
 result["auto_schedules"] = np.array([batch.field.schedule, batch.body.schedule])
