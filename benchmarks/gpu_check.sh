@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # The device check, for a machine with a CUDA GPU: the GPU tests on CUDA, then the
-# performance table with the batch up to 4,096 worms; 9 minutes at most (TESTS_TIMEOUT,
-# 300 s, and PERF_TIMEOUT, 240 s). Run from the repository root:
+# performance table with the batch up to 4,096 worms, then where 4,096 worms' device time
+# goes (benchmarks/profile_gpu_batch.py: a diagnosis, outside the verdict); 9.5 minutes at
+# most (TESTS_TIMEOUT 300 s, PERF_TIMEOUT 240 s, the profile what is left of CHECK_SECONDS,
+# 570 s, up to 150 s). Run from the repository root:
 #
 #     bash benchmarks/gpu_check.sh [ARCH] [RESULTS]
 #
 # ARCH: cuda (default), vulkan or gpu, on a real GPU (on lavapipe the tests need about
 # TESTS_TIMEOUT=600 and the table does not finish: there run `pytest -m gpu tests/gpu`).
-# RESULTS: where the log (gpu_check_ARCH.log: the device, the versions, the tests' and
-# the table's output) and the table (perf_ARCH_f32.json) go; default benchmarks/results.
+# RESULTS: where the log (gpu_check_ARCH.log: the device, the versions, the tests', the
+# table's and the profile's output), the table (perf_ARCH_f32.json) and the profile
+# (profile_ARCH_4096.json) go; default benchmarks/results. Taichi's profiler crashes
+# lavapipe (Mesa 22.3), so there the profile fails, after the verdict.
 #
 # Python: .venv/bin/python where the checkout has one; else $PYTHON (default python3),
 # which needs numpy, scipy, matplotlib, pytest, rich and colorama, and gets the rest from
@@ -60,5 +64,13 @@ echo "== tests/gpu on $ARCH"
 WORMFIELD_GPU_ARCH="$ARCH" WORMFIELD_GPU_REQUIRED=1 PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 timeout "${TESTS_TIMEOUT:-300}" "$PY" -m pytest -q -o addopts="" -p no:cacheprovider -rs tests/gpu || status=1
 echo "== wormfield perf --quick --arch $ARCH"
 timeout "${PERF_TIMEOUT:-240}" "$PY" -m wormfield.cli perf --quick --arch "$ARCH" --json "$RESULTS/perf_${ARCH}_f32.json" --force || status=1
+echo "== profile of 4,096 worms on $ARCH (a diagnosis: it does not change the verdict)"
+left=$(( ${CHECK_SECONDS:-570} - SECONDS ))
+if (( left >= 40 )); then
+    timeout $(( left < 150 ? left : 150 )) "$PY" benchmarks/profile_gpu_batch.py --batch 4096 --arch "$ARCH" \
+        --json "$RESULTS/profile_${ARCH}_4096.json" || echo "(the profile did not finish)"
+else
+    echo "(left out: ${left} s left of the check's ${CHECK_SECONDS:-570} s)"
+fi
 echo "== gpu_check: $([[ $status == 0 ]] && echo passed || echo FAILED), log $LOG"
 exit $status
