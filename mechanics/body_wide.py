@@ -140,11 +140,13 @@ class WideSteps:
         # the fibers, colour by colour, and the mirrored sweep beside (Body._fibers_mirrored)
         for b, i in ti.ndrange(B, N):
             self.body.x_alt[b, i] = self.body.x[b, i]
-        alpha = self.body.geometry.params.fiber_compliance / (dt * dt)
+        # alpha in each loop: a statement between the loops would be a serial task of its
+        # own, a launch a substep on a GPU
         for _pass in ti.static(range(self.body.fiber_passes)):
             for colour in ti.static(range(len(self.colour_spans))):
                 lo, hi = ti.static(self.colour_spans[colour])
                 for b, k in ti.ndrange(B, (lo, hi)):
+                    alpha = self.body.geometry.params.fiber_compliance / (dt * dt)
                     c = self.fiber_by_colour[k]
                     self.body._solve_fiber(self.body.x, b, self.nsoft + c, alpha)
                     self.body._solve_fiber(self.body.x_alt, b, self.nsoft + self.body.fiber_mirror[c], alpha)
