@@ -38,7 +38,10 @@ def main() -> int:
 
     import wormfield
 
-    rt = wormfield.init(arch=args.arch, precision="f32", kernel_profiler=True)
+    try:
+        rt = wormfield.init(arch=args.arch, precision="f32", kernel_profiler=True)
+    except ValueError as e:  # no such device here
+        ap.exit(2, f"profile_gpu_batch.py: {e}\n")
     import taichi as ti
     from taichi.lang import impl
 
