@@ -95,7 +95,7 @@ def main() -> int:
             line += f" {t['regs']:4d} {t['block']:5d} {t['grid']:6d} {t['blocks_per_sm']:6d}"
         print(line + "  " + t["name"])
     bound = args.batch * dt / (device_ms * 1e-3)
-    print(f"device-bound throughput: {bound:,.0f} worm-s per wall second ({args.batch} worms, "
+    print(f"device-bound throughput: {bound:,.1f} worm-s per wall second ({args.batch} worms, "
           f"the device never idle)")
     if args.json:
         out = dict(command="python benchmarks/profile_gpu_batch.py " + " ".join(
