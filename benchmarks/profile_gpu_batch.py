@@ -17,7 +17,6 @@ top-level loops in source order (``mechanics/body_wide.py``'s ``_substep`` for t
 """
 
 import argparse
-import collections
 import json
 import os
 import time
@@ -68,7 +67,7 @@ def main() -> int:
     records = prog.get_kernel_profiler_records()
     sim.close()
 
-    tasks = collections.OrderedDict()
+    tasks = {}  # task name -> its totals
     for r in records:
         t = tasks.setdefault(r.name, dict(name=r.name, count=0, ms=0.0, regs=r.register_per_thread,
                                           block=r.block_size, grid=r.grid_size,
