@@ -6,7 +6,7 @@ plain arithmetic (Cody-Waite range reduction and a Taylor polynomial), the UPDAT
 cells of a chunk become one vector computation (``NeuralField._update_chunk``): a sigmoid took 0.82
 ns with 8 lanes against 3.29 with ``ti.exp`` on the development CPU in f32 (3.11 against
 4.47 in f64), but 5.72 when not vectorised, so the few scalar tail cells of a run cost
-more than ``ti.exp`` would (``python benchmarks/bench_sigmoid.py [--precision f64]``).
+more than ``ti.exp`` would (``python studies/field/bench_sigmoid.py [--precision f64]``).
 
     exp(x) = 2^n exp(r),  n = floor(x / ln 2 + 1/2),  r = x - n ln 2 in [-ln 2 / 2, ln 2 / 2]
 

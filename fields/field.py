@@ -27,7 +27,7 @@ Two schedules of the same per-cell functions:
   most of the device idle (the body likewise: ``mechanics/body_wide.py``). Each of its
   ten parallel loops a step costs the CPU backend a dispatch to its threads, so on a
   2-core CPU it catches up with the fused schedule only at tens of millions of
-  multiply-adds a step (``python benchmarks/bench_schedules.py`` measures where).
+  multiply-adds a step (``python studies/field/bench_schedules.py`` measures where).
 
 The convolutions read and write flat 1-D copies, LANES consecutive outputs at a time
 (``_conv_chunk``), code that LLVM turns into SIMD instructions; the comments there and at
@@ -54,7 +54,7 @@ FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy (off the CP
 LANES = 4
 # cells of one update chunk (_update_chunk). 16 ran 150 x 32 at 2,866 / 2,841 steps/s
 # against 4,018 / 4,006 with 8, and 512 x 64 at 311 / 381 against 417 / 410; 1-D and the
-# default 210 x 8 alike (``python benchmarks/bench_schedules.py --grids 150x1 210x8 150x32
+# default 210 x 8 alike (``python studies/field/bench_schedules.py --grids 150x1 210x8 150x32
 # 512x64 --update-lanes 16``, fused column; two runs each)
 UPDATE_LANES = 8
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled
@@ -464,7 +464,7 @@ class NeuralField:
             self._halo_worm(b)
             self._around_worm(b)
 
-    # the stages of _convolve_worm (benchmarks/bench_field_stages.py times them one by one)
+    # the stages of _convolve_worm (studies/field/bench_field_stages.py times them one by one)
     @ti.func
     def _pad_worm(self, b):
         # the halo rows through the boundary's source index; the body's rows as a plain
@@ -527,7 +527,7 @@ class NeuralField:
         self._drives_worm(b)
         self._chunks_worm(b, stage)
 
-    # the update's two passes (benchmarks/bench_field_stages.py times them apart)
+    # the update's two passes (studies/field/bench_field_stages.py times them apart)
     @ti.func
     def _drives_worm(self, b):
         for g in range(2):

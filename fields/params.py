@@ -3,7 +3,7 @@
 Units: time in tau_e (the excitatory time constant), axial distances in cells (one cell
 per actuator pair along the body), circumferential widths in radians around the body.
 Values marked "seed" are the paper's; the rest the paper leaves open and were calibrated
-by ``python benchmarks/calibrate_field.py`` (see ``fields/CALIBRATION.md``).
+by ``python studies/field/calibrate_field.py`` (see ``fields/CALIBRATION.md``).
 """
 
 from __future__ import annotations

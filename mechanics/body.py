@@ -380,7 +380,7 @@ class Body:
         surface's own slope jumps at every edge of its cells, so a ring whose centre lay
         on an edge (the body starts on the line y = 0, one of the grid's) took its way
         down, and so its contact point, from the rounding: worms 1e-15 m apart on rough
-        ground were 0.14 mm apart after 10 ms (``benchmarks/probe_nudge.py``).
+        ground were 0.14 mm apart after 10 ms (``studies/body/probe_nudge.py``).
         Differenced across a cell the slope turns continuously with the point; on a
         plane it is the plane's."""
         u = (px - self.hf_origin[0]) / self.hf_spacing

@@ -107,7 +107,7 @@ def section_strain(g: BodyGeometry, x) -> np.ndarray:
     (mechanics/theory.py). The longitudinal springs (``axial_strain``) run on the surface
     between rings of different radii, so they read longer than the section wherever the
     tube narrows or widens (by 1.8 points on average under the prescribed wave:
-    ``python benchmarks/probe_slip.py``)."""
+    ``python studies/body/probe_slip.py``)."""
     c = ring_centres(g, x)
     return np.linalg.norm(np.diff(c, axis=1), axis=-1) / g.params.ring_spacing - 1.0
 

@@ -20,7 +20,7 @@ DT_MAX = 2e-3  # s
 # omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep caps every soft
 # spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms); the rings' compliances
 # below use what 0.25 ms allows. Beyond 0.5 ms the body's motion is chaotic
-# (``python benchmarks/probe_substep.py``).
+# (``python studies/body/probe_substep.py``).
 SUBSTEP = 2.5e-4  # s
 END_CAP_CHORDS = ("quarter", "disc")
 

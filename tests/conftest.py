@@ -6,7 +6,7 @@ variable ``TI_ADVANCED_OPTIMIZATION=0``, which the test's subprocesses inherit; 
 to 1 to test the optimised build). Each simulation compiles its kernels anew (they are
 bound to its fields) and compiling dominated the suite: the default config's first
 control step, which compiles, takes 21.7 s with them and 4.1 s without, the next 100
-steps 0.65 and 0.66 s (``python benchmarks/bench_compile.py``). The two builds round
+steps 0.65 and 0.66 s (``python studies/device/bench_compile.py``). The two builds round
 differently; ``tests/unit/test_optimised_build.py`` bounds the difference on a
 closed-loop run.
 

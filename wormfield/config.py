@@ -96,7 +96,7 @@ class Descending:
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
     # how far a full turn or pitch command scales one side's inhibition: 0.2, of the gains
     # swept on the mirror-symmetric body, the one whose radius shrinks with the command
-    # by more than the seeds' spread (benchmarks/sweeps/turning_symmetric.toml; 0.45 and
+    # by more than the seeds' spread (studies/sensors/sweeps/turning_symmetric.toml; 0.45 and
     # up at 0.9 stop the wave)
     turn_gain: float = 0.2
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
@@ -104,7 +104,7 @@ class Descending:
     # on the rings within turn_reach body lengths of the head, and, times the command's
     # size, behind them: ahead of the body's first anchor the weaker side swings the
     # head toward it, behind it the tail, which turns the body the other way
-    # (benchmarks/sweeps/turning_reach.toml; sensors/CALIBRATION.md, "The turn's mapping")
+    # (studies/sensors/sweeps/turning_reach.toml; sensors/CALIBRATION.md, "The turn's mapping")
     turn_squeeze: float = 1.0
     turn_squeeze_behind: float = -0.6
     turn_reach: float = 0.25

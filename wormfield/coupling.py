@@ -13,7 +13,7 @@ of its own (3 x fewer for the default grids).
 Open loop the field never reads the body, so it runs a block of control steps ahead
 (``run_ahead``): in one launch the body takes the commands the field queued in the
 launch before while the field computes the next block's, two CPU tasks per worm. One
-worm then keeps two cores busy (``python benchmarks/profile_run.py``, part 2, times the
+worm then keeps two cores busy (``python studies/device/profile_run.py``, part 2, times the
 launch of a record interval; ``wormfield perf``'s coupled rows, the whole run).
 """
 

@@ -30,7 +30,7 @@ leaves the bands' width alone until the weights around the body differ by about 
 and then adds to the turn.
 
 The sides are the body's own columns and sectors. The body's payload keeps it upright
-(a few degrees of roll under a turn; ``python benchmarks/probe_roll.py`` measures it);
+(a few degrees of roll under a turn; ``python studies/body/probe_roll.py`` measures it);
 a body that rolls further turns a turn command partly into a pitch command. With ``turn_frame = "ground"`` the command is meant
 in the ground's frame: turn and pitch are rotated by the roll the contact sensors read
 (``in_body_frame``, ``sensors.orientation.contact_roll``; when: ``_roll_for`` in

@@ -16,7 +16,7 @@ kernel of a data-oriented object is compiled for that object alone).
 Spreading a short parallel loop over the CPU's threads. Taichi 1.7.4's CPU backend cuts
 the outermost range-for of a kernel into tasks of 512 consecutive iterations, whatever
 ``ti.loop_config(block_dim=...)`` asks for, and hands whole tasks to its threads: a loop
-over 64 worms is one task, run on one thread (``python benchmarks/bench_cpu_spread.py``).
+over 64 worms is one task, run on one thread (``python studies/device/bench_cpu_spread.py``).
 A kernel that loops over ``count * stride()`` iterations and works only at the multiples
 of the stride puts one item (a worm) in each task, so the threads share the items; the
 idle iterations cost about a nanosecond each. On a GPU the stride is 1 (every iteration
@@ -24,14 +24,14 @@ is a thread).
 
 A small copy is the other way round: each top-level parallel loop costs the CPU backend
 more to hand out to its threads than a whole launch with a serial loop
-(``python benchmarks/bench_launch.py``), so the copies a record makes run serially on the
+(``python studies/device/bench_launch.py``), so the copies a record makes run serially on the
 CPU (``serial_copies``).
 
 Setting fields from the host. Taichi's ``from_numpy`` and ``fill`` compile a kernel per
 field they are called on (the field is the kernel's template argument; some 35 ms each
 here), and a simulation sets some fifty fields while it is built and reset. A ``Writer``
 sets a fixed list of fields in one kernel, compiled once: a simulation compiles seven
-(``python benchmarks/bench_compile.py`` lists the kernels a simulation compiles and
+(``python studies/device/bench_compile.py`` lists the kernels a simulation compiles and
 their time).
 """
 

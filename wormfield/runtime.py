@@ -26,7 +26,7 @@ PRECISIONS = ("f32", "f64")
 # asks for 128) takes loops up to 67 million elements. CUDA is left at Taichi's default:
 # it runs such loops grid-stride, and a large block can exceed a kernel's registers. On
 # lavapipe the larger groups run one worm at 0.74 of the speed, 64 worms at 1.08
-# (benchmarks/vulkan_block_dim.py).
+# (studies/device/vulkan_block_dim.py).
 VULKAN_BLOCK_DIM = 1024
 VULKAN_MIN_GROUPS = 65535  # work groups a launch every Vulkan device allows (the standard's minimum)
 LAUNCH_REFUSED = "Dispatch error : RhiResult(not_supported)"  # Taichi's, where a Vulkan launch is too large
@@ -44,7 +44,7 @@ _current: Runtime | None = None
 
 def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_profiler: bool = False) -> Runtime:
     """Initialise Taichi once; returns what is running. ``kernel_profiler``: Taichi's
-    per-kernel timing (benchmarks/profile_run.py)."""
+    per-kernel timing (studies/device/profile_run.py)."""
     global _current
     if arch not in ARCHES:
         raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHES)}")

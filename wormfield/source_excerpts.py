@@ -7,7 +7,7 @@ call site and a ``ti.static`` loop visits its body once per unrolled pass, so th
 excerpts are formatted over and over: building the default simulation and its first
 control step asks for 24,370 excerpts, 4,735 of them distinct, and without the cache
 the two took 6.3 s against 5.6 s with it, a second simulation in the same process 6.0 s
-against 4.9 s (one run of ``python benchmarks/bench_compile.py``, compiled as the tests
+against 4.9 s (one run of ``python studies/device/bench_compile.py``, compiled as the tests
 compile; these vary by a few tenths between runs).
 
 ``memoise`` wraps Taichi's formatting in a cache keyed by everything the excerpt is made

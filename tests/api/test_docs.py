@@ -22,13 +22,13 @@ def test_the_readme_stays_short():
 
 
 def test_the_readme_results_are_the_result_files():
-    r = subprocess.run([sys.executable, os.path.join(ROOT, "benchmarks", "readme_results.py")],
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "tools", "readme_results.py")],
                        capture_output=True, text=True, check=True)
     with open(os.path.join(ROOT, "README.md")) as fh:
         readme = fh.read()
     begin, end = "<!-- results: begin -->", "<!-- results: end -->"
     in_readme = readme[readme.index(begin):readme.index(end) + len(end)]
-    assert in_readme == r.stdout.strip(), "run: python benchmarks/readme_results.py --write"
+    assert in_readme == r.stdout.strip(), "run: python tools/readme_results.py --write"
 
 
 def test_no_tracked_file_speaks_of_rounds_of_work_or_issue_numbers():

@@ -169,10 +169,10 @@ def test_the_wheel_holds_one_top_level_package(tmp_path):
 
 def test_the_source_tree_runs_uninstalled_once_its_subpackages_are_linked(tmp_path):
     """The device check's way on a machine that cannot install
-    (``benchmarks/link_subpackages.py``): a copy of the tree, its subpackages linked
+    (``tools/link_subpackages.py``): a copy of the tree, its subpackages linked
     inside wormfield/, imports every ``wormfield.*`` from the copy. (This process's
     editable install would find them in the checkout instead: the paths tell which.)"""
-    sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
     try:
         from link_subpackages import link_subpackages
     finally:

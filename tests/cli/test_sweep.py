@@ -133,7 +133,7 @@ def test_the_base_config_of_a_sweep_file_is_used(tmp_path):
 
 
 def test_the_committed_sweep_files_are_valid_and_their_results_match_their_grids():
-    """benchmarks/sweeps/*.toml (the slope and turning studies): each parses with
+    """studies/sensors/sweeps/*.toml (the slope and turning studies): each parses with
     every combination's config valid, and the results.csv its header comment names
     holds one row per run of its grid."""
     import glob
@@ -141,7 +141,7 @@ def test_the_committed_sweep_files_are_valid_and_their_results_match_their_grids
     import re
 
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    files = sorted(glob.glob(os.path.join(root, "benchmarks", "sweeps", "*.toml")))
+    files = sorted(glob.glob(os.path.join(root, "studies", "sensors", "sweeps", "*.toml")))
     assert len(files) >= 6
     for path in files:
         spec = sweep.read_sweep(path)

@@ -5,7 +5,7 @@ the reason where no Vulkan device starts; CI installs lavapipe, so it runs there
 The checks run in two processes (Taichi's arch is fixed per process): the same script
 (``vulkan_checks.py``) on the CPU and on Vulkan, both f32, compared here; and the
 default run, 2 s, through the command line on both. ``WORMFIELD_GPU_ARCH=cuda`` runs
-them on CUDA instead (``benchmarks/gpu_check.sh``), and ``WORMFIELD_GPU_REQUIRED=1``
+them on CUDA instead (``tools/gpu_check.sh``), and ``WORMFIELD_GPU_REQUIRED=1``
 makes a device that does not start a failure rather than a skip (a device check that
 skipped every test has checked nothing)."""
 

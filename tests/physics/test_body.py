@@ -389,7 +389,7 @@ def crawl(amplitude=1.0, wavelength=0.67, frequency=0.5, mu=1.0, seconds=8.0, wa
 
 def test_prescribed_wave_crawls_opposite_to_the_wave_at_the_theory_speed():
     """Within 15 % of eq. 3's no-slip speed from the rest length (the body's goal; 5.6 %
-    short, measured: ``python benchmarks/probe_slip.py``)."""
+    short, measured: ``python studies/body/probe_slip.py``)."""
     c = crawl()
     assert c["speed"] > 0  # the wave runs to the tail, the body forward
     assert c["speed"] == pytest.approx(theory.predicted_speed(c["section"], c["V"]), rel=0.15)

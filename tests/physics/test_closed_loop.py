@@ -340,7 +340,7 @@ def test_the_neural_crawl_outruns_eq_3_where_its_end_rings_slide_forward_under_l
     of each period the body stands on its end rings while the wave stretches it between
     them, and they slide forward under load: it goes faster than eq. 3 from its own
     sections' strain and measured wave speed (``Metrics.slip``'s measure), while the
-    rings between stand still. ``python benchmarks/probe_slip.py --neural --set
+    rings between stand still. ``python studies/body/probe_slip.py --neural --set
     descending.w_iae=1.25 --set descending.w_ipe=0.55`` (the same run, f64): 1.25 x eq. 3;
     the rings' velocity weighted by their share of the weight +6.5 mm/s, of which the
     head ring +3.6 and the tail ring +2.8, the rings between +0.2 mm/s; the end rings
@@ -387,7 +387,7 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
 def test_the_turn_grows_with_the_command_on_both_sides(crawls):
     """The turn's calibration (descending.turn_gain 0.2, the squeeze 1 within 0.25 body
     lengths of the head and -0.6 behind, with the blurred readout and the field margin;
-    benchmarks/sweeps/turning_reach.toml): a command of 0.9 turns the worm further than
+    studies/sensors/sweeps/turning_reach.toml): a command of 0.9 turns the worm further than
     0.45, to the left and to the right (in 12 s, noise off, 5.7 and 14.5 degrees). Body,
     field and readout are mirror-symmetric, so without noise a right turn is a left
     one's mirror image: the headings' sum is rounding (f64; mechanics/CALIBRATION.md,

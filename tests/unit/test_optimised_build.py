@@ -1,5 +1,5 @@
 """The tests compile their kernels without Taichi's advanced optimizations
-(``tests/conftest.py``; ``python benchmarks/bench_compile.py`` times both builds): the
+(``tests/conftest.py``; ``python studies/device/bench_compile.py`` times both builds): the
 optimised build, which runs take, must compute the same physics."""
 
 import os

@@ -1,0 +1,80 @@
+"""Where a body substep's time goes: the default body with one part of its solver
+removed at a time (an empty replacement), microseconds per substep.
+
+    python studies/device/bench_body_parts.py [--precision f32]
+
+The parts: the per-spring velocity damping, the actuators' work, the soft springs'
+Jacobi projection, the fibers' mirrored Gauss-Seidel sweeps, the ground contact. A
+part's cost is the full substep's time less the time without it (the bodies without a
+part do not move right; only their time is of interest).
+"""
+
+import argparse
+
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
+    a = ap.parse_args()
+
+    from wormfield import runtime
+
+    runtime.init("cpu", a.precision)
+    import taichi as ti
+
+    from wormfield.experiments.perf import _rate
+    from wormfield.mechanics import terrain
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build, placed
+    from wormfield.mechanics.params import BodyParams
+
+    @ti.data_oriented
+    class NoDamping(Body):
+        @ti.func
+        def _damp_spring(self, b, c, keep):
+            pass
+
+    @ti.data_oriented
+    class NoWork(Body):
+        @ti.func
+        def _spring_work(self, b, c, rest):
+            return ti.cast(0.0, ti.f64)
+
+    @ti.data_oriented
+    class NoSoftSprings(Body):
+        @ti.func
+        def _soft_springs_jacobi(self, b):
+            pass
+
+    @ti.data_oriented
+    class NoFibers(Body):
+        @ti.func
+        def _fibers_mirrored(self, b, gain):
+            pass
+
+    @ti.data_oriented
+    class NoContact(Body):
+        @ti.func
+        def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
+            pass
+
+    g = build(BodyParams())
+    full = None
+    print(f"default body, {a.precision}: us per substep (and the part's share)")
+    for name, cls in (("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
+                      ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
+                      ("without contact", NoContact)):
+        body = cls(g)
+        body.reset(placed(g, terrain.flat()))
+        body.set_activation(0.5, 0.3)
+        body.step(1)  # compile
+        us = 1e6 / _rate(body.step, 8, 1.0)
+        full = us if full is None else full
+        share = "" if cls is Body else f"  ({100 * (full - us) / full:4.1f} %)"
+        print(f"  {name:>22} {us:6.1f}{share}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,41 @@
+"""The head at the step: where the head ring is, how high its lowest node is and the
+pitch in force, every half second of the suite's step scenario with feedback.
+
+    python studies/sensors/probe_step.py [--duration 20] [--seed 0] [--set KEY=VALUE ...]
+
+The suite's step (5 cm high, its face at x = 0.75 m, 5 cm ahead of the head), the
+feedback controller and the suite's field noise, f32. Each line: the time; the head
+ring's mean x (m) and its lowest node's height (m, the node's centre: its surface is
+``body.node_radius`` lower); the descending pitch in force (the head's reflex's, with
+``sensors.head_pitch``); the centre of mass's x. A head that stays behind x = 0.75
+while its lowest node rises to the step's height and falls back each wave is pressed
+against the face; one that passes 0.75 with its lowest node above 0.05 is on the step.
+"""
+
+import argparse
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    a = ap.parse_args()
+    from wormfield import config, runtime, simulation
+
+    runtime.init("cpu", "f32")
+    c = config.load(None, ['terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75",
+                           "sensors.feedback=true", "fields.noise_std=0.005", f"simulation.seed={a.seed}", *a.set])
+    sim = simulation.Simulation(c)
+    n, every = sim.sectors, round(0.5 / c.simulation.control_dt)
+    print(f"{'t s':>6} {'head x m':>9} {'lowest m':>9} {'pitch':>6} {'centre x m':>10}")
+    while sim.t < a.duration - 1e-9:
+        sim.advance(every)
+        x = sim.body.positions()[0]
+        print(f"{sim.t:6.1f} {x[:n, 0].mean():9.4f} {x[:n, 2].min():9.4f} {sim.signals[0]['pitch']:6.2f} "
+              f"{x[:, 0].mean():10.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
