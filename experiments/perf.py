@@ -8,8 +8,13 @@
   kernels), compile time apart from steady state, and the convolution multiply-add rate
   reached, against this machine's BLAS multiply-add rate (an upper bound of what the
   cores can do, measured here with a matrix product);
-- body: substeps per second and simulated seconds per wall second, default and 4x finer;
-- coupled: the default run with and without logging (overhead, log size);
+- body: substeps per second and simulated seconds per wall second, the default solver
+  against the one it replaced (jacobi, at its substep) and on a 4x finer mesh;
+  nanoseconds per spring- and node-substep, and the fraction reached of a bound timed
+  beside (one serial pass over the springs);
+- coupled: the default run with and without logging (overhead, log size), and with
+  jacobi's solver;
+- first run: ``wormfield run --duration 2`` from an empty kernel cache, then warm;
 - batch: worm-seconds per wall second of B worms against B = 1, and state per worm; on a
   GPU up to 4,096 worms, the wide schedule and the fused one side by side.
 
@@ -17,11 +22,11 @@ The field's and the body's rates are the best of five timings, the field's two s
 timed in turn (``_rates``); the coupled and batch rows time whole runs once.
 """
 
-from __future__ import annotations
 
 import time
 
 import numpy as np
+import taichi as ti
 
 from wormfield.fields import FieldParams
 from wormfield.fields import kernels as K
@@ -34,6 +39,17 @@ FIELD_CASES = [("1-D 150", dict(n_axial=150, n_circ=1)),
                 dict(n_axial=_DEFAULT.n_axial, n_circ=_DEFAULT.n_circ)),
                ("2-D 150x32", dict(n_axial=150, n_circ=32)),
                ("2-D 512x64", dict(n_axial=512, n_circ=64))]
+
+
+def versions() -> dict:
+    """The package versions and the machine a table was measured with."""
+    import importlib.metadata
+    import os
+    import platform
+
+    names = ("wormfield", "taichi", "numpy", "scipy")
+    return dict({n: importlib.metadata.version(n) for n in names}, python=platform.python_version(),
+                machine=platform.machine(), processor=platform.processor(), cores=os.cpu_count())
 
 
 def machine_mac_rate(precision: str, seconds: float = 0.5) -> float:
@@ -49,7 +65,6 @@ def machine_mac_rate(precision: str, seconds: float = 0.5) -> float:
 
 
 def _timed(step, n: int) -> float:
-    import taichi as ti
 
     t0 = time.perf_counter()
     step(n)
@@ -84,7 +99,6 @@ def _rate(step, n_min: int, seconds: float) -> float:
 
 
 def field_rows(quick: bool = False) -> list[dict]:
-    import taichi as ti
 
     from wormfield.fields import NeuralField
     from wormfield.fields.reference import ReferenceField
@@ -119,50 +133,89 @@ def format_field_rows(rows, machine_gmac: float) -> str:
     return "\n".join(out)
 
 
-BODY_CASES = [("default 12 x 28", dict()), ("4x finer 24 x 56", dict(strands=24, rings=56))]
+# the body's rows: the default solver and the one it replaced, each at the substep it is
+# calibrated at (mechanics.params.SOLVER_SUBSTEP), and the default solver on a 4x finer mesh
+BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi")), ("default 12 x 28, shape", dict(solver="shape")),
+              ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56))]
+
+
+@ti.kernel
+def _stream_springs(x: ti.template(), ends: ti.template(), n: ti.i32):
+    """The body rows' bound: a serial loop over the springs, one thread as a fused worm
+    runs, ``n`` times: each spring's two ends read, its length taken and both ends
+    written, the least one pass of any solver does."""
+    for _ in range(1):
+        for t in range(n):
+            for c in range(ends.shape[0]):
+                i, j = ends[c][0], ends[c][1]
+                d = x[0, i] - x[0, j]
+                step = 1e-9 / (d.norm() + 1e-12) * d
+                x[0, i] = x[0, i] - step
+                x[0, j] = x[0, j] + step
 
 
 def body_rows(quick: bool = False) -> list[dict]:
     """Substeps per second of the braided-mesh body crawling under a prescribed wave on
-    flat ground, and simulated seconds per wall second at its default substep."""
-    import taichi as ti
+    flat ground, per solver at its calibrated substep: simulated seconds per wall second,
+    nanoseconds per spring-substep and per node-substep, and the fraction of the bound (one
+    serial pass over the springs, ``_stream_springs``, timed beside) a substep reaches."""
 
     from wormfield.mechanics import prescribed
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build
-    from wormfield.mechanics.params import BodyParams
+    from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
 
     seconds = 0.5 if quick else 2.0
     rows = []
     for name, case in BODY_CASES:
         p = BodyParams(**case)
         t0 = time.perf_counter()
-        body = Body(build(p))
+        body = Body(build(p), dt=SOLVER_SUBSTEP[p.solver])
         body.set_activation(*prescribed.wave(p.rings, p.strands, 0.0, 1.0, 0.67, 0.5))
         body.step(1)
         ti.sync()
         compile_s = time.perf_counter() - t0
-        rate = _rate(body.step, 10, seconds)
-        rows.append(dict(case=name, nodes=p.rings * p.strands, springs=body.S, dt=body.dt,
+        bound = Body(build(p), dt=body.dt)  # its own positions: the bound's writes touch no timed body
+
+        def one_pass(n, bound=bound):
+            _stream_springs(bound.x, bound.ends, n)
+
+        one_pass(1)
+        rate, bound_rate = _rates([body.step, one_pass], [10, 10], seconds)
+        rows.append(dict(case=name, solver=p.solver, nodes=p.rings * p.strands, springs=body.S, dt=body.dt,
                          compile_s=compile_s, substeps_s=rate, realtime=rate * body.dt,
+                         ns_spring_substep=1e9 / (rate * body.S), ns_node_substep=1e9 / (rate * body.N),
+                         bound_ns_spring=1e9 / (bound_rate * body.S), of_bound=rate / bound_rate,
                          state_bytes=body.state_bytes))
+    jacobi = rows[0]
+    for r in rows:
+        r["vs_jacobi"] = r["realtime"] / jacobi["realtime"]
     return rows
 
 
 def format_body_rows(rows) -> str:
-    out = ["| body | nodes | springs | compile (s) | substeps/s | dt (ms) | simulated s / wall s |",
-           "|---|---|---|---|---|---|---|"]
+    out = ["| body, solver | nodes | springs | compile (s) | substeps/s | dt (ms) | simulated s / wall s | vs jacobi "
+           "| ns per spring-substep | ns per node-substep | bound: ns per spring-pass | of the bound |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['case']} | {r['nodes']} | {r['springs']} | {r['compile_s']:.2f} | "
-                   f"{r['substeps_s']:,.0f} | {1000 * r['dt']:.1f} | {r['realtime']:.1f} |")
+                   f"{r['substeps_s']:,.0f} | {1000 * r['dt']:.2f} | {r['realtime']:.1f} | {r['vs_jacobi']:.2f}x | "
+                   f"{r['ns_spring_substep']:.1f} | {r['ns_node_substep']:.0f} | {r['bound_ns_spring']:.1f} | "
+                   f"{100 * r['of_bound']:.0f} % |")
+    out.append("\n(the bound: one serial pass over the springs, each read, measured and both ends written, "
+               "the least a substep does; 'of the bound' its time over a substep's)")
     return "\n".join(out)
 
 
 def coupled_rows(quick: bool = False) -> list[dict]:
     """The default run, with and without logging, side by side: simulated seconds per
-    wall second, the logging overhead, and the file size per simulated second."""
+    wall second, the logging overhead, and the file size per simulated second; and the
+    default run with the solver it replaced (``body.solver = "jacobi"`` at its substep),
+    logging on."""
     import os
     import tempfile
+
+    from wormfield.mechanics.params import SOLVER_SUBSTEP
 
     from .. import config, runtime
     from ..run import Recording, simulate
@@ -171,11 +224,13 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     duration = 3.0 if quick else 10.0
     rt = runtime.current()
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
-    cfg = config.load(None, [f"simulation.duration={duration}", *same])
-    sim = Simulation(cfg)
-    sim.control_step()  # compile outside the timings
+    jacobi = ['body.solver="jacobi"', f"simulation.substep={SOLVER_SUBSTEP['jacobi']!r}"]
     rows = []
-    for logging in (False, True):
+    for name, logging, sets in (("default run, logging off", False, []), ("default run, logging on", True, []),
+                                ("jacobi, logging on", True, jacobi)):
+        cfg = config.load(None, [f"simulation.duration={duration}", *same, *sets])
+        sim = Simulation(cfg)
+        sim.control_step()  # compile outside the timings
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "perf.mcap")
             recording = Recording(cfg, path) if logging else None
@@ -185,10 +240,45 @@ def coupled_rows(quick: bool = False) -> list[dict]:
                 recording.close(sim)
             wall = time.perf_counter() - t0
             size = os.path.getsize(path) if logging else 0
-        rows.append(dict(case="default run, logging " + ("on" if logging else "off"), simulated_s=duration,
-                         wall_s=wall, realtime=duration / wall, bytes_per_sim_s=size / duration))
+        sim.close()
+        rows.append(dict(case=f"{name} ({cfg.body.solver}, {1e3 * cfg.simulation.substep:g} ms)",
+                         simulated_s=duration, wall_s=wall, realtime=duration / wall,
+                         bytes_per_sim_s=size / duration))
     rows[1]["overhead"] = rows[1]["wall_s"] / rows[0]["wall_s"] - 1
+    rows[2]["vs_default"] = rows[2]["realtime"] / rows[1]["realtime"]
     return rows
+
+
+def first_run_rows(precision: str) -> list[dict]:
+    """``wormfield run --duration 2`` in a process of its own, from an empty kernel cache
+    (Taichi's offline cache in a new folder) and then again with that cache warm: wall
+    times, and the compile's share of the first (cold - warm over cold)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=os.path.join(tmp, "cache"))
+        for cache in ("empty", "warm"):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-m", "wormfield.cli", "run", "--duration", "2", "--quiet",
+                                "--precision", precision, "--out", os.path.join(tmp, f"{cache}.mcap")],
+                               capture_output=True, text=True, env=env)
+            wall = time.perf_counter() - t0
+            if r.returncode != 0:
+                raise RuntimeError(f"wormfield run failed: {r.stderr[-1000:]}")
+            rows.append(dict(case=f"wormfield run --duration 2, kernel cache {cache}", wall_s=wall))
+    rows[0]["compile_share"] = 1 - rows[1]["wall_s"] / rows[0]["wall_s"]
+    return rows
+
+
+def format_first_run_rows(rows) -> str:
+    out = ["| first run | wall s |", "|---|---|"]
+    out += [f"| {r['case']} | {r['wall_s']:.1f} |" for r in rows]
+    out.append(f"\ncompiling (and loading what it made): {100 * rows[0]['compile_share']:.0f} % of the first run")
+    return "\n".join(out)
 
 
 def format_coupled_rows(rows) -> str:
@@ -197,7 +287,8 @@ def format_coupled_rows(rows) -> str:
     for r in rows:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
-    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time")
+    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the default "
+               f"solver runs {1 / rows[2]['vs_default']:.2f}x the speed of jacobi's")
     return "\n".join(out)
 
 
@@ -206,7 +297,6 @@ def batch_rows(quick: bool = False, sizes=(1, 8, 64), schedules=("auto",)) -> li
     field and body), in worm-seconds simulated per wall second, against B = 1 under the
     same schedule (``simulation.kernel_schedule``), and the wide schedule against the fused one
     at the same B where both are asked for (a GPU's table)."""
-    import taichi as ti
 
     from .. import config, runtime
     from ..simulation import Simulation

@@ -48,10 +48,38 @@ from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
 from .params import DT_MAX, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
+from .ring_shape import RingShape
 from .terrain import Terrain, flat
 
 
 SCHEDULES = ("auto", "fused", "wide")
+
+
+def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
+    """(nsoft,) int: for each soft spring (the springs before the fibers), the soft spring
+    that is its mirror image under y -> -y (the same kind, the mirrored nodes)."""
+    m = g.mirror_nodes
+    index = {}
+    for c in range(nsoft):
+        i, j = g.springs[c]
+        index.setdefault((int(g.kinds[c]), frozenset((int(i), int(j)))), []).append(c)
+    out = np.empty(nsoft, int)
+    for c in range(nsoft):
+        i, j = g.springs[c]
+        images = index[(int(g.kinds[c]), frozenset((int(m[i]), int(m[j]))))]
+        out[c] = images[0] if len(images) == 1 else images[index[(int(g.kinds[c]),
+                                                                  frozenset((int(i), int(j))))].index(c)]
+    return out
+
+
+def chebyshev_weights(rho: float, passes: int) -> list[float]:
+    """The weight of each of ``passes`` Jacobi passes for spectral radius ``rho`` (Wang
+    2015, eq. 12): 1 for the first, 2 / (2 - rho^2) for the second, then
+    4 / (4 - rho^2 omega) of the one before."""
+    omega = [1.0]
+    for k in range(1, passes):
+        omega.append(2.0 / (2.0 - rho * rho) if k == 1 else 4.0 / (4.0 - rho * rho * omega[-1]))
+    return omega
 
 
 def _bytes(f) -> int:
@@ -95,6 +123,16 @@ class Body:
         self.arcs = p.arc_contact and g.n_nodes == self.rings * self.sectors
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
         self.fiber_passes = p.fiber_passes
+        self.soft_passes = p.soft_passes
+        # Chebyshev's weights of the passes after the first (Wang 2015): omega_1 = 1,
+        # omega_2 = 2 / (2 - rho^2), omega_k+1 = 4 / (4 - rho^2 omega_k)
+        self.chebyshev = p.chebyshev_rho > 0 and p.soft_passes > 1
+        self.chebyshev_omega = chebyshev_weights(p.chebyshev_rho, p.soft_passes)
+        self.gauss_seidel, self.sor_omega = p.solver == "gauss_seidel", p.sor_omega
+        # with the "shape" solver every ring matched to its actuated shape (on a body whose
+        # nodes are rings)
+        self.ring_shapes = p.solver == "shape" and g.n_nodes == self.rings * self.sectors
+        self.ring_shape_stiffness = p.ring_shape_stiffness
         self.stride = device.stride()  # iterations per worm of the parallel loop
         self.serial_copies = device.serial_copies()
         # braid shape for the fiber bending springs: segment length, the chord a segment
@@ -119,6 +157,8 @@ class Body:
         self.x = mem.field(float, (B, self.N), n=3)
         self.x_prev = mem.field(float, (B, self.N), n=3)
         self.x_alt = mem.field(float, (B, self.N), n=3)  # the fibers' mirrored sweep
+        # Chebyshev's iterate before the last (the soft passes' ``x`` of two passes ago)
+        self.x_cheb = mem.field(float, (B, self.N if self.chebyshev else 1), n=3)
         self.v = mem.field(float, (B, self.N), n=3)
         self.v_undamped = mem.field(float, (B, self.N), n=3)  # what the damping pass reads
         self.f_normal = mem.field(float, (B, self.N), n=3)
@@ -164,6 +204,9 @@ class Body:
         self.n_end = len(g.head_nodes)
         self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
         self.fiber_mirror = self._const_int(g.fiber_mirror)
+        # for the "gauss_seidel" solver's mirrored sweep: each soft spring's mirror image
+        self.soft_mirror = self._const_int(soft_mirror(g, self.S - self.n_fibers) if self.gauss_seidel
+                                           else np.zeros(1, int))
         self.kind = self._const_int(g.kinds)
         self.ring_of = self._const_int(np.maximum(g.ring_of, 0))
         # an actuated spring's activation: interpolated around the body at its own angle
@@ -180,6 +223,7 @@ class Body:
         self.hf_origin = (float(t.origin[0]), float(t.origin[1]))
         self.hf_spacing = float(t.spacing)
         self.plane = (float(t.slope_x), float(t.slope_y))
+        self.ring_shape = RingShape(self, mem) if self.ring_shapes else None
         mem.finalize()
         # what reset sets: the positions (twice), all else zero (one kernel: wormfield/device.py)
         self._reset_state = device.Writer(self.x, self.x_prev, self.v, self.f_normal, self.f_friction,
@@ -192,6 +236,9 @@ class Body:
         # stages parallel over worms x items: mechanics/body_wide.py)
         self.schedule = ("fused" if device.on_cpu() else "wide") if schedule == "auto" else schedule
         self._wide = None
+        if self.schedule == "wide" and self.gauss_seidel:
+            raise ValueError("BodyParams.solver = 'gauss_seidel' runs in the fused schedule only (a sweep in "
+                             "series over the springs); use 'jacobi' or 'shape', or kernel_schedule 'fused'")
         if self.schedule == "wide":
             from .body_wide import WideSteps
             self._wide = WideSteps(self)
@@ -337,7 +384,7 @@ class Body:
     def state_bytes(self) -> int:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
-        per_worm = [self.x, self.x_prev, self.x_alt, self.v, self.v_undamped, self.f_normal, self.f_friction,
+        per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now,
                     self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
@@ -671,6 +718,53 @@ class Body:
             self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr
 
     @ti.func
+    def _soft_springs_gauss_seidel(self, b):
+        """``soft_passes`` Gauss-Seidel sweeps over the soft springs in their order on
+        ``x`` and, from the same start, in its mirror image on ``x_alt``, averaged (as
+        ``_fibers_mirrored``: one order's handedness spins the braid, the pair's
+        cancels); each projection over-relaxed by ``sor_omega``."""
+        nsoft = self.S - self.n_fibers
+        for i in range(self.N):
+            self.x_alt[b, i] = self.x[b, i]
+        for _pass in range(self.soft_passes):
+            for c in range(nsoft):
+                self._solve_soft(self.x, b, c)
+                self._solve_soft(self.x_alt, b, self.soft_mirror[c])
+        for i in range(self.N):
+            self.x[b, i] = 0.5 * (self.x_alt[b, i] + self.x[b, i])
+
+    @ti.func
+    def _solve_soft(self, x: ti.template(), b, c):
+        """Soft spring c projected on positions ``x`` (XPBD, its rest length now)."""
+        i, j = self.ends[c][0], self.ends[c][1]
+        xi, xj = x[b, i], x[b, j]
+        d = xi - xj
+        length = d.norm()
+        if length > 1e-12:
+            corr = (self.sor_omega * (self.rest_now[b, c] - length) / (self.jacobi_denominator[c] * length)) * d
+            x[b, i] = xi + self.inv_mass[i] * corr
+            x[b, j] = xj - self.inv_mass[j] * corr
+
+    @ti.func
+    def _soft_springs(self, b):
+        """``soft_passes`` Jacobi passes, Chebyshev-weighted where ``chebyshev``: each
+        pass's result y mixed with the iterate two passes back, omega (y - x_k-1) + x_k-1;
+        the weights sum to one, so momentum is kept as each pass keeps it."""
+        if ti.static(self.chebyshev):
+            for i in range(self.N):
+                self.x_cheb[b, i] = self.x[b, i]
+        for p in ti.static(range(self.soft_passes)):
+            if ti.static(self.chebyshev and p > 0):
+                for i in range(self.N):
+                    self.x_alt[b, i] = self.x[b, i]
+            self._soft_springs_jacobi(b)
+            if ti.static(self.chebyshev and p > 0):
+                w = ti.static(self.chebyshev_omega[p])
+                for i in range(self.N):
+                    self.x[b, i] = w * (self.x[b, i] - self.x_cheb[b, i]) + self.x_cheb[b, i]
+                    self.x_cheb[b, i] = self.x_alt[b, i]
+
+    @ti.func
     def _fibers_mirrored(self, b, alpha):
         """Gauss-Seidel over the fibers (last in the spring order), swept in their order and
         in its mirror image (y -> -y) from the same start, and averaged: an order has a
@@ -720,7 +814,15 @@ class Body:
             work += self._rest_lengths_and_work(b)
             for i in range(self.N):
                 self._predict_node(b, i, dt)
-            self._soft_springs_jacobi(b)
+            if ti.static(self.gauss_seidel):
+                self._soft_springs_gauss_seidel(b)
+            else:
+                self._soft_springs(b)
+            if ti.static(self.ring_shapes):
+                ring_work = ti.cast(0.0, ti.f64)
+                for k in range(self.rings):
+                    ring_work += self.ring_shape.match(self, b, k, self._shape_share(dt), dt)
+                work += ring_work
             self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
                 self._clear_contact_node(b, i)
@@ -753,6 +855,13 @@ class Body:
         for i in range(self.N):
             self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
             self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
+
+    @ti.func
+    def _shape_share(self, dt):
+        """The "shape" solver's share of the way to a ring's goal a substep
+        (``ring_shape.shape_share``)."""
+        k = self.ring_shape_stiffness * dt * dt
+        return k / (1.0 + k)
 
     @ti.func
     def _keep(self, dt):

@@ -68,6 +68,7 @@ class WideSteps:
         self.node_end0 = mem.field(ti.i32, len(spring), fill=end0)
         self.fiber_by_colour = mem.field(ti.i32, len(by_colour), fill=by_colour)
         self.spring_work = mem.field(float, (B, max(self.nsoft, 1)))
+        self.ring_work = mem.field(ti.f64, (B, bd.rings))  # the "shape" solver's, per ring
         self.damp_dv = mem.field(float, (B, S))
         self.damp_n = mem.field(float, (B, S), n=3)
         mem.finalize()
@@ -84,7 +85,8 @@ class WideSteps:
         impulses)."""
         from .body import _bytes
 
-        return sum(int(np.prod(f.shape)) * _bytes(f) for f in (self.spring_work, self.damp_dv, self.damp_n))
+        return sum(int(np.prod(f.shape)) * _bytes(f) for f in (self.spring_work, self.ring_work, self.damp_dv,
+                                                               self.damp_n))
 
     def step(self, n: int) -> None:
         """``n`` substeps of every worm: a launch each, between a launch that begins the
@@ -126,17 +128,39 @@ class WideSteps:
             self.body._predict_node(b, i, dt)
         # the soft springs by Jacobi (Body._soft_springs_jacobi): all corrections, then
         # each node's gathered
-        for b, c in ti.ndrange(B, self.nsoft):
-            self.body.corr[b, c] = self.body._spring_correction(b, c)
-        for b, i in ti.ndrange(B, N):
-            x = self.body.x[b, i]
-            for e in range(self.node_start[i], self.node_soft_end[i]):
-                corr = self.body.jacobi_omega * self.body.corr[b, self.node_spring[e]]
-                if self.node_end0[e] == 1:
-                    x = x + self.body.inv_mass[i] * corr
-                else:
-                    x = x - self.body.inv_mass[i] * corr
-            self.body.x[b, i] = x
+        cheb = ti.static(self.body.chebyshev)  # Chebyshev-weighted passes (Body._soft_springs)
+        if ti.static(cheb):
+            for b, i in ti.ndrange(B, N):
+                self.body.x_cheb[b, i] = self.body.x[b, i]
+        for p in ti.static(range(self.body.soft_passes)):
+            if ti.static(cheb and p > 0):
+                for b, i in ti.ndrange(B, N):
+                    self.body.x_alt[b, i] = self.body.x[b, i]
+            for b, c in ti.ndrange(B, self.nsoft):
+                self.body.corr[b, c] = self.body._spring_correction(b, c)
+            for b, i in ti.ndrange(B, N):
+                x = self.body.x[b, i]
+                for e in range(self.node_start[i], self.node_soft_end[i]):
+                    corr = self.body.jacobi_omega * self.body.corr[b, self.node_spring[e]]
+                    if self.node_end0[e] == 1:
+                        x = x + self.body.inv_mass[i] * corr
+                    else:
+                        x = x - self.body.inv_mass[i] * corr
+                self.body.x[b, i] = x
+            if ti.static(cheb and p > 0):
+                w = ti.static(self.body.chebyshev_omega[p])
+                for b, i in ti.ndrange(B, N):
+                    xc = self.body.x_cheb[b, i]
+                    self.body.x[b, i] = w * (self.body.x[b, i] - xc) + xc
+                    self.body.x_cheb[b, i] = self.body.x_alt[b, i]
+        if ti.static(self.body.ring_shapes):  # a thread a ring (mechanics/ring_shape.py)
+            for b, k in ti.ndrange(B, self.body.rings):
+                self.ring_work[b, k] = self.body.ring_shape.match(self.body, b, k, self.body._shape_share(dt), dt)
+            for b in range(B):  # summed as the fused schedule sums it, ring by ring
+                w = ti.cast(0.0, ti.f64)
+                for k in range(self.body.rings):
+                    w += self.ring_work[b, k]
+                self.work_acc[b] = self.work_acc[b] + w
         # the fibers, colour by colour, and the mirrored sweep beside (Body._fibers_mirrored)
         for b, i in ti.ndrange(B, N):
             self.body.x_alt[b, i] = self.body.x[b, i]

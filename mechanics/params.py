@@ -15,20 +15,30 @@ from dataclasses import dataclass
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
 DT_MAX = 2e-3  # s
-# The substep the body is calibrated at (mechanics/CALIBRATION.md, "Round sections"): one
-# relaxed Jacobi pass a substep gives a soft spring the stiffness
-# omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep caps every soft
-# spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms); the rings' compliances
-# below use what 0.25 ms allows. Beyond 0.5 ms the body's motion is chaotic
-# (``python studies/body/probe_substep.py``).
-SUBSTEP = 2.5e-4  # s
 END_CAP_CHORDS = ("quarter", "disc")
+# The body's solvers (BodyParams.solver; mechanics/body.py) and the substep each keeps the
+# calibrated body's shape at (mechanics/CALIBRATION.md, "The solver":
+# ``python studies/body/compare_solvers.py``):
+# - "shape" (the default): the soft springs by one relaxed Jacobi pass a substep, then
+#   every ring matched to its actuated shape (mechanics/ring_shape.py), which holds the
+#   rings round at any substep: 1 ms;
+# - "jacobi": the soft springs alone, ``soft_passes`` relaxed Jacobi passes a substep,
+#   Chebyshev-weighted with ``chebyshev_rho``. A pass gives a soft spring the stiffness
+#   omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep caps every
+#   soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms) and the rings are as
+#   round as the substep is short: 0.25 ms;
+# - "gauss_seidel": the soft springs swept in their order and in its mirror image and
+#   averaged, as the fibers are, over-relaxed by ``sor_omega`` (the fused schedule only;
+#   a study): 1 ms.
+SOLVERS = ("shape", "jacobi", "gauss_seidel")
+SOLVER_SUBSTEP = {"shape": 1e-3, "jacobi": 2.5e-4, "gauss_seidel": 1e-3}  # s
+SUBSTEP = SOLVER_SUBSTEP["shape"]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
 # 1 ms allows, no end caps, contact at the nodes only and its mass shared equally, at
 # 1 ms. Its squeezed rings sag into ovals under its weight and it rolls by itself
 # (mechanics/CALIBRATION.md); the probe scripts' ``--soft`` runs it.
-SOFT_BODY = dict(ring_compliance=1e-3, ring_bending_compliance=2e-4, fiber_bending_compliance=5e-5,
+SOFT_BODY = dict(solver="jacobi", ring_compliance=1e-3, ring_bending_compliance=2e-4, fiber_bending_compliance=5e-5,
                  end_caps=False, arc_contact=False, payload_share=0.0)
 SOFT_SUBSTEP = 1e-3  # s
 
@@ -56,6 +66,15 @@ class BodyParams:
     ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
+    soft_passes: int = 1  # Jacobi passes over the soft springs per substep
+    # with soft_passes > 1: the passes combined by Chebyshev's weights (Wang 2015) for this
+    # estimate of the Jacobi iteration's spectral radius, in [0, 1); 0: plain passes
+    chebyshev_rho: float = 0.0
+    sor_omega: float = 1.0  # "gauss_seidel": over-relaxation of each projection, in (0, 2)
+    solver: str = "shape"  # SOLVERS: "shape" matches each ring to its actuated shape; "jacobi" runs at 0.25 ms
+    # "shape": the rings' stiffness toward their actuated shape per kg of node mass, 1/s^2
+    # (a ring mode's frequency sqrt(kappa) / 2 pi; mechanics/ring_shape.py)
+    ring_shape_stiffness: float = 2e6
     fiber_passes: int = 2  # Gauss-Seidel passes over the fibers per substep (the others: 1)
     damping: float = 20.0  # relative velocity damping along every spring, 1/s
     drag: float = 2.0  # drag on every node's absolute velocity (air, material), 1/s
@@ -81,7 +100,7 @@ class BodyParams:
     def __post_init__(self) -> None:
         for name in ("length", "radius", "mass", "node_radius", "fiber_compliance",
                      "fiber_bending_compliance", "ring_compliance", "ring_bending_compliance",
-                     "longitudinal_compliance", "end_cap_compliance", "actuator_tau"):
+                     "longitudinal_compliance", "end_cap_compliance", "actuator_tau", "ring_shape_stiffness"):
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise ValueError(f"BodyParams.{name} = {v!r}: must be a number > 0")
@@ -102,6 +121,14 @@ class BodyParams:
         if self.end_cap_chords not in END_CAP_CHORDS:
             raise ValueError(f"BodyParams.end_cap_chords = {self.end_cap_chords!r}: must be one of "
                              f"{', '.join(map(repr, END_CAP_CHORDS))}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"BodyParams.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
+        if not isinstance(self.soft_passes, int) or isinstance(self.soft_passes, bool) or not 1 <= self.soft_passes <= 8:
+            raise ValueError(f"BodyParams.soft_passes = {self.soft_passes!r}: must be an integer in [1, 8]")
+        if not _finite(self.chebyshev_rho) or not 0.0 <= self.chebyshev_rho < 1.0:
+            raise ValueError(f"BodyParams.chebyshev_rho = {self.chebyshev_rho!r}: must be a number in [0, 1)")
+        if not _finite(self.sor_omega) or not 0.0 < self.sor_omega < 2.0:
+            raise ValueError(f"BodyParams.sor_omega = {self.sor_omega!r}: must be a number in (0, 2)")
         if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
             raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
         for name in ("squeeze_max", "contract_max"):

@@ -67,11 +67,14 @@ def cmd_perf(args) -> int:
     on_gpu = rt.device not in ("x64", "arm64")
     batch = perf.batch_rows(quick=args.quick, sizes=(1, 8, 64) + ((1024, 4096) if on_gpu else ()),
                             schedules=("wide", "fused") if on_gpu else ("auto",))
-    print(perf.format_batch_rows(batch))
+    print(perf.format_batch_rows(batch) + "\n", flush=True)
+    first = perf.first_run_rows(rt.precision) if rt.device in ("x64", "arm64") else []
+    if first:
+        print(perf.format_first_run_rows(first))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine,
-                           field=rows, body=body, coupled=coupled, batch=batch), fh, indent=1)
+            json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine, versions=perf.versions(),
+                           field=rows, body=body, coupled=coupled, batch=batch, first_run=first), fh, indent=1)
         print(f"wrote {args.json}")
     return 0
 
@@ -279,7 +282,15 @@ def cmd_bench(args) -> int:
             job["key"] = workers.job_key(job)
     except ValueError as e:  # ConfigError is one
         raise UsageError(str(e)) from None
-    log = bench.RowLog(out, resume=args.resume)
+    if args.resume and os.path.exists(os.path.join(out, "sweep.toml")):
+        raise UsageError(f"--out {out!r}: is a sweep's folder (it holds sweep.toml); give the suite a folder of its own")
+    log = bench.RowLog(out, resume=args.resume, progress=lambda m: print(m, flush=True))
+    stale = set(log.rows) - {j["key"] for j in jobs}
+    if stale and not args.force:
+        log.close()
+        raise UsageError(f"--out {out!r}: {len(stale)} of its {len(log.rows)} rows are of runs this command does not "
+                         "plan (another suite, or --quick, --seeds, --duration, --set or the defaults changed since "
+                         "they ran); give --force to run this suite over them, or another --out")
     done = log.done(jobs)
     todo = [j for j in jobs if j["key"] not in done]
     print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), "

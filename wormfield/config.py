@@ -26,8 +26,8 @@ from typing import Any, ClassVar
 
 import tomllib
 
-from wormfield.fields.params import FieldParams
-from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams, ContactParams
+from wormfield.fields.params import SIMULATION_GRID, FieldParams
+from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
 from .runtime import ARCHES, PRECISIONS
@@ -169,7 +169,7 @@ class Config:
     simulation: Simulation = field(default_factory=Simulation)
     control: Control = field(default_factory=Control)
     descending: Descending = field(default_factory=Descending)
-    fields: FieldParams = field(default_factory=lambda: FieldParams(n_axial=210, n_circ=8))  # 150 on the body
+    fields: FieldParams = field(default_factory=lambda: FieldParams(**SIMULATION_GRID))  # 150 on the body
     body: BodyParams = field(default_factory=BodyParams)
     contact: ContactParams = field(default_factory=ContactParams)
     terrain: Terrain = field(default_factory=Terrain)
@@ -193,6 +193,11 @@ class Config:
         if self.sensors.feedback and not self.sensors.injects:
             out.append("sensors.feedback = true, but every gain (sensors.strain_Ia, strain_Ip, contact_Ia, "
                        "contact_Ip, head_pitch) is 0: nothing is injected, and the run equals the open loop")
+        solver, calibrated = self.body.solver, SOLVER_SUBSTEP[self.body.solver]
+        if self.simulation.substep > calibrated * (1 + 1e-9) and self.body.ring_compliance < SOFT_BODY["ring_compliance"]:
+            out.append(f"simulation.substep = {self.simulation.substep:g} s with body.solver = {solver!r}, which keeps "
+                       f"the calibrated body's shape up to {calibrated:g} s: beyond it its rings are softer than "
+                       "calibrated (mechanics/CALIBRATION.md, \"The solver\")")
         return out
 
 
@@ -226,7 +231,7 @@ CHOICES = {
     "control.mode": ("neural", "prescribed"), "control.pattern": ("uniform", "wave", "turn"),
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
     "sensors.around": AROUND, "sensors.contact_reading": CONTACT_READINGS,
-    "sensors.contact_sensors": CONTACT_SENSORS, "body.end_cap_chords": END_CAP_CHORDS,
+    "sensors.contact_sensors": CONTACT_SENSORS, "body.end_cap_chords": END_CAP_CHORDS, "body.solver": SOLVERS,
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")

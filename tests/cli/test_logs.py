@@ -127,8 +127,9 @@ def test_a_killed_run_replays_all_but_its_last_second(tmp_path):
         buf += ch
         if ch == "\r" or ch == "\n":
             line, buf = buf, ""
-            if " t " in line and "/120.00" in line:
+            if " t " in line and "/120.00" in line and "sim s / wall s" in line:
                 reached = float(line.split(" t ")[1].split("/")[0])
+                rate = float(line.split("s  ")[1].split("sim s")[0])
                 if reached > 4.0:
                     break
     proc.send_signal(signal.SIGKILL)
@@ -136,8 +137,9 @@ def test_a_killed_run_replays_all_but_its_last_second(tmp_path):
     assert reached > 4.0, "the run did not make progress"
     run = read_run(str(out))
     assert run.truncated
-    # the progress line lags the simulation; flushing is once a wall second (~1 sim s here)
-    assert run.duration >= reached - 2.5, (run.duration, reached)
+    # flushing is once a wall second, so the file holds all but about the last wall second's
+    # simulated seconds (the rate the progress line read; half a second more for the kill)
+    assert run.duration >= reached - 1.5 * rate - 0.5, (run.duration, reached, rate)
     r = wormfield("replay", str(out), "--save", str(tmp_path / "k.rrd"))
     assert r.returncode == 0, r.stderr
     assert "not finished" in r.stderr
