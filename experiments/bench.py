@@ -232,19 +232,23 @@ class RowLog:
     rows of those jobs that are there (the last of each key; a worker's failure is not a
     row to keep); without, it starts empty."""
 
-    def __init__(self, out: str, resume: bool):
+    def __init__(self, out: str, resume: bool, progress=None):
+        from .appended import drop_torn_tail
         from .workers import worker_failed
 
         os.makedirs(out, exist_ok=True)
         self.path, self.rows = os.path.join(out, "rows.jsonl"), {}
         if resume and os.path.exists(self.path):
+            drop_torn_tail(self.path, progress)  # cut short by a stop: its run runs again
             with open(self.path) as fh:
-                for line in fh:
+                for number, line in enumerate(fh, 1):
                     try:
                         item = json.loads(line)
                         key, row = item["key"], item["row"]
                     except (ValueError, KeyError, TypeError):
-                        continue  # a line cut short by a kill: that run is run again
+                        raise ValueError(f"{self.path}, line {number}: not a row of the suite ({line[:60]!r}); "
+                                         "the file was changed by hand: move it away, or run without --resume "
+                                         "(--force)") from None
                     if worker_failed(row.get("error", "")):
                         self.rows.pop(key, None)
                     else:
@@ -255,6 +259,7 @@ class RowLog:
         return {j["key"]: self.rows[j["key"]] for j in jobs if j["key"] in self.rows}
 
     def add(self, job: dict, row: dict) -> None:
+        # the line whole in one write, its line end last (experiments/appended.py)
         self._fh.write(json.dumps(dict(key=job["key"], row=row), default=str) + "\n")
         self._fh.flush()
 

@@ -218,12 +218,14 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
     ``arch`` in ``precision`` (part of each run's key); returns all rows.
     A sweep that changed since its rows were written is a ``SweepChanged`` unless
     ``force``."""
+    from .appended import drop_torn_tail
     from .workers import check_ray_address, run_jobs, worker_failed
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
     table = os.path.join(out, "results.csv")
     stored = os.path.join(out, "sweep.toml")
+    drop_torn_tail(table, progress)  # a row cut short by a stop is not a row (experiments/appended.py)
     header, old_rows = read_results(table)
     fields = ["key"] + list(spec["axes"]) + ["seed"] + spec["metrics"] + ["mcap", "error"]
     jobs = _jobs(spec, out, arch, precision)
@@ -254,7 +256,8 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
             writer = csv.DictWriter(fh, fieldnames=fields)
 
             def on_row(job, res):
-                row = dict(key=job["key"], seed=job["seed"], error=res["error"],
+                # one line a row (the rule of experiments/appended.py): no line end inside
+                row = dict(key=job["key"], seed=job["seed"], error=" / ".join(res["error"].splitlines()),
                            mcap=res["mcap"] if job["keep_mcap"] else "")
                 row.update(job["values"])
                 row.update({m: res[m] for m in spec["metrics"]})

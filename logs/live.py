@@ -77,11 +77,14 @@ class Viewer:
         self.bind, self.port, self.url, self.headless = bind, port, url, headless
         self.start_timeout_s = start_timeout_s
         self.process = None
+        self.checked = None  # the url found listening
 
     def start(self) -> str:
         """Start the viewer (unless given a ``url`` or started already); returns the URL
         to connect to."""
         if self.url:
+            if self.checked != self.url:
+                self._reachable(self.url)
             return self.url
         host = LOCAL if self.bind in ("0.0.0.0", "::", "") else self.bind
         if wait_for_port(host, self.port, 0.2):
@@ -98,8 +101,25 @@ class Viewer:
             err = log.read().decode(errors="replace").strip().splitlines()[-1:]
             raise ViewerError(f"the rerun viewer did not open port {self.port} within {self.start_timeout_s:g} s"
                               + (f": {err[0]}" if err else ""))
-        self.url = f"rerun+http://{host}:{self.port}/proxy"
+        self.url = self.checked = f"rerun+http://{host}:{self.port}/proxy"
         return self.url
+
+    def _reachable(self, url: str) -> None:
+        """A viewer listens at ``url``, or ViewerError before any work: a stream to nowhere
+        would time out at the run's end and hold the process at exit."""
+        from urllib.parse import urlsplit
+
+        try:
+            parts = urlsplit(url)
+            host, port = parts.hostname, parts.port
+        except ValueError as e:
+            raise ViewerError(f"--connect {url!r}: {e}; give rerun+http://HOST:PORT/proxy") from None
+        if not parts.scheme.startswith("rerun") or not host or port is None:
+            raise ViewerError(f"--connect {url!r}: not a viewer's address; give rerun+http://HOST:PORT/proxy")
+        if not wait_for_port(host, port, min(self.start_timeout_s, 5.0)):
+            raise ViewerError(f"--connect {url}: no viewer answers at {host}:{port}; start one (rerun --serve-web, "
+                              f"or wormfield run --view without --connect) or give its address")
+        self.checked = url
 
     def stop(self) -> None:
         """End a viewer started here (its process group: ``rerun`` is a Python wrapper
@@ -208,10 +228,18 @@ class LiveView:
         scene.descending(_Row(obs.descending[w]))
 
     def close(self) -> None:
+        """What is left sent to the viewer (30 s at most). A view that cannot finish says
+        so and returns: the run's recording is the caller's, closed before this."""
         import rerun as rr
 
-        if self.scene is not None:
+        if self.scene is None or self.failed:
+            return
+        try:
             rr.get_global_data_recording().flush(timeout_sec=30.0)
+        except Exception as e:  # noqa: BLE001 (any failure of the view, reported)
+            self.failed = True
+            print(f"wormfield: warning: the live view could not send its last records ({type(e).__name__}: {e}); "
+                  "the recording is complete", file=sys.stderr)
 
 
 class _Row:

@@ -16,23 +16,35 @@ from .stops import STOPPED, StopRequest
 
 
 class Progress:
-    """One status line on stderr, refreshed at most twice a second."""
+    """One status line on stderr, refreshed at most twice a second. The rate is
+    measured from the first update on (the kernels are compiled by then, and the time
+    that took is shown as such): a first run's line does not read as a slow run."""
 
     def __init__(self, total: float, enabled: bool = True):
         self.total, self.enabled = total, enabled and total > 0
         self.start = self.last = time.perf_counter()
+        self.since = None  # (simulated s, wall clock) of the first update
+
+    def compiling(self) -> None:
+        """Say that the kernels are being compiled (before the first steps)."""
+        if self.enabled:
+            sys.stderr.write(f"\r[{'.' * 24}] t {0.0:7.2f}/{self.total:.2f} s  compiling the kernels ...   ")
+            sys.stderr.flush()
 
     def update(self, t: float, extra: str = ""):
         now = time.perf_counter()
+        if self.since is None:
+            self.since = (t, now)
+            self.compile_s = now - self.start
         if not self.enabled or now - self.last < 0.5:
             return
         self.last = now
-        wall = now - self.start
-        rate = t / wall if wall > 0 else 0.0
+        t0, wall0 = self.since
+        rate = f"{(t - t0) / (now - wall0):5.2f} sim s / wall s" if t > t0 and now > wall0 else "  -  "
         width = 24
         done = int(width * min(t / self.total, 1.0))
         sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] t {t:7.2f}/{self.total:.2f} s  "
-                         f"{rate:5.2f} sim s / wall s  {extra}   ")
+                         f"{rate} (compile {self.compile_s:.1f} s)  {extra}   ")
         sys.stderr.flush()
 
     def close(self):
@@ -81,6 +93,8 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
         return rows
 
     t0 = time.perf_counter()
+    if progress:
+        progress.compiling()
     take_record()
     k = 0
     while k < n_steps:
@@ -191,10 +205,10 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
                                                  stop=lambda: stop() or recording.failed is not None)
         finally:
             progress.close()
-            if viewer is not None:
-                live.close()
         stopped = f"stopped by {stop.name} at t = {sim.t:.3f} s" if stop() else None
         recording.close(sim, error, stopped)
+        if viewer is not None:  # the recording first: the view may fail, never cost it
+            live.close()
     if summary and recording.recorder is not None:
         print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
     result = metrics.summary()

@@ -7,7 +7,8 @@ A second call with the same arguments is a no-op; with different ones it raises,
 Taichi fields already allocated would silently keep the old precision. ``arch="gpu"`` is
 the best GPU backend Taichi finds (CUDA, then Vulkan, ...) and falls back to the CPU
 with a warning when none can start; ``"cuda"`` and ``"vulkan"`` name one and are an
-error where it cannot start.
+error where it cannot start. Vulkan runs f32 only: f64 there is refused before anything
+is compiled.
 """
 
 from __future__ import annotations
@@ -71,6 +72,13 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
     if device == "vulkan" and not groups:  # "gpu" that found Vulkan: known only now, nothing allocated yet
         ti.reset()
         ti.init(arch=ti.vulkan, default_gpu_block_dim=VULKAN_BLOCK_DIM, **common)
+    if device == "vulkan" and precision == "f64":
+        # Taichi's SPIR-V code generation takes no 64-bit float in some of the body's
+        # operations (atan2): refused here, before anything is compiled or written
+        ti.reset()
+        raise ValueError(f"arch = {arch!r} found a Vulkan device, which runs wormfield in f32 only; "
+                         "give precision f32 (--precision f32, or simulation.precision = \"f32\"), "
+                         "or use arch 'cuda' or 'cpu' for f64")
     on_cpu = device in ("x64", "arm64")
     if arch == "gpu" and on_cpu:
         warnings.warn("arch='gpu' asked for, but no GPU backend is available: running on the CPU",

@@ -191,10 +191,49 @@ def test_a_stopped_suite_resumes_from_its_rows(tmp_path):
     assert without_wall_time(out / "results.csv") == table
     item = json.loads(lines[0])
     item["row"]["error"] = "worker failed: killed by SIGKILL"
-    (out / "rows.jsonl").write_text("\n".join([json.dumps(item)] + lines[1:] + ["{cut sho"]) + "\n")
+    # and the last line torn by a kill mid-write (no line end): reported, dropped, and the
+    # row appended after it a line of its own
+    torn = lines[-1][: len(lines[-1]) // 2]
+    (out / "rows.jsonl").write_text("\n".join([json.dumps(item)] + lines[1:-1]) + "\n" + torn)
     r = wormfield(*args, "--resume")
-    assert r.returncode == 0 and "5 already done" in r.stdout and "[1/1]" in r.stdout
-    assert without_wall_time(out / "results.csv") == table  # the rerun row is the same run
+    assert r.returncode == 0 and "4 already done" in r.stdout and "[2/2]" in r.stdout
+    assert "cut short" in r.stdout
+    assert without_wall_time(out / "results.csv") == table  # the rerun rows are the same runs
+    assert all(json.loads(line) for line in (out / "rows.jsonl").read_text().splitlines())
+    # a line changed by hand is not a stop's: named, nothing run
+    (out / "rows.jsonl").write_text("{not a row}\n")
+    r = wormfield(*args, "--resume")
+    assert r.returncode == 2 and "rows.jsonl, line 1" in r.stderr
+
+
+@pytest.mark.slow
+def test_a_suite_resumed_with_another_plan_is_refused(tmp_path):
+    """--resume with a changed --set (or into another suite's folder) reruns nothing and
+    writes over nothing: refused naming --force; a sweep's folder is refused too."""
+    out = tmp_path / "bench"
+    args = ("bench", "--quick", "--duration", "0.3", "--out", str(out))
+    assert wormfield(*args).returncode == 0
+    before = {p: (out / p).read_bytes() for p in ("rows.jsonl", "results.csv", "results.md")}
+    r = wormfield(*args, "--resume", "--set", "descending.w_iae=1.3")
+    assert r.returncode == 2 and "6 of its 6 rows" in r.stderr and "--force" in r.stderr
+    assert {p: (out / p).read_bytes() for p in before} == before
+    (tmp_path / "sweep").mkdir()
+    (tmp_path / "sweep" / "sweep.toml").write_text("")
+    r = wormfield("bench", "--quick", "--out", str(tmp_path / "sweep"), "--resume")
+    assert r.returncode == 2 and "sweep's folder" in r.stderr
+
+
+def test_a_torn_last_row_of_a_sweep_is_run_again(tmp_path):
+    """A sweep's results.csv whose last row a kill cut short: not counted as done, but
+    reported and run again; the table then equals the uninterrupted one."""
+    f, out = tmp_path / "s.toml", tmp_path / "out"
+    assert wormfield("sweep", write_sweep(f), "--out", str(out)).returncode == 0
+    whole = (out / "results.csv").read_text()
+    good = rows_of(out / "results.csv")
+    (out / "results.csv").write_text(whole[: len(whole) - 12])  # the last row torn in its metrics
+    r = wormfield("sweep", str(f), "--out", str(out))
+    assert r.returncode == 0 and "1 already done, 1 to run" in r.stdout and "cut short" in r.stdout
+    assert rows_of(out / "results.csv") == good
 
 
 def test_an_unreachable_ray_address_is_named_within_30_s(tmp_path):

@@ -7,6 +7,8 @@ import os
 import signal
 import socket
 import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -93,6 +95,49 @@ def test_a_viewer_that_cannot_be_reached_is_named_before_any_work(tmp_path):
         busy.close()
     assert r.returncode == 2 and f"port {port}" in r.stderr and "taken" in r.stderr
     assert not os.path.exists(tmp_path / "x.mcap")
+
+
+def test_connect_to_no_viewer_is_refused_before_any_work(tmp_path):
+    """``--connect`` where nothing listens: exit 2 naming the address, no recording begun
+    (a stream to nowhere would time out at the end and hold the process at exit)."""
+    port = free_port()
+    r = wormfield("run", "--view", "--connect", f"rerun+http://127.0.0.1:{port}/proxy", "--duration", "0.1",
+                  "--out", str(tmp_path / "x.mcap"))
+    assert r.returncode == 2 and f"127.0.0.1:{port}" in r.stderr and "Traceback" not in r.stderr
+    assert not os.path.exists(tmp_path / "x.mcap")
+
+
+def test_a_viewer_that_dies_during_the_run_costs_nothing_of_the_recording(tmp_path):
+    """The viewer killed as soon as the run has connected to it: the run ends 0 with its
+    recording complete (every record, the file finished); the view's failure is a warning."""
+    port, mcap = free_port(), tmp_path / "run.mcap"
+    server = subprocess.Popen([viewer_command()[0], "--bind", "127.0.0.1", "--port", str(port)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        assert wait_for_port("127.0.0.1", port, 30), "the rerun server did not start"
+        before = connected(port)  # the probe's own connection may linger
+        run = subprocess.Popen([sys.executable, "-m", "wormfield.cli", "run", "--duration", "1", "--quiet",
+                                "--out", str(mcap), "--view", "--connect", f"rerun+http://127.0.0.1:{port}/proxy"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + 120  # the run connects once its kernels are compiled
+        while time.monotonic() < deadline and connected(port) <= before and run.poll() is None:
+            time.sleep(0.1)
+    finally:
+        os.killpg(server.pid, signal.SIGKILL)
+        server.wait()
+    _, err = run.communicate(timeout=300)
+    assert run.returncode == 0, err[-2000:]
+    recorded = read_run(str(mcap))
+    assert len(recorded.messages["/body/nodes"]) == 11 and abs(recorded.duration - 1.0) < 1e-9
+
+
+def connected(port: int) -> int:
+    """How many established TCP connections there are to ``port`` here (/proc/net/tcp)."""
+    n = 0
+    for line in open("/proc/net/tcp").read().splitlines()[1:]:
+        local, remote, state = line.split()[1:4]
+        n += state == "01" and int(remote.split(":")[1], 16) == port
+    return n
 
 
 def test_a_started_viewer_listens_on_this_machine_only():

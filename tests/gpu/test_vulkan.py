@@ -145,6 +145,18 @@ def test_the_default_run_goes_the_cpus_distance_and_is_recorded(cpu_run, tmp_pat
     assert len(run.messages["/body/nodes"]) == 21 and abs(run.duration - 2.0) < 1e-9
 
 
+@pytest.mark.skipif(ARCH != "vulkan", reason="CUDA runs f64")
+def test_f64_on_vulkan_is_refused_before_anything_is_written(vulkan, tmp_path):
+    """``wormfield run --arch gpu`` in the default precision (f64) on a Vulkan device:
+    exit 2 naming the fix, no recording left behind (Taichi's SPIR-V has no f64 atan2)."""
+    out = tmp_path / "f64.mcap"
+    r = subprocess.run([sys.executable, "-m", "wormfield.cli", "run", "--arch", "gpu", "--duration", "0.1",
+                        "--quiet", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2, r.stderr[-3000:]
+    assert "--precision f32" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
 def test_a_sweep_runs_its_rows_on_the_gpu(vulkan, tmp_path):
     """``wormfield sweep --arch vulkan``, one row of 0.3 s with its MCAP kept: the row's
     worker ran on the device (the recording's metadata names it), and the arch is part
