@@ -19,8 +19,19 @@ GROUPS = ("circumferential", "longitudinal")
 POPULATIONS = ("E", "Ia", "Ip")
 
 
+# The simulation's field (``Config().fields``): 150 cells on the body, as the seed's,
+# and ``control.field_margin`` = 30 beyond either end (the wave enters and leaves the
+# body whole), 8 around the body for the turns and pitches. ``FieldParams()`` itself is
+# the seed's 1-D field (150 x 1): the paper's claims and figures are made on it
+# (tests/physics/test_field_claims.py, ``wormfield figure``).
+SIMULATION_GRID = dict(n_axial=210, n_circ=8)
+
+
 @dataclass(frozen=True)
 class FieldParams:
+    """The field's parameters; the defaults are the seed's 1-D field (150 x 1), the
+    simulation's is ``FieldParams(**SIMULATION_GRID)``."""
+
     # --- grid ---
     n_axial: int = 150  # seed: 150 actuator pairs along the body; row 0 is the head
     n_circ: int = 1  # 1 = the paper's 1-D model; >1 = field over the body surface

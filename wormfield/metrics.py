@@ -6,6 +6,7 @@ here beside it, so that the command line, the suite and a user's own script judg
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,9 @@ from wormfield.fields.analysis import wave_stats
 from wormfield.mechanics import observe, theory
 
 from .records import RecentRows, ThinnedRows
+
+if TYPE_CHECKING:  # for the annotations only: simulation imports this module
+    from .simulation import Observation, Simulation
 
 SLIP_WINDOW = 100  # records over which the running slip is measured
 SLIP_EVERY = 10  # records between updates of the running slip (its search is costly)

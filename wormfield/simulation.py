@@ -131,7 +131,9 @@ class Simulation:
     """A batch of worms: ``batch`` copies of ``cfg`` (B = 1 by default), or one worm per
     config of ``worms``, configs that share ``cfg``'s layout (``layout_key``) and differ
     in their descending signals and seeds. Worm b then computes what a single run of
-    ``worms[b]`` computes.
+    ``worms[b]`` computes. ``ground``: a ``mechanics.terrain.Terrain`` of the caller's
+    (``terrain.heightfield(heights, origin, spacing)``) instead of ``cfg.terrain``'s; it
+    is recorded with the run.
 
     Taichi must be set up first (``wormfield.init``). The public interface:
     ``advance(n)`` runs n control steps (``cfg.simulation.control_dt`` s each);
@@ -154,8 +156,11 @@ class Simulation:
     used again.
     """
 
-    def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None):
+    def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None, ground: terrain.Terrain | None = None):
         self.cfg = cfg
+        if ground is not None and not isinstance(ground, terrain.Terrain):
+            raise TypeError(f"ground = {type(ground).__name__}: must be a wormfield.mechanics.terrain.Terrain "
+                            "(terrain.heightfield(...), terrain.step(...), ...) or None for cfg.terrain's")
         s = cfg.simulation
         if worms is not None:
             worms = list(worms)
@@ -169,7 +174,7 @@ class Simulation:
         self.seeds = [w.simulation.seed for w in self.worms]
         self.batch = batch
         self.geometry = build(cfg.body)
-        self.ground = make_terrain(cfg.terrain)
+        self.ground = ground if ground is not None else make_terrain(cfg.terrain)
         self.start_positions = placed(self.geometry, self.ground)
         self.rings, self.sectors = self.geometry.grid
         self.neural = cfg.control.mode == "neural"

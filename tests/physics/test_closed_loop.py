@@ -34,8 +34,11 @@ def final_positions(c):
 # batched simulation (worm b computes what a single run computes, bit for bit:
 # test_a_batched_simulation_equals_single_runs): one build of the kernels instead of
 # eight. Keyed by (w_iae, w_ipe, turn).
-CRAWLS = [(1.25, 0.55, 0.0), (0.55, 1.25, 0.0), (1.25, 0.55, 0.45), (1.25, 0.55, 0.9), (1.25, 0.55, -0.45),
-          (1.25, 0.55, -0.9)]
+# The first is the shipped default's drive; the others keep the drive the turning and slip
+# figures were measured at.
+SHIPPED = (config.Config().descending.w_iae, config.Config().descending.w_ipe, 0.0)
+CRAWLS = [SHIPPED, (1.25, 0.55, 0.0), (0.55, 1.25, 0.0), (1.25, 0.55, 0.45), (1.25, 0.55, 0.9),
+          (1.25, 0.55, -0.45), (1.25, 0.55, -0.9)]
 
 
 @pytest.fixture(scope="module")
@@ -320,7 +323,8 @@ def test_sensor_delay_holds_the_injection_back():
 
 @pytest.mark.slow
 def test_neural_default_crawls_forward(crawls):
-    m = crawls[(1.25, 0.55, 0.0)][0]
+    """The shipped default's descending drive (``Config().descending``), open loop."""
+    m = crawls[SHIPPED][0]
     s = m.summary()
     assert s["forward_m"] > 0.05  # several centimetres forward in 12 s
     assert s["wave_speed_m_s"] > 0  # the waves run to the tail, the body the other way
