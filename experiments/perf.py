@@ -9,11 +9,12 @@
   reached, against this machine's BLAS multiply-add rate (an upper bound of what the
   cores can do, measured here with a matrix product);
 - body: substeps per second and simulated seconds per wall second, the default solver
-  against the one it replaced (jacobi, at its substep) and on a 4x finer mesh;
+  (jacobi) against the ring-matching one (shape), each at its substep, and on a 4x finer
+  mesh;
   nanoseconds per spring- and node-substep, and the fraction reached of a bound timed
   beside (one serial pass over the springs);
-- coupled: the default run with and without logging (overhead, log size), and with
-  jacobi's solver;
+- coupled: the default run with and without logging (overhead, log size), and with the
+  ring-matching solver;
 - first run: ``wormfield run --duration 2`` from an empty kernel cache, then warm;
 - batch: worm-seconds per wall second of B worms against B = 1, and state per worm; on a
   GPU up to 4,096 worms, the wide schedule and the fused one side by side.
@@ -133,8 +134,8 @@ def format_field_rows(rows, machine_gmac: float) -> str:
     return "\n".join(out)
 
 
-# the body's rows: the default solver and the one it replaced, each at the substep it is
-# calibrated at (mechanics.params.SOLVER_SUBSTEP), and the default solver on a 4x finer mesh
+# the body's rows: the default solver and the ring-matching one, each at the substep it is
+# calibrated at (mechanics.params.SOLVER_SUBSTEP), and the ring-matching one on a 4x finer mesh
 BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi")), ("default 12 x 28, shape", dict(solver="shape")),
               ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56))]
 
@@ -210,12 +211,10 @@ def format_body_rows(rows) -> str:
 def coupled_rows(quick: bool = False) -> list[dict]:
     """The default run, with and without logging, side by side: simulated seconds per
     wall second, the logging overhead, and the file size per simulated second; and the
-    default run with the solver it replaced (``body.solver = "jacobi"`` at its substep),
-    logging on."""
+    default run with the ring-matching solver (``body.solver = "shape"``, at its
+    substep), logging on."""
     import os
     import tempfile
-
-    from wormfield.mechanics.params import SOLVER_SUBSTEP
 
     from .. import config, runtime
     from ..run import Recording, simulate
@@ -224,10 +223,9 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     duration = 3.0 if quick else 10.0
     rt = runtime.current()
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
-    jacobi = ['body.solver="jacobi"', f"simulation.substep={SOLVER_SUBSTEP['jacobi']!r}"]
     rows = []
     for name, logging, sets in (("default run, logging off", False, []), ("default run, logging on", True, []),
-                                ("jacobi, logging on", True, jacobi)):
+                                ("ring-matching solver, logging on", True, ['body.solver="shape"'])):
         cfg = config.load(None, [f"simulation.duration={duration}", *same, *sets])
         sim = Simulation(cfg)
         sim.control_step()  # compile outside the timings
@@ -287,8 +285,8 @@ def format_coupled_rows(rows) -> str:
     for r in rows:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
-    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the default "
-               f"solver runs {1 / rows[2]['vs_default']:.2f}x the speed of jacobi's")
+    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the ring-matching "
+               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed")
     return "\n".join(out)
 
 

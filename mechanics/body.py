@@ -132,7 +132,6 @@ class Body:
         # with the "shape" solver every ring matched to its actuated shape (on a body whose
         # nodes are rings)
         self.ring_shapes = p.solver == "shape" and g.n_nodes == self.rings * self.sectors
-        self.ring_shape_stiffness = p.ring_shape_stiffness
         self.stride = device.stride()  # iterations per worm of the parallel loop
         self.serial_copies = device.serial_copies()
         # braid shape for the fiber bending springs: segment length, the chord a segment
@@ -666,6 +665,8 @@ class Body:
     def _dt_constants(self, dt: float):
         """The soft springs' constants for the body's dt (the one ``friction_args`` passes
         to the substeps)."""
+        if ti.static(self.ring_shapes):
+            self.ring_shape.set_dt(dt)
         for c in range(self.S - self.n_fibers):
             alpha = self.compliance[c] / (dt * dt)
             w = self.inv_mass[self.ends[c][0]] + self.inv_mass[self.ends[c][1]]
@@ -821,7 +822,7 @@ class Body:
             if ti.static(self.ring_shapes):
                 ring_work = ti.cast(0.0, ti.f64)
                 for k in range(self.rings):
-                    ring_work += self.ring_shape.match(self, b, k, self._shape_share(dt), dt)
+                    ring_work += self.ring_shape.match(self, b, k)
                 work += ring_work
             self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
@@ -855,13 +856,6 @@ class Body:
         for i in range(self.N):
             self.f_normal[b, i] = ti.Vector([0.0, 0.0, 0.0])
             self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
-
-    @ti.func
-    def _shape_share(self, dt):
-        """The "shape" solver's share of the way to a ring's goal a substep
-        (``ring_shape.shape_share``)."""
-        k = self.ring_shape_stiffness * dt * dt
-        return k / (1.0 + k)
 
     @ti.func
     def _keep(self, dt):

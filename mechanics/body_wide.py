@@ -155,7 +155,7 @@ class WideSteps:
                     self.body.x_cheb[b, i] = self.body.x_alt[b, i]
         if ti.static(self.body.ring_shapes):  # a thread a ring (mechanics/ring_shape.py)
             for b, k in ti.ndrange(B, self.body.rings):
-                self.ring_work[b, k] = self.body.ring_shape.match(self.body, b, k, self.body._shape_share(dt), dt)
+                self.ring_work[b, k] = self.body.ring_shape.match(self.body, b, k)
             for b in range(B):  # summed as the fused schedule sums it, ring by ring
                 w = ti.cast(0.0, ti.f64)
                 for k in range(self.body.rings):

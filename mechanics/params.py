@@ -17,22 +17,23 @@ from dataclasses import dataclass
 DT_MAX = 2e-3  # s
 END_CAP_CHORDS = ("quarter", "disc")
 # The body's solvers (BodyParams.solver; mechanics/body.py) and the substep each keeps the
-# calibrated body's shape at (mechanics/CALIBRATION.md, "The solver":
-# ``python studies/body/compare_solvers.py``):
-# - "shape" (the default): the soft springs by one relaxed Jacobi pass a substep, then
-#   every ring matched to its actuated shape (mechanics/ring_shape.py), which holds the
-#   rings round at any substep: 1 ms;
-# - "jacobi": the soft springs alone, ``soft_passes`` relaxed Jacobi passes a substep,
-#   Chebyshev-weighted with ``chebyshev_rho``. A pass gives a soft spring the stiffness
-#   omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep caps every
-#   soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms) and the rings are as
-#   round as the substep is short: 0.25 ms;
+# calibrated body's shape at, the substep a config gets with its solver unless it gives
+# one (mechanics/CALIBRATION.md, "The solver": ``python studies/body/compare_solvers.py``):
+# - "jacobi" (the default): the soft springs alone, ``soft_passes`` relaxed Jacobi passes
+#   a substep, Chebyshev-weighted with ``chebyshev_rho``. A pass gives a soft spring the
+#   stiffness omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep
+#   caps every soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms) and the
+#   rings are as round as the substep is short: 0.25 ms;
+# - "shape": the same Jacobi pass, then every ring matched to its actuated shape
+#   (mechanics/ring_shape.py), which holds the rings round at any substep: 1 ms, 3.6
+#   times the body's speed, and a crawl that differs from the calibrated one by a few
+#   percent (slip, the step's reflex: CALIBRATION.md);
 # - "gauss_seidel": the soft springs swept in their order and in its mirror image and
 #   averaged, as the fibers are, over-relaxed by ``sor_omega`` (the fused schedule only;
 #   a study): 1 ms.
-SOLVERS = ("shape", "jacobi", "gauss_seidel")
-SOLVER_SUBSTEP = {"shape": 1e-3, "jacobi": 2.5e-4, "gauss_seidel": 1e-3}  # s
-SUBSTEP = SOLVER_SUBSTEP["shape"]  # s, the default solver's: the default run's substep
+SOLVERS = ("jacobi", "shape", "gauss_seidel")
+SOLVER_SUBSTEP = {"jacobi": 2.5e-4, "shape": 1e-3, "gauss_seidel": 1e-3}  # s
+SUBSTEP = SOLVER_SUBSTEP["jacobi"]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
 # 1 ms allows, no end caps, contact at the nodes only and its mass shared equally, at
@@ -71,7 +72,7 @@ class BodyParams:
     # estimate of the Jacobi iteration's spectral radius, in [0, 1); 0: plain passes
     chebyshev_rho: float = 0.0
     sor_omega: float = 1.0  # "gauss_seidel": over-relaxation of each projection, in (0, 2)
-    solver: str = "shape"  # SOLVERS: "shape" matches each ring to its actuated shape; "jacobi" runs at 0.25 ms
+    solver: str = "jacobi"  # SOLVERS: "shape" also matches each ring to its actuated shape (1 ms, faster)
     # "shape": the rings' stiffness toward their actuated shape per kg of node mass, 1/s^2
     # (a ring mode's frequency sqrt(kappa) / 2 pi; mechanics/ring_shape.py)
     ring_shape_stiffness: float = 2e6

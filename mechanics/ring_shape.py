@@ -63,6 +63,19 @@ class RingShape:
         self.node_next = mem.field(ti.i32, g.n_nodes, fill=((g.node_sector + 1) % self.n).astype(np.int32))
         self.node_frac = mem.field(float, g.n_nodes, fill=g.node_sector_frac.astype(body.dtype))
         self.squeeze = g.params.squeeze_max
+        self.stiffness = g.params.ring_shape_stiffness
+        # for the body's dt (``set_dt``, once, as the springs' constants): the share s and
+        # the spring's force per metre and kg, s / dt^2; read, not recomputed a substep,
+        # so that every compilation of the stage (a batch's, a single worm's) uses the
+        # same two numbers
+        self.share = mem.field(float, ())
+        self.force_per_m_kg = mem.field(float, ())
+
+    @ti.func
+    def set_dt(self, dt):
+        k = self.stiffness * dt * dt
+        self.share[None] = k / (1.0 + k)
+        self.force_per_m_kg[None] = self.stiffness / (1.0 + k)
 
     @ti.func
     def _at_node(self, a: ti.template(), b, k, i):
@@ -71,10 +84,11 @@ class RingShape:
         return (1.0 - f) * a[b, k, self.node_sector[i]] + f * a[b, k, self.node_next[i]]
 
     @ti.func
-    def match(self, body: ti.template(), b, k, share, dt):
+    def match(self, body: ti.template(), b, k):
         """Ring k of worm b one substep toward its actuated shape (the module's steps);
         returns the actuators' positive work through the goal, J."""
         n = ti.static(self.n)
+        share, force = self.share[None], self.force_per_m_kg[None]
         first = k * n
         # the mass-weighted centroids of the ring and of its goal (rest offsets scaled)
         mass = 0.0
@@ -126,7 +140,7 @@ class RingShape:
             # the goal's radial motion this substep: rho fell by squeeze * d(activation)
             drho = -self.squeeze * self._at_node(body.dact_c, b, k, i)
             radial = goal.normalized() * (drho * self.rest_offset[i].norm())
-            work += ti.cast((body.mass[i] * share / (dt * dt)) * d.dot(radial), ti.f64)
+            work += ti.cast((body.mass[i] * force) * d.dot(radial), ti.f64)
             body.x[b, i] = body.x[b, i] + share * d
         return ti.max(work, ti.cast(0.0, ti.f64))
 

@@ -42,7 +42,7 @@ class Simulation:
 
     duration: float = 20.0
     control_dt: float = 0.01
-    substep: float = SUBSTEP
+    substep: float = SUBSTEP  # s; unless given, the body solver's (mechanics.params.SOLVER_SUBSTEP)
     tau_e: float = 0.0125
     arch: str = "cpu"
     precision: str = "f64"
@@ -337,6 +337,11 @@ def from_dict(data: dict) -> Config:
         if not isinstance(section, dict):
             raise ConfigError(f"[{name}]: must be a table of keys")
         sections[name] = _build_section(name, section)
+    body = sections.get("body")
+    if body is not None and "substep" not in data.get("simulation", {}):
+        # the substep follows the solver unless given (one key picks a solver)
+        simulation = sections.get("simulation") or SECTIONS["simulation"]()
+        sections["simulation"] = dataclasses.replace(simulation, substep=SOLVER_SUBSTEP[body.solver])
     return Config(**sections)
 
 

@@ -46,8 +46,9 @@ def test_a_custom_terrain_is_crawled_and_recorded_and_read_with_plain_mcap(tmp_p
 
 
 def test_a_batch_with_its_own_schedules_turns_each_worm_its_way(tmp_path):
-    out = example("descending_schedule.py", "--duration", "6", cwd=tmp_path).splitlines()
-    heading = {line.split(":")[0].strip(): float(line.split("heading")[1].split("deg")[0]) for line in out[:3]}
+    out = [line for line in example("descending_schedule.py", "--duration", "6", cwd=tmp_path).splitlines()
+           if ": heading" in line]
+    heading = {line.split(":")[0].strip(): float(line.split("heading")[1].split("deg")[0]) for line in out}
     assert heading["left from 2 s"] > heading["straight"] > heading["right 2-6 s"]
 
 

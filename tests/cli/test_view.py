@@ -111,7 +111,9 @@ def test_a_viewer_that_dies_during_the_run_costs_nothing_of_the_recording(tmp_pa
     """The viewer killed as soon as the run has connected to it: the run ends 0 with its
     recording complete (every record, the file finished); the view's failure is a warning."""
     port, mcap = free_port(), tmp_path / "run.mcap"
-    server = subprocess.Popen([viewer_command()[0], "--bind", "127.0.0.1", "--port", str(port)],
+    # a server saving what it receives (no window), as test_run_view_streams_... starts it
+    server = subprocess.Popen([viewer_command()[0], "--bind", "127.0.0.1", "--port", str(port), "--save",
+                               str(tmp_path / "live.rrd")],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the rerun server did not start"

@@ -11,7 +11,7 @@ import pytest
 from wormfield.mechanics import observe, prescribed, terrain, theory
 from wormfield.mechanics.body import DT_MAX, Body
 from wormfield.mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
-from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 
 P = BodyParams()
 G = build(P)
@@ -305,15 +305,19 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
     is viscous: over a ramp of T seconds it goes as 1 / T (measured 22.4 %, 11.1 % and
     5.4 % of E over 5, 10 and 20 s; 5 and 10 s here). Asserted: W >= E for both ramps,
     the excess halved by the slower one (a ratio of 2 within 10 %), and the quasi-static
-    limit 2 W(10) - W(5) equal to E within 1 % (-0.2 % measured)."""
-    g = build(P.replace(drag=0.0, damping=0.0))
+    limit 2 W(10) - W(5) equal to E within 1 % (-0.2 % measured). The Jacobi solver at
+    its substep, whose lag this is (the ring-matching solver's rings hold an energy of
+    their own, which ``elastic_energy`` does not count: mechanics/CALIBRATION.md, "The
+    solver")."""
+    g = build(P.replace(drag=0.0, damping=0.0, solver="jacobi"))
+    dt = SOLVER_SUBSTEP["jacobi"]
     excess = {}
     for ramp in (5, 10):
-        b = Body(g, gravity=(0, 0, 0))
+        b = Body(g, gravity=(0, 0, 0), dt=dt)
         b.reset(ALOFT)
         for k in range(100 * ramp):
             b.set_activation(circumferential=0.5 * (k + 1) / (100 * ramp))
-            b.step(PER_10MS)
+            b.step(int(round(0.01 / dt)))
         settle(b, 1.0)
         x, v = b.positions(), b.velocities()
         stored = elastic_energy(b, g, x, squeeze=0.5) + kinetic_energy(g, v)

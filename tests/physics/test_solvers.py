@@ -11,7 +11,7 @@ import taichi as ti
 from wormfield.mechanics import observe, prescribed, terrain
 from wormfield.mechanics.body import Body, chebyshev_weights, soft_mirror
 from wormfield.mechanics.geometry import build, placed
-from wormfield.mechanics.params import SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import BodyParams, ContactParams
 from wormfield.mechanics.ring_shape import ring_rest_offsets, shape_share
 
 SOLVERS = {  # what each solver is tested with
@@ -35,13 +35,16 @@ class Stages(Body):
             else:
                 self._soft_springs(0)
 
+    def rings_matched(self, share: float) -> None:
+        """Every ring matched once with ``share`` (in place of the body's dt's)."""
+        self.ring_shape.share[None] = share
+        self._match_rings()
+
     @ti.kernel
-    def rings_matched(self, share: float, dt: float) -> ti.f64:
-        work = ti.cast(0.0, ti.f64)
+    def _match_rings(self):
         for _ in range(1):
             for k in range(self.rings):
-                work += self.ring_shape.match(self, 0, k, share, dt)
-        return work
+                self.ring_shape.match(self, 0, k)
 
 
 def perturbed(g, seed=3, scale=2e-3):
@@ -83,7 +86,7 @@ def test_a_ring_matched_moves_as_the_numpy_shape_match_and_keeps_momentum_and_sp
     rings, n = g.grid
     act = np.random.default_rng(4).uniform(0.0, 1.0, (1, rings, n))
     b.act_c.from_numpy(act)
-    b.rings_matched(0.3, SUBSTEP)
+    b.rings_matched(0.3)
     x = b.positions()[0]
     rest = ring_rest_offsets(g)
     frac, sec = g.node_sector_frac, g.node_sector
@@ -100,7 +103,7 @@ def test_a_ring_matched_moves_as_the_numpy_shape_match_and_keeps_momentum_and_sp
         assert abs((m[:, None] * np.cross(r, dx)).sum(0) @ normal) < 1e-16
     b.reset(x0)
     b.act_c.from_numpy(np.full((1, rings, n), 0.5))
-    b.rings_matched(1.0, SUBSTEP)
+    b.rings_matched(1.0)
     x = b.positions()[0].reshape(rings, n, 3)
     radius = np.linalg.norm((x - x.mean(axis=1, keepdims=True))[..., 1:], axis=2)  # the rings face +x
     # planar to the perturbation's tilt (2e-3 m nodes): the radius within that of rho R
