@@ -158,7 +158,7 @@ def _simulate_unit(unit: list[dict]) -> list[dict]:
     cfgs = [job_config(j) for j in unit]
     for job in unit:
         os.makedirs(os.path.dirname(os.path.abspath(job["mcap"])), exist_ok=True)
-    recordings = [Recording(c, j["mcap"], worm=b) for b, (c, j) in enumerate(zip(cfgs, unit))]
+    recordings = [Recording(c, j["mcap"], worm=b, force=True) for b, (c, j) in enumerate(zip(cfgs, unit))]
     t0 = time.perf_counter()
     sim, metrics, _, errors = simulate_batch(cfgs, [r.record for r in recordings])
     for rec, error in zip(recordings, errors):

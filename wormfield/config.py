@@ -182,6 +182,8 @@ class Config:
             value, kind = getattr(self, f.name), type(f.default_factory())
             if not isinstance(value, kind):
                 raise ConfigError(f"[{f.name}] = {value!r}: must be a {kind.__name__}")
+            if f.name in NUMERICS:
+                _check_numerics_section(f.name, value)
         _check_consistency(self)
 
     def to_dict(self) -> dict:
@@ -222,6 +224,7 @@ RANGES = {
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),
     "terrain.radius": (0, 100, True), "terrain.angle_deg": (0, 180, True),
     "terrain.friction_scale": (0, 10, False), "terrain.length": (0, 100, True),
+    "simulation.seed": (0, 2 ** 32 - 1, False), "terrain.seed": (0, 2 ** 32 - 1, False),  # NumPy's seeds
     "world.gravity": (0, 100, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
     "sensors.head_pitch": (0, 1, False), "sensors.head_hold": (0, 100, False),
     "log.every": (1, 10 ** 9, False),
@@ -268,6 +271,18 @@ def _coerce(key: str, value: Any, default: Any):
         if value < lo or value > hi or (lo_open and value == lo):
             raise ConfigError(f"{key} = {value!r}: must be {'>' if lo_open else '>='} {lo} and <= {hi}")
     return value
+
+
+# the sections whose dataclasses live in the numerics packages (they check themselves, by
+# their own rules): a Config checks them again by TOML's (types, RANGES, CHOICES), so
+# that a section built in Python is held to what a config file is
+NUMERICS = ("fields", "body", "contact", "sensors")
+
+
+def _check_numerics_section(name: str, obj) -> None:
+    for f in dataclasses.fields(obj):
+        if f.default is not dataclasses.MISSING:
+            _coerce(f"{name}.{f.name}", getattr(obj, f.name), f.default)
 
 
 def check_section(obj) -> None:
@@ -386,7 +401,7 @@ def read_toml(path: str, what: str) -> dict:
     except OSError as e:
         raise ConfigError(f"{what} {path!r}: cannot be read ({e.strerror})") from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")  # a byte-order mark (some editors write one) is not TOML's
     except UnicodeDecodeError as e:
         raise ConfigError(f"{what} {path!r}: not a text file (byte {e.start} is not UTF-8); "
                           f"give a TOML file") from None

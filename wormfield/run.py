@@ -115,9 +115,14 @@ class Recording:
     """The MCAP recorder of a run (worm ``worm`` of its simulation), opened at the first
     record (when the simulation, and so the mesh topology, exists). A failed write (a
     full disk) is kept in ``failed`` and ends the recording; the run asks ``failed`` and
-    stops (``run``)."""
+    stops (``run``). ``out`` must not exist unless ``force``, and its folder must."""
 
-    def __init__(self, cfg: Config, out: str, worm: int = 0):
+    def __init__(self, cfg: Config, out: str, worm: int = 0, force: bool = False):
+        folder = os.path.dirname(os.path.abspath(out))
+        if not os.path.isdir(folder):
+            raise FileNotFoundError(f"out = {out!r}: the folder {folder!r} does not exist")
+        if os.path.exists(out) and not force:
+            raise FileExistsError(f"out = {out!r}: exists; give force=True to write over it, or another path")
         self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
         self.failed = None  # why writing failed, or None
 
@@ -189,7 +194,7 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
     progress = Progress(cfg.simulation.duration, enabled=not quiet)
-    recording = Recording(cfg, out)
+    recording = Recording(cfg, out, force=True)  # the command line checked the path (--force)
     record = recording.record
     if viewer is not None:
         from wormfield.logs.live import LiveView

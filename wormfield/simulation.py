@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -157,6 +158,17 @@ class Simulation:
     """
 
     def __init__(self, cfg: Config, batch: int = 1, worms: list | None = None, ground: terrain.Terrain | None = None):
+        from . import runtime
+
+        if not isinstance(cfg, Config):
+            raise TypeError(f"cfg = {type(cfg).__name__}: must be a wormfield.Config (wormfield.load_config(...))")
+        rt = runtime.current()
+        if rt is None:
+            raise RuntimeError("Taichi is not set up: call wormfield.init(arch, precision) first")
+        if cfg.simulation.precision != rt.precision:  # said, not refused: scripts run configs in either
+            warnings.warn(f"simulation.precision = {cfg.simulation.precision!r}, but Taichi was set up with "
+                          f"precision {rt.precision!r} in this process: the run is in {rt.precision!r}",
+                          RuntimeWarning, stacklevel=2)
         self.cfg = cfg
         if ground is not None and not isinstance(ground, terrain.Terrain):
             raise TypeError(f"ground = {type(ground).__name__}: must be a wormfield.mechanics.terrain.Terrain "
@@ -270,7 +282,7 @@ class Simulation:
         from .config import RANGES
 
         worms = range(self.batch) if worm is None else [worm]
-        if worm is not None and not (isinstance(worm, int) and 0 <= worm < self.batch):
+        if worm is not None and not (isinstance(worm, int) and not isinstance(worm, bool) and 0 <= worm < self.batch):
             raise ValueError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
         for name, value in signals.items():
             if name not in ("w_iae", "w_ipe", "turn", "pitch"):
@@ -299,6 +311,8 @@ class Simulation:
         the CPU) without sensory feedback, the field runs ahead of the body
         (``_advance_ahead``); else one control step at a time."""
         self._check_open()
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+            raise ValueError(f"count = {count!r}: must be a whole number of control steps >= 0")
         if self.one_launch and not self.cfg.sensors.feedback:
             self._advance_ahead(count)
             return

@@ -192,3 +192,65 @@ def test_the_source_tree_runs_uninstalled_once_its_subpackages_are_linked(tmp_pa
     assert r.returncode == 0, r.stderr[-2000:]
     files = [line[5:] for line in r.stdout.splitlines() if line.startswith("FILE ")]  # not Taichi's banner
     assert len(files) > 10 and all(f.startswith(str(tmp_path)) for f in files), files
+
+
+@pytest.mark.parametrize("override, key", [("simulation.seed=-1", "simulation.seed"),
+                                           ("terrain.seed=-3", "terrain.seed")])
+def test_a_seed_numpy_would_refuse_is_a_config_error_naming_its_key(override, key):
+    with pytest.raises(wormfield.ConfigError, match=f"{key} = -"):
+        wormfield.load_config(overrides=[override])
+
+
+def test_a_config_file_with_a_byte_order_mark_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf[simulation]\nduration = 2.5\n")
+    assert wormfield.load_config(str(path)).simulation.duration == 2.5
+
+
+def test_the_substep_follows_the_solver_unless_given():
+    from wormfield.mechanics.params import SOLVER_SUBSTEP
+
+    assert wormfield.load_config().simulation.substep == SOLVER_SUBSTEP["jacobi"]
+    shape = wormfield.load_config(overrides=['body.solver="shape"'])
+    assert shape.simulation.substep == SOLVER_SUBSTEP["shape"] and not shape.warnings()
+    given = wormfield.load_config(overrides=['body.solver="jacobi"', "simulation.substep=0.001"])
+    assert given.simulation.substep == 0.001 and "softer than calibrated" in given.warnings()[0]
+
+
+def test_sections_built_in_python_are_held_to_what_toml_allows():
+    """A Config checks its numerics sections by TOML's rules (types, ranges, choices),
+    naming section.key: what a config file refuses, Python does too."""
+    from wormfield.sensors.params import SensorParams
+
+    with pytest.raises(wormfield.ConfigError, match="sensors.head_pitch = "):
+        wormfield.Config(sensors=SensorParams(head_pitch=-1e9))
+    with pytest.raises(wormfield.ConfigError, match="sensors.feedback = 'no': must be true or false"):
+        wormfield.Config(sensors=SensorParams(feedback="no"))
+
+
+def test_the_simulations_methods_refuse_what_they_cannot_do():
+    wormfield.init()
+    sim = wormfield.Simulation(wormfield.load_config(overrides=["simulation.duration=0.1"]))
+    with pytest.raises(ValueError, match="count = -1"):
+        sim.advance(-1)
+    with pytest.raises(ValueError, match="worm = True"):
+        sim.set_descending(True, turn=0.5)
+    with pytest.raises(TypeError, match="must be a wormfield.Config"):
+        wormfield.Simulation({"simulation": {}})
+
+
+def test_a_recording_writes_over_nothing_and_into_no_missing_folder(tmp_path):
+    cfg = wormfield.load_config()
+    (tmp_path / "old.mcap").write_bytes(b"mine")
+    with pytest.raises(FileExistsError, match="force=True"):
+        wormfield.Recording(cfg, str(tmp_path / "old.mcap"))
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        wormfield.Recording(cfg, str(tmp_path / "missing" / "run.mcap"))
+    assert (tmp_path / "old.mcap").read_bytes() == b"mine"
+    wormfield.Recording(cfg, str(tmp_path / "old.mcap"), force=True)  # asked for
+
+
+def test_a_simulation_before_init_says_to_call_init():
+    r = subprocess.run([sys.executable, "-c", "import wormfield; wormfield.Simulation(wormfield.load_config())"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0 and "call wormfield.init(arch, precision) first" in r.stderr

@@ -72,15 +72,18 @@ def test_the_field_equals_the_reference_under_both_schedules(runs, schedule, gri
 
 
 @pytest.mark.parametrize("schedule", ["fused", "wide"])
-def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs, schedule):
+@pytest.mark.parametrize("solver", ["", "_shape"])
+def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs, schedule, solver):
     """1 s of the prescribed wave, two identical worms, under each schedule (a thread per
-    worm; a thread per item, mechanics/body_wide.py): identical to each other, finite,
-    and within the CPU's f32 run (fused) by TOL["body_gpu_vs_cpu_f32"] (the CPU's worm
-    crawls centimetres in that time); the actuators' work within 1 %."""
-    x, x_cpu = runs["vulkan"][f"body_x_{schedule}"], runs["cpu"]["body_x_fused"]
+    worm; a thread per item, mechanics/body_wide.py) and each solver (the default, and the
+    ring-matching one: a thread per ring in the wide schedule): identical to each other,
+    finite, and within the CPU's f32 run (fused) by TOL["body_gpu_vs_cpu_f32"] (the CPU's
+    worm crawls centimetres in that time); the actuators' work within 1 %."""
+    x, x_cpu = runs["vulkan"][f"body_x{solver}_{schedule}"], runs["cpu"][f"body_x{solver}_fused"]
     assert np.isfinite(x).all() and np.array_equal(x[0], x[1])
     assert np.abs(x - x_cpu).max() < TOL["body_gpu_vs_cpu_f32"]
-    assert abs(runs["vulkan"][f"body_work_{schedule}"][0] / runs["cpu"]["body_work_fused"][0] - 1) < 0.01
+    work = runs["vulkan"][f"body_work{solver}_{schedule}"][0] / runs["cpu"][f"body_work{solver}_fused"][0]
+    assert abs(work - 1) < 0.01
 
 
 def test_off_the_cpu_a_simulation_runs_the_wide_schedules(runs):

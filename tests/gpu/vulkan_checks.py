@@ -20,7 +20,7 @@ from wormfield.fields.reference import ReferenceField  # noqa: E402
 from wormfield.mechanics import prescribed, terrain  # noqa: E402
 from wormfield.mechanics.body import Body  # noqa: E402
 from wormfield.mechanics.geometry import build, placed  # noqa: E402
-from wormfield.mechanics.params import BodyParams  # noqa: E402
+from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams  # noqa: E402
 from wormfield.simulation import Simulation  # noqa: E402
 
 result = {"device": np.array(rt.device)}
@@ -53,19 +53,22 @@ if not body_only:
     del fields, X
 
 # the body alone: two identical worms under the prescribed wave for 1 s, under each
-# schedule (on the CPU the fused one, the reference)
-g = build(BodyParams())
+# schedule (on the CPU the fused one, the reference); the default solver and the
+# ring-matching one, each at its substep
 ground = terrain.flat()
-rings, sectors = g.grid
-for schedule in ("fused",) if body_only else ("fused", "wide"):
-    body = Body(g, terrain=ground, batch=2, schedule=schedule)  # the default substep
-    body.reset(placed(g, ground))
-    for k in range(100):
-        c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
-        body.set_activation(c, l_)
-        body.step(int(round(0.01 / body.dt)))
-    result[f"body_x_{schedule}"] = body.positions()
-    result[f"body_work_{schedule}"] = body.actuator_work()
+for solver in ("jacobi", "shape"):
+    g = build(BodyParams(solver=solver))
+    rings, sectors = g.grid
+    name = "" if solver == "jacobi" else f"_{solver}"
+    for schedule in ("fused",) if body_only else ("fused", "wide"):
+        body = Body(g, terrain=ground, batch=2, schedule=schedule, dt=SOLVER_SUBSTEP[solver])
+        body.reset(placed(g, ground))
+        for k in range(100):
+            c, l_ = prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5, 0.0)
+            body.set_activation(c, l_)
+            body.step(int(round(0.01 / body.dt)))
+        result[f"body_x{name}_{schedule}"] = body.positions()
+        result[f"body_work{name}_{schedule}"] = body.actuator_work()
 
 if body_only:
     np.savez(out, **result)
