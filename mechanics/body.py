@@ -65,10 +65,10 @@ def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
         index.setdefault((int(g.kinds[c]), frozenset((int(i), int(j)))), []).append(c)
     out = np.empty(nsoft, int)
     for c in range(nsoft):
-        i, j = g.springs[c]
-        images = index[(int(g.kinds[c]), frozenset((int(m[i]), int(m[j]))))]
-        out[c] = images[0] if len(images) == 1 else images[index[(int(g.kinds[c]),
-                                                                  frozenset((int(i), int(j))))].index(c)]
+        kind, (i, j) = int(g.kinds[c]), g.springs[c]
+        own = index[(kind, frozenset((int(i), int(j))))]
+        images = index[(kind, frozenset((int(m[i]), int(m[j]))))]
+        out[c] = images[own.index(c)]  # a pair that appears twice is paired with its image in order
     return out
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import sys
@@ -138,6 +139,8 @@ def check_output(path: str, force: bool, option: str = "--out") -> None:
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise UsageError(f"{option} {path!r}: is a directory; give the path of a file")
+    if os.path.exists(path) and not os.path.isfile(path):  # a FIFO would block the open below
+        raise UsageError(f"{option} {path!r}: not a regular file (a FIFO or a device); give the path of a file")
     if not os.path.isdir(folder):
         raise UsageError(f"{option} {path!r}: the directory {folder!r} does not exist")
     if os.path.exists(path) and not force:
@@ -214,6 +217,8 @@ def cmd_run(args) -> int:
 def _read(path):
     from wormfield.logs.reader import RecordingError, read_run
 
+    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+        raise UsageError(f"{path!r}: not a regular file (a FIFO or a device); give a run's MCAP file")
     try:
         run = read_run(path)
     except RecordingError as e:
@@ -252,6 +257,20 @@ def cmd_info(args) -> int:
     print(f"file      {run.path}{' (truncated, recovered)' if run.truncated else ''}"
           + (f" (damaged: {len(run.corrupt)} corrupt chunks)" if run.corrupt else ""))
     print(f"duration  {run.duration:.3f} s simulated")
+    metrics = run.messages.get("/metrics", [])
+    if len(metrics) >= 2:  # the centre of mass's path, from the first record to the last
+        (_, a), (_, b) = metrics[0], metrics[-1]
+        distance = math.hypot(b.com_x - a.com_x, b.com_y - a.com_y)
+        span = b.t - a.t
+        try:  # body lengths of the rest length, as the run's summary counts them
+            import tomllib
+
+            length = float(tomllib.loads(run.metadata["config"]["toml"])["body"]["length"])
+        except (KeyError, TypeError, ValueError):
+            length = 0.0
+        speed = (f", {100 * distance / span:.2f} cm/s" + (f", {distance / span * 60 / length:.2f} body lengths / min"
+                                                          if length > 0 else "")) if span > 0 else ""
+        print(f"distance  {distance:.4f} m (the centre of mass, t = {a.t:.2f} to {b.t:.2f} s){speed}")
     info = run.metadata.get("run", {})
     if info:
         print("run       " + ", ".join(f"{k}={v}" for k, v in info.items()))
@@ -333,8 +352,15 @@ def cmd_sweep(args) -> int:
         raise UsageError(str(e)) from None
     except Stopped as e:
         return _stopped("sweep", e, os.path.join(out, "results.csv"), "run the same command")
-    failed = sum(1 for r in rows if r.get("error"))
-    print(f"wrote {out}/results.csv: {len(rows)} rows, {failed} failed")
+    from .experiments.workers import worker_failed
+
+    failed = [r for r in rows if r.get("error")]
+    print(f"wrote {out}/results.csv: {len(rows)} rows, {len(failed)} failed")
+    if rows and len(failed) == len(rows):  # nothing measured: the exit code says so
+        lost = [r for r in failed if worker_failed(r["error"])]
+        print(f"wormfield sweep: every run failed ({len(lost)} by their worker, {len(failed) - len(lost)} "
+              f"unstable); the first: {failed[0]['error']}", file=sys.stderr)
+        return 3 if lost else 1
     return 0
 
 

@@ -1,6 +1,7 @@
 """The command line end to end, in subprocesses, with short durations."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -125,3 +126,21 @@ def test_a_launch_the_gpu_refuses_is_bad_input_and_other_runtime_errors_are_bugs
     assert cli.main(["check"]) == code
     err = capsys.readouterr().err
     assert needle in err and ("fewer worms" in err) == (code == 2) and ("Traceback" in err) == (code == 3)
+
+
+def test_a_fifo_as_output_or_recording_is_refused_before_it_can_block(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    r = wormfield("run", "--duration", "0.1", "--quiet", "--out", str(fifo), "--force", timeout=120)
+    assert r.returncode == 2 and "not a regular file" in r.stderr
+    for command in (["info", str(fifo)], ["replay", str(fifo), "--save", str(tmp_path / "x.rrd")]):
+        r = wormfield(*command, timeout=120)
+        assert r.returncode == 2 and "not a regular file" in r.stderr, command
+
+
+def test_info_gives_the_runs_distance_and_speed_as_its_summary_does(tmp_path):
+    out = tmp_path / "r.mcap"
+    run = wormfield("run", "--duration", "1", "--quiet", "--json", "--out", str(out))
+    s = json.loads(run.stdout)
+    line = [l for l in wormfield("info", str(out)).stdout.splitlines() if l.startswith("distance")][0]
+    assert f"{s['distance_m']:.4f} m" in line and f"{s['speed_body_lengths_per_min']:.2f} body lengths / min" in line

@@ -102,7 +102,8 @@ def test_a_unit_over_its_timeout_becomes_a_row_that_says_so(tmp_path):
     f.write_text('[sweep]\nduration = 120\n[sweep.axes]\n"descending.w_iae" = [1.25]\n')
     t0 = time.monotonic()
     r = wormfield("sweep", str(f), "--out", str(tmp_path / "out"), "--unit-timeout", "3")
-    assert r.returncode == 0, r.stderr[-2000:]
+    # its one run lost: the sweep measured nothing, and its exit code says so
+    assert r.returncode == 3 and "every run failed (1 by their worker" in r.stderr, r.stderr[-2000:]
     assert time.monotonic() - t0 < 60  # stopped long before 120 simulated seconds
     (row,) = rows_of(tmp_path / "out" / "results.csv")
     assert row["error"] == "worker failed: timed out after 3 s" and math.isnan(float(row["speed_bl_min"]))
