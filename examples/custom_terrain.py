@@ -28,10 +28,10 @@ ground = terrain.heightfield(np.repeat(furrows[:, None], len(y), axis=1), origin
                              kind="furrows")
 
 wormfield.init(arch="cpu", precision="f32")
-cfg = wormfield.load_config(overrides=[f"simulation.duration={args.duration}"])
+cfg = wormfield.load_config(overrides=[f"simulation.duration={args.duration}", 'simulation.precision="f32"'])
 sim = wormfield.Simulation(cfg, ground=ground)
 metrics = wormfield.Metrics(sim)
-recording = wormfield.Recording(cfg, args.out)
+recording = wormfield.Recording(cfg, args.out, force=True)  # a second run writes over its own file
 while True:
     row = metrics.add(sim.observe())
     recording.record(sim, row)

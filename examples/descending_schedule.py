@@ -14,7 +14,7 @@ ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds"
 args = ap.parse_args()
 
 wormfield.init(arch="cpu", precision="f32")
-base = wormfield.load_config(overrides=[f"simulation.duration={args.duration}"]).to_dict()
+base = wormfield.load_config(overrides=[f"simulation.duration={args.duration}", 'simulation.precision="f32"']).to_dict()
 schedules = {
     "straight": [],
     "left from 2 s": [{"t": 2.0, "turn": 0.8}],

@@ -17,7 +17,8 @@ ap.add_argument("--connect", metavar="URL", help="a rerun viewer already running
 args = ap.parse_args()
 
 wormfield.init(arch="cpu", precision="f32")
-cfg = wormfield.load_config(overrides=[f"simulation.duration={args.duration}", "descending.turn=0.5"])
+cfg = wormfield.load_config(overrides=[f"simulation.duration={args.duration}", "descending.turn=0.5",
+                                       'simulation.precision="f32"'])
 viewer = Viewer(url=args.connect)
 view = LiveView(cfg, viewer)  # a view that fails says so and stops; the run goes on
 sim, metrics, wall, error = wormfield.simulate(cfg, record=view.record)

@@ -10,7 +10,7 @@ wormfield.init(arch="cpu", precision="f64")
 cfg = wormfield.load_config(overrides=["simulation.duration=3"])
 sim = wormfield.Simulation(cfg, batch=2)          # two worms, one kernel launch a step
 metrics = [wormfield.Metrics(sim, worm=b) for b in range(sim.batch)]
-recording = wormfield.Recording(cfg, "two_worms.mcap", worm=1)
+recording = wormfield.Recording(cfg, "two_worms.mcap", worm=1, force=True)
 while True:
     obs = sim.observe()                           # host copies of the whole batch
     rows = [m.add(obs) for m in metrics]          # t, centre of mass, heading, speed, ...
