@@ -12,6 +12,7 @@ import json
 import math
 import os
 import platform
+import stat
 import sys
 import time
 
@@ -133,14 +134,21 @@ def cmd_check(args) -> int:
     return 0
 
 
+def _is_fifo(path: str) -> bool:
+    try:
+        return stat.S_ISFIFO(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
 def check_output(path: str, force: bool, option: str = "--out") -> None:
     """An output file, checked before anything compiles: its folder exists and is
     writable, it is not a folder, and an existing file is overwritten only with force."""
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise UsageError(f"{option} {path!r}: is a directory; give the path of a file")
-    if os.path.exists(path) and not os.path.isfile(path):  # a FIFO would block the open below
-        raise UsageError(f"{option} {path!r}: not a regular file (a FIFO or a device); give the path of a file")
+    if _is_fifo(path):  # it would block the open below (a device, /dev/null, is a file to write to)
+        raise UsageError(f"{option} {path!r}: a FIFO (named pipe), which would block; give the path of a file")
     if not os.path.isdir(folder):
         raise UsageError(f"{option} {path!r}: the directory {folder!r} does not exist")
     if os.path.exists(path) and not force:
@@ -217,8 +225,8 @@ def cmd_run(args) -> int:
 def _read(path):
     from wormfield.logs.reader import RecordingError, read_run
 
-    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
-        raise UsageError(f"{path!r}: not a regular file (a FIFO or a device); give a run's MCAP file")
+    if _is_fifo(path):
+        raise UsageError(f"{path!r}: a FIFO (named pipe), which would block; give a run's MCAP file")
     try:
         run = read_run(path)
     except RecordingError as e:

@@ -132,10 +132,10 @@ def test_a_fifo_as_output_or_recording_is_refused_before_it_can_block(tmp_path):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
     r = wormfield("run", "--duration", "0.1", "--quiet", "--out", str(fifo), "--force", timeout=120)
-    assert r.returncode == 2 and "not a regular file" in r.stderr
+    assert r.returncode == 2 and "a FIFO" in r.stderr
     for command in (["info", str(fifo)], ["replay", str(fifo), "--save", str(tmp_path / "x.rrd")]):
         r = wormfield(*command, timeout=120)
-        assert r.returncode == 2 and "not a regular file" in r.stderr, command
+        assert r.returncode == 2 and "a FIFO" in r.stderr, command
 
 
 def test_info_gives_the_runs_distance_and_speed_as_its_summary_does(tmp_path):
