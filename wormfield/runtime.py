@@ -13,10 +13,17 @@ is compiled.
 
 from __future__ import annotations
 
+import os
 import warnings
 from dataclasses import dataclass
 
 ARCHES = ("cpu", "gpu", "cuda", "vulkan")
+# Taichi's advanced optimizations, off unless the environment sets TI_ADVANCED_OPTIMIZATION=1:
+# they triple the compile (a first run from an empty kernel cache 22.7 s against 8.3 s,
+# `wormfield bench --quick` 55 s against 25 s) for a body 1.1 times and a field 2 times as
+# fast, the field hidden open loop behind the body's thread (the coupled run 1.97 against
+# 2.07 simulated s a wall second): `wormfield perf` both ways, benchmarks/results/
+ADVANCED_OPTIMIZATION = False
 PRECISIONS = ("f32", "f64")
 
 # Threads in a work group on Vulkan. Taichi launches a loop over fixed bounds there as one
@@ -66,6 +73,8 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
     fp = ti.f64 if precision == "f64" else ti.f32
     common = dict(default_fp=fp, default_ip=ti.i32, debug=debug, log_level=ti.WARN,
                   offline_cache=True, random_seed=0, kernel_profiler=kernel_profiler)
+    if not os.environ.get("TI_ADVANCED_OPTIMIZATION"):  # Taichi reads the variable where it is set
+        common["advanced_optimization"] = ADVANCED_OPTIMIZATION
     groups = dict(default_gpu_block_dim=VULKAN_BLOCK_DIM) if arch == "vulkan" else {}
     ti.init(arch={"cpu": ti.cpu, "gpu": ti.gpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch], **common, **groups)
     device = str(ti.lang.impl.current_cfg().arch).split(".")[-1]

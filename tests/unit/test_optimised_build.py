@@ -1,6 +1,7 @@
-"""The tests compile their kernels without Taichi's advanced optimizations
-(``tests/conftest.py``; ``python studies/device/bench_compile.py`` times both builds): the
-optimised build, which runs take, must compute the same physics."""
+"""The tests compile their kernels without Taichi's advanced optimizations, as runs do
+by default (``wormfield/runtime.py``; ``python studies/device/bench_compile.py`` times both
+builds): the optimised build, which ``TI_ADVANCED_OPTIMIZATION=1`` asks for, must compute
+the same physics."""
 
 import os
 import subprocess
