@@ -15,6 +15,7 @@ from __future__ import annotations
 import io
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 
 import zstandard
@@ -138,6 +139,8 @@ def read_run(path: str) -> RunFile:
         raise RecordingError(f"{path}: no such file")
     if os.path.isdir(path):
         raise RecordingError(f"{path}: is a directory; give a run's .mcap file")
+    if stat.S_ISFIFO(os.stat(path).st_mode):  # opening it would wait for a writer
+        raise RecordingError(f"{path}: a FIFO (named pipe), which would block; give a run's MCAP file")
     with open(path, "rb") as fh:
         if fh.read(len(MAGIC)) != MAGIC:
             raise RecordingError(f"{path}: not an MCAP file (its first bytes are not the MCAP magic)")

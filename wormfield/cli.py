@@ -225,8 +225,6 @@ def cmd_run(args) -> int:
 def _read(path):
     from wormfield.logs.reader import RecordingError, read_run
 
-    if _is_fifo(path):
-        raise UsageError(f"{path!r}: a FIFO (named pipe), which would block; give a run's MCAP file")
     try:
         run = read_run(path)
     except RecordingError as e:

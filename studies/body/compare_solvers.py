@@ -81,24 +81,6 @@ def body_rate(params, dt) -> float:
     return 2.0 / (time.perf_counter() - t0)
 
 
-def separation(params, dt) -> float:
-    from wormfield.mechanics import prescribed, terrain
-    from wormfield.mechanics.body import Body
-    from wormfield.mechanics.geometry import build, placed
-
-    g = build(params)
-    ground = terrain.flat()
-    body = Body(g, terrain=ground, batch=2, dt=dt)
-    x0 = placed(g, ground)
-    body.reset(np.stack([x0, x0 + np.random.default_rng(0).normal(0.0, 1e-7, x0.shape)]))
-    rings, sectors = g.grid
-    for k in range(100):
-        body.set_activation(*prescribed.wave(rings, sectors, 0.01 * k, 1.0, 0.67, 0.5))
-        body.step(int(round(0.01 / dt)))
-    x = body.positions()
-    return float(np.abs(x[0] - x[1]).max())
-
-
 def coupled(sets: list[str], duration: float, precision: str) -> dict:
     """The default run: its summary and its rate with the kernels compiled."""
     from wormfield import config
@@ -124,6 +106,7 @@ def main() -> int:
     runtime.init("cpu", a.precision)
     from calibrate_body import crawl
     from probe_body_shape import crawl as shape_crawl
+    from probe_substep import separation
 
     print(f"{a.precision}; the default body; the coupled run {a.duration:g} s")
     print("| solver | substep ms | body alone x real time | separation after 1 s, m | crawl / eq. 3 "
@@ -134,7 +117,7 @@ def main() -> int:
             continue
         p = body_params(**kw)
         rate = body_rate(p, dt)
-        sep = separation(p, dt)
+        sep = separation(dt, p)
         speed, predicted, _ = crawl(p, dt=dt)
         sets = [f"body.{k}={v!r}" if not isinstance(v, str) else f'body.{k}="{v}"' for k, v in kw.items()]
         sets.append(f"simulation.substep={dt!r}")

@@ -18,13 +18,15 @@ import numpy as np
 SUBSTEPS = (2.5e-4, 5e-4, 1e-3, 2e-3)
 
 
-def separation(dt: float) -> float:
+def separation(dt: float, params=None) -> float:
+    """The nudged pair's largest node distance after 1 s, on ``params`` (a ``BodyParams``;
+    the default body when None)."""
     from wormfield.mechanics import prescribed, terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
     from wormfield.mechanics.params import BodyParams
 
-    g = build(BodyParams())
+    g = build(params or BodyParams())
     ground = terrain.flat()
     body = Body(g, terrain=ground, batch=2, dt=dt)
     x0 = placed(g, ground)

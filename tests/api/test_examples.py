@@ -4,14 +4,13 @@ word for word."""
 
 import os
 import re
-import signal
 import subprocess
 import sys
 
 import pytest
 
 from tests.conftest import ROOT
-from wormfield.logs.live import free_port, viewer_command, wait_for_port
+from tests.cli.test_view import saving_rerun_server
 from wormfield.logs.reader import read_run
 
 EXAMPLES = os.path.join(ROOT, "examples")
@@ -55,18 +54,7 @@ def test_a_batch_with_its_own_schedules_turns_each_worm_its_way(tmp_path):
 @pytest.mark.slow
 def test_the_live_view_example_streams_to_a_viewer(tmp_path):
     """A rerun server saving what it receives stands in for the viewer."""
-    port, rrd = free_port(), tmp_path / "live.rrd"
-    server = subprocess.Popen([viewer_command()[0], "--bind", "127.0.0.1", "--port", str(port), "--save", str(rrd)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        assert wait_for_port("127.0.0.1", port, 30), "the rerun server did not start"
-        out = example("live_view.py", "--duration", "0.5", "--connect", f"rerun+http://127.0.0.1:{port}/proxy",
-                      cwd=tmp_path)
-    finally:
-        os.killpg(server.pid, signal.SIGINT)
-        try:
-            server.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, signal.SIGKILL)
-            server.wait()
+    rrd = tmp_path / "live.rrd"
+    with saving_rerun_server(rrd) as url:
+        out = example("live_view.py", "--duration", "0.5", "--connect", url, cwd=tmp_path)
     assert "streamed 0.5 s" in out and rrd.stat().st_size > 10_000

@@ -2,6 +2,7 @@
 the replay to a viewer while it runs, and a viewer started here listens on this machine
 only."""
 
+import contextlib
 import datetime
 import os
 import signal
@@ -45,18 +46,16 @@ def rrd_columns(path) -> dict:
     return columns
 
 
-def test_run_view_streams_the_run_as_the_replay_would(tmp_path):
-    """A rerun server saving what it receives stands in for the viewer: what arrived is
-    the run's records, at their simulated times."""
-    port, rrd, mcap = free_port(), tmp_path / "live.rrd", tmp_path / "run.mcap"
-    exe = viewer_command()[0]
-    server = subprocess.Popen([exe, "--bind", "127.0.0.1", "--port", str(port), "--save", str(rrd)],
+@contextlib.contextmanager
+def saving_rerun_server(rrd):
+    """A rerun server on this machine saving what it receives to ``rrd`` (a viewer without
+    a window); yields the URL to connect to."""
+    port = free_port()
+    server = subprocess.Popen([viewer_command()[0], "--bind", "127.0.0.1", "--port", str(port), "--save", str(rrd)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         assert wait_for_port("127.0.0.1", port, 30), "the rerun server did not start"
-        r = wormfield("run", "--duration", "0.5", "--quiet", "--out", str(mcap), "--view",
-                      "--connect", f"rerun+http://127.0.0.1:{port}/proxy")
-        assert r.returncode == 0, r.stderr[-2000:]
+        yield f"rerun+http://127.0.0.1:{port}/proxy"
     finally:
         # to the process group: `rerun` is a Python wrapper around the viewer's binary.
         # The server writes as it receives; SIGINT lets it finish the file, and where it
@@ -67,6 +66,15 @@ def test_run_view_streams_the_run_as_the_replay_would(tmp_path):
         except subprocess.TimeoutExpired:
             os.killpg(server.pid, signal.SIGKILL)
             server.wait()
+
+
+def test_run_view_streams_the_run_as_the_replay_would(tmp_path):
+    """A rerun server saving what it receives stands in for the viewer: what arrived is
+    the run's records, at their simulated times."""
+    rrd, mcap = tmp_path / "live.rrd", tmp_path / "run.mcap"
+    with saving_rerun_server(rrd) as url:
+        r = wormfield("run", "--duration", "0.5", "--quiet", "--out", str(mcap), "--view", "--connect", url)
+        assert r.returncode == 0, r.stderr[-2000:]
     columns = rrd_columns(rrd)
     run = read_run(str(mcap))
     logged = [t / 1e9 for t, _ in run.messages["/body/nodes"]]

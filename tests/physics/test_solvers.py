@@ -136,19 +136,27 @@ def jacobi_pass(x, springs, rest, den, w, omega):
     return out
 
 
-def test_the_chebyshev_passes_equal_numpys():
-    """Four Jacobi passes over the soft springs mixed by Chebyshev's weights (the kernel
-    keeps the iterate two passes back in a buffer of its own) against NumPy: the same to
-    f64 rounding."""
-    p = BodyParams(**SOLVERS["chebyshev"])
+def soft_stage(solver: dict):
+    """A perturbed body's soft springs solved once by ``Stages.soft``: (params, geometry,
+    body, start, (the soft springs, their rest lengths now, the projections'
+    denominators, the nodes' inverse masses)) for a NumPy implementation to redo."""
+    p = BodyParams(**solver)
     g = build(p)
     b = Stages(g)
     x0 = perturbed(g)
     b.reset(x0)
     b.soft()
     nsoft = g.n_springs - len(g.fiber_mirror)
-    springs, rest = g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft]
-    den, w = b.jacobi_denominator.to_numpy(), 1.0 / g.node_mass
+    numpy_inputs = (g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft], b.jacobi_denominator.to_numpy(),
+                    1.0 / g.node_mass)
+    return p, g, b, x0, numpy_inputs
+
+
+def test_the_chebyshev_passes_equal_numpys():
+    """Four Jacobi passes over the soft springs mixed by Chebyshev's weights (the kernel
+    keeps the iterate two passes back in a buffer of its own) against NumPy: the same to
+    f64 rounding."""
+    p, g, b, x0, (springs, rest, den, w) = soft_stage(SOLVERS["chebyshev"])
     omega = chebyshev_weights(p.chebyshev_rho, p.soft_passes)
     before, x = x0, jacobi_pass(x0, springs, rest, den, w, p.jacobi_omega)
     for k in range(1, p.soft_passes):
@@ -161,17 +169,10 @@ def test_the_gauss_seidel_sweeps_equal_two_numpy_sweeps_averaged():
     """The soft springs swept in their order and in its mirror image from the same start,
     over-relaxed, averaged: against NumPy sweeping one after the other; and the mirror
     order is a permutation whose every spring's image is of its kind."""
-    p = BodyParams(**SOLVERS["gauss_seidel"])
-    g = build(p)
-    b = Stages(g)
-    x0 = perturbed(g)
-    b.reset(x0)
-    b.soft()
-    nsoft = g.n_springs - len(g.fiber_mirror)
+    p, g, b, x0, (springs, rest, den, w) = soft_stage(SOLVERS["gauss_seidel"])
+    nsoft = len(springs)
     mirror = soft_mirror(g, nsoft)
     assert sorted(mirror) == list(range(nsoft)) and np.array_equal(g.kinds[mirror], g.kinds[:nsoft])
-    springs, rest = g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft]
-    den, w = b.jacobi_denominator.to_numpy(), 1.0 / g.node_mass
 
     def sweep(x, order):
         for _ in range(p.soft_passes):
