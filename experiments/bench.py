@@ -1,40 +1,49 @@
 """The benchmark suite for turning and terrain adaptation (``wormfield bench``).
 
-Scenarios are TOML files in ``experiments/scenarios/``: a ``[scenario]`` table (suite,
-description, and for turning the command) and a ``[config]`` table of config sections
-that override the embedded default. Each scenario runs with three controllers, each
-over seeds (the seed drives a little field noise, so that seeds differ, and draws a
-rough scenario's random ground, so that its seeds cross different ground), on the
-sweeps' machinery (``experiments/workers.py``): runs that share a layout batched into
-one simulation, units in processes of their own or as Ray tasks; every run writes its
-MCAP file.
+Scenarios are data: TOML files in ``experiments/scenarios/``, each a ``[scenario]`` table
+(suite, description, duration, seeds, for turning the command, and its success rule
+``[scenario.success]``) and a ``[config]`` table of config sections over the embedded
+default. Ladders (``experiments/scenarios/ladders/``) are scenarios with a ``[ladder]``
+table: one config key (``key``) and its ``rungs``, easiest first; each rung is a
+scenario named ``LADDER@RUNG`` (``step@0.1``), so that the suite finds where each
+controller stops working instead of passing everything.
 
-Metrics per run: distance, and speed along the initial heading (body lengths per minute,
-negative when the worm goes backward or slides back), slip against the theory, heading
-change and turning radius (path length over heading change; "-" when the heading changes
-by less than 5 degrees), cost of transport (the actuators' positive work over weight
-times distance), time to the scenario's goal (a point, or ``goal_m`` along the initial
-heading, default 0.2 m; "-" when no seed reached it, with the share that did), the
-largest roll about the body's axis, success (stable, not rolled over (past 90 degrees at
-any time), not stuck (a tenth of a body length forward), the goal reached, within the
-scenario's ``goal_within_s`` where it sets one); the mean and spread over seeds in the
-tables. A scenario may set its own ``duration`` (s) and ``seeds`` (how many, where the
-default 2 is too few: random ground). ``--set KEY=VALUE`` changes every run, to compare
-a variant (a body, the field, the readout) across the whole suite.
+Success (``rule_of``, judged by ``wormfield.metrics.judge``): stable, never rolled past
+90 degrees, and the scenario's rule met within its ``within_s``: ``past``, the whole body
+past the feature (the tail ring's centre beyond the step's edge, the far end of the
+bumps, the rough ground or the friction patch, or the bend's exit along its channel,
+from the terrain's own keys); ``forward``, the tail ring ``distance_m`` along the initial heading (flat
+ground, slopes); ``heading``, the heading turned ``heading_deg`` the commanded way (the
+turning scenarios). Each run's row carries the time to pass and the rule's margin at
+the end (m or deg beyond the line, the distance or the angle; negative: short of it).
+
+Seeds sample (``seed_sets``): a seed draws the start (the tail end within
+``JITTER_M`` and the heading within ``JITTER_DEG``), the random ground and the field's
+noise. The suite's seeds are held out: they start at ``HELD_OUT_SEED``, which no search
+used; the feedback controller also runs on the seeds and scenarios its gains were
+searched on (``sensors.params.TRAINED_ON``), reported as rows of their own beside the
+held-out ones. Each scenario runs with three controllers over its seeds, on the sweeps'
+machinery (``experiments/workers.py``): runs that share a layout batched into one
+simulation, units in processes of their own or as Ray tasks; every run writes its MCAP
+file. ``--set KEY=VALUE`` changes every run, to compare a variant across the suite.
 
 Each run's row is also appended to ``DIR/rows.jsonl`` as it finishes, under its key (a
 hash of its resolved config, ``workers.job_key``); ``resume`` takes the rows of the same
-runs from there, so a suite that was stopped goes on where it stopped.
+runs from there, so a suite that was stopped goes on where it stopped. ``report(DIR)``
+(``wormfield bench --report DIR``) rewrites the tables and figures from ``DIR/results.json``.
 """
 
 from __future__ import annotations
 
+import copy
 import csv
 import glob
+import hashlib
 import json
 import math
 import os
 import statistics
+import subprocess
 import sys
 from importlib import resources
 
@@ -58,41 +67,82 @@ CONTROLLERS = {
     # the prescribed travelling sine wave (a turn pattern in the turning scenarios)
     "sine": ['control.mode="prescribed"'],
 }
-SUITES = ("turning", "terrain", "all")
-QUICK_SCENARIOS = ("flat", "bumps")
-SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "goal_m", "goal_xy", "goal_radius",
-                 "goal_within_s")
-SEEDS = 2  # seeds per scenario and controller, unless the scenario or --seeds says otherwise
-GOAL_M = 0.2  # m along the initial heading: the default goal, 0.29 body lengths
+SUITES = ("turning", "terrain", "ladders", "all")
+QUICK_SCENARIOS = ("flat", "bumps@0.02")
+SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "success")
+SUCCESS_KEYS = ("rule", "within_s", "distance_m", "heading_deg")
+LADDER_KEYS = ("key", "rungs", "unit", "description")
+SEEDS = 3  # seeds per scenario and controller, unless the scenario or --seeds says otherwise
+HELD_OUT_SEED = 100  # the suite's first seed: no search has used 100 or beyond
+PASS_SHARE = 5 / 6  # a ladder's rung is passed with at least this share of its seeds
+JITTER_M, JITTER_DEG = 0.01, 2.0  # the start's spread over seeds: tail end (x, y) and heading
 NOISE = "fields.noise_std=0.005"
+HELD_OUT, TRAINING = "held-out", "training"
 
 
 def scenario_dir() -> str:
     return str(resources.files("wormfield.experiments") / "scenarios")
 
 
+def _check_keys(path: str, table: str, data: dict, allowed) -> None:
+    for key in data:
+        if key not in allowed:
+            raise ValueError(f"{path}: {table}.{key} is not a known key; allowed: {', '.join(allowed)}")
+
+
+def _read(path: str) -> dict:
+    with open(path, "rb") as fh:
+        data = tomllib.load(fh)
+    meta = data.get("scenario", {})
+    _check_keys(path, "scenario", meta, SCENARIO_KEYS)
+    seeds = meta.get("seeds", SEEDS)
+    if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
+        raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
+    success = meta.get("success")
+    if not isinstance(success, dict):
+        raise ValueError(f"{path}: [scenario.success] is missing: every scenario states its rule "
+                         f"(rule = {' | '.join(repr(r) for r in ('past', 'forward', 'heading'))}, within_s)")
+    _check_keys(path, "scenario.success", success, SUCCESS_KEYS)
+    return data
+
+
+def _rungs(path: str, data: dict) -> dict:
+    """A ladder's scenarios, one a rung, named LADDER@RUNG."""
+    name = os.path.splitext(os.path.basename(path))[0]
+    lad = data["ladder"]
+    _check_keys(path, "ladder", lad, LADDER_KEYS)
+    section, _, key = str(lad.get("key", "")).partition(".")
+    rungs = lad.get("rungs")
+    if not key or not isinstance(rungs, list) or not rungs:
+        raise ValueError(f"{path}: [ladder] needs key = \"section.key\" and rungs = [easiest, ..., hardest]")
+    out = {}
+    for k, value in enumerate(rungs):
+        sc = copy.deepcopy({k2: v for k2, v in data.items() if k2 != "ladder"})
+        sc.setdefault("config", {}).setdefault(section, {})[key] = value
+        sc["scenario"] = dict(sc["scenario"], suite="ladders")
+        sc["ladder"] = dict(name=name, key=f"{section}.{key}", rung=value, index=k, unit=lad.get("unit", ""),
+                            description=lad.get("description", ""))
+        out[f"{name}@{value:g}"] = sc
+    return out
+
+
 def load_scenarios(suite: str) -> dict:
+    """The suite's scenarios by name (``all``: every one, the ladders' rungs included)."""
     if suite not in SUITES:
         raise ValueError(f"suite = {suite!r}: must be one of {', '.join(SUITES)}")
     out = {}
-    for path in sorted(glob.glob(os.path.join(scenario_dir(), "*.toml"))):
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-        name = os.path.splitext(os.path.basename(path))[0]
-        meta = data.get("scenario", {})
-        if meta.get("suite") not in ("turning", "terrain"):
+    root = scenario_dir()
+    for path in sorted(glob.glob(os.path.join(root, "*.toml"))):
+        data = _read(path)
+        if data["scenario"].get("suite") not in ("turning", "terrain"):
             raise ValueError(f"{path}: [scenario] suite must be 'turning' or 'terrain'")
-        for key in meta:
-            if key not in SCENARIO_KEYS:
-                raise ValueError(f"{path}: scenario.{key} is not a known key; allowed: {', '.join(SCENARIO_KEYS)}")
-        seeds = meta.get("seeds", SEEDS)
-        if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
-            raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
-        within = meta.get("goal_within_s")
-        if within is not None and (isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0):
-            raise ValueError(f"{path}: scenario.goal_within_s = {within!r}: must be a number of seconds > 0")
-        if suite in ("all", meta["suite"]):
-            out[name] = data
+        if suite in ("all", data["scenario"]["suite"]):
+            out[os.path.splitext(os.path.basename(path))[0]] = data
+    if suite in ("all", "ladders"):
+        for path in sorted(glob.glob(os.path.join(root, "ladders", "*.toml"))):
+            out.update(_rungs(path, _read(path)))
+    for name, sc in out.items():
+        rule_of(sc)  # a rule that does not fit its terrain is refused before any run
     return out
 
 
@@ -108,121 +158,295 @@ def overrides_of(scenario: dict, controller: str) -> list[str]:
     return sets
 
 
-def goal_of(scenario: dict) -> dict:
-    """The run's goal (``wormfield.metrics.time_to_goal``): a point of the scenario, or a distance
-    along the initial heading (``goal_m``, default ``GOAL_M``); with ``goal_within_s`` a
-    run succeeds only if it got there within that many simulated seconds (the run may go
-    on longer, so that the time to the goal of one that is late is measured too)."""
-    meta = scenario.get("scenario", {})
-    if "goal_xy" in meta:
-        goal = {"xy": list(meta["goal_xy"]), "radius": float(meta.get("goal_radius", 0.2))}
+def feature_course(t) -> tuple[list[list[float]], float]:
+    """The course through the feature of terrain ``t`` (a ``config.Terrain``) as a
+    polyline, and how far along it the feature ends (the whole body is past it when the
+    tail ring is): a channel's centreline to the bend's exit, else the line y = 0 from x
+    = -1 m to the step's edge, or the far end of the bumps, the rough ground or the
+    friction patch."""
+    from wormfield.mechanics.terrain import bend_centreline
+
+    if t.kind == "bend":
+        path, end = bend_centreline(t.radius, t.at_x, t.angle_deg)
+        return path.round(6).tolist(), round(end, 6)
+    ends = {"step": t.at_x, "bumps": t.end_x, "rough": t.end_x, "patch": t.at_x + t.length}
+    if t.kind not in ends:
+        raise ValueError(f"terrain.kind = {t.kind!r} has no feature to pass; a 'past' rule needs "
+                         "step, bumps, rough, patch or bend")
+    return [[-1.0, 0.0], [ends[t.kind] + 10.0, 0.0]], ends[t.kind] + 1.0
+
+
+def rule_of(scenario: dict) -> dict:
+    """The scenario's success rule as ``wormfield.metrics.judge`` takes it, with its
+    ``text`` in words."""
+    meta = scenario["scenario"]
+    rule = dict(meta["success"])
+    kind = rule.pop("rule", None)
+    within = rule.get("within_s", meta.get("duration", 20.0))
+    if isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0:
+        raise ValueError(f"scenario.success.within_s = {within!r}: must be a number of seconds > 0")
+    out = dict(kind=kind, within_s=float(within))
+    if kind == "past":
+        t = config.load(None, overrides_of(scenario, "open_loop")).terrain
+        out["path"], out["distance_m"] = feature_course(t)
+        if t.kind == "bend":
+            ex, ey = out["path"][-2]  # where the arc ends
+            out["text"] = f"tail ring out of the bend (its exit at ({ex:.2f}, {ey:.2f}) m)"
+        else:
+            out["text"] = f"tail ring past x = {out['distance_m'] - 1.0:.2f} m"
+    elif kind == "forward":
+        d = rule.get("distance_m")
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not d > 0:
+            raise ValueError(f"scenario.success.distance_m = {d!r}: a 'forward' rule needs a distance in m > 0")
+        out["distance_m"], out["text"] = float(d), f"tail ring {d:g} m forward"
+    elif kind == "heading":
+        a = rule.get("heading_deg", meta.get("turn") and math.copysign(30.0, meta["turn"]))
+        if isinstance(a, bool) or not isinstance(a, (int, float)) or a == 0:
+            raise ValueError(f"scenario.success.heading_deg = {a!r}: a 'heading' rule needs an angle in deg, "
+                             "+ to the left")
+        out["heading_deg"] = float(a)
+        out["text"] = f"turned {abs(a):g} deg {'left' if a > 0 else 'right'}"
     else:
-        goal = {"forward_m": float(meta.get("goal_m", GOAL_M))}
-    if "goal_within_s" in meta:
-        goal["within_s"] = float(meta["goal_within_s"])
-    return goal
+        raise ValueError(f"scenario.success.rule = {kind!r}: must be 'past', 'forward' or 'heading'")
+    out["text"] += f" within {within:g} s"
+    return out
 
 
 def seed_sets(seed: int) -> list[str]:
-    """A run's seed as config overrides: it draws the random ground too (``terrain.seed``;
-    only rough ground has one), so that a rough scenario's seeds cross different ground
-    rather than the same patch with other field noise (the patch decides more: over
-    ground seeds 1 to 6 the open loop's speed on 2 cm rough ground ran from 1.08 to 3.09
-    BL/min, sensors/CALIBRATION.md, "The feedback gains"). First in a run's overrides, so
-    that a ``--set terrain.seed=K`` or a scenario's own seed holds the ground fixed."""
-    return [f"terrain.seed={seed}"]
+    """A run's seed as config overrides: it draws the start (``world.start_jitter_*``),
+    and the random ground (``terrain.seed``; only rough ground has one), so that a rough
+    scenario's seeds cross different ground rather than the same patch with other field
+    noise (the patch decides more: over ground seeds 1 to 6 the open loop's speed on 2 cm
+    rough ground ran from 1.08 to 3.09 BL/min, sensors/CALIBRATION.md, "The feedback
+    gains"); the field's noise draws from ``simulation.seed``. First in a run's
+    overrides, so that a ``--set terrain.seed=K`` or a scenario's own seed holds the
+    ground fixed."""
+    return [f"terrain.seed={seed}", f"world.start_jitter_m={JITTER_M}", f"world.start_jitter_deg={JITTER_DEG}"]
+
+
+def seeds_of(count: int) -> list[int]:
+    """The suite's held-out seeds."""
+    return list(range(HELD_OUT_SEED, HELD_OUT_SEED + count))
+
+
+def _selected(scenarios: dict, only) -> dict:
+    if not only:
+        return scenarios
+    unknown = [n for n in only if n not in scenarios and not any(n == sc.get("ladder", {}).get("name")
+                                                                  for sc in scenarios.values())]
+    if unknown:
+        raise ValueError(f"--scenario {unknown[0]!r}: not a scenario or ladder of the suite; allowed: "
+                         + ", ".join(sorted(scenarios)))
+    return {k: v for k, v in scenarios.items() if k in only or v.get("ladder", {}).get("name") in only}
 
 
 def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float | None,
-         arch: str = "cpu", precision: str = "f32", sets=()) -> list[dict]:
-    """The jobs: every scenario x controller x seed, each ``duration`` simulated seconds
-    (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``), over ``seeds``
-    seeds (default: the scenario's ``seeds``, else ``SEEDS``; 1 with ``quick``). ``sets``:
-    config overrides ("key=value") for every run, a variant of the body, the field or
-    the readout to compare; the scenario's and the controller's own settings come after
-    them. A bad one is a ``ConfigError`` before any run."""
+         arch: str = "cpu", precision: str = "f32", sets=(), only=(), controllers=None,
+         trained_on: dict | None = None) -> list[dict]:
+    """The jobs: every scenario x controller x held-out seed, each ``duration`` simulated
+    seconds (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``), over
+    ``seeds`` seeds (default: the scenario's ``seeds``, else ``SEEDS``; 1 with ``quick``),
+    and with ``training`` the feedback controller on its training seeds in its training
+    scenarios. ``only``: scenario or ladder names (default all of the suite);
+    ``controllers``: names of ``CONTROLLERS`` (default all). ``sets``: config overrides
+    ("key=value") for every run, a variant of the body, the field or the readout to
+    compare; the scenario's and the controller's own settings come after them. A bad
+    one is a ``ConfigError`` before any run."""
+    from wormfield.sensors.params import TRAINED_ON
+
+    trained_on = TRAINED_ON if trained_on is None else trained_on
     sets = list(sets)
     if seeds is not None and seeds < 1:
         raise ValueError(f"seeds = {seeds}: must be at least 1")
     config.load(None, sets)  # the variant alone must be a valid config
-    scenarios = load_scenarios(suite)
+    controllers = list(controllers or CONTROLLERS)
+    for c in controllers:
+        if c not in CONTROLLERS:
+            raise ValueError(f"controller {c!r}: must be one of {', '.join(CONTROLLERS)}")
+    scenarios = _selected(load_scenarios(suite), only)
     if quick:
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
     jobs = []
     for name, sc in scenarios.items():
         length = duration or (8.0 if quick else float(sc["scenario"].get("duration", 20.0)))
         count = seeds or (1 if quick else sc["scenario"].get("seeds", SEEDS))
-        for ctrl in CONTROLLERS:
-            for seed in range(count):
-                jobs.append(dict(scenario=name, controller=ctrl, seed=seed, duration=length, arch=arch,
-                                 precision=precision, overrides=seed_sets(seed) + sets + overrides_of(sc, ctrl) + [NOISE],
-                                 goal=goal_of(sc),
+        rule = rule_of(sc)
+        for ctrl in controllers:
+            runs = [(s, HELD_OUT) for s in seeds_of(count)]
+            if not quick and ctrl == trained_on["controller"] and name in trained_on["scenarios"]:
+                runs += [(s, TRAINING) for s in trained_on["seeds"] if s not in seeds_of(count)]
+            for seed, kind in runs:
+                jobs.append(dict(scenario=name, controller=ctrl, seed=seed, seed_set=kind, duration=length,
+                                 arch=arch, precision=precision, rule=rule,
+                                 overrides=seed_sets(seed) + sets + overrides_of(sc, ctrl) + [NOISE],
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 
 
+def trained_of(folder: str) -> dict:
+    """What a ``wormfield tune`` search in ``folder`` was trained on (its ``tune.toml``)."""
+    from .tune import read_tune
+
+    path = os.path.join(folder, "tune.toml")
+    if not os.path.isfile(path):
+        raise ValueError(f"--trained-on {folder!r}: holds no tune.toml (a folder `wormfield tune --out` wrote)")
+    spec = read_tune(path)
+    return dict(controller=spec["controller"], seeds=tuple(spec["seeds"]), scenarios=tuple(spec["scenarios"]))
+
+
+STATS = ("speed_bl_min", "speed_m_s", "slip", "heading_change_deg", "turning_radius_bl", "forward_m",
+         "cost_of_transport", "mean_power_w", "time_to_pass_s", "rule_margin", "largest_roll_deg",
+         "largest_pitch_deg")
+
+
 def aggregate(results: list[dict]) -> list[dict]:
+    """A row per scenario, controller and seed set: the runs' share that succeeded and
+    passed (in any time), each measure's mean and spread (``_sd``) over seeds; the time
+    to pass over the runs that passed."""
     rows = {}
     for r in results:
-        rows.setdefault((r["scenario"], r["controller"]), []).append(r)
+        rows.setdefault((r["scenario"], r["controller"], r.get("seed_set", HELD_OUT)), []).append(r)
     out = []
-    for (sc, ctrl), rs in rows.items():
+    for (sc, ctrl, kind), rs in rows.items():
         def stat(key):
-            v = [x[key] for x in rs if x.get(key) is not None and not (isinstance(x[key], float) and math.isnan(x[key]))]
+            v = [x[key] for x in rs if isinstance(x.get(key), (int, float)) and not math.isnan(x[key])]
             if not v:
                 return float("nan"), float("nan")
             return statistics.fmean(v), (statistics.stdev(v) if len(v) > 1 else 0.0)
-        row = dict(scenario=sc, controller=ctrl, runs=len(rs), success=sum(x["success"] for x in rs) / len(rs))
-        row["reached"] = sum(not math.isnan(x["time_to_goal_s"]) for x in rs) / len(rs)
-        for key in ("speed_bl_min", "slip", "heading_change_deg", "turning_radius_bl", "forward_m",
-                    "cost_of_transport", "time_to_goal_s", "largest_roll_deg"):
+        row = dict(scenario=sc, controller=ctrl, seed_set=kind, runs=len(rs),
+                   seeds=sorted(x["seed"] for x in rs), rule=rs[0].get("rule_text", ""),
+                   margin_unit=rs[0].get("margin_unit", ""),
+                   success=sum(x["success"] for x in rs) / len(rs),
+                   passed=sum(not math.isnan(x["time_to_pass_s"]) for x in rs) / len(rs))
+        for key in STATS:
             row[key], row[key + "_sd"] = stat(key)
         out.append(row)
     return out
 
 
 def relative_speeds(rows: list[dict]) -> dict:
-    """Speed on each terrain scenario as a fraction of the same controller's flat speed."""
-    flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat"}
-    return {(r["scenario"], r["controller"]): r["speed_bl_min"] / flat[r["controller"]]
+    """Speed on each scenario as a fraction of the same controller's flat speed (held-out seeds)."""
+    flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat" and r["seed_set"] == HELD_OUT}
+    return {(r["scenario"], r["controller"], r["seed_set"]): r["speed_bl_min"] / flat[r["controller"]]
             for r in rows if r["controller"] in flat and flat[r["controller"]] > 0}
 
 
-def markdown(rows: list[dict]) -> str:
-    rel = relative_speeds(rows)
-    def opt(v, fmt):
-        return "-" if math.isnan(v) else format(v, fmt)
-
-    out = ["| scenario | controller | runs | success | speed (BL/min) | vs flat | slip | heading change (deg) "
-           "| turning radius (BL) | cost of transport | time to goal (s) | largest roll (deg) |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+def ladders(rows: list[dict], scenarios: dict) -> list[dict]:
+    """Per ladder and controller (held-out seeds): the rungs in order with their share of
+    success, and the headline: the hardest rung passed in at least ``PASS_SHARE`` of its
+    runs with every easier rung passed too (None: not the first), and the first rung not
+    passed with its mean margin (how far short)."""
+    by = {}
     for r in rows:
-        vs = rel.get((r["scenario"], r["controller"]))
-        out.append(f"| {r['scenario']} | {r['controller']} | {r['runs']} | {100 * r['success']:.0f} % | "
-                   f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {'-' if vs is None else f'{100 * vs:.0f} %'} | "
-                   f"{r['slip']:.2f} | {r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
-                   f"{opt(r['turning_radius_bl'], '.1f')} | {opt(r['cost_of_transport'], '.1f')} | "
-                   f"{opt(r['time_to_goal_s'], '.1f')} ({100 * r['reached']:.0f} %) | "
-                   f"{opt(r['largest_roll_deg'], '.1f')} |")
+        lad = scenarios.get(r["scenario"], {}).get("ladder")
+        if lad is None or r["seed_set"] != HELD_OUT:
+            continue
+        by.setdefault((lad["name"], r["controller"]), []).append((lad["index"], lad, r))
+    out = []
+    for (name, ctrl), items in by.items():
+        items.sort(key=lambda item: item[0])
+        hardest, failed = None, None
+        for _, lad, r in items:
+            if failed is None and r["success"] >= PASS_SHARE - 1e-9:
+                hardest = lad["rung"]
+            elif failed is None:
+                failed = (lad["rung"], r["rule_margin"], r["margin_unit"])
+        out.append(dict(ladder=name, controller=ctrl, key=items[0][1]["key"], unit=items[0][1]["unit"],
+                        rungs=[lad["rung"] for _, lad, _ in items], success=[r["success"] for _, _, r in items],
+                        speed_bl_min=[r["speed_bl_min"] for _, _, r in items], runs=[r["runs"] for _, _, r in items],
+                        hardest=hardest, first_failed=failed))
+    return out
+
+
+def _opt(v, fmt):
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
+
+
+def _seeds_text(row: dict) -> str:
+    s = row["seeds"]
+    span = f"{s[0]}-{s[-1]}" if len(s) > 2 and s == list(range(s[0], s[-1] + 1)) else ", ".join(map(str, s))
+    return f"{row['seed_set']} {span}"
+
+
+def markdown(rows: list[dict], scenarios: dict | None = None) -> str:
+    rel = relative_speeds(rows)
+    out = ["| scenario | controller | seeds | success | speed (BL/min) | speed (m/s) | vs flat | slip | heading change (deg) "
+           "| turning radius (BL) | time to pass (s) | margin | largest roll / pitch (deg) | mean power (W) | rule |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        vs = rel.get((r["scenario"], r["controller"], r["seed_set"]))
+        out.append(f"| {r['scenario']} | {r['controller']} | {_seeds_text(r)} | {100 * r['success']:.0f} % | "
+                   f"{r['speed_bl_min']:.2f} ± {r['speed_bl_min_sd']:.2f} | {_opt(r['speed_m_s'], '.3f')} | "
+                   f"{'-' if vs is None else f'{100 * vs:.0f} %'} | {_opt(r['slip'], '.2f')} | "
+                   f"{r['heading_change_deg']:.1f} ± {r['heading_change_deg_sd']:.1f} | "
+                   f"{_opt(r['turning_radius_bl'], '.1f')} | "
+                   f"{_opt(r['time_to_pass_s'], '.1f')} ({100 * r['passed']:.0f} %) | "
+                   f"{_opt(r['rule_margin'], '+.2f')} {r['margin_unit']} | "
+                   f"{_opt(r['largest_roll_deg'], '.1f')} / {_opt(r['largest_pitch_deg'], '.1f')} | "
+                   f"{_opt(r['mean_power_w'], '.2f')} | {r['rule']} |")
+    if scenarios is not None and ladders(rows, scenarios):
+        out += ["", ladder_markdown(ladders(rows, scenarios))]
     return "\n".join(out)
 
 
-def write(results: list[dict], out: str, command: str) -> dict:
-    rows = aggregate(results)
+def ladder_markdown(items: list[dict]) -> str:
+    out = [f"| ladder | controller | rungs (success, held-out seeds) | hardest passed (>= {PASS_SHARE * 6:.0f} of 6) "
+           "| first not passed: mean margin |", "|---|---|---|---|---|"]
+    for it in items:
+        rungs = ", ".join(f"{v:g}: {100 * s:.0f} %" for v, s in zip(it["rungs"], it["success"]))
+        short = "-" if it["first_failed"] is None else (
+            f"{it['first_failed'][0]:g}: {_opt(it['first_failed'][1], '+.2f')} {it['first_failed'][2]}")
+        out.append(f"| {it['ladder']} ({it['key']}, {it['unit']}) | {it['controller']} | {rungs} | "
+                   f"{'none' if it['hardest'] is None else format(it['hardest'], 'g')} | {short} |")
+    return "\n".join(out)
+
+
+def provenance(sets=()) -> dict:
+    """The commit the suite ran at ("+changes" when the tree differed from it; "unknown"
+    outside a git checkout) and a hash of the config every run starts from (the embedded
+    default with the suite's ``--set``)."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        commit += "+changes" if dirty else ""
+    except (OSError, subprocess.SubprocessError):
+        commit = "unknown"
+    base = config.to_toml(config.load(None, list(sets)))
+    return dict(commit=commit, config_hash=hashlib.sha256(base.encode()).hexdigest()[:12])
+
+
+def write(results: list[dict], out: str, command: str, wall_s: float | None = None, sets=()) -> dict:
+    data = dict(command=command, **provenance(sets), wall_s=wall_s, runs=results, table=aggregate(results))
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "results.json"), "w") as fh:
-        json.dump(dict(command=command, runs=results, table=rows), fh, indent=1, default=str)
+        json.dump(data, fh, indent=1, default=str)
     with open(os.path.join(out, "results.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=[k for k in results[0] if k != "trajectory"])
         w.writeheader()
         for r in results:
             w.writerow({k: v for k, v in r.items() if k != "trajectory"})
-    md = markdown(rows)
+    return report(out)
+
+
+def report(out: str) -> dict:
+    """``DIR/results.md`` and the figures, made again from ``DIR/results.json``."""
+    path = os.path.join(out, "results.json")
+    if not os.path.isfile(path):
+        raise ValueError(f"{path}: no such file (a folder `wormfield bench --out` wrote)")
+    with open(path) as fh:
+        data = json.load(fh)
+    rows, scenarios = data["table"], load_scenarios("all")
+    md = markdown(rows, scenarios)
+    wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.1f} min of wall time"
     with open(os.path.join(out, "results.md"), "w") as fh:
-        fh.write(f"Made by `{command}`\n\n{md}\n")
+        fh.write(f"Made by `{data['command']}` at commit {data['commit']}, config {data['config_hash']}{wall}\n\n"
+                 f"{md}\n")
     from .suite_plots import plots
 
-    files = plots(results, rows, out)
+    files = plots(data["runs"], rows, out, scenarios)
     return dict(table=md, files=files, rows=rows)
 
 

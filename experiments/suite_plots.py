@@ -1,17 +1,16 @@
-"""The suite's figures: every run's path seen from above, a panel per scenario, and the
-speed of each scenario and controller with its spread over seeds.
+"""The suite's figures: every run's path seen from above, a panel per scenario; the
+speed of each scenario and controller with its spread over seeds; and each ladder's
+success and speed against its rungs, a panel per ladder and controller.
 
-    python -m wormfield.experiments.suite_plots DIR    # redraw DIR's figures from DIR/results.json
+    wormfield bench --report DIR    # DIR's table and figures again from DIR/results.json
 
 ``wormfield bench`` draws them as it writes its results.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import sys
 
 import numpy as np
 
@@ -42,29 +41,37 @@ def draw_ground(ax, ground, xlim, ylim) -> None:
         ax.contourf(X, Y, F, levels=[-1, 0.999, 2], colors=["#f2d9a0", "none"])
 
 
-def _draw_goal(ax, goal: dict, start) -> None:
-    from matplotlib.patches import Circle
+def _draw_rule(ax, rule: dict, start) -> None:
+    """The line the tail ring must pass (red, dashed), where the rule has one."""
+    if rule["kind"] == "past":
+        from wormfield.metrics import along_path
 
-    if "xy" in goal:
-        ax.add_patch(Circle(goal["xy"], goal["radius"], fill=False, color="tab:red", lw=1.2, label="goal"))
-    elif "forward_m" in goal:
-        ax.axvline(start[0] + goal["forward_m"], color="tab:red", lw=1.0, ls="--", label="goal")
+        path = np.asarray(rule["path"])
+        s = along_path(path, path)
+        k = min(int(np.searchsorted(s, rule["distance_m"])), len(path) - 1)
+        (px, py), (qx, qy) = path[max(k - 1, 0)], path[k]
+        t = (rule["distance_m"] - s[max(k - 1, 0)]) / max(s[k] - s[max(k - 1, 0)], 1e-12)
+        x, y = px + t * (qx - px), py + t * (qy - py)
+        dx, dy = qx - px, qy - py
+        ax.axline((x, y), (x - dy, y + dx), color="tab:red", lw=1.0, ls="--", label="rule")
+    elif rule["kind"] == "forward":
+        ax.axvline(start[0] + rule["distance_m"], color="tab:red", lw=1.0, ls="--", label="rule")
 
 
 def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -> str:
     """A panel per scenario: each run's centre of mass from above (m), colour by
-    controller, line style by seed, the start (black dot), the goal (red) and the walls
-    or the step's edge (grey)."""
+    controller, line style by seed, the start (black dot), the line of the success rule
+    (red) and the walls or the step's edge (grey)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    from .bench import goal_of, load_scenarios
+    from .bench import load_scenarios, rule_of
 
     scenarios = scenarios if scenarios is not None else load_scenarios("all")
     names = list(dict.fromkeys(r["scenario"] for r in results))
-    cols = min(4, len(names))
+    cols = min(6, len(names))
     nrow = math.ceil(len(names) / cols)
     fig, axes = plt.subplots(nrow, cols, figsize=(4.0 * cols, 3.6 * nrow), squeeze=False)
     for ax, name in zip(axes.ravel(), names):
@@ -78,7 +85,7 @@ def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -
         ax.plot(*np.mean(starts, axis=0), "ko", ms=4)
         sc = scenarios.get(name)
         if sc is not None:
-            _draw_goal(ax, goal_of(sc), np.mean(starts, axis=0))
+            _draw_rule(ax, rule_of(sc), np.mean(starts, axis=0))
         pts = np.concatenate([np.asarray(r["trajectory"]) for r in runs]) if runs else np.zeros((1, 2))
         pad = 0.25
         xlim = (pts[:, 0].min() - pad, pts[:, 0].max() + pad)
@@ -98,7 +105,7 @@ def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -
             handles += [Line2D([], [], color="0.4", lw=1, ls=SEED_STYLES[k % len(SEED_STYLES)], label=f"seed {s}")
                         for k, s in enumerate(seeds)]
         handles += [Line2D([], [], color="k", marker="o", ls="", ms=4, label="start")]
-        ax.legend(handles=handles + [h for h in ax.get_legend_handles_labels()[0] if h.get_label() == "goal"],
+        ax.legend(handles=handles + [h for h in ax.get_legend_handles_labels()[0] if h.get_label() == "rule"],
                   fontsize=6, loc="best", framealpha=0.7)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
@@ -122,6 +129,7 @@ def speeds(rows: list[dict], out: str, controllers=("open_loop", "feedback", "si
     width = 0.27
     for k, ctrl in enumerate(controllers):
         found = [next((r for r in rows if r["scenario"] == sc and r["controller"] == ctrl), None) for sc in names]
+        found = [r if r is None or r.get("seed_set", "held-out") == "held-out" else None for r in found]
         v = [r["speed_bl_min"] if r else float("nan") for r in found]
         sd = [r.get("speed_bl_min_sd", 0.0) if r else 0.0 for r in found]
         ax.bar([i + (k - 1) * width for i in range(len(names))], v, width, yerr=sd, capsize=2,
@@ -138,25 +146,54 @@ def speeds(rows: list[dict], out: str, controllers=("open_loop", "feedback", "si
     return path
 
 
-def plots(results: list[dict], rows: list[dict], out: str) -> list[str]:
-    return [trajectories(results, out), speeds(rows, out)]
+def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedback", "sine")) -> str | None:
+    """A panel per ladder (rows) and controller (columns): the share of held-out seeds
+    that succeeded (bars) and the speed (line, right axis) at each rung, the rung passed
+    at ``bench.PASS_SHARE`` and above marked by the dotted line."""
+    from .bench import PASS_SHARE
+
+    if not items:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(it["ladder"] for it in items))
+    fig, axes = plt.subplots(len(names), len(controllers), figsize=(3.2 * len(controllers), 2.2 * len(names)),
+                             squeeze=False)
+    for i, name in enumerate(names):
+        for j, ctrl in enumerate(controllers):
+            ax = axes[i, j]
+            it = next((x for x in items if x["ladder"] == name and x["controller"] == ctrl), None)
+            if it is None:
+                ax.axis("off")
+                continue
+            pos = range(len(it["rungs"]))
+            ax.bar(pos, [100 * v for v in it["success"]], color=COLOURS.get(ctrl, "k"), alpha=0.6)
+            ax.axhline(100 * PASS_SHARE, color="0.3", lw=0.8, ls=":")
+            ax.set_ylim(0, 105)
+            ax.set_xticks(list(pos), [f"{v:g}" for v in it["rungs"]], fontsize=7)
+            ax.tick_params(labelsize=7)
+            ax.set_title(f"{name} ({it['unit']}): {ctrl}", fontsize=8)
+            if j == 0:
+                ax.set_ylabel("success (%)", fontsize=7)
+            twin = ax.twinx()
+            twin.plot(list(pos), it["speed_bl_min"], "k.-", lw=1)
+            twin.tick_params(labelsize=7)
+            if j == len(controllers) - 1:
+                twin.set_ylabel("speed (BL/min)", fontsize=7)
+    fig.suptitle("ladders: success over held-out seeds (bars) and speed (line) at each rung", fontsize=10)
+    fig.tight_layout()
+    path = os.path.join(out, "ladders.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
 
 
-def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 1:
-        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
-        return 2
-    path = os.path.join(argv[0], "results.json")
-    if not os.path.exists(path):
-        print(f"suite_plots: {path}: no such file (a folder `wormfield bench --out` wrote)", file=sys.stderr)
-        return 2
-    with open(path) as fh:
-        data = json.load(fh)
-    for f in plots(data["runs"], data["table"], argv[0]):
-        print(f"wrote {f}")
-    return 0
+def plots(results: list[dict], rows: list[dict], out: str, scenarios: dict | None = None) -> list[str]:
+    from .bench import ladders, load_scenarios
 
-
-if __name__ == "__main__":
-    sys.exit(main())
+    scenarios = scenarios if scenarios is not None else load_scenarios("all")
+    files = [trajectories(results, out, scenarios), speeds(rows, out)]
+    lad = ladder_plots(ladders(rows, scenarios), out)
+    return files + ([lad] if lad else [])

@@ -46,9 +46,9 @@ from ..config import ConfigError, load, read_toml
 from .workers import UNIT_TIMEOUT_S
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
-METRICS = ("speed_bl_min", "forward_m", "distance_m", "slip", "heading_change_deg", "turning_radius_bl",
-           "cost_of_transport", "time_to_goal_s", "largest_roll_deg", "stuck", "flipped",
-           "success", "stable")
+METRICS = ("speed_bl_min", "speed_m_s", "forward_m", "distance_m", "slip", "heading_change_deg",
+           "turning_radius_bl", "cost_of_transport", "mean_power_w", "time_to_pass_s", "rule_margin",
+           "largest_roll_deg", "largest_pitch_deg", "stuck", "flipped", "passed", "success", "stable")
 DEFAULT_METRICS = ("speed_bl_min", "slip", "heading_change_deg")
 
 

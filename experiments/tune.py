@@ -57,7 +57,7 @@ from .workers import worker_failed
 TUNE_KEYS = {"scenarios", "controller", "seeds", "duration", "trials", "parallel", "sampler", "sampler_seed",
              "direction", "objective", "params"}
 OBJECTIVE_METRICS = ("speed_bl_min", "forward_m", "distance_m", "heading_change_deg", "largest_roll_deg",
-                     "success", "reached", "flipped", "stuck")
+                     "success", "passed", "flipped", "stuck", "rule_margin")
 SAMPLERS = ("tpe", "cmaes", "random")
 BUDGET_KEYS = ("tune.trials", "tune.parallel")  # may change between runs of one search
 
@@ -159,7 +159,7 @@ def trial_jobs(spec: dict, number: int, values: dict, out: str, arch: str, preci
         length = spec["duration"] or float(sc["scenario"].get("duration", 20.0))
         for seed in spec["seeds"]:
             job = dict(scenario=name, controller=spec["controller"], seed=seed, duration=length, arch=arch,
-                       precision=precision, goal=bench.goal_of(sc), trial=number,
+                       precision=precision, rule=bench.rule_of(sc), trial=number,
                        overrides=bench.seed_sets(seed) + spec["settings"] + bench.overrides_of(sc, spec["controller"])
                        + [bench.NOISE] + sets,
                        mcap=os.path.join(out, "runs", f"t{number}_{name}_s{seed}.mcap"))
@@ -178,7 +178,7 @@ def score(spec: dict, rows: list[dict]) -> tuple[float, dict, str]:
     for name in spec["scenarios"]:
         mine = [r for r in rows if r["scenario"] == name]
         for m in spec["objective"]:
-            vals = [float(not math.isnan(r["time_to_goal_s"])) if m == "reached" else float(r[m]) for r in mine]
+            vals = [float(r[m]) for r in mine]
             per[f"{name}:{m}"] = statistics.fmean(vals)
     total = sum(w * statistics.fmean(per[f"{s}:{m}"] for s in spec["scenarios"]) for m, w in spec["objective"].items())
     if errors or not math.isfinite(total):
@@ -287,6 +287,8 @@ def write_best(spec: dict, best, out: str) -> str:
     sets = spec["settings"] + [f"{k}={v!r}" for k, v in best.params.items()]
     with open(path, "w") as fh:
         fh.write(f"# wormfield tune: trial {best.number}, score {best.value:.6g} ({spec['direction']})\n")
+        fh.write(f"# trained on seeds {spec['seeds']} of {', '.join(spec['scenarios'])} (tune.toml beside it; "
+                 "`wormfield bench --trained-on` this folder reports them beside the held-out seeds)\n")
         fh.write(to_toml(load(None, sets)))
     return path
 

@@ -2,7 +2,8 @@
 
 A job is one run: a dict with ``scenario``, ``controller``, ``seed``, ``duration`` (None:
 the config's), ``arch``, ``precision``, ``overrides`` (config ``--set`` strings) and
-``mcap`` (its recording), optionally ``goal`` (``time_to_goal``); sweeps add ``base`` (a config file, or None for the embedded
+``mcap`` (its recording), optionally ``rule`` (its success rule, ``metrics.judge``) and
+``seed_set``; sweeps add ``base`` (a config file, or None for the embedded
 default), ``key``, ``values`` and ``keep_mcap``.
 
 ``units(jobs, batch)`` groups the jobs whose configs share a layout
@@ -25,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import signal
 import subprocess
@@ -33,7 +33,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 
 from ..stops import StopRequest
 
@@ -58,11 +57,11 @@ def job_config(job: dict):
 
 def job_key(job: dict) -> str:
     """A run's identity: a hash of its resolved config (the base file's contents, the
-    overrides, seed, arch and precision all in it) with its scenario, controller and goal,
+    overrides, seed, arch and precision all in it) with its scenario, controller and rule,
     so that a resumed sweep or suite reuses a row only for the same run."""
     from .. import config
 
-    ident = json.dumps([job["scenario"], job["controller"], job.get("goal") or {}], sort_keys=True)
+    ident = json.dumps([job["scenario"], job["controller"], job.get("rule") or {}], sort_keys=True)
     return hashlib.sha256((config.to_toml(job_config(job)) + ident).encode()).hexdigest()[:16]
 
 
@@ -78,43 +77,48 @@ def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
     return [members[i:i + batch] for members in groups.values() for i in range(0, len(members), batch)]
 
 
+# a job with no rule of its own (a sweep's): the tail ring a tenth of a body length on
+DEFAULT_RULE_BL = 0.1
+
+
 def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_s: float) -> dict:
-    """One run's row: distance, signed speed along the initial heading, slip, heading
-    change, turning radius, cost of transport, time to the job's goal, the largest roll,
-    success (stable, not rolled over (past 90 degrees at any time, or upside down at the
-    end), not stuck (a tenth of a body length on), the goal reached, within the goal's
-    ``within_s`` where it has one)."""
-    from ..metrics import rolled_over, stuck, succeeded, time_to_goal
+    """One run's row: distance, signed speed along the initial heading (BL/min and m/s),
+    slip, heading change, turning radius (from the path's curvature), cost of transport,
+    mean power, the largest roll and pitch, the job's rule (``rule``, else the tail ring
+    ``DEFAULT_RULE_BL`` body lengths forward) judged (``metrics.judge``): time to pass and
+    margin; success (stable, not rolled over (past 90 degrees at any time, or upside down
+    at the end), the rule met in its time)."""
+    from ..metrics import judge, rolled_over, stuck, succeeded
 
     s = metrics.summary()
     flipped = s["rolled_over_at_s"] is not None or rolled_over(sim.body.positions()[worm], sim.rings, sim.sectors)
     L = cfg.body.length
-    turn_rad = math.radians(s["heading_change_deg"])
-    xy = metrics.trajectory()[:, :2]
-    path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-    radius = path / abs(turn_rad) if abs(s["heading_change_deg"]) > 5 else float("nan")  # nan: straight
-    goal = job.get("goal") or {}
-    to_goal = time_to_goal(metrics, goal, L)
-    is_stuck = stuck(s["forward_m"], L)
+    rule = job.get("rule") or dict(kind="forward", distance_m=DEFAULT_RULE_BL * L,
+                                   text=f"tail ring {DEFAULT_RULE_BL:g} body lengths forward")
+    verdict = judge(metrics, rule)
     return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
-                stable=error is None, flipped=flipped, stuck=is_stuck, error=error or "",
+                seed_set=job.get("seed_set", ""), stable=error is None, flipped=flipped,
+                stuck=stuck(s["forward_m"], L), error=error or "",
                 forward_m=s["forward_m"], distance_m=s["distance_m"],
-                # speed along the initial heading, signed: backward or sliding back is negative
-                speed_bl_min=s["forward_m"] / L / s["simulated_s"] * 60 if s["simulated_s"] > 0 else float("nan"),
-                slip=s["slip"],
-                heading_change_deg=s["heading_change_deg"], turning_radius_bl=radius / L,
-                cost_of_transport=s["cost_of_transport"], time_to_goal_s=to_goal,
-                largest_roll_deg=s["largest_roll_deg"],
-                success=succeeded(error is None, flipped, is_stuck, to_goal, goal.get("within_s", math.inf)),
-                trajectory=xy.tolist(), mcap=job["mcap"], wall_s=wall_s)
+                speed_bl_min=s["forward_speed_bl_min"], speed_m_s=s["forward_speed_m_s"], slip=s["slip"],
+                heading_change_deg=s["heading_change_deg"], turning_radius_bl=s["turning_radius_bl"],
+                cost_of_transport=s["cost_of_transport"], mean_power_w=s["mean_power_w"],
+                time_to_pass_s=verdict["time_to_pass_s"], passed=verdict["passed"],
+                rule_margin=verdict["margin"], margin_unit=verdict["margin_unit"], rule_text=rule.get("text", ""),
+                largest_roll_deg=s["largest_roll_deg"], largest_pitch_deg=s["largest_pitch_deg"],
+                success=succeeded(error is None, flipped, verdict["passed"]),
+                trajectory=metrics.trajectory()[:, :2].tolist(), mcap=job["mcap"], wall_s=wall_s)
 
 
 def failed_row(job: dict, error: str) -> dict:
     nan = float("nan")
-    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"], stable=False,
-                flipped=False, stuck=False, error=error, forward_m=nan, distance_m=nan, speed_bl_min=nan, slip=nan,
-                heading_change_deg=nan, turning_radius_bl=nan, cost_of_transport=nan, time_to_goal_s=nan,
-                largest_roll_deg=nan, success=False, trajectory=[], mcap=job["mcap"], wall_s=nan)
+    return dict(scenario=job["scenario"], controller=job["controller"], seed=job["seed"],
+                seed_set=job.get("seed_set", ""), stable=False, flipped=False, stuck=False, error=error,
+                forward_m=nan, distance_m=nan, speed_bl_min=nan, speed_m_s=nan, slip=nan,
+                heading_change_deg=nan, turning_radius_bl=nan, cost_of_transport=nan, mean_power_w=nan,
+                time_to_pass_s=nan, passed=False, rule_margin=nan, margin_unit="",
+                rule_text=(job.get("rule") or {}).get("text", ""), largest_roll_deg=nan, largest_pitch_deg=nan,
+                success=False, trajectory=[], mcap=job["mcap"], wall_s=nan)
 
 
 class UnitTimeout(Exception):

@@ -95,13 +95,17 @@ def heightfield(heights: np.ndarray, origin=(0.0, 0.0), spacing: float = 0.02, k
                    friction=f)
 
 
-def bumps(height=0.02, wavelength=0.25, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacing=0.02) -> Terrain:
-    """Smooth bumps: ``height`` peak to peak, egg-crate of ``wavelength``. The line y = 0,
-    where the worm starts, runs along a trough: the bumps rise across its path, not
-    under one side (a ridge under the start line rolled every body into a valley)."""
-    xs, ys, (X, Y) = _grid(x_range, y_range, spacing)
+def bumps(height=0.02, wavelength=0.25, end_x=4.0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5),
+          spacing=0.02) -> Terrain:
+    """Smooth bumps ``height`` high, ``wavelength`` apart, as ridges across the path:
+    h = height (1 - cos k (x - end_x)) / 2 up to ``x = end_x`` (a trough, so the ground
+    is continuous there), flat beyond. Every line along x crosses them at full height,
+    so a body crawling along x meets each bump with all its rings; there is no slope
+    across the path to roll a body aside (an egg-crate has one, and flat lines between
+    its bumps along which a body meets none)."""
+    xs, ys, (X, _) = _grid(x_range, y_range, spacing)
     k = 2 * math.pi / wavelength
-    h = 0.25 * height * (1 + np.cos(k * X)) * (1 - np.cos(k * Y))
+    h = np.where(X <= end_x, 0.5 * height * (1 - np.cos(k * (X - end_x))), 0.0)
     return heightfield(h, (xs[0], ys[0]), spacing, kind="bumps")
 
 
@@ -111,15 +115,21 @@ def step(height=0.05, at_x=1.0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacin
     return heightfield(np.where(X >= at_x, height, 0.0), (xs[0], ys[0]), spacing, kind="step")
 
 
-def rough(rms=0.01, correlation=0.05, seed=0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacing=0.02) -> Terrain:
-    """Gaussian random ground of the given rms height and correlation length."""
+def rough(rms=0.01, correlation=0.05, seed=0, end_x=4.0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5),
+          spacing=0.02) -> Terrain:
+    """Gaussian random ground of the given rms height and correlation length up to
+    ``x = end_x``, flat beyond: its heights are faded to zero over the last two
+    correlation lengths (a cut would leave a ledge of a few cm). ``rms`` is that of the
+    rough part, before the fade."""
     from scipy.ndimage import gaussian_filter
 
     xs, ys, (X, _) = _grid(x_range, y_range, spacing)
     noise = np.random.default_rng(seed).normal(size=X.shape)
     h = gaussian_filter(noise, correlation / spacing, mode="wrap")
     h *= rms / max(h.std(), 1e-12)
-    return heightfield(h - h.mean(), (xs[0], ys[0]), spacing, kind="rough")
+    h -= h.mean()
+    fade = np.clip((end_x - X) / (2 * correlation), 0.0, 1.0)
+    return heightfield(h * fade * fade * (3 - 2 * fade), (xs[0], ys[0]), spacing, kind="rough")
 
 
 def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spacing=0.02) -> Terrain:
@@ -131,13 +141,14 @@ def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spac
 
 def bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0, spacing=0.02) -> Terrain:
     """A channel ``width`` wide between walls of height ``wall``: straight along +x up to
-    ``x = at_x``, then an arc of ``radius`` (its centreline) turning left by ``angle_deg``,
-    then straight again."""
-    if not 0 < angle_deg <= 180:
-        raise ValueError(f"bend angle_deg = {angle_deg}: must be in (0, 180] degrees")
+    ``x = at_x``, then an arc of ``radius`` (its centreline) turning by ``angle_deg`` (to
+    the left when positive, to the right when negative: the left bend's mirror image in
+    y), then straight again."""
+    if not (0 < abs(angle_deg) <= 180):
+        raise ValueError(f"bend angle_deg = {angle_deg}: must be in [-180, 0) (right) or (0, 180] (left) degrees")
     if radius <= width / 2:
         raise ValueError(f"bend radius = {radius}: must exceed half the width ({width / 2})")
-    a = math.radians(angle_deg)
+    a = math.radians(abs(angle_deg))
     cx, cy = at_x, radius  # the arc's centre
     ex, ey = cx + radius * math.sin(a), cy - radius * math.cos(a)  # where the arc ends
     tx, ty = math.cos(a), math.sin(a)  # direction of the last straight
@@ -151,13 +162,29 @@ def bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0, spacing=0.0
     after = np.where(along >= 0, np.abs(-(X - ex) * ty + (Y - ey) * tx), np.hypot(X - ex, Y - ey))
     distance = np.minimum(np.minimum(before, arc), after)
     h = np.where(distance > width / 2, wall, 0.0)
+    if angle_deg < 0:  # the mirror image: y -> -y
+        return heightfield(h[:, ::-1], (xs[0], -ys[-1]), spacing, kind="bend")
     return heightfield(h, (xs[0], ys[0]), spacing, kind="bend")
 
 
 def bend_point(radius=1.4, at_x=0.8, angle_deg=45.0) -> tuple[float, float]:
-    """The point of a ``bend``'s centreline ``angle_deg`` into its arc."""
+    """The point of a ``bend``'s centreline ``angle_deg`` into its arc (negative: a right
+    bend's)."""
+    a = math.radians(abs(angle_deg))
+    return at_x + radius * math.sin(a), math.copysign(radius * (1 - math.cos(a)), angle_deg)
+
+
+def bend_centreline(radius=1.4, at_x=0.8, angle_deg=90.0, start_x=-1.0, after=1.0,
+                    step_deg=2.0) -> tuple[np.ndarray, float]:
+    """A ``bend``'s centreline as a polyline (K, 2) m, from ``x = start_x`` along the first
+    straight, the arc every ``step_deg`` and ``after`` m of the last straight, and how far
+    along it the arc ends, m."""
+    n = max(2, int(math.ceil(abs(angle_deg) / step_deg)) + 1)
+    arc = [bend_point(radius, at_x, a) for a in np.linspace(0.0, angle_deg, n)]
     a = math.radians(angle_deg)
-    return at_x + radius * math.sin(a), radius * (1 - math.cos(a))
+    end = arc[-1]
+    path = np.array([(start_x, 0.0), *arc, (end[0] + after * math.cos(a), end[1] + after * math.sin(a))])
+    return path, (at_x - start_x) + radius * abs(a)
 
 
 def patch(scale=0.25, at_x=0.8, length=0.6, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacing=0.02) -> Terrain:

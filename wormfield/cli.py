@@ -81,21 +81,33 @@ def cmd_perf(args) -> int:
     return 0
 
 
-def _scenario_sets(args) -> list[str]:
-    """``--scenario NAME``: the suite's run of that scenario with ``--controller`` and
-    ``--seed`` (its ground, its settings, the suite's field noise and duration)."""
+def _scenario(args) -> dict | None:
+    """``--scenario NAME``'s scenario of the suite (None without)."""
     if not getattr(args, "scenario", None):
         if getattr(args, "controller", None):
             raise UsageError("--controller needs --scenario NAME")
-        return []
+        return None
     from .experiments import bench
 
     scenarios = bench.load_scenarios("all")
     if args.scenario not in scenarios:
         raise UsageError(f"--scenario {args.scenario!r}: not a scenario of the suite; "
                          f"allowed: {', '.join(sorted(scenarios))}")
-    sc = scenarios[args.scenario]
-    sets = bench.seed_sets(args.seed or 0) + bench.overrides_of(sc, args.controller or "open_loop") + [bench.NOISE]
+    return scenarios[args.scenario]
+
+
+def _scenario_sets(args) -> list[str]:
+    """``--scenario NAME``: the suite's run of that scenario with ``--controller`` and
+    ``--seed`` (its ground, its start, its settings, the suite's field noise and
+    duration; the seed defaults to the suite's first)."""
+    sc = _scenario(args)
+    if sc is None:
+        return []
+    from .experiments import bench
+
+    seed = bench.HELD_OUT_SEED if args.seed is None else args.seed
+    sets = bench.seed_sets(seed) + bench.overrides_of(sc, args.controller or "open_loop") + [bench.NOISE]
+    sets.append(f"simulation.seed={seed}")
     if "duration" in sc["scenario"]:
         sets.append(f"simulation.duration={float(sc['scenario']['duration'])}")
     return sets
@@ -199,6 +211,16 @@ def _viewer(args):
     return viewer
 
 
+def _rule(args) -> dict | None:
+    """``--scenario``'s success rule, to judge the run by (None without a scenario)."""
+    sc = _scenario(args)
+    if sc is None:
+        return None
+    from .experiments import bench
+
+    return bench.rule_of(sc)
+
+
 def cmd_run(args) -> int:
     if args.connect and not args.view:
         raise UsageError("run: --connect is where --view sends the run; give --view too")
@@ -206,7 +228,7 @@ def cmd_run(args) -> int:
         from .run import run
 
         cfg, out = _run_config(args)
-        return run(cfg, out=out, quiet=args.quiet, viewer=_viewer(args) if args.view else None)
+        return run(cfg, out=out, quiet=args.quiet, viewer=_viewer(args) if args.view else None, rule=_rule(args))
     # everything but the JSON line to stderr, Taichi's banner and native logs included:
     # file descriptor 1 itself points at stderr from before Taichi is imported
     sys.stdout.flush()
@@ -216,7 +238,8 @@ def cmd_run(args) -> int:
         from .run import run
 
         cfg, out = _run_config(args)
-        return run(cfg, out=out, quiet=args.quiet, json_out=json_out, viewer=_viewer(args) if args.view else None)
+        return run(cfg, out=out, quiet=args.quiet, json_out=json_out, viewer=_viewer(args) if args.view else None,
+                   rule=_rule(args))
     finally:
         sys.stdout.flush()
         json_out.close()
@@ -298,11 +321,21 @@ def cmd_bench(args) -> int:
     from .experiments import bench, workers
     from .stops import Stopped
 
+    if args.report:
+        try:
+            written = bench.report(args.report)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+        print(written["table"])
+        print(f"wrote {args.report}/results.md, " + ", ".join(os.path.basename(f) for f in written["files"]))
+        return 0
     out = args.out or "bench"
     check_output_folder(out, [] if args.resume else ["rows.jsonl", "results.csv"], args.force, resume="--resume")
     try:
+        trained_on = bench.trained_of(args.trained_on) if args.trained_on else None
         jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
-                          precision=args.precision, sets=args.set or ())
+                          precision=args.precision, sets=args.set or (), only=args.scenario or (),
+                          controllers=args.controller, trained_on=trained_on)
         for job in jobs:
             job["key"] = workers.job_key(job)
     except ValueError as e:  # ConfigError is one
@@ -335,11 +368,13 @@ def cmd_bench(args) -> int:
     finally:
         log.close()
     results = [done[j["key"]] for j in jobs]
+    wall = time.perf_counter() - t0
     command = "wormfield bench " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "wormfield bench"
-    written = bench.write(results, out, command)
+    written = bench.write(results, out, command, wall_s=wall if not args.resume else None, sets=args.set or ())
     print(written["table"])
     print(f"wrote {out}/results.md, results.csv, results.json, " + ", ".join(os.path.basename(f) for f in written["files"])
-          + f" and {len(jobs)} MCAP files in {time.perf_counter() - t0:.0f} s")
+          + f" and {len(jobs)} MCAP files; {len(todo)} runs in {wall:.0f} s ({wall / 60:.1f} min) of wall time "
+          f"on {args.workers} workers")
     return 0
 
 
@@ -500,18 +535,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("bench", help="the benchmark suite: turning and terrain adaptation")
-    p.add_argument("--suite", default="all", help="turning, terrain or all (default)")
+    p = sub.add_parser("bench", help="the benchmark suite: turning, terrain and ladders of difficulty")
+    p.add_argument("--suite", default="all", choices=["turning", "terrain", "ladders", "all"],
+                   help="which scenarios (default all: the ladders' rungs too)")
+    p.add_argument("--scenario", action="append", metavar="NAME",
+                   help="only this scenario or ladder (repeatable; e.g. flat, step, step@0.1)")
+    p.add_argument("--controller", action="append", choices=["open_loop", "feedback", "sine"],
+                   help="only this controller (repeatable; default all three)")
     p.add_argument("--quick", action="store_true", help="two scenarios, one seed, 8 s each")
     p.add_argument("--out", help="results folder (default bench/)")
     p.add_argument("--seeds", type=int,
-                   help="seeds per scenario and controller (default: the scenario's own, else 2; 1 with --quick)")
-    p.add_argument("--duration", type=float, help="simulated seconds per run (default 20; 8 with --quick)")
+                   help="held-out seeds per scenario and controller (default: the scenario's own, else 3; 1 with --quick)")
+    p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's; 8 with --quick)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a config override for every run, before the scenario's and the controller's (repeatable)")
+    p.add_argument("--trained-on", metavar="TUNE_DIR",
+                   help="a `wormfield tune` folder: its controller's training seeds and scenarios reported beside "
+                        "the held-out ones (default: those of the shipped feedback gains)")
     p.add_argument("--resume", action="store_true",
                    help="keep the rows of the same runs from DIR/rows.jsonl (a suite that was stopped)")
     p.add_argument("--force", action="store_true", help="run the suite again over the results in DIR")
+    p.add_argument("--report", metavar="DIR", help="run nothing: write DIR's table and figures again from "
+                   "DIR/results.json")
     units(p)
     common(p, precision="f32")
     p.set_defaults(func=cmd_bench)

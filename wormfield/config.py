@@ -134,9 +134,10 @@ class Terrain:
     at_x: float = 1.0  # m, "step" position, start of the "bend" arc and of the "patch"
     width: float = 0.4  # m, "channel" and "bend" width
     radius: float = 1.4  # m, "bend": radius of the arc's centreline (2 body lengths)
-    angle_deg: float = 90.0  # "bend": how far the channel turns (to the left)
+    angle_deg: float = 90.0  # "bend": how far the channel turns (+ to the left, - to the right)
     friction_scale: float = 0.25  # "patch": friction there, times the contact's mu
     length: float = 0.6  # m, "patch": its extent along x, from at_x
+    end_x: float = 4.0  # m, "bumps" and "rough": where they end (flat beyond); they start under the body
     seed: int = 0  # "rough": draws the ground (`wormfield bench` sets it to each run's seed)
 
     def __post_init__(self):
@@ -148,6 +149,12 @@ class World:
     section: ClassVar[str] = "world"
 
     gravity: float = 9.81  # m/s^2, along -z
+    # each worm's start drawn from its seed (simulation.seed): its tail end up to
+    # start_jitter_m from (0, 0) in x and in y, its heading up to start_jitter_deg from +x
+    # (uniform); 0: every seed starts alike (`wormfield bench` sets both, so that its
+    # seeds sample the start)
+    start_jitter_m: float = 0.0
+    start_jitter_deg: float = 0.0
 
     def __post_init__(self):
         check_section(self)
@@ -222,10 +229,10 @@ RANGES = {
     "terrain.slope_deg": (-80, 80, False), "terrain.height": (-1, 1, False),
     "terrain.wavelength": (0, 100, True), "terrain.rms": (0, 1, False),
     "terrain.correlation": (0, 100, True), "terrain.width": (0, 100, True),
-    "terrain.radius": (0, 100, True), "terrain.angle_deg": (0, 180, True),
+    "terrain.radius": (0, 100, True), "terrain.angle_deg": (-180, 180, False), "terrain.end_x": (-1, 100, False),
     "terrain.friction_scale": (0, 10, False), "terrain.length": (0, 100, True),
     "simulation.seed": (0, 2 ** 32 - 1, False), "terrain.seed": (0, 2 ** 32 - 1, False),  # NumPy's seeds
-    "world.gravity": (0, 100, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
+    "world.gravity": (0, 100, False), "world.start_jitter_m": (0, 0.1, False), "world.start_jitter_deg": (0, 30, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
     "sensors.head_pitch": (0, 1, False), "sensors.head_hold": (0, 100, False),
     "log.every": (1, 10 ** 9, False),
 }
@@ -375,6 +382,13 @@ def _check_consistency(cfg: Config) -> None:
     if abs(fsteps - round(fsteps)) > 1e-6 or round(fsteps) < 1:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number (>= 1) of "
                           f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
+    t = cfg.terrain
+    if t.kind == "bend" and t.angle_deg == 0:
+        raise ConfigError("terrain.angle_deg = 0: a bend must turn; allowed: -180 to 180 except 0 "
+                          "(+ to the left, - to the right)")
+    if t.kind == "bend" and t.radius <= t.width / 2:
+        raise ConfigError(f"terrain.radius = {t.radius}: a bend's radius must exceed half its width "
+                          f"(terrain.width / 2 = {t.width / 2:g} m)")
     m, n = cfg.control.field_margin, cfg.fields.n_axial
     if 2 * m >= n - 1:
         raise ConfigError(f"control.field_margin = {m}: must leave at least two of fields.n_axial = {n} "

@@ -37,8 +37,10 @@ class Metrics:
     KYMOGRAPH_RECORDS = 3000
     TRAJECTORY_RECORDS = 4096
     # the columns of a record's row
-    T, COM, HEADING, LENGTH, WORK, ROLL = 0, slice(1, 4), 4, 5, 6, 7
+    T, COM, HEADING, LENGTH, WORK, ROLL, PITCH, TAIL, HEAD = 0, slice(1, 4), 4, 5, 6, 7, 8, slice(9, 11), slice(11, 13)
+    COLUMNS = 13
     ROLLED_OVER = math.pi / 2  # rad: past this the body lies on its back or side beyond
+    STRAIGHT_DEG = 5.0  # a heading change below this is no turn: its radius is nan
 
     def __init__(self, sim: Simulation, worm: int = 0):
         self.worm = worm
@@ -47,24 +49,33 @@ class Metrics:
         s = sim.cfg.simulation
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
         keep = min(self.KYMOGRAPH_RECORDS, records)
-        self.recent = RecentRows(keep, 8)
+        self.recent = RecentRows(keep, self.COLUMNS)
         self.strain = RecentRows(keep, sim.rings - 1)  # the sections' strain along the body
         self.squeeze = RecentRows(keep, sim.rings)
-        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 4)  # t, centre of mass
+        # t, centre of mass (x, y, z), the tail ring's centre (x, y), the head ring's (x, y),
+        # the heading (unwrapped)
+        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 9)
         self.first = None  # the first record's row
         self.record_dt = float("nan")  # s between the first two records
         self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
         self.largest_roll = 0.0  # rad, the largest |roll| of any record
+        self.largest_pitch = 0.0  # rad, the largest |pitch| of any record, from the first
         self.rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER (nan: none)
 
     def trajectory(self) -> np.ndarray:
         """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
         had more than ``TRAJECTORY_RECORDS``, evenly spaced ones and the last."""
-        return self.path.rows()[:, 1:]
+        return self.path.rows()[:, 1:4]
 
     def trajectory_times(self) -> np.ndarray:
         """The times of ``trajectory``'s rows, s."""
         return self.path.rows()[:, 0]
+
+    def end_paths(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tail ring's and the head ring's centres (x, y), m, at ``trajectory``'s
+        times: two (rows, 2) arrays."""
+        rows = self.path.rows()
+        return rows[:, 4:6], rows[:, 6:8]
 
     @property
     def count(self) -> int:
@@ -81,20 +92,26 @@ class Metrics:
         com = observe.centre_of_mass(x, self.g.node_mass)[0]
         head = float(observe.heading(self.g, x)[0])
         roll = float(observe.roll(self.g, x)[0])
+        centres = observe.ring_centres(self.g, x)[0]
+        axis = centres[0] - centres[-1]  # tail -> head
+        pitch = math.atan2(axis[2], math.hypot(axis[0], axis[1]))  # + nose up
         if self.count:  # unwrap both angles: a turn or a roll may pass a full circle
             last = self.recent.row(-1)
             head = last[self.HEADING] + math.remainder(head - last[self.HEADING], 2 * math.pi)
             roll = last[self.ROLL] + math.remainder(roll - last[self.ROLL], 2 * math.pi)
         self.largest_roll = max(self.largest_roll, abs(roll))
+        if self.first is not None:  # from as it started (on a slope: the slope's)
+            self.largest_pitch = max(self.largest_pitch, abs(pitch - self.first[self.PITCH]))
         if abs(roll) > self.ROLLED_OVER and math.isnan(self.rolled_over_at):
             self.rolled_over_at = obs.t
-        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll], float)
+        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll, pitch,
+                        *centres[-1, :2], *centres[0, :2]], float)
         if self.first is None:
             self.first = row
         elif self.count == 1:
             self.record_dt = row[self.T] - self.first[self.T]
         self.recent.add(row)
-        self.path.add(row[:4])
+        self.path.add(np.concatenate([row[:4], row[self.TAIL], row[self.HEAD], [head]]))
         self.strain.add(observe.section_strain(self.g, x)[0])
         self.squeeze.add(obs.act_c[w].mean(axis=1))
         speed = 0.0
@@ -158,21 +175,37 @@ class Metrics:
         duration = self._change(self.T)
         dist = self._travel()
         L = self.g.params.length
+        forward = self.forward_distance() if n else 0.0
         return dict(
             simulated_s=duration,
             distance_m=dist,
-            forward_m=self.forward_distance() if n else 0.0,
+            forward_m=forward,
             speed_body_lengths_per_min=(dist / L) / duration * 60 if duration > 0 else 0.0,
+            # along the heading at the start, signed (backward or sliding back: negative)
+            forward_speed_m_s=forward / duration if duration > 0 else 0.0,
+            forward_speed_bl_min=forward / L / duration * 60 if duration > 0 else 0.0,
             heading_change_deg=math.degrees(self._change(self.HEADING)),
+            turning_radius_bl=self.turning_radius() / L,
             wave_speed_m_s=self.wave_speed(),
             slip=self.slip(),
             actuator_work_j=self._change(self.WORK),
+            mean_power_w=self._change(self.WORK) / duration if duration > 0 else float("nan"),
             cost_of_transport=self.cost_of_transport(),
             # roll about the body's axis from as built (+: right-handed about tail -> head)
             roll_deg=math.degrees(self.recent.row(-1)[self.ROLL]) if n else 0.0,
             largest_roll_deg=math.degrees(self.largest_roll),
+            largest_pitch_deg=math.degrees(self.largest_pitch),
             rolled_over_at_s=None if math.isnan(self.rolled_over_at) else self.rolled_over_at,  # None: never
         )
+
+    def turning_radius(self) -> float:
+        """The path of the centre of mass over the heading's change, m (its mean radius of
+        curvature); nan when the heading changed by less than ``STRAIGHT_DEG``."""
+        turn = self._change(self.HEADING)
+        if abs(math.degrees(turn)) < self.STRAIGHT_DEG:
+            return float("nan")
+        xy = self.trajectory()[:, :2]
+        return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) / abs(turn)
 
     def cost_of_transport(self) -> float:
         """The actuators' positive work over weight times distance (dimensionless; nan
@@ -183,19 +216,61 @@ class Metrics:
         return self._change(self.WORK) / (self.weight * dist)
 
 
-def time_to_goal(metrics, goal: dict, body_length: float) -> float:
-    """Simulated seconds until the centre of mass first reached the goal: ``{"xy": [x, y],
-    "radius": r}`` (within r of a point, m) or ``{"forward_m": d}`` (d along the initial
-    heading; default a tenth of a body length); nan if it never did."""
-    traj = metrics.trajectory()
-    times = metrics.trajectory_times()
-    if "xy" in goal:
-        reached = np.hypot(traj[:, 0] - goal["xy"][0], traj[:, 1] - goal["xy"][1]) <= goal["radius"]
+RULES = ("past", "forward", "heading")
+
+
+def judge(metrics: Metrics, rule: dict) -> dict:
+    """A run against a scenario's success rule (a dict, ``experiments/bench.py``'s
+    ``rule_of``): ``{"kind": "past", "path": [[x, y], ...], "distance_m": d}``, the whole
+    body past a feature: the tail ring's centre, projected onto the nearest point of the
+    polyline ``path`` (the course through the feature, a channel's centreline), d or more
+    along it from its first vertex; ``{"kind": "forward", "distance_m": d}``, the tail ring's centre d
+    along the initial heading; ``{"kind": "heading", "heading_deg": a}``, the heading
+    changed by a (signed: + to the left) or more the same way; each ``within_s``
+    simulated seconds (default: the run's length). Returns ``passed`` (within the time),
+    ``time_to_pass_s`` (the first record that met it, counted from the first record;
+    nan: never) and ``margin`` (at the end of the run, how far beyond the rule's line,
+    distance or angle it was, negative when short; in ``margin_unit``, m or deg)."""
+    rows = metrics.path.rows()
+    return judge_path(rows[:, 0], rows[:, 4:6], rows[:, 8], rule)
+
+
+def judge_path(times: np.ndarray, tail: np.ndarray, heading: np.ndarray, rule: dict) -> dict:
+    """``judge`` on a run's path: record times (s), the tail ring's centre (rows, 2) m
+    and the unwrapped heading (rad) at those times."""
+    kind = rule["kind"]
+    if kind == "past":
+        progress, unit = along_path(np.asarray(rule["path"], float), tail) - rule["distance_m"], "m"
+    elif kind == "forward":
+        h0 = heading[0]
+        progress = (tail - tail[0]) @ np.array([math.cos(h0), math.sin(h0)]) - rule["distance_m"]
+        unit = "m"
+    elif kind == "heading":
+        sign = math.copysign(1.0, rule["heading_deg"])
+        progress = sign * np.degrees(heading - heading[0]) - abs(rule["heading_deg"])
+        unit = "deg"
     else:
-        h0 = metrics.initial_heading
-        forward = (traj[:, 0] - traj[0, 0]) * math.cos(h0) + (traj[:, 1] - traj[0, 1]) * math.sin(h0)
-        reached = forward >= goal.get("forward_m", 0.1 * body_length)
-    return float(times[np.argmax(reached)] - times[0]) if reached.any() else float("nan")
+        raise ValueError(f"rule kind = {kind!r}: must be one of {', '.join(RULES)}")
+    met = progress >= 0
+    t = float(times[np.argmax(met)] - times[0]) if met.any() else float("nan")
+    within = rule.get("within_s", math.inf)
+    return dict(passed=bool(not math.isnan(t) and t <= within), time_to_pass_s=t,
+                margin=float(progress[-1]), margin_unit=unit)
+
+
+def along_path(path: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(rows,) m: how far along the polyline ``path`` (K, 2) from its first vertex the
+    nearest point of it to each of ``points`` (rows, 2) lies."""
+    a, b = path[:-1], path[1:]
+    seg = b - a
+    length = np.linalg.norm(seg, axis=1)
+    start = np.concatenate([[0.0], np.cumsum(length)[:-1]])
+    rel = points[:, None, :] - a[None]  # (rows, segments, 2)
+    t = np.clip((rel * seg[None]).sum(-1) / np.maximum(length ** 2, 1e-30)[None], 0.0, 1.0)
+    gap = np.linalg.norm(rel - t[..., None] * seg[None], axis=-1)
+    nearest = np.argmin(gap, axis=1)
+    rows = np.arange(len(points))
+    return start[nearest] + t[rows, nearest] * length[nearest]
 
 
 def rolled_over(positions: np.ndarray, rings: int, sectors: int) -> bool:
@@ -212,9 +287,7 @@ def stuck(forward_m: float, body_length: float) -> bool:
     return not forward_m > 0.1 * body_length
 
 
-def succeeded(stable: bool, flipped: bool, is_stuck: bool, time_to_goal_s: float,
-              within_s: float = math.inf) -> bool:
-    """The suite's success: stable, not rolled over, not stuck, the goal reached (within
-    ``within_s`` simulated seconds)."""
-    reached = not math.isnan(time_to_goal_s) and time_to_goal_s <= within_s
-    return bool(stable and not flipped and not is_stuck and reached)
+def succeeded(stable: bool, flipped: bool, passed: bool) -> bool:
+    """The suite's success: stable, not rolled over, and the scenario's rule met in its
+    time (``judge``)."""
+    return bool(stable and not flipped and passed)

@@ -183,13 +183,14 @@ def default_out() -> str:
 
 
 def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool = True,
-        json_out=None, viewer=None) -> int:
+        json_out=None, viewer=None, rule: dict | None = None) -> int:
     """``wormfield run``: ``cfg`` to its duration, recorded to ``out``; the summary on
     stdout, or as one JSON object on the stream ``json_out`` (and the rest on stderr).
     SIGINT or SIGTERM end the run at its next record, with the file finished. Returns
     the exit code: 0 done, 1 unstable, 2 the recording could not be written, 130 / 143
     stopped by SIGINT / SIGTERM. ``viewer`` (a ``logs.live.Viewer``): the run is also
-    streamed to it as it runs."""
+    streamed to it as it runs. ``rule``: a success rule (``metrics.judge``; a suite
+    scenario's, ``experiments.bench.rule_of``) judged into the summary."""
     as_json = json_out is not None
     rt = runtime.init(arch=cfg.simulation.arch, precision=cfg.simulation.precision)
     out = out or cfg.log.out or default_out()
@@ -220,6 +221,13 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
     result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,
                   device=rt.device, precision=rt.precision, mode=cfg.control.mode, recording=out,
                   stopped=stopped)
+    if rule is not None and metrics.count:
+        from .metrics import judge
+
+        verdict = judge(metrics, rule)
+        result.update(rule=rule.get("text", rule["kind"]), passed=verdict["passed"],
+                      time_to_pass_s=verdict["time_to_pass_s"], rule_margin=verdict["margin"],
+                      margin_unit=verdict["margin_unit"])
     if as_json:
         print(json.dumps(_json_safe(result)), file=json_out, flush=True)
     elif summary:
@@ -244,13 +252,20 @@ def _print_summary(s: dict) -> None:
 
     print(f"simulated      {f(s['simulated_s'], '.2f')} s ({s['mode']}, {s['device']}, {s['precision']})")
     print(f"distance       {f(s['distance_m'], '.4f')} m (forward {f(s['forward_m'], '.4f')} m)")
-    print(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min")
+    print(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min; along the first heading "
+          f"{f(s['forward_speed_bl_min'], '.2f')} BL/min, {f(s['forward_speed_m_s'], '.4f')} m/s")
     print(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
-    print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise)")
-    print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, cost of transport {f(s['cost_of_transport'], '.2f')}")
+    print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise), turning radius "
+          f"{f(s['turning_radius_bl'], '.2f')} body lengths")
+    print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, mean power {f(s['mean_power_w'], '.3f')} W, "
+          f"cost of transport {f(s['cost_of_transport'], '.2f')}")
     over = s["rolled_over_at_s"]
     print(f"roll           {f(s['roll_deg'], '.1f')} deg at the end, largest {f(s['largest_roll_deg'], '.1f')} deg"
-          + (f", rolled past 90 deg at t = {over:.2f} s" if over is not None and not math.isnan(over) else ""))
+          + (f", rolled past 90 deg at t = {over:.2f} s" if over is not None and not math.isnan(over) else "")
+          + f"; largest pitch {f(s['largest_pitch_deg'], '.1f')} deg")
+    if "rule" in s:
+        print(f"success rule   {s['rule']}: {'passed' if s['passed'] else 'not passed'}, time to pass "
+              f"{f(s['time_to_pass_s'], '.1f')} s, margin {f(s['rule_margin'], '+.3f')} {s['margin_unit']}")
     print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
     if s.get("stopped"):
         print(f"status         {s['stopped']}")

@@ -100,16 +100,31 @@ def make_terrain(t) -> terrain.Terrain:
     if t.kind == "slope":
         return terrain.slope(t.slope_deg, t.direction_deg)
     if t.kind == "bumps":
-        return terrain.bumps(height=t.height, wavelength=t.wavelength)
+        return terrain.bumps(height=t.height, wavelength=t.wavelength, end_x=t.end_x)
     if t.kind == "step":
         return terrain.step(height=t.height, at_x=t.at_x)
     if t.kind == "rough":
-        return terrain.rough(rms=t.rms, correlation=t.correlation, seed=t.seed)
+        return terrain.rough(rms=t.rms, correlation=t.correlation, seed=t.seed, end_x=t.end_x)
     if t.kind == "bend":
         return terrain.bend(width=t.width, wall=t.height, radius=t.radius, at_x=t.at_x, angle_deg=t.angle_deg)
     if t.kind == "patch":
         return terrain.patch(scale=t.friction_scale, at_x=t.at_x, length=t.length)
     return terrain.channel(width=t.width, wall=t.height)
+
+
+def start_positions(g, ground: terrain.Terrain, world, seeds: list[int]) -> np.ndarray:
+    """(batch, N, 3) m: each worm placed on the ground at rest, its tail end at (0, 0)
+    heading +x, moved and turned by the jitter its seed draws (``world.start_jitter_m``,
+    ``world.start_jitter_deg``; none by default)."""
+    out = []
+    for seed in seeds:
+        dx = dy = dh = 0.0
+        if world.start_jitter_m or world.start_jitter_deg:
+            # a stream of its own: the field's noise draws from the seed alone
+            u = np.random.default_rng([seed, 0x5354415254]).uniform(-1.0, 1.0, 3)
+            dx, dy, dh = u[0] * world.start_jitter_m, u[1] * world.start_jitter_m, u[2] * world.start_jitter_deg
+        out.append(placed(g, ground, x=dx, y=dy, heading_deg=dh))
+    return np.stack(out)
 
 
 @dataclass
@@ -187,7 +202,7 @@ class Simulation:
         self.batch = batch
         self.geometry = build(cfg.body)
         self.ground = ground if ground is not None else make_terrain(cfg.terrain)
-        self.start_positions = placed(self.geometry, self.ground)
+        self.start_positions = start_positions(self.geometry, self.ground, cfg.world, self.seeds)
         self.rings, self.sectors = self.geometry.grid
         self.neural = cfg.control.mode == "neural"
         self.substeps = int(round(s.control_dt / s.substep))
