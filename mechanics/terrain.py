@@ -115,12 +115,12 @@ def step(height=0.05, at_x=1.0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5), spacin
     return heightfield(np.where(X >= at_x, height, 0.0), (xs[0], ys[0]), spacing, kind="step")
 
 
-def rough(rms=0.01, correlation=0.05, seed=0, end_x=4.0, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5),
+def rough(rms=0.01, correlation=0.05, seed=0, end_x=None, x_range=(-1.0, 4.0), y_range=(-1.5, 1.5),
           spacing=0.02) -> Terrain:
-    """Gaussian random ground of the given rms height and correlation length up to
-    ``x = end_x``, flat beyond: its heights are faded to zero over the last two
-    correlation lengths (a cut would leave a ledge of a few cm). ``rms`` is that of the
-    rough part, before the fade."""
+    """Gaussian random ground of the given rms height and correlation length, all over
+    the grid, or up to ``x = end_x`` and flat beyond: its heights then fade to zero over
+    the last two correlation lengths (a cut would leave a ledge of a few cm). ``rms`` is
+    that of the rough part, before the fade."""
     from scipy.ndimage import gaussian_filter
 
     xs, ys, (X, _) = _grid(x_range, y_range, spacing)
@@ -128,8 +128,10 @@ def rough(rms=0.01, correlation=0.05, seed=0, end_x=4.0, x_range=(-1.0, 4.0), y_
     h = gaussian_filter(noise, correlation / spacing, mode="wrap")
     h *= rms / max(h.std(), 1e-12)
     h -= h.mean()
-    fade = np.clip((end_x - X) / (2 * correlation), 0.0, 1.0)
-    return heightfield(h * fade * fade * (3 - 2 * fade), (xs[0], ys[0]), spacing, kind="rough")
+    if end_x is not None:
+        fade = np.clip((end_x - X) / (2 * correlation), 0.0, 1.0)
+        h *= fade * fade * (3 - 2 * fade)  # smoothstep: no kink where the fade starts
+    return heightfield(h, (xs[0], ys[0]), spacing, kind="rough")
 
 
 def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spacing=0.02) -> Terrain:

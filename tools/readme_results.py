@@ -16,7 +16,7 @@ import math
 import os
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-BENCH = "studies/suite/bench/results.json"
+BENCH = "studies/suite/goals/results.json"
 PERF = "benchmarks/results/perf_cpu_f32.json"
 BEGIN, END = "<!-- results: begin -->", "<!-- results: end -->"
 CONTROLLERS = ("open_loop", "feedback", "sine")
@@ -33,24 +33,30 @@ def _num(v, fmt: str) -> str:
 
 def bench_section() -> list[str]:
     data = _load(BENCH)
-    rows = {(r["scenario"], r["controller"]): r for r in data["table"]}
-    scenarios = sorted({s for s, _ in rows})
-    out = [f"The suite (`{data['command']}`, f32, copied into `{os.path.dirname(BENCH)}/`: every run",
-           "in `results.json`, the full table with slip, cost of transport and time to goal in `results.md`,",
-           "the paths in `trajectories.png`): speed along the initial heading in body lengths per minute",
-           "(mean ± spread over seeds), heading change and largest roll in degrees, and the share of runs",
-           "that succeeded (stable, never rolled past 90 degrees, not stuck, the goal reached in time).",
+    rows = data["table"]
+    controllers = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
+    flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat" and r["seed_set"] == "held-out"}
+    wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.0f} min on 2 cores"
+    out = [f"The suite's goal rungs (`{data['command']}`, f32, commit {data['commit']}, config",
+           f"{data['config_hash']}{wall}; every run in `{os.path.dirname(BENCH)}/results.json`, the full table",
+           "with slip, turning radius, pitch and power in `results.md`): success over the seeds (the",
+           "scenario's rule, last column), speed along the initial heading in body lengths per minute",
+           "(mean ± spread over seeds) and against flat ground, the time to pass and the margin at the",
+           "end (how far beyond, or short of, the rule's line).",
            "",
-           "| scenario | runs | open loop | feedback | sine | heading (o / f) | largest roll (o / f) "
-           "| success (o / f / s) |",
-           "|---|---|---|---|---|---|---|---|"]
-    for s in scenarios:
-        r = [rows[(s, c)] for c in CONTROLLERS]
-        speeds = [f"{_num(x['speed_bl_min'], '.2f')} ± {_num(x['speed_bl_min_sd'], '.2f')}" for x in r]
-        heading = f"{_num(r[0]['heading_change_deg'], '.1f')} / {_num(r[1]['heading_change_deg'], '.1f')}"
-        roll = f"{_num(r[0].get('largest_roll_deg'), '.1f')} / {_num(r[1].get('largest_roll_deg'), '.1f')}"
-        success = " / ".join(f"{100 * x['success']:.0f} %" for x in r)
-        out.append(f"| {s} | {r[0]['runs']} | {' | '.join(speeds)} | {heading} | {roll} | {success} |")
+           "| scenario | controller | seeds | success | speed (BL/min) | vs flat | time to pass (s) | margin | rule |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    order = list(dict.fromkeys(r["scenario"] for r in rows))
+    for name in order:
+        for c in controllers:
+            for r in (x for x in rows if x["scenario"] == name and x["controller"] == c):
+                vs = "-" if not flat.get(c) else f"{100 * r['speed_bl_min'] / flat[c]:.0f} %"
+                seeds = r["seeds"]
+                out.append(f"| {name} | {c} | {r['seed_set']} {seeds[0]}-{seeds[-1]} | "
+                           f"{round(r['success'] * r['runs'])} of {r['runs']} | "
+                           f"{_num(r['speed_bl_min'], '.2f')} ± {_num(r['speed_bl_min_sd'], '.2f')} | {vs} | "
+                           f"{_num(r['time_to_pass_s'], '.1f')} | {_num(r['rule_margin'], '+.2f')} {r['margin_unit']} | "
+                           f"{r['rule']} |")
     return out
 
 
@@ -69,9 +75,9 @@ def perf_section() -> list[str]:
     out += ["", "| coupled run | simulated s / wall s |", "|---|---|"]
     for r in d["coupled"]:
         out.append(f"| {r['case']} | {r['realtime']:.2f} |")
-    out += ["", "| worms in a batch | worm-s per wall s | vs one worm |", "|---|---|---|"]
-    for r in d["batch"]:
-        out.append(f"| {r['batch']} | {r['worm_seconds_per_s']:.2f} | {r['vs_one']:.2f}x |")
+    out += ["", "Worms in a batch, worm-seconds per wall second: " + ", ".join(
+        f"{r['batch']} worm{'s' if r['batch'] > 1 else ''} {r['worm_seconds_per_s']:.2f} ({r['vs_one']:.2f}x)"
+        for r in d["batch"]) + "."]
     return out
 
 

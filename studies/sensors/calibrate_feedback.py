@@ -29,7 +29,7 @@ from wormfield.sensors.params import GAINS
 from wormfield.experiments.bench import load_scenarios, overrides_of, seed_sets
 from wormfield.experiments.workers import execute
 
-TERRAINS = ("flat", "bumps", "rough_1cm")
+TERRAINS = ("flat", "bumps@0.02", "rough@0.01")
 CONTACT_IA = (0.0, 0.3, 0.6)
 STRAIN_IA = (0.0, 0.5)
 
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
         config.load(None, args.set)
     except config.ConfigError as e:
         ap.error(f"--set: {e}")
-    scenarios = load_scenarios("terrain")
+    scenarios = load_scenarios("all")
     terrains = tuple(t.strip() for t in args.terrains.split(",") if t.strip())
     unknown = [t for t in terrains if t not in scenarios]
     if unknown or not terrains:

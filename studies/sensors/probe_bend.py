@@ -9,8 +9,8 @@ around the body (contact with a wall on one side inhibits that side); feedback w
 readings ``mirror`` (each cell given the mean of its own and its mirror image's across
 the body's vertical midplane, so that the sensors cannot steer, only the walls do); and
 feedback with each steering command of ``--turn`` (``descending.turn``, left, for the
-whole run). Printed per run: the time the centre of mass first came within 0.2 m of the
-arc's end (``-`` if never), how far into the arc it got (degrees about the arc's
+whole run). Printed per run: the time the tail ring left the arc (the suite's rule for
+a bend, ``-`` if never), how far into the arc it got (degrees about the arc's
 centre, past 90 beyond its end), the largest roll, and the speed along the path.
 """
 
@@ -43,7 +43,7 @@ def main() -> int:
     at_x = sc["config"]["terrain"]["at_x"]
     sc["config"]["terrain"]["radius"] = a.radius
     end = bend_point(a.radius, at_x, sc["config"]["terrain"]["angle_deg"])
-    goal = {"xy": list(end), "radius": 0.2}
+    rule = bench.rule_of(sc)  # the tail ring out of the bend
     variants = {"open loop": ("open_loop", []), "feedback": ("feedback", []),
                 "feedback, mirror": ("feedback", ['sensors.around="mirror"'])}
     for turn in a.turn:
@@ -53,7 +53,7 @@ def main() -> int:
     for name, (ctrl, extra) in variants.items():
         for seed in a.seeds:
             job = dict(scenario="bend", controller=ctrl, seed=seed, duration=a.duration, arch="cpu",
-                       precision="f32", goal=goal, variant=name,
+                       precision="f32", rule=rule, variant=name,
                        overrides=bench.seed_sets(seed) + a.set + bench.overrides_of(sc, ctrl) + extra + [bench.NOISE],
                        mcap=os.path.join(scratch, f"{len(jobs)}.mcap"))
             job["key"] = job_key(job)
@@ -64,13 +64,13 @@ def main() -> int:
 
     print(f"bend of radius {a.radius} m from x = {at_x} m, its end at ({end[0]:.2f}, {end[1]:.2f}); "
           f"{a.duration:g} s, f32; {' '.join(a.set)}")
-    print(f"{'variant':22s} seed  to the end (s)  into the arc (deg)  largest roll (deg)  path speed (BL/min)")
+    print(f"{'variant':22s} seed  tail out (s)    into the arc (deg)  largest roll (deg)  path speed (BL/min)")
     for job in jobs:
         r = rows[job["key"]]
         xy = np.asarray(r["trajectory"])
         into = math.degrees(math.atan2(xy[-1, 0] - at_x, a.radius - xy[-1, 1]))
         path = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-        t = r["time_to_goal_s"]
+        t = r["time_to_pass_s"]
         print(f"{job['variant']:22s} {job['seed']:4d}  {'-' if math.isnan(t) else f'{t:.1f}':>14s}  {into:18.1f}  "
               f"{r['largest_roll_deg']:18.1f}  {path / length / a.duration * 60:19.2f}" + (f"  {r['error']}" if r["error"] else ""))
     return 0

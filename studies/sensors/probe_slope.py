@@ -1,6 +1,6 @@
 """Why the neural worm slides back on a slope up: two probes of the suite's scenario.
 
-    python studies/sensors/probe_slope.py [--scenario slope_up_20] [--duration 20]
+    python studies/sensors/probe_slope.py [--scenario slope_up@20] [--duration 20]
 
 1. The longitudinal group's share: the open-loop neural run with its longitudinal
    commands scaled by 1, 0.5 and 0 (field and body otherwise as in the suite), on flat
@@ -24,7 +24,7 @@ import argparse
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default="slope_up_20")
+    ap.add_argument("--scenario", default="slope_up@20")
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--dead-rings", type=int, default=3, help="part 4: rings at each end left off")
     a = ap.parse_args()
@@ -38,9 +38,9 @@ def main() -> int:
     from wormfield.mechanics import prescribed
 
     runtime.init("cpu", "f32")
-    scenarios = load_scenarios("terrain")
+    scenarios = load_scenarios("all")
     if a.scenario not in scenarios:
-        ap.error(f"--scenario {a.scenario!r}: the terrain scenarios are {', '.join(sorted(scenarios))}")
+        ap.error(f"--scenario {a.scenario!r}: the scenarios are {', '.join(sorted(scenarios))}")
     same = ['simulation.precision="f32"', f"simulation.duration={a.duration}"]
 
     def sim_of(name, controller):

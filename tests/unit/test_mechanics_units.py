@@ -97,6 +97,22 @@ def test_generators_have_the_asked_shape():
         terrain.slope(85.0)
 
 
+def test_a_right_bend_is_the_left_ones_mirror_image_and_rough_ground_fades_out():
+    left = terrain.bend(width=0.4, wall=0.15, radius=0.5, at_x=0.8, angle_deg=120.0)
+    right = terrain.bend(width=0.4, wall=0.15, radius=0.5, at_x=0.8, angle_deg=-120.0)
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-0.5, 2.0, 500), rng.uniform(-0.5, 2.0, 500)
+    # to rounding: the mirrored grid's origin is -y_max, its cells' offsets computed anew
+    np.testing.assert_allclose(right.height(x, -y), left.height(x, y), rtol=0, atol=1e-12)
+    assert terrain.bend_point(0.5, 0.8, -60.0) == pytest.approx((0.8 + 0.5 * math.sin(math.radians(60)), -0.25))
+    path, end = terrain.bend_centreline(0.5, 0.8, -120.0)
+    assert right.height(*path.T).max() == 0.0  # the centreline is floor all along
+    assert end == pytest.approx(1.8 + 0.5 * math.radians(120))
+    r = terrain.rough(rms=0.02, correlation=0.05, seed=1, end_x=1.0)
+    assert r.height(1.0, 0.0) == 0.0 and np.all(r.height(np.full(50, 1.5), np.linspace(-1, 1, 50)) == 0.0)
+    assert r.height(np.linspace(0.0, 0.9, 400), np.zeros(400)).std() > 0.01  # rough up to the fade
+
+
 def test_bend_channel_follows_its_arc():
     """90-degree bend of radius 1.4 m starting at x = 0.8: the floor is along the
     centreline (straight, on the arc, after it), the walls a width/2 off it."""
@@ -118,9 +134,12 @@ def test_friction_patch_and_bumps_trough():
     assert f.friction_scale(1.0, 0.3) == 0.25 and f.friction_scale(0.5, 0.0) == 1.0
     assert f.friction_scale(1.5, 0.0) == 1.0 and f.friction_scale(50.0, 0.0) == 1.0  # outside the grid
     assert np.all(f.heights == 0.0)
-    bumps = terrain.bumps(height=0.02, wavelength=0.25)
-    assert bumps.height(0.3, 0.0) == 0.0  # the start line runs along a trough
-    assert bumps.height(0.0, 0.125) == pytest.approx(0.02, rel=0.02)  # a crest half a wavelength aside (bilinear on 2 cm cells)
+    bumps = terrain.bumps(height=0.02, wavelength=0.25, end_x=1.0)
+    for y in (0.0, 0.07, -0.3):  # ridges across the path: the same along every line of travel
+        assert bumps.height(0.875, y) == pytest.approx(0.02, rel=0.02)  # a crest (bilinear on 2 cm cells)
+        # a trough, to the bilinear cells: H/2 (1 - cos(k 1 cm)) = 0.3 mm between nodes
+        assert bumps.height(0.75, y) == pytest.approx(0.0, abs=4e-4)
+    assert bumps.height(1.0, 0.0) == pytest.approx(0.0, abs=1e-12) and bumps.height(1.3, 0.0) == 0.0  # ends in a trough
     with pytest.raises(ValueError, match="friction: must be"):
         terrain.heightfield(np.zeros((3, 3)), friction=np.ones((2, 2)))
 
