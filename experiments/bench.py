@@ -11,9 +11,9 @@ controller stops working instead of passing everything.
 Success (``rule_of``, judged by ``wormfield.metrics.judge``): stable, never rolled past
 90 degrees, and the scenario's rule met within its ``within_s``: ``past``, the whole body
 past the feature (the tail ring's centre beyond the step's edge, the far end of the
-bumps, the rough ground or the friction patch, or the bend's exit along its channel,
-from the terrain's own keys); ``forward``, the tail ring ``distance_m`` along the initial heading (flat
-ground, slopes); ``heading``, the heading turned ``heading_deg`` the commanded way (the
+bumps, the rough ground or the friction patch, or out of the bend along its channel,
+from the terrain's own keys); ``forward``, the tail ring ``distance_m`` along the
+initial heading (flat ground, slopes); ``heading``, the heading turned ``heading_deg`` the commanded way (the
 turning scenarios). Each run's row carries the time to pass and the rule's margin at
 the end (m or deg beyond the line, the distance or the angle; negative: short of it).
 
@@ -53,6 +53,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from .. import config
+from ..errors import InputError
 
 CONTROLLERS = {
     # the neural field, no sensing
@@ -87,7 +88,7 @@ def scenario_dir() -> str:
 def _check_keys(path: str, table: str, data: dict, allowed) -> None:
     for key in data:
         if key not in allowed:
-            raise ValueError(f"{path}: {table}.{key} is not a known key; allowed: {', '.join(allowed)}")
+            raise InputError(f"{path}: {table}.{key} is not a known key; allowed: {', '.join(allowed)}")
 
 
 def _read(path: str) -> dict:
@@ -97,10 +98,10 @@ def _read(path: str) -> dict:
     _check_keys(path, "scenario", meta, SCENARIO_KEYS)
     seeds = meta.get("seeds", SEEDS)
     if not isinstance(seeds, int) or isinstance(seeds, bool) or seeds < 1:
-        raise ValueError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
+        raise InputError(f"{path}: scenario.seeds = {seeds!r}: must be a whole number of at least 1")
     success = meta.get("success")
     if not isinstance(success, dict):
-        raise ValueError(f"{path}: [scenario.success] is missing: every scenario states its rule "
+        raise InputError(f"{path}: [scenario.success] is missing: every scenario states its rule "
                          f"(rule = {' | '.join(repr(r) for r in ('past', 'forward', 'heading'))}, within_s)")
     _check_keys(path, "scenario.success", success, SUCCESS_KEYS)
     return data
@@ -114,7 +115,7 @@ def _rungs(path: str, data: dict) -> dict:
     section, _, key = str(lad.get("key", "")).partition(".")
     rungs = lad.get("rungs")
     if not key or not isinstance(rungs, list) or not rungs:
-        raise ValueError(f"{path}: [ladder] needs key = \"section.key\" and rungs = [easiest, ..., hardest]")
+        raise InputError(f"{path}: [ladder] needs key = \"section.key\" and rungs = [easiest, ..., hardest]")
     out = {}
     for k, value in enumerate(rungs):
         sc = copy.deepcopy({k2: v for k2, v in data.items() if k2 != "ladder"})
@@ -129,13 +130,13 @@ def _rungs(path: str, data: dict) -> dict:
 def load_scenarios(suite: str) -> dict:
     """The suite's scenarios by name (``all``: every one, the ladders' rungs included)."""
     if suite not in SUITES:
-        raise ValueError(f"suite = {suite!r}: must be one of {', '.join(SUITES)}")
+        raise InputError(f"suite = {suite!r}: must be one of {', '.join(SUITES)}")
     out = {}
     root = scenario_dir()
     for path in sorted(glob.glob(os.path.join(root, "*.toml"))):
         data = _read(path)
         if data["scenario"].get("suite") not in ("turning", "terrain"):
-            raise ValueError(f"{path}: [scenario] suite must be 'turning' or 'terrain'")
+            raise InputError(f"{path}: [scenario] suite must be 'turning' or 'terrain'")
         if suite in ("all", data["scenario"]["suite"]):
             out[os.path.splitext(os.path.basename(path))[0]] = data
     if suite in ("all", "ladders"):
@@ -171,7 +172,7 @@ def feature_course(t) -> tuple[list[list[float]], float]:
         return path.round(6).tolist(), round(end, 6)
     ends = {"step": t.at_x, "bumps": t.end_x, "rough": t.end_x, "patch": t.at_x + t.length}
     if t.kind not in ends:
-        raise ValueError(f"terrain.kind = {t.kind!r} has no feature to pass; a 'past' rule needs "
+        raise InputError(f"terrain.kind = {t.kind!r} has no feature to pass; a 'past' rule needs "
                          "step, bumps, rough, patch or bend")
     return [[-1.0, 0.0], [ends[t.kind] + 10.0, 0.0]], ends[t.kind] + 1.0
 
@@ -184,7 +185,7 @@ def rule_of(scenario: dict) -> dict:
     kind = rule.pop("rule", None)
     within = rule.get("within_s", meta.get("duration", 20.0))
     if isinstance(within, bool) or not isinstance(within, (int, float)) or not within > 0:
-        raise ValueError(f"scenario.success.within_s = {within!r}: must be a number of seconds > 0")
+        raise InputError(f"scenario.success.within_s = {within!r}: must be a number of seconds > 0")
     out = dict(kind=kind, within_s=float(within))
     if kind == "past":
         t = config.load(None, overrides_of(scenario, "open_loop")).terrain
@@ -197,17 +198,17 @@ def rule_of(scenario: dict) -> dict:
     elif kind == "forward":
         d = rule.get("distance_m")
         if isinstance(d, bool) or not isinstance(d, (int, float)) or not d > 0:
-            raise ValueError(f"scenario.success.distance_m = {d!r}: a 'forward' rule needs a distance in m > 0")
+            raise InputError(f"scenario.success.distance_m = {d!r}: a 'forward' rule needs a distance in m > 0")
         out["distance_m"], out["text"] = float(d), f"tail ring {d:g} m forward"
     elif kind == "heading":
         a = rule.get("heading_deg", meta.get("turn") and math.copysign(30.0, meta["turn"]))
         if isinstance(a, bool) or not isinstance(a, (int, float)) or a == 0:
-            raise ValueError(f"scenario.success.heading_deg = {a!r}: a 'heading' rule needs an angle in deg, "
+            raise InputError(f"scenario.success.heading_deg = {a!r}: a 'heading' rule needs an angle in deg, "
                              "+ to the left")
         out["heading_deg"] = float(a)
         out["text"] = f"turned {abs(a):g} deg {'left' if a > 0 else 'right'}"
     else:
-        raise ValueError(f"scenario.success.rule = {kind!r}: must be 'past', 'forward' or 'heading'")
+        raise InputError(f"scenario.success.rule = {kind!r}: must be 'past', 'forward' or 'heading'")
     out["text"] += f" within {within:g} s"
     return out
 
@@ -235,7 +236,7 @@ def _selected(scenarios: dict, only) -> dict:
     unknown = [n for n in only if n not in scenarios and not any(n == sc.get("ladder", {}).get("name")
                                                                   for sc in scenarios.values())]
     if unknown:
-        raise ValueError(f"--scenario {unknown[0]!r}: not a scenario or ladder of the suite; allowed: "
+        raise InputError(f"--scenario {unknown[0]!r}: not a scenario or ladder of the suite; allowed: "
                          + ", ".join(sorted(scenarios)))
     return {k: v for k, v in scenarios.items() if k in only or v.get("ladder", {}).get("name") in only}
 
@@ -257,12 +258,12 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
     trained_on = TRAINED_ON if trained_on is None else trained_on
     sets = list(sets)
     if seeds is not None and seeds < 1:
-        raise ValueError(f"seeds = {seeds}: must be at least 1")
+        raise InputError(f"seeds = {seeds}: must be at least 1")
     config.load(None, sets)  # the variant alone must be a valid config
     controllers = list(controllers or CONTROLLERS)
     for c in controllers:
         if c not in CONTROLLERS:
-            raise ValueError(f"controller {c!r}: must be one of {', '.join(CONTROLLERS)}")
+            raise InputError(f"controller {c!r}: must be one of {', '.join(CONTROLLERS)}")
     scenarios = _selected(load_scenarios(suite), only)
     if quick:
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
@@ -289,7 +290,7 @@ def trained_of(folder: str) -> dict:
 
     path = os.path.join(folder, "tune.toml")
     if not os.path.isfile(path):
-        raise ValueError(f"--trained-on {folder!r}: holds no tune.toml (a folder `wormfield tune --out` wrote)")
+        raise InputError(f"--trained-on {folder!r}: holds no tune.toml (a folder `wormfield tune --out` wrote)")
     spec = read_tune(path)
     return dict(controller=spec["controller"], seeds=tuple(spec["seeds"]), scenarios=tuple(spec["scenarios"]))
 
@@ -435,10 +436,14 @@ def report(out: str) -> dict:
     """``DIR/results.md`` and the figures, made again from ``DIR/results.json``."""
     path = os.path.join(out, "results.json")
     if not os.path.isfile(path):
-        raise ValueError(f"{path}: no such file (a folder `wormfield bench --out` wrote)")
-    with open(path) as fh:
-        data = json.load(fh)
-    rows, scenarios = data["table"], load_scenarios("all")
+        raise InputError(f"{path}: no such file (a folder `wormfield bench --out` wrote)")
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+        rows = data["table"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise InputError(f"{path}: not the results of a suite ({type(e).__name__}: {e})") from None
+    scenarios = load_scenarios("all")
     md = markdown(rows, scenarios)
     wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.1f} min of wall time"
     with open(os.path.join(out, "results.md"), "w") as fh:
@@ -470,7 +475,7 @@ class RowLog:
                         item = json.loads(line)
                         key, row = item["key"], item["row"]
                     except (ValueError, KeyError, TypeError):
-                        raise ValueError(f"{self.path}, line {number}: not a row of the suite ({line[:60]!r}); "
+                        raise InputError(f"{self.path}, line {number}: not a row of the suite ({line[:60]!r}); "
                                          "the file was changed by hand: move it away, or run without --resume "
                                          "(--force)") from None
                     if worker_failed(row.get("error", "")):

@@ -34,6 +34,7 @@ import tempfile
 import time
 
 
+from ..errors import InputError
 from ..stops import StopRequest
 
 WORKER_FAILED = "worker failed: "
@@ -70,7 +71,7 @@ def units(jobs: list[dict], batch: int = 1) -> list[list[dict]]:
     from ..simulation import layout_key
 
     if not isinstance(batch, int) or batch < 1:
-        raise ValueError(f"batch = {batch!r}: must be an integer >= 1")
+        raise InputError(f"batch = {batch!r}: must be an integer >= 1")
     groups: dict[str, list] = {}
     for job in jobs:
         groups.setdefault(layout_key(job_config(job)), []).append(job)
@@ -284,7 +285,7 @@ def run_jobs(jobs: list[dict], backend: str = "local", workers: int = 2, batch: 
     if backend == "ray":
         return execute_ray(jobs, batch=batch, address=address, cpus=workers, timeout_s=timeout_s,
                            progress=progress, on_result=on_result)
-    raise ValueError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
+    raise InputError(f"backend = {backend!r}: must be one of {', '.join(BACKENDS)}")
 
 
 def check_ray_address(address: str, timeout_s: float = 10.0) -> None:
@@ -297,11 +298,11 @@ def check_ray_address(address: str, timeout_s: float = 10.0) -> None:
     hostport = address.split("://", 1)[-1].rstrip("/")
     host, sep, port = hostport.rpartition(":")
     if not sep or not port.isdigit():
-        raise ValueError(f"--address {address!r}: give the Ray head as HOST:PORT or ray://HOST:PORT")
+        raise InputError(f"--address {address!r}: give the Ray head as HOST:PORT or ray://HOST:PORT")
     try:
         socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
     except OSError as e:
-        raise ValueError(f"--address {address!r}: no Ray head answers there ({e.strerror or e}); start one "
+        raise InputError(f"--address {address!r}: no Ray head answers there ({e.strerror or e}); start one "
                          f"with `ray start --head`, or leave --address out for a local Ray instance") from None
 
 
@@ -316,7 +317,7 @@ def execute_ray(jobs: list[dict], batch: int = 1, address: str | None = None, cp
     try:
         import ray
     except ImportError:
-        raise ValueError("backend ray: Ray is not installed; pip install 'wormfield[ray]'") from None
+        raise InputError("backend ray: Ray is not installed; pip install 'wormfield[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here:
         if address:

@@ -23,17 +23,24 @@ from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Attachment, Channel, DataEnd, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from google.protobuf.message import DecodeError
 from mcap_protobuf.decoder import DecoderFactory
 
 MAGIC = b"\x89MCAP0\r\n"
 KNOWN_TOPICS = re.compile(r"^(/body/nodes|/body/contacts|/fields/(circumferential|longitudinal)/(E|Ia|Ip)"
                           r"|/sensors/[A-Za-z0-9_]+|/control/descending|/metrics|/world/terrain|/log)$")
-# what a damaged byte raises from mcap's readers and their decompressors (lz4: RuntimeError)
+# what a damaged byte raises from mcap's readers and their decompressors (lz4:
+# RuntimeError), caught around their parsing only: the reader's own code is outside
 DAMAGE = (McapError, EOFError, ValueError, KeyError, OSError, IndexError, RuntimeError, zstandard.ZstdError)
 
 
 class RecordingError(Exception):
     """The file cannot be read as a wormfield recording; the message says why."""
+
+
+class _Damaged(Exception):
+    """A record that parsed but cannot be taken as it says: damage of the file, not a
+    fault of this reader (whose own exceptions propagate as the bugs they are)."""
 
 
 @dataclass
@@ -68,14 +75,22 @@ class _Records:
         elif isinstance(record, Channel):
             self.channels[record.id] = record
         elif isinstance(record, Message):
-            ch = self.channels[record.channel_id]
+            ch = self.channels.get(record.channel_id)
+            if ch is None:
+                raise _Damaged(f"a message on channel {record.channel_id}, which no channel record declares")
             if record.channel_id not in self.decoders:
-                dec = self.factory.decoder_for(ch.message_encoding, self.schemas.get(ch.schema_id))
+                if ch.schema_id not in self.schemas:
+                    raise _Damaged(f"channel {ch.topic} names schema {ch.schema_id}, which no schema record declares")
+                dec = self.factory.decoder_for(ch.message_encoding, self.schemas[ch.schema_id])
                 if dec is None:
                     raise RecordingError(f"{run.path}: topic {ch.topic} is not protobuf-encoded")
                 self.decoders[record.channel_id] = dec
                 run.schemas[ch.topic] = self.schemas[ch.schema_id].name
-            run.messages.setdefault(ch.topic, []).append((record.log_time, self.decoders[record.channel_id](record.data)))
+            try:
+                message = self.decoders[record.channel_id](record.data)
+            except DecodeError as e:
+                raise _Damaged(f"a {ch.topic} message does not decode ({e})") from None
+            run.messages.setdefault(ch.topic, []).append((record.log_time, message))
         elif isinstance(record, Metadata):
             run.metadata[record.name] = dict(record.metadata)
         elif isinstance(record, Attachment):
@@ -88,14 +103,21 @@ def _read_stream(path: str) -> tuple[RunFile, bool]:
     run = RunFile(path=path)
     records, data_end = _Records(run), False
     with open(path, "rb") as fh:
-        try:
-            for record in StreamReader(fh, validate_crcs=True).records:
-                data_end = data_end or isinstance(record, DataEnd)
+        stream = iter(StreamReader(fh, validate_crcs=True).records)
+        while True:
+            try:  # mcap's parsing: what it raises is the file's damage
+                record = next(stream)
+            except StopIteration:
+                break
+            except DAMAGE as e:
+                run.truncated, run.damage = True, f"{type(e).__name__}: {e}"
+                break
+            data_end = data_end or isinstance(record, DataEnd)
+            try:  # this reader's own faults are not caught: they are bugs
                 records.add(record)
-        except RecordingError:
-            raise
-        except DAMAGE as e:
-            run.truncated, run.damage = True, f"{type(e).__name__}: {e}"
+            except _Damaged as e:
+                run.truncated, run.damage = True, str(e)
+                break
     return run, data_end
 
 
@@ -119,18 +141,24 @@ def _read_indexed(path: str) -> RunFile | None:
         run = RunFile(path=path)
         records = _Records(run, summary.schemas, summary.channels)
         for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            span = (ci.message_start_time / 1e9, ci.message_end_time / 1e9)
             try:
                 chunk = list(breakup_chunk(_record_at(fh, ci.chunk_start_offset, ci.chunk_length), validate_crc=True))
             except DAMAGE as e:
-                run.corrupt.append((ci.message_start_time / 1e9, ci.message_end_time / 1e9, f"{type(e).__name__}: {e}"))
+                run.corrupt.append((*span, f"{type(e).__name__}: {e}"))
                 continue
-            for record in chunk:
-                records.add(record)
+            try:
+                for record in chunk:
+                    records.add(record)
+            except _Damaged as e:
+                run.corrupt.append((*span, str(e)))
         for index in list(summary.metadata_indexes) + list(summary.attachment_indexes):
             try:
-                records.add(_record_at(fh, index.offset, index.length))
+                record = _record_at(fh, index.offset, index.length)
             except DAMAGE as e:
                 run.damage = run.damage or f"{index.name}: {type(e).__name__}: {e}"
+                continue
+            records.add(record)
     return run
 
 

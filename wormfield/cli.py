@@ -17,9 +17,10 @@ import sys
 import time
 
 from . import runtime
+from .errors import InputError
 
 
-class UsageError(Exception):
+class UsageError(InputError):
     """Bad input from the user: reported in one line, exit code 2."""
 
 
@@ -322,24 +323,18 @@ def cmd_bench(args) -> int:
     from .stops import Stopped
 
     if args.report:
-        try:
-            written = bench.report(args.report)
-        except ValueError as e:
-            raise UsageError(str(e)) from None
+        written = bench.report(args.report)  # a missing results.json is an InputError
         print(written["table"])
         print(f"wrote {args.report}/results.md, " + ", ".join(os.path.basename(f) for f in written["files"]))
         return 0
     out = args.out or "bench"
     check_output_folder(out, [] if args.resume else ["rows.jsonl", "results.csv"], args.force, resume="--resume")
-    try:
-        trained_on = bench.trained_of(args.trained_on) if args.trained_on else None
-        jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
-                          precision=args.precision, sets=args.set or (), only=args.scenario or (),
-                          controllers=args.controller, trained_on=trained_on)
-        for job in jobs:
-            job["key"] = workers.job_key(job)
-    except ValueError as e:  # ConfigError is one
-        raise UsageError(str(e)) from None
+    trained_on = bench.trained_of(args.trained_on) if args.trained_on else None
+    jobs = bench.plan(args.suite, args.quick, out, args.seeds, args.duration, arch=args.arch,
+                      precision=args.precision, sets=args.set or (), only=args.scenario or (),
+                      controllers=args.controller, trained_on=trained_on)  # bad input: an InputError
+    for job in jobs:
+        job["key"] = workers.job_key(job)
     if args.resume and os.path.exists(os.path.join(out, "sweep.toml")):
         raise UsageError(f"--out {out!r}: is a sweep's folder (it holds sweep.toml); give the suite a folder of its own")
     log = bench.RowLog(out, resume=args.resume, progress=lambda m: print(m, flush=True))
@@ -604,7 +599,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (UsageError, ValueError) as e:
+    except InputError as e:  # the user's (UsageError and ConfigError are ones); any other ValueError is a bug
         print(f"wormfield {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # a second Ctrl-C

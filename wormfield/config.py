@@ -30,9 +30,10 @@ from wormfield.fields.params import SIMULATION_GRID, FieldParams
 from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
+from .errors import InputError
 from .runtime import ARCHES, PRECISIONS
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A bad key or value; the message names it and what is allowed."""
 
 
@@ -382,6 +383,9 @@ def _check_consistency(cfg: Config) -> None:
     if abs(fsteps - round(fsteps)) > 1e-6 or round(fsteps) < 1:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number (>= 1) of "
                           f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
+    if cfg.body.solver == "gauss_seidel" and s.kernel_schedule == "wide":
+        raise ConfigError("body.solver = 'gauss_seidel' runs in the fused schedule only; with "
+                          "simulation.kernel_schedule = 'wide' use 'jacobi' or 'shape'")
     t = cfg.terrain
     if t.kind == "bend" and t.angle_deg == 0:
         raise ConfigError("terrain.angle_deg = 0: a bend must turn; allowed: -180 to 180 except 0 "

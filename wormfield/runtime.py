@@ -17,6 +17,8 @@ import os
 import warnings
 from dataclasses import dataclass
 
+from .errors import InputError
+
 ARCHES = ("cpu", "gpu", "cuda", "vulkan")
 # Taichi's advanced optimizations, off unless the environment sets TI_ADVANCED_OPTIMIZATION=1:
 # they triple the compile (a first run from an empty kernel cache 22.7 s against 8.3 s,
@@ -55,9 +57,9 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
     per-kernel timing (studies/device/profile_run.py)."""
     global _current
     if arch not in ARCHES:
-        raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHES)}")
+        raise InputError(f"arch = {arch!r}: must be one of {', '.join(ARCHES)}")
     if precision not in PRECISIONS:
-        raise ValueError(f"precision = {precision!r}: must be one of {', '.join(PRECISIONS)}")
+        raise InputError(f"precision = {precision!r}: must be one of {', '.join(PRECISIONS)}")
     if _current is not None:
         if (_current.arch, _current.precision) != (arch, precision):
             raise RuntimeError(
@@ -85,7 +87,7 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
         # Taichi's SPIR-V code generation takes no 64-bit float in some of the body's
         # operations (atan2): refused here, before anything is compiled or written
         ti.reset()
-        raise ValueError(f"arch = {arch!r} found a Vulkan device, which runs wormfield in f32 only; "
+        raise InputError(f"arch = {arch!r} found a Vulkan device, which runs wormfield in f32 only; "
                          "give precision f32 (--precision f32, or simulation.precision = \"f32\"), "
                          "or use arch 'cuda' or 'cpu' for f64")
     on_cpu = device in ("x64", "arm64")
@@ -94,7 +96,7 @@ def init(arch: str = "cpu", precision: str = "f64", debug: bool = False, kernel_
                       RuntimeWarning, stacklevel=2)
     elif arch in ("cuda", "vulkan") and on_cpu:
         ti.reset()
-        raise ValueError(f"arch = {arch!r}: no {arch} device can start here (Taichi fell back to the CPU); "
+        raise InputError(f"arch = {arch!r}: no {arch} device can start here (Taichi fell back to the CPU); "
                          "use arch 'gpu' for whatever GPU there is, or 'cpu'")
     _current = Runtime(arch=arch, precision=precision, device=device)
     return _current

@@ -128,6 +128,25 @@ def test_a_launch_the_gpu_refuses_is_bad_input_and_other_runtime_errors_are_bugs
     assert needle in err and ("fewer worms" in err) == (code == 2) and ("Traceback" in err) == (code == 3)
 
 
+@pytest.mark.parametrize("error,code", [("input", 2), ("config", 2), ("bug", 3)])
+def test_only_the_users_input_is_exit_2_a_value_error_of_the_library_is_a_bug(monkeypatch, capsys, error, code):
+    """An InputError (ConfigError is one) is the user's: exit 2 in a line; a ValueError
+    raised anywhere else is wormfield's own fault: exit 3 with its traceback."""
+    from wormfield import cli, config
+    from wormfield.errors import InputError
+
+    raised = {"input": InputError("--out 'x': is a file"), "config": config.ConfigError("body.mass = -1"),
+              "bug": ValueError("operands could not be broadcast together")}[error]
+
+    def fail(args):
+        raise raised
+
+    monkeypatch.setattr(cli, "cmd_check", fail)
+    assert cli.main(["check"]) == code
+    err = capsys.readouterr().err
+    assert str(raised) in err and ("Traceback" in err) == (code == 3)
+
+
 def test_a_fifo_as_output_or_recording_is_refused_before_it_can_block(tmp_path):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

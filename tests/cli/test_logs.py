@@ -181,6 +181,20 @@ def test_a_corrupt_chunk_is_named_with_its_times_and_the_chunks_after_it_are_rea
     assert {t: len(m) for t, m in run.messages.items()} == count and not run.corrupt
 
 
+def test_the_readers_own_fault_is_not_reported_as_a_damaged_file(recorded, monkeypatch):
+    """A fault of the reader's code (here a KeyError in how it files a record) propagates
+    as the bug it is; the file is whole, and calling it damaged would send the user to
+    look for a broken disk."""
+    from wormfield.logs import reader
+
+    def broken(self, record):
+        raise KeyError("a bug of the reader's")
+
+    monkeypatch.setattr(reader._Records, "add", broken)
+    with pytest.raises(KeyError, match="a bug of the reader's"):
+        read_run(str(recorded))
+
+
 def test_bad_files_are_clear_errors(tmp_path):
     missing = wormfield("info", str(tmp_path / "none.mcap"))
     assert missing.returncode == 2 and "no such file" in missing.stderr
