@@ -33,7 +33,7 @@ class FieldParams:
     simulation's is ``FieldParams(**SIMULATION_GRID)``."""
 
     # --- grid ---
-    n_axial: int = 150  # seed: 150 actuator pairs along the body; row 0 is the head
+    n_axial: int = 150  # cells along the body (the paper's 150 actuator pairs); row 0 is the head
     n_circ: int = 1  # 1 = the paper's 1-D model; >1 = field over the body surface
 
     # --- eq. 6 (seed values) ---

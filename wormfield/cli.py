@@ -143,7 +143,7 @@ def cmd_check(args) -> int:
     from . import config
 
     cfg = _load_config(args)
-    print(config.to_toml(cfg), end="")
+    print(config.to_toml(cfg, notes=config.key_notes()), end="")
     return 0
 
 

@@ -41,13 +41,13 @@ class ConfigError(InputError):
 class Simulation:
     section: ClassVar[str] = "simulation"
 
-    duration: float = 20.0
-    control_dt: float = 0.01
+    duration: float = 20.0  # s, simulated
+    control_dt: float = 0.01  # s between control steps (a record every log.every of them)
     substep: float = SUBSTEP  # s; unless given, the body solver's (mechanics.params.SOLVER_SUBSTEP)
-    tau_e: float = 0.0125
-    arch: str = "cpu"
-    precision: str = "f64"
-    seed: int = 0
+    tau_e: float = 0.0125  # s: the field's unit of time (fields.tau_e = 1)
+    arch: str = "cpu"  # "cpu", "gpu" (the best GPU backend found), "cuda" or "vulkan"
+    precision: str = "f64"  # "f64" or "f32" (Vulkan: f32 only)
+    seed: int = 0  # draws the field's noise (and with world.start_jitter_*, the start)
     # how the field's and the body's kernels share out the work: "fused", a worm a task
     # (the CPU's); "wide", each stage parallel over worms x cells / nodes / springs (a
     # GPU's: mechanics/body_wide.py, fields/field.py); "auto", fused on the CPU and wide
@@ -127,7 +127,7 @@ class Terrain:
 
     kind: str = "flat"  # flat, slope, bumps, step, rough, channel, bend, patch
     slope_deg: float = 0.0  # "slope": the ground rises toward +x (direction_deg = 0)
-    direction_deg: float = 0.0
+    direction_deg: float = 0.0  # "slope": the direction it rises toward, deg from +x
     height: float = 0.05  # m: "bumps" peak to peak, "step" height, "channel" and "bend" wall height
     wavelength: float = 0.25  # m, "bumps"
     rms: float = 0.01  # m, "rough"
@@ -469,15 +469,46 @@ def _parse_override(item: str) -> dict:
     return {section: {name: value}}
 
 
-def to_toml(cfg: Config) -> str:
-    """The resolved config as TOML text."""
+def key_notes() -> dict[str, str]:
+    """"section.key" -> the comment beside its field in its dataclass's source (its
+    unit and meaning, where the line has one): what ``wormfield check`` prints."""
+    import inspect
+    import re
+
+    field_line = re.compile(r"^\s+(\w+)\s*:[^=#]*=[^#]*?(?:#\s*(.+?))?\s*$")
+    notes = {}
+    for f in dataclasses.fields(Config):
+        try:
+            source = inspect.getsource(type(f.default_factory()))
+        except (OSError, TypeError):  # no source to read (a frozen build): no notes
+            continue
+        above = []  # the comment lines just above a field, where it has none beside it
+        for line in source.splitlines():
+            if line.strip().startswith("#"):
+                above.append(line.strip().lstrip("#").strip())
+                continue
+            m = field_line.match(line)
+            if m and not m.group(1).isupper():
+                note = m.group(2) or " ".join(above)
+                if len(note) > 110:
+                    note = note[:note.rfind(" ", 0, 106)] + " ..."
+                if note:
+                    notes[f"{f.name}.{m.group(1)}"] = note
+            above = []
+    return notes
+
+
+def to_toml(cfg: Config, notes: dict[str, str] | None = None) -> str:
+    """The resolved config as TOML text; with ``notes`` ("section.key" -> text, as
+    ``key_notes`` gives), each key's note as a comment beside it."""
     lines = []
     for section, values in cfg.to_dict().items():
         lines.append(f"[{section}]")
         for k, v in values.items():
             if k == "schedule":
                 continue
-            lines.append(f"{k} = {_toml_value(v)}")
+            note = (notes or {}).get(f"{section}.{k}")
+            lines.append(f"{k} = {_toml_value(v)}" + (f"  # {note}" if note else ""))
         for e in values.get("schedule", []):
             lines.append("")
             lines.append(f"[[{section}.schedule]]")

@@ -79,6 +79,10 @@ def test_check_prints_the_resolved_config(tmp_path):
     r = wormfield("check", str(p))
     assert r.returncode == 0, r.stderr
     assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 210" in r.stdout
+    # each key with its unit, from the comment beside its field
+    assert "\nduration = 20.0  # s, simulated\n" in r.stdout and "\nlength = 0.7  # rest length of the tube, m" in r.stdout
+    keys = [line for line in r.stdout.splitlines() if " = " in line]
+    assert sum("#" in line for line in keys) > 0.8 * len(keys)
     # what check prints is itself a valid config
     q = tmp_path / "resolved.toml"
     q.write_text(r.stdout)
