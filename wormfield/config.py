@@ -203,11 +203,39 @@ class Config:
         if self.sensors.feedback and not self.sensors.injects:
             out.append("sensors.feedback = true, but every gain (sensors.strain_Ia, strain_Ip, contact_Ia, "
                        "contact_Ip, head_pitch) is 0: nothing is injected, and the run equals the open loop")
+        out += self._unused()
         solver, calibrated = self.body.solver, SOLVER_SUBSTEP[self.body.solver]
         if self.simulation.substep > calibrated * (1 + 1e-9) and self.body.ring_compliance < SOFT_BODY["ring_compliance"]:
             out.append(f"simulation.substep = {self.simulation.substep:g} s with body.solver = {solver!r}, which keeps "
                        f"the calibrated body's shape up to {calibrated:g} s: beyond it its rings are softer than "
                        "calibrated (mechanics/CALIBRATION.md, \"The solver\")")
+        return out
+
+
+    PRESCRIBED_ONLY: ClassVar[tuple] = ("pattern", "amplitude", "wavelength", "frequency", "bias", "bias_reach",
+                                        "longitudinal")
+    NEURAL_ONLY: ClassVar[tuple] = ("readout_blur", "field_margin")
+
+    def _unused(self) -> list[str]:
+        """Settings given that the run's control mode never reads."""
+        c, default = self.control, Control()
+        out = []
+        if c.mode == "neural":
+            given = [k for k in self.PRESCRIBED_ONLY if getattr(c, k) != getattr(default, k)]
+            if given:
+                out.append(f"control.{', control.'.join(given)} set, but control.mode = 'neural' reads none of "
+                           "them (they shape the prescribed wave); the neural field's settings are descending.* "
+                           "and fields.*")
+            return out
+        given = [f"control.{k}" for k in self.NEURAL_ONLY if getattr(c, k) != getattr(default, k)]
+        given += [f"descending.{f.name}" for f in dataclasses.fields(Descending)
+                  if getattr(self.descending, f.name) != getattr(Descending(), f.name)]
+        if self.sensors.feedback:
+            given.append("sensors.feedback")
+        if given:
+            out.append(f"{', '.join(given)} set, but control.mode = 'prescribed' reads none of them (the "
+                       "prescribed wave has no field to signal or to feed back into); its settings are "
+                       "control.pattern, amplitude, wavelength, frequency, bias")
         return out
 
 
@@ -390,6 +418,9 @@ def _check_consistency(cfg: Config) -> None:
     if t.kind == "bend" and t.angle_deg == 0:
         raise ConfigError("terrain.angle_deg = 0: a bend must turn; allowed: -180 to 180 except 0 "
                           "(+ to the left, - to the right)")
+    if t.kind in ("channel", "bend") and t.width <= 2 * cfg.body.radius:
+        raise ConfigError(f"terrain.width = {t.width}: the channel must be wider than the body (its diameter, "
+                          f"2 x body.radius = {2 * cfg.body.radius:g} m), or the worm starts on top of its walls")
     if t.kind == "bend" and t.radius <= t.width / 2:
         raise ConfigError(f"terrain.radius = {t.radius}: a bend's radius must exceed half its width "
                           f"(terrain.width / 2 = {t.width / 2:g} m)")

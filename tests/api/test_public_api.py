@@ -217,6 +217,21 @@ def test_the_substep_follows_the_solver_unless_given():
     assert given.simulation.substep == 0.001 and "softer than calibrated" in given.warnings()[0]
 
 
+def test_settings_the_control_mode_never_reads_are_warned_and_a_channel_narrower_than_the_body_refused():
+    import wormfield
+
+    assert not wormfield.load_config().warnings()
+    neural = wormfield.load_config(overrides=['control.pattern="turn"', "control.bias=0.5"])
+    (w,) = neural.warnings()
+    assert "control.pattern, control.bias set, but control.mode = 'neural' reads none" in w
+    sine = wormfield.load_config(overrides=['control.mode="prescribed"', "sensors.feedback=true",
+                                            "descending.turn=0.4"])
+    assert any("descending.turn, sensors.feedback set, but control.mode = 'prescribed'" in x for x in sine.warnings())
+    assert not wormfield.load_config(overrides=['control.mode="prescribed"', 'control.pattern="turn"']).warnings()
+    with pytest.raises(wormfield.ConfigError, match=r"terrain.width = 0.18: the channel must be wider than the body"):
+        wormfield.load_config(overrides=['terrain.kind="bend"', "terrain.width=0.18"])
+
+
 def test_sections_built_in_python_are_held_to_what_toml_allows():
     """A Config checks its numerics sections by TOML's rules (types, ranges, choices),
     naming section.key: what a config file refuses, Python does too."""
