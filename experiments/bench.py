@@ -43,7 +43,6 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 from importlib import resources
 
@@ -403,20 +402,13 @@ def ladder_markdown(items: list[dict]) -> str:
 
 
 def provenance(sets=()) -> dict:
-    """The commit the suite ran at ("+changes" when the tree differed from it; "unknown"
-    outside a git checkout) and a hash of the config every run starts from (the embedded
-    default with the suite's ``--set``)."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
-                                timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        commit += "+changes" if dirty else ""
-    except (OSError, subprocess.SubprocessError):
-        commit = "unknown"
+    """The code the suite ran (``workers.code_version``: version, commit, "+changes") and
+    a hash of the config every run starts from (the embedded default with the suite's
+    ``--set``)."""
+    from .workers import code_version
+
     base = config.to_toml(config.load(None, list(sets)))
-    return dict(commit=commit, config_hash=hashlib.sha256(base.encode()).hexdigest()[:12])
+    return dict(commit=code_version(), config_hash=hashlib.sha256(base.encode()).hexdigest()[:12])
 
 
 def write(results: list[dict], out: str, command: str, wall_s: float | None = None, sets=()) -> dict:

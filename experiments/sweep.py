@@ -191,7 +191,10 @@ def _what_changed(old_text: str | None, new_text: str, stale: int, header_change
             if old.get(k) != new.get(k):
                 changes.append(f"{k}: {old.get(k, '(none)')!r} -> {new.get(k, '(none)')!r}")
     if not changes:
-        changes.append("the same sweep file, so its base config file or the defaults changed")
+        from .workers import code_version
+
+        changes.append(f"the same sweep file, so its base config file, the defaults or the code's version "
+                       f"(now {code_version()}) changed")
     what = []
     if stale:
         what.append(f"{stale} rows are of runs no longer in the sweep")

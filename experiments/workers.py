@@ -24,6 +24,7 @@ them) and die with it (``PR_SET_PDEATHSIG``), so none is left behind even after 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -56,13 +57,31 @@ def job_config(job: dict):
     return config.load(job.get("base"), sets)
 
 
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """The code that runs: the package's version and the commit of its checkout ("+changes"
+    when its tracked files differ from it; no commit outside a git checkout)."""
+    from .. import __version__
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+    return f"{__version__}+{commit}" + ("+changes" if dirty else "")
+
+
 def job_key(job: dict) -> str:
     """A run's identity: a hash of its resolved config (the base file's contents, the
-    overrides, seed, arch and precision all in it) with its scenario, controller and rule,
-    so that a resumed sweep or suite reuses a row only for the same run."""
+    overrides, seed, arch and precision all in it) with its scenario, controller and rule
+    and the code's version (``code_version``), so that a resumed sweep or suite reuses a
+    row only for the same run of the same code."""
     from .. import config
 
-    ident = json.dumps([job["scenario"], job["controller"], job.get("rule") or {}], sort_keys=True)
+    ident = json.dumps([job["scenario"], job["controller"], job.get("rule") or {}, code_version()], sort_keys=True)
     return hashlib.sha256((config.to_toml(job_config(job)) + ident).encode()).hexdigest()[:16]
 
 

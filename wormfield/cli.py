@@ -342,8 +342,9 @@ def cmd_bench(args) -> int:
     if stale and not args.force:
         log.close()
         raise UsageError(f"--out {out!r}: {len(stale)} of its {len(log.rows)} rows are of runs this command does not "
-                         "plan (another suite, or --quick, --seeds, --duration, --set or the defaults changed since "
-                         "they ran); give --force to run this suite over them, or another --out")
+                         "plan (another suite, or --quick, --seeds, --duration, --set, the defaults or the code's "
+                         f"version, now {workers.code_version()}, changed since they ran); give --force to run "
+                         "this suite over them, or another --out")
     done = log.done(jobs)
     todo = [j for j in jobs if j["key"] not in done]
     print(f"{len(jobs)} runs ({args.suite}{', quick' if args.quick else ''}), "

@@ -259,3 +259,16 @@ def test_a_table_that_is_not_a_sweeps_is_named_and_kept(tmp_path):
     r = wormfield("sweep", write_sweep(f), "--out", str(out))
     assert r.returncode == 2 and "results.csv: not a sweep's results table" in r.stderr
     assert (out / "results.csv").read_text() == "my,own\ntable,here\n"
+
+
+def test_a_runs_key_holds_the_codes_version(monkeypatch):
+    """Rows of another version of the code are not this code's rows: the same job's key
+    changes with ``workers.code_version``, so a resume after the code changed reruns it
+    (and a suite or sweep says so) rather than mixing two codes' results."""
+    from wormfield.experiments import bench, workers
+
+    job = bench.plan("all", quick=True, out="/tmp", seeds=1, duration=1.0)[0]
+    here = workers.job_key(job)
+    assert workers.code_version().startswith(__import__("wormfield").__version__)
+    monkeypatch.setattr(workers, "code_version", lambda: "0.0.0+another")
+    assert workers.job_key(job) != here
