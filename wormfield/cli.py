@@ -267,6 +267,8 @@ def _read(path):
 def cmd_replay(args) -> int:
     from wormfield.logs.replay import replay
 
+    from .stops import StopNow, Stopped
+
     if args.connect and not args.spawn:
         raise UsageError("replay: --connect is where --spawn sends the recording; give --spawn too")
     if not args.save and not args.spawn:
@@ -275,7 +277,22 @@ def cmd_replay(args) -> int:
         check_output(args.save, args.force, "--save")
     runs = [_read(path) for path in args.runs]
     viewer = _viewer(args) if args.spawn else None
-    counts = replay(runs, save=args.save, viewer=viewer)
+    # written beside under another name and renamed when whole: a replay stopped or
+    # failing half way leaves no partial .rrd at --save (and an earlier one as it was)
+    partial = args.save and os.path.join(os.path.dirname(os.path.abspath(args.save)),
+                                         "." + os.path.basename(args.save) + ".partial")
+    try:
+        with StopNow():
+            counts = replay(runs, save=partial or None, viewer=viewer)
+        if partial:
+            os.replace(partial, args.save)
+    except Stopped as e:
+        print(f"wormfield replay: {e}; " + (f"nothing was written to {args.save}" if args.save else
+                                           "the viewer holds what was sent"), file=sys.stderr)
+        return e.exit_code
+    finally:
+        if partial and os.path.exists(partial):
+            os.remove(partial)
     print(f"replayed {counts['mesh']} frames, {counts['fields']} field images, {counts['metrics']} metric rows"
           + (f" of {len(runs)} runs side by side" if len(runs) > 1 else "")
           + (f" into {args.save}" if args.save else f" into the rerun viewer at {viewer.url}"))

@@ -62,3 +62,27 @@ class StopRequest:
     @property
     def name(self) -> str:
         return signal.Signals(self.signum).name
+
+
+class StopNow:
+    """SIGINT and SIGTERM raise ``Stopped`` at once while the block lasts: for work with
+    nothing to finish, only something to undo (a replay writing its file). Outside the
+    main thread nothing is installed."""
+
+    def __init__(self):
+        self._old = {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            for s in STOPPED:
+                self._old[s] = signal.signal(s, self._raise)
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self._old.items():
+            signal.signal(s, handler)
+        return False
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise Stopped(signum)

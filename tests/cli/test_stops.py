@@ -114,3 +114,27 @@ def test_a_suites_results_are_not_written_over_without_resume_or_force(tmp_path)
     (tmp_path / "file").write_text("")
     r = wormfield("bench", "--quick", "--out", str(tmp_path / "file"), timeout=60)
     assert r.returncode == 2 and "is a file" in r.stderr
+
+
+def test_a_stopped_replay_leaves_no_partial_recording_and_an_earlier_one_as_it_was(tmp_path, monkeypatch, capsys):
+    """The replay writes beside --save and renames when whole: stopped half way (here a
+    SIGTERM's Stopped raised while it writes), --save holds what it held before and no
+    partial file is left; exit 143."""
+    from wormfield import cli
+    from wormfield.logs import replay as replay_module
+    from wormfield.stops import Stopped
+
+    run = tmp_path / "r.mcap"
+    assert wormfield("run", "--duration", "0.2", "--quiet", "--out", str(run)).returncode == 0
+    save = tmp_path / "r.rrd"
+    save.write_bytes(b"an earlier replay")
+
+    def stopped_half_way(runs, save=None, viewer=None):
+        with open(save, "wb") as fh:
+            fh.write(b"half a recording")
+        raise Stopped(signal.SIGTERM)
+
+    monkeypatch.setattr(replay_module, "replay", stopped_half_way)
+    assert cli.main(["replay", str(run), "--save", str(save), "--force"]) == 143
+    assert save.read_bytes() == b"an earlier replay" and sorted(os.listdir(tmp_path)) == ["r.mcap", "r.rrd"]
+    assert "nothing was written to" in capsys.readouterr().err
