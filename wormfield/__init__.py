@@ -31,6 +31,9 @@ _API = {
     "Recording": ("run", "Recording"),
     "simulate": ("run", "simulate"),
     "simulate_batch": ("run", "simulate_batch"),
+    "RunResult": ("run", "RunResult"),
+    "BatchResult": ("run", "BatchResult"),
+    "InputError": ("errors", "InputError"),
 }
 
 __all__ = ["__version__", *_API]

@@ -7,6 +7,7 @@ import math
 import os
 import sys
 import time
+from typing import NamedTuple
 
 from . import runtime
 from .config import Config
@@ -52,24 +53,38 @@ class Progress:
             sys.stderr.write("\n")
 
 
+class RunResult(NamedTuple):
+    """What ``simulate`` returns (a tuple too: ``sim, metrics, wall_s, error = ...``)."""
+    sim: Simulation  # the simulation as it ended
+    metrics: Metrics  # the worm's measures (``summary()``, ``trajectory()``)
+    wall_s: float  # wall seconds, the kernels' compile included
+    error: str | None  # the instability that ended the run (when and where), or None
+
+
+class BatchResult(NamedTuple):
+    """What ``simulate_batch`` returns: as ``RunResult``, a ``Metrics`` and an error per worm."""
+    sim: Simulation
+    metrics: list
+    wall_s: float
+    errors: list
+
+
 def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Simulation | None = None,
-             stop=None):
+             stop=None) -> RunResult:
     """Run ``cfg`` to its duration (on ``sim`` reset, or a new Simulation).
     ``record(sim, metrics_row)`` is called every ``log.every`` control steps; ``stop()``,
-    when given, is asked after each record whether to end early. Returns (simulation,
-    metrics, wall seconds, error message or None)."""
+    when given, is asked after each record whether to end early."""
     sim, metrics, wall, errors = simulate_batch([cfg], [record] if record else None, progress, sim, stop)
-    return sim, metrics[0], wall, errors[0]
+    return RunResult(sim, metrics[0], wall, errors[0])
 
 
 def simulate_batch(cfgs: list, records: list | None = None, progress: Progress | None = None,
-                   sim: Simulation | None = None, stop=None):
+                   sim: Simulation | None = None, stop=None) -> BatchResult:
     """Run configs that share a layout (``simulation.layout_key``) as one batch, worm b
     by ``cfgs[b]``, to their common duration. ``records[b](sim, row)``, when given, is
     called at each of worm b's records. A worm that goes unstable is measured and
     recorded up to then, and the others go on. ``stop()``, when given, is asked after
-    each record whether to end there. Returns (simulation, metrics per worm, wall
-    seconds, error message or None per worm)."""
+    each record whether to end there."""
     cfg = cfgs[0]
     if sim is None:
         sim = Simulation(cfg, worms=cfgs)
@@ -108,7 +123,7 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
             row = next(iter(rows.values()))
             progress.update(sim.t, f"speed {row['speed'] * 100:5.2f} cm/s")
     wall = time.perf_counter() - t0
-    return sim, metrics, wall, errors
+    return BatchResult(sim, metrics, wall, errors)
 
 
 class Recording:

@@ -269,3 +269,16 @@ def test_a_simulation_before_init_says_to_call_init():
     r = subprocess.run([sys.executable, "-c", "import wormfield; wormfield.Simulation(wormfield.load_config())"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode != 0 and "call wormfield.init(arch, precision) first" in r.stderr
+
+
+def test_simulate_gives_a_named_result_that_unpacks_as_before():
+    import wormfield
+
+    wormfield.init(arch="cpu", precision="f64")
+    cfg = wormfield.load_config(overrides=["simulation.duration=0.1"])
+    result = wormfield.simulate(cfg)
+    assert isinstance(result, wormfield.RunResult) and result.error is None and result.wall_s > 0
+    assert result.metrics.summary()["simulated_s"] == pytest.approx(0.1)
+    sim, metrics, wall, error = result  # a tuple still
+    assert sim is result.sim and metrics is result.metrics
+    result.sim.close()
