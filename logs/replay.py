@@ -74,8 +74,29 @@ def _eye(centre, extent: float):
                              eye_up=[0.0, 0.0, 1.0])
 
 
-def _plots(prefixes=("",)) -> list:
-    """One plot per unit, each overlaying the runs under ``prefixes``."""
+ANGLE_SPAN_DEG = 10.0  # the heading/roll plot shows at least +-this: a straight run's 1e-11 is no signal
+
+
+def angle_range(runs) -> tuple[float, float]:
+    """The heading and roll plot's range, deg: the runs' headings and rolls (from the
+    first record) with a margin, and at least +-``ANGLE_SPAN_DEG``, so that a straight,
+    level run shows flat lines rather than its rounding autoscaled to fill the plot."""
+    lo, hi = -ANGLE_SPAN_DEG, ANGLE_SPAN_DEG
+    for run in runs:
+        rows = run.messages.get("/metrics", [])
+        if rows:
+            heading = np.degrees(np.unwrap([m.heading for _, m in rows]))
+            roll = np.degrees(np.unwrap([m.roll for _, m in rows]))
+            both = np.concatenate([heading, roll])  # roll is NaN in files written before it existed
+            if np.isfinite(both).any():
+                lo, hi = min(lo, float(np.nanmin(both))), max(hi, float(np.nanmax(both)))
+    margin = 0.05 * (hi - lo)
+    return float(lo - margin), float(hi + margin)
+
+
+def _plots(prefixes=("",), angles: tuple[float, float] | None = None) -> list:
+    """One plot per unit, each overlaying the runs under ``prefixes``; the heading and
+    roll over ``angles`` (deg; None: scaled to the data, as a live view's must)."""
     import rerun.blueprint as rrb
 
     def under(*entities):
@@ -83,15 +104,16 @@ def _plots(prefixes=("",)) -> list:
 
     return [rrb.TimeSeriesView(origin="/", contents=under("metrics/speed"), name="speed (m/s)"),
             rrb.TimeSeriesView(origin="/", contents=under("metrics/heading_deg", "metrics/roll_deg"),
-                               name="heading, roll (deg)"),
+                               name="heading, roll (deg)",
+                               axis_y=None if angles is None else rrb.ScalarAxis(range=angles, zoom_lock=False)),
             rrb.TimeSeriesView(origin="/", contents=under("metrics/slip"), name="slip"),
             rrb.TimeSeriesView(origin="/", contents=under("metrics/body_length"), name="body length (m)"),
             rrb.TimeSeriesView(origin="/", contents=under("descending/**"), name="descending signals")]
 
 
-def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=()):
+def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=(), angles=None):
     """Body, kymographs, field images and plots on one screen; the 3-D eye framing a path
-    of ``extent`` m around ``centre``."""
+    of ``extent`` m around ``centre``; ``angles``: the heading and roll plot's range."""
     import rerun.blueprint as rrb
 
     # one view per group and one for the sensors, their maps side by side (``Scene.maps``):
@@ -110,7 +132,7 @@ def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=()):
                 ),
                 row_shares=[3, 2],
             ),
-            rrb.Vertical(rrb.Horizontal(*maps), *_plots()),
+            rrb.Vertical(rrb.Horizontal(*maps), *_plots(angles=angles)),
             column_shares=[3, 2],
         ),
         rrb.TimePanel(timeline="sim_time", play_state="following"),  # opens on the run's last record
@@ -118,7 +140,7 @@ def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=()):
     )
 
 
-def blueprint_side_by_side(views: list[tuple[str, str, tuple, float]]):
+def blueprint_side_by_side(views: list[tuple[str, str, tuple, float]], angles=None):
     """A 3-D view per run (``views``: prefix, name, centre, extent) in a row, and the
     plots of every run overlaid below."""
     import rerun.blueprint as rrb
@@ -127,7 +149,7 @@ def blueprint_side_by_side(views: list[tuple[str, str, tuple, float]]):
                                 eye_controls=_eye(centre, extent)) for p, name, centre, extent in views]
     prefixes = [p for p, *_ in views]
     return rrb.Blueprint(
-        rrb.Vertical(rrb.Horizontal(*bodies), rrb.Horizontal(*_plots(prefixes)), row_shares=[3, 2]),
+        rrb.Vertical(rrb.Horizontal(*bodies), rrb.Horizontal(*_plots(prefixes, angles)), row_shares=[3, 2]),
         rrb.TimePanel(timeline="sim_time", play_state="following"),
         collapse_panels=True,
     )
@@ -215,12 +237,13 @@ def replay(runs, save: str | None = None, viewer=None) -> dict:
     runs = [runs] if isinstance(runs, RunFile) else list(runs)
     if len(runs) == 1:
         run = runs[0]
-        bp = blueprint(*_framing(run), _sensor_names(run))
+        bp = blueprint(*_framing(run), _sensor_names(run), angles=angle_range(runs))
         prefixes = [""]
         recording_id = run.metadata.get("run", {}).get("seed", "0") + ":" + run.path
     else:
         prefixes = prefixes_for([r.path for r in runs])
-        bp = blueprint_side_by_side([(p, p.split("/", 1)[1], *_framing(r)) for p, r in zip(prefixes, runs)])
+        bp = blueprint_side_by_side([(p, p.split("/", 1)[1], *_framing(r)) for p, r in zip(prefixes, runs)],
+                                    angles=angle_range(runs))
         recording_id = "side by side: " + ", ".join(r.path for r in runs)
     rr.init("wormfield", recording_id=recording_id, spawn=False)
     if save:

@@ -150,3 +150,23 @@ def test_a_screenshot_of_the_replay_shows_the_body_in_its_squeeze_colours(replay
     yellow = (view[..., 0] > 200) & (view[..., 1] > 190) & (view[..., 2] < 90)  # viridis' top end
     purple = (view[..., 0] > 50) & (view[..., 0] < 90) & (view[..., 1] < 40) & (view[..., 2] > 70)  # its bottom
     assert yellow.sum() > 200 and purple.sum() > 200, (yellow.sum(), purple.sum())
+
+
+def test_the_heading_and_roll_plot_is_not_scaled_onto_rounding():
+    """A straight run's heading and roll of 1e-11 rad show as flat lines on at least
+    +-10 deg; a turn of 90 deg fits in the plot with a margin; a roll NaN in an old file
+    is left out."""
+    import math
+    from types import SimpleNamespace
+
+    from wormfield.logs.reader import RunFile
+    from wormfield.logs.replay import ANGLE_SPAN_DEG, angle_range
+
+    def run(headings, rolls):
+        rows = [(k, SimpleNamespace(heading=h, roll=r)) for k, (h, r) in enumerate(zip(headings, rolls))]
+        return RunFile(path="x.mcap", messages={"/metrics": rows})
+
+    lo, hi = angle_range([run([0.0, 1e-11, -1e-11], [1e-11, 0.0, 2e-11])])
+    assert lo <= -ANGLE_SPAN_DEG and hi >= ANGLE_SPAN_DEG and hi - lo < 2.5 * ANGLE_SPAN_DEG
+    lo, hi = angle_range([run([0.0, math.pi / 4, math.pi / 2], [math.nan] * 3)])
+    assert hi > 90.0 and lo < -ANGLE_SPAN_DEG and math.isfinite(lo)
