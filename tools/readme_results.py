@@ -20,6 +20,10 @@ BENCH = "studies/suite/goals/results.json"
 PERF = "benchmarks/results/perf_cpu_f32.json"
 BEGIN, END = "<!-- results: begin -->", "<!-- results: end -->"
 CONTROLLERS = ("open_loop", "feedback", "sine")
+# the rows the README shows (the goals' rungs, flat ground and a scenario the feedback was
+# trained on, its training seeds' row beside); the rest are in the results folder
+README_SCENARIOS = ("flat", "step@0.05", "step@0.1", "bend_radius_left@0.28", "bend_radius_right@0.28",
+                    "slope_up@25", "bumps@0.02")
 
 
 def _load(rel: str) -> dict:
@@ -32,31 +36,45 @@ def _num(v, fmt: str) -> str:
 
 
 def bench_section() -> list[str]:
+    import sys
+
+    sys.path.insert(0, ROOT)
+    from wormfield.experiments.bench import ladders, load_scenarios
+
     data = _load(BENCH)
     rows = data["table"]
     controllers = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
     flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat" and r["seed_set"] == "held-out"}
     wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.0f} min on 2 cores"
-    out = [f"The suite's goal rungs (`{data['command']}`, f32, commit {data['commit']}, config",
-           f"{data['config_hash']}{wall}; every run in `{os.path.dirname(BENCH)}/results.json`, the full table",
-           "with slip, turning radius, pitch and power in `results.md`): success over the seeds (the",
-           "scenario's rule, last column), speed along the initial heading in body lengths per minute",
-           "(mean ± spread over seeds) and against flat ground, the time to pass and the margin at the",
-           "end (how far beyond, or short of, the rule's line).",
+    out = [f"The suite on the goals' ladders (f32, commit {data['commit']}, config {data['config_hash']}{wall}; the",
+           f"command, every run, the full table and `ladders.png` in `{os.path.dirname(BENCH)}/`): success by the",
+           "rule (last column), speed along the first heading (BL/min, mean ± spread over seeds) and",
+           "against flat ground, time to pass, and the margin at the end (beyond, or short of, the rule).",
            "",
            "| scenario | controller | seeds | success | speed (BL/min) | vs flat | time to pass (s) | margin | rule |",
            "|---|---|---|---|---|---|---|---|---|"]
-    order = list(dict.fromkeys(r["scenario"] for r in rows))
-    for name in order:
+    for name in (n for n in README_SCENARIOS if any(r["scenario"] == n for r in rows)):
         for c in controllers:
             for r in (x for x in rows if x["scenario"] == name and x["controller"] == c):
-                vs = "-" if not flat.get(c) else f"{100 * r['speed_bl_min'] / flat[c]:.0f} %"
+                vs = "-" if not flat.get(c) else f"{round(100 * r['speed_bl_min'] / flat[c]) or 0:.0f} %"
                 seeds = r["seeds"]
                 out.append(f"| {name} | {c} | {r['seed_set']} {seeds[0]}-{seeds[-1]} | "
                            f"{round(r['success'] * r['runs'])} of {r['runs']} | "
                            f"{_num(r['speed_bl_min'], '.2f')} ± {_num(r['speed_bl_min_sd'], '.2f')} | {vs} | "
                            f"{_num(r['time_to_pass_s'], '.1f')} | {_num(r['rule_margin'], '+.2f')} {r['margin_unit']} | "
                            f"{r['rule']} |")
+    items = ladders(rows, load_scenarios("all"))
+    if items:
+        out += ["", "Each ladder's hardest rung (of those run) passed in 5 of 6 held-out seeds, every easier one too:",
+                "", "| ladder | " + " | ".join(controllers) + " |",
+                "|---|" + "---|" * len(controllers)]
+        for name in dict.fromkeys(it["ladder"] for it in items):
+            cells = []
+            for c in controllers:
+                it = next((x for x in items if x["ladder"] == name and x["controller"] == c), None)
+                cells.append("-" if it is None else "none" if it["hardest"] is None else f"{it['hardest']:g}")
+            unit = next(it["unit"] for it in items if it["ladder"] == name)
+            out.append(f"| {name} ({unit}) | " + " | ".join(cells) + " |")
     return out
 
 
