@@ -33,7 +33,7 @@ def main() -> int:
 
     c = config.load(None, CASE + a.set)
     sim = Simulation(c, batch=1 + len(SCALES))
-    x0, rng = sim.start_positions, np.random.default_rng(0)
+    x0, rng = sim.start_positions[0], np.random.default_rng(0)  # worm 0's start
     sim.body.reset(np.stack([x0] + [x0 + rng.normal(0.0, s, x0.shape) for s in SCALES]))
     print(f"overrides: {a.set or 'none'}; f64")
     print(f"{'after':>8} " + " ".join(f"{'nudge ' + format(s, '.0e'):>12}" for s in SCALES) + "   (m)")

@@ -132,14 +132,14 @@ def test_the_field_running_ahead_equals_one_control_step_at_a_time():
 
 
 def rolled_start(sim, degrees):
-    """Start ``sim`` from its start positions rolled rigidly about the body's axis,
-    right-handed about tail -> head (+x), the lowest node still on the ground."""
+    """Start ``sim`` from its start positions ((batch, N, 3)) rolled rigidly about each
+    body's axis, right-handed about tail -> head (+x), the lowest node still on the ground."""
     x = sim.start_positions
     a = np.radians(degrees)
-    centre = x.mean(axis=0)
+    centre = x.mean(axis=1, keepdims=True)
     rx = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
     y = (x - centre) @ rx.T + centre
-    y[:, 2] += x[:, 2].min() - y[:, 2].min()
+    y[..., 2] += x[..., 2].min(axis=1, keepdims=True) - y[..., 2].min(axis=1, keepdims=True)
     sim.start_positions = y
     sim.reset()
 
@@ -277,7 +277,7 @@ def test_on_mirrored_rough_ground_the_closed_loop_runs_as_the_mirror_image(monke
             "terrain.seed=4", duration=1.0)
     scales = (1e-15, 1e-14, 1e-13, 1e-12)
     sim = Simulation(c, batch=1 + len(scales))
-    x0, rng = sim.start_positions, np.random.default_rng(0)
+    x0, rng = sim.start_positions[0], np.random.default_rng(0)  # worm 0's start
     sim.body.reset(np.stack([x0] + [x0 + rng.normal(0.0, s, x0.shape) for s in scales]))
     sim.advance(100)
     plain, *nudged = sim.body.positions()
