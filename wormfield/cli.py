@@ -385,6 +385,9 @@ def cmd_bench(args) -> int:
     command = "wormfield bench " + " ".join(sys.argv[2:]) if sys.argv[1:2] == ["bench"] else "wormfield bench"
     written = bench.write(results, out, command, wall_s=wall if not args.resume else None, sets=args.set or ())
     print(written["table"])
+    if args.quick:
+        print("(--quick: runs of 8 s, shorter than the scenarios' rules allow for, so the success column says "
+              "nothing; a smoke test of the suite's machinery)")
     print(f"wrote {out}/results.md, results.csv, results.json, " + ", ".join(os.path.basename(f) for f in written["files"])
           + f" and {len(jobs)} MCAP files; {len(todo)} runs in {wall:.0f} s ({wall / 60:.1f} min) of wall time "
           f"on {args.workers} workers")
