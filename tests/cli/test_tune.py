@@ -43,9 +43,11 @@ def test_a_search_scores_its_trials_as_single_runs_and_starts_from_the_config(tm
     # the score is the flat run's speed, as `wormfield run` gives it for that trial's
     # config: an independent path (one run, its own process) to the same number
     best = max(rows, key=lambda x: float(x["score"]))
-    one = wormfield("run", str(out / "best.toml"), "--json", "--duration", "0.3", "--set", "simulation.seed=0",
-                    "--set", "terrain.seed=0", "--set", "fields.noise_std=0.005",
-                    "--set", 'simulation.precision="f32"')
+    from wormfield.experiments.bench import NOISE, seed_sets
+
+    sets = [x for item in seed_sets(0) + [NOISE, "simulation.seed=0", 'simulation.precision="f32"']
+            for x in ("--set", item)]  # the trial's seed: its start, ground and noise
+    one = wormfield("run", str(out / "best.toml"), "--json", "--duration", "0.3", *sets)
     assert one.returncode == 0, one.stderr
     s = json.loads(one.stdout)
     assert float(best["flat:speed_bl_min"]) == pytest.approx(s["forward_m"] / 0.7 / 0.3 * 60, rel=1e-9)
