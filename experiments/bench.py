@@ -424,6 +424,13 @@ def write(results: list[dict], out: str, command: str, wall_s: float | None = No
     return report(out)
 
 
+def worker_minutes(runs: list[dict]) -> float:
+    """The runs' wall time summed over the workers, min: each run's share of its unit's
+    (``wall_s``), so a suite resumed in parts is counted whole."""
+    shares = [r.get("wall_s") for r in runs]
+    return sum(w for w in shares if isinstance(w, (int, float)) and math.isfinite(w)) / 60
+
+
 def report(out: str) -> dict:
     """``DIR/results.md`` and the figures, made again from ``DIR/results.json``."""
     path = os.path.join(out, "results.json")
@@ -438,6 +445,7 @@ def report(out: str) -> dict:
     scenarios = load_scenarios("all")
     md = markdown(rows, scenarios)
     wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.1f} min of wall time"
+    wall += f"; its {len(data['runs'])} runs {worker_minutes(data['runs']):.0f} worker-minutes"
     with open(os.path.join(out, "results.md"), "w") as fh:
         fh.write(f"Made by `{data['command']}` at commit {data['commit']}, config {data['config_hash']}{wall}\n\n"
                  f"{md}\n")

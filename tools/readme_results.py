@@ -39,17 +39,17 @@ def bench_section() -> list[str]:
     import sys
 
     sys.path.insert(0, ROOT)
-    from wormfield.experiments.bench import ladders, load_scenarios
+    from wormfield.experiments.bench import ladders, load_scenarios, worker_minutes
 
     data = _load(BENCH)
     rows = data["table"]
     controllers = [c for c in CONTROLLERS if any(r["controller"] == c for r in rows)]
     flat = {r["controller"]: r["speed_bl_min"] for r in rows if r["scenario"] == "flat" and r["seed_set"] == "held-out"}
-    wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.0f} min on 2 cores"
-    out = [f"The suite on the goals' ladders (f32, commit {data['commit']}, config {data['config_hash']}{wall}; the",
-           f"command, every run, the full table and `ladders.png` in `{os.path.dirname(BENCH)}/`): success by the",
-           "rule (last column), speed along the first heading (BL/min, mean ± spread over seeds) and",
-           "against flat ground, time to pass, and the margin at the end (beyond, or short of, the rule).",
+    wall = f", {len(data['runs'])} runs in {worker_minutes(data['runs']):.0f} worker-minutes on 2 cores"
+    out = [f"The suite on the goals' ladders (f32, commit {data['commit']}, config {data['config_hash']}{wall};",
+           f"the command, every run, the full table and `ladders.png` in `{os.path.dirname(BENCH)}/`): success",
+           "by the rule (last column), speed along the first heading (BL/min, mean ± spread over seeds),",
+           "against flat, the time to pass and the margin at the end (beyond, or short of, the rule).",
            "",
            "| scenario | controller | seeds | success | speed (BL/min) | vs flat | time to pass (s) | margin | rule |",
            "|---|---|---|---|---|---|---|---|---|"]
