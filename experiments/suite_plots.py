@@ -159,6 +159,7 @@ def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedbac
     import matplotlib.pyplot as plt
 
     names = list(dict.fromkeys(it["ladder"] for it in items))
+    controllers = [c for c in controllers if any(it["controller"] == c for it in items)]
     fig, axes = plt.subplots(len(names), len(controllers), figsize=(3.2 * len(controllers), 2.2 * len(names)),
                              squeeze=False)
     for i, name in enumerate(names):
@@ -179,6 +180,8 @@ def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedbac
                 ax.set_ylabel("success (%)", fontsize=7)
             twin = ax.twinx()
             twin.plot(list(pos), it["speed_bl_min"], "k.-", lw=1)
+            top = max([v for v in it["speed_bl_min"] if math.isfinite(v)] + [0.1])
+            twin.set_ylim(min(0.0, *[v for v in it["speed_bl_min"] if math.isfinite(v)]), 1.1 * top)  # from 0: no exaggeration
             twin.tick_params(labelsize=7)
             if j == len(controllers) - 1:
                 twin.set_ylabel("speed (BL/min)", fontsize=7)
