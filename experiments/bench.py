@@ -246,8 +246,10 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
     """The jobs: every scenario x controller x held-out seed, each ``duration`` simulated
     seconds (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``), over
     ``seeds`` seeds (default: the scenario's ``seeds``, else ``SEEDS``; 1 with ``quick``),
-    and with ``training`` the feedback controller on its training seeds in its training
-    scenarios. ``only``: scenario or ladder names (default all of the suite);
+    and the trained controller on its training seeds in its training scenarios
+    (``trained_on``: ``{"controller", "seeds", "scenarios"}``, default the shipped gains'
+    ``sensors.params.TRAINED_ON``, ``trained_of(TUNE_DIR)`` a search's; none with
+    ``quick``). ``only``: scenario or ladder names (default all of the suite);
     ``controllers``: names of ``CONTROLLERS`` (default all). ``sets``: config overrides
     ("key=value") for every run, a variant of the body, the field or the readout to
     compare; the scenario's and the controller's own settings come after them. A bad
@@ -439,19 +441,19 @@ def report(out: str) -> dict:
     try:
         with open(path) as fh:
             data = json.load(fh)
-        rows = data["table"]
+        rows, runs = data["table"], data["runs"]
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise InputError(f"{path}: not the results of a suite ({type(e).__name__}: {e})") from None
     scenarios = load_scenarios("all")
     md = markdown(rows, scenarios)
     wall = "" if data.get("wall_s") is None else f", {data['wall_s'] / 60:.1f} min of wall time"
-    wall += f"; its {len(data['runs'])} runs {worker_minutes(data['runs']):.0f} worker-minutes"
+    wall += f"; its {len(runs)} runs {worker_minutes(runs):.0f} worker-minutes"
     with open(os.path.join(out, "results.md"), "w") as fh:
         fh.write(f"Made by `{data['command']}` at commit {data['commit']}, config {data['config_hash']}{wall}\n\n"
                  f"{md}\n")
     from .suite_plots import plots
 
-    files = plots(data["runs"], rows, out, scenarios)
+    files = plots(runs, rows, out, scenarios)
     return dict(table=md, files=files, rows=rows)
 
 

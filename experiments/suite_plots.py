@@ -180,8 +180,8 @@ def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedbac
                 ax.set_ylabel("success (%)", fontsize=7)
             twin = ax.twinx()
             twin.plot(list(pos), it["speed_bl_min"], "k.-", lw=1)
-            top = max([v for v in it["speed_bl_min"] if math.isfinite(v)] + [0.1])
-            twin.set_ylim(min(0.0, *[v for v in it["speed_bl_min"] if math.isfinite(v)]), 1.1 * top)  # from 0: no exaggeration
+            finite = [v for v in it["speed_bl_min"] if math.isfinite(v)]
+            twin.set_ylim(min([0.0, *finite]), 1.1 * max([0.1, *finite]))  # from 0: no exaggeration
             twin.tick_params(labelsize=7)
             if j == len(controllers) - 1:
                 twin.set_ylabel("speed (BL/min)", fontsize=7)

@@ -13,7 +13,8 @@ GAINS = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch")
 # what the search for the default gains saw (studies/sensors/tune/feedback.toml, by the
 # suite's names of today): the suite reports the feedback controller on other seeds, and
 # these beside them (`wormfield bench`, experiments/bench.py)
-TRAINED_ON = dict(controller="feedback", seeds=(0, 1), scenarios=("rough@0.02", "friction_patch", "slope_up@10", "slope_up@20", "step@0.05"))
+TRAINED_ON = dict(controller="feedback", seeds=(0, 1),
+                  scenarios=("rough@0.02", "friction_patch", "slope_up@10", "slope_up@20", "step@0.05"))
 
 
 @dataclass(frozen=True)

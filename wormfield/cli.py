@@ -561,7 +561,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="two scenarios, one seed, 8 s each")
     p.add_argument("--out", help="results folder (default bench/)")
     p.add_argument("--seeds", type=int,
-                   help="held-out seeds per scenario and controller (default: the scenario's own, else 3; 1 with --quick)")
+                   help="held-out seeds per scenario and controller (default: the scenario's own, else 3; "
+                        "1 with --quick)")
     p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's; 8 with --quick)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a config override for every run, before the scenario's and the controller's (repeatable)")

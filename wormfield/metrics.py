@@ -224,8 +224,8 @@ def judge(metrics: Metrics, rule: dict) -> dict:
     ``rule_of``): ``{"kind": "past", "path": [[x, y], ...], "distance_m": d}``, the whole
     body past a feature: the tail ring's centre, projected onto the nearest point of the
     polyline ``path`` (the course through the feature, a channel's centreline), d or more
-    along it from its first vertex; ``{"kind": "forward", "distance_m": d}``, the tail ring's centre d
-    along the initial heading; ``{"kind": "heading", "heading_deg": a}``, the heading
+    along it from its first vertex; ``{"kind": "forward", "distance_m": d}``, the tail
+    ring's centre d along the initial heading; ``{"kind": "heading", "heading_deg": a}``, the heading
     changed by a (signed: + to the left) or more the same way; each ``within_s``
     simulated seconds (default: the run's length). Returns ``passed`` (within the time),
     ``time_to_pass_s`` (the first record that met it, counted from the first record;
