@@ -33,8 +33,8 @@ sim = wormfield.Simulation(cfg, ground=ground)
 metrics = wormfield.Metrics(sim)
 recording = wormfield.Recording(cfg, args.out, force=True)  # a second run writes over its own file
 while True:
-    row = metrics.add(sim.observe())
-    recording.record(sim, row)
+    obs = sim.observe()
+    recording.record(sim, metrics.add(obs), obs)
     if sim.t >= cfg.simulation.duration - 1e-9:
         break
     sim.advance(cfg.log.every)

@@ -14,7 +14,7 @@ recording = wormfield.Recording(cfg, "two_worms.mcap", worm=1, force=True)
 while True:
     obs = sim.observe()                           # host copies of the whole batch
     rows = [m.add(obs) for m in metrics]          # t, centre of mass, heading, speed, ...
-    recording.record(sim, rows[1])
+    recording.record(sim, rows[1], obs)
     if sim.t >= cfg.simulation.duration - 1e-9:
         break
     if sim.steps == 100:                          # at t = 1 s

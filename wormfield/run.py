@@ -128,9 +128,12 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
 
 class Recording:
     """The MCAP recorder of a run (worm ``worm`` of its simulation), opened at the first
-    record (when the simulation, and so the mesh topology, exists). A failed write (a
-    full disk) is kept in ``failed`` and ends the recording; the run asks ``failed`` and
-    stops (``run``). ``out`` must not exist unless ``force``, and its folder must."""
+    record (when the simulation, and so the mesh topology, exists). ``record(sim, row,
+    obs)`` writes one record: the observation ``obs`` (``sim.observe()``'s; default the
+    one ``sim.observe()`` returned last, ``sim.last_observation``) and the worm's
+    ``Metrics.add`` row. A failed write (a full disk) is kept in ``failed`` and ends the
+    recording; the run asks ``failed`` and stops (``run``). ``out`` must not exist unless
+    ``force``, and its folder must."""
 
     def __init__(self, cfg: Config, out: str, worm: int = 0, force: bool = False):
         folder = os.path.dirname(os.path.abspath(out))
@@ -141,16 +144,16 @@ class Recording:
         self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
         self.failed = None  # why writing failed, or None
 
-    def record(self, sim, row) -> None:
+    def record(self, sim, row, obs=None) -> None:
         if self.failed is None:
             try:
-                self._record(sim, row)
+                self._record(sim, row, sim.last_observation if obs is None else obs)
             except OSError as e:
                 self.failed = f"writing {self.out}: {e.strerror or e}"
                 if self.recorder is not None:
                     self.recorder.abandon()
 
-    def _record(self, sim, row) -> None:
+    def _record(self, sim, row, obs) -> None:
         from wormfield.logs.recorder import Recorder
 
         from . import __version__
@@ -164,7 +167,7 @@ class Recording:
                                           device=rt.device, precision=rt.precision, mode=cfg.control.mode),
                                      sim.topology(), sim.ground)
             self.recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
-        obs, w = sim.last_observation, self.worm
+        w = self.worm
         pops, sensors = sim.logged_maps(obs, w)
         self.recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
                              obs.f_friction[w], pops, sensors, obs.descending[w], row)

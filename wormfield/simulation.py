@@ -156,7 +156,9 @@ class Simulation:
     ``set_descending(worm, w_iae=..., turn=...)`` changes a worm's descending signals
     while it runs; ``observe()`` copies the batch's state to the host (``Observation``:
     node positions (batch, N, 3) m in the world frame, z up, nodes ring by ring from the
-    head; contacts, forces, commands, strain); ``logged_maps(obs, worm)`` gives that
+    head; contacts, forces, commands, strain; the latest kept as ``last_observation``);
+    ``start_positions`` (batch, N, 3) m are where ``reset()`` puts the worms (each its
+    seed's start, ``world.start_jitter_*``); ``logged_maps(obs, worm)`` gives that
     worm's field populations and sensor maps on the field grid ((n_axial, n_circ), row 0
     at the head); ``reset()`` starts over. ``t`` (s), ``steps`` and ``batch`` say where
     it stands; ``geometry``, ``body``, ``field`` and ``sensors`` are the parts.
