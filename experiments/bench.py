@@ -260,6 +260,8 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
     sets = list(sets)
     if seeds is not None and seeds < 1:
         raise InputError(f"seeds = {seeds}: must be at least 1")
+    if duration is not None and not duration > 0:  # 0 must not read as "the scenario's"
+        raise InputError(f"duration = {duration}: must be a number of seconds > 0")
     config.load(None, sets)  # the variant alone must be a valid config
     controllers = list(controllers or CONTROLLERS)
     for c in controllers:

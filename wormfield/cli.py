@@ -92,6 +92,9 @@ def _scenario(args) -> dict | None:
 
     scenarios = bench.load_scenarios("all")
     if args.scenario not in scenarios:
+        rungs = [n for n, sc in scenarios.items() if sc.get("ladder", {}).get("name") == args.scenario]
+        if rungs:
+            raise UsageError(f"--scenario {args.scenario!r}: is a ladder; give one of its rungs: {', '.join(rungs)}")
         raise UsageError(f"--scenario {args.scenario!r}: not a scenario of the suite; "
                          f"allowed: {', '.join(sorted(scenarios))}")
     return scenarios[args.scenario]
@@ -560,10 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only this controller (repeatable; default all three)")
     p.add_argument("--quick", action="store_true", help="two scenarios, one seed, 8 s each")
     p.add_argument("--out", help="results folder (default bench/)")
-    p.add_argument("--seeds", type=int,
+    p.add_argument("--seeds", type=_positive,
                    help="held-out seeds per scenario and controller (default: the scenario's own, else 3; "
                         "1 with --quick)")
-    p.add_argument("--duration", type=float, help="simulated seconds per run (default: the scenario's; 8 with --quick)")
+    p.add_argument("--duration", type=_positive_seconds,
+                   help="simulated seconds per run (default: the scenario's; 8 with --quick)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="a config override for every run, before the scenario's and the controller's (repeatable)")
     p.add_argument("--trained-on", metavar="TUNE_DIR",

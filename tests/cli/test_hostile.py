@@ -1,0 +1,124 @@
+"""Hostile input, by family: what a careless or hostile user gives the command line, and
+what must come back: exit 2 with one line naming the thing and what is allowed, no
+traceback, nothing written. Each case runs ``wormfield.cli.main`` in this process (none
+starts Taichi); a bug found by a fresh hostile sweep becomes a case here. The exit codes
+met are the README's."""
+
+import os
+import re
+
+import pytest
+
+from tests.conftest import ROOT
+
+FILES = {
+    "badtype.toml": '[simulation]\nduration = "long"\n',
+    "infinite.toml": "[simulation]\nduration = 1e400\n",
+    "badsection.toml": "[nosuch]\nx = 1\n",
+    "garbage.toml": "garbage =\n",
+    "badsweep.toml": '[sweep]\nduration = 1\n[sweep.axes]\n"body.nosuch" = [1, 2]\n',
+    "badtune.toml": '[tune]\nscenarios = ["step"]\n',
+}
+
+CASES = {
+    "config": [
+        (["check", "badtype.toml"], "simulation.duration = 'long': must be a finite number"),
+        (["check", "infinite.toml"], "simulation.duration = inf: must be a finite number"),
+        (["check", "badsection.toml"], "[nosuch]: not a known section; allowed: simulation"),
+        (["check", "garbage.toml"], "not valid TOML"),
+        (["check", "binary.toml"], "not a text file"),
+        (["check", "--set", "simulation.duration"], "must be section.key=value"),
+        (["check", "--set", "simulation.seed=1.5"], "simulation.seed = 1.5: must be an integer"),
+        (["check", "--set", 'sensors.feedback="yes"'], "sensors.feedback = 'yes': must be true or false"),
+        (["check", "--set", 'terrain.kind="lava"'], "terrain.kind = 'lava': must be one of"),
+        (["check", "--set", "body.rings=3"], "BodyParams.rings = 3: must be an integer >= 8"),
+        (["check", "--set", "control.field_margin=1000"], "control.field_margin = 1000: must leave"),
+        (["check", "--set", "simulation.control_dt=0.0033"], "must be a whole number of simulation.substep"),
+        (["check", "--set", "world.start_jitter_m=5"], "world.start_jitter_m = 5.0: must be >= 0 and <= 0.1"),
+        (["check", "--set", 'terrain.kind="bend"', "--set", "terrain.angle_deg=0"], "a bend must turn"),
+        (["check", "--set", 'terrain.kind="channel"', "--set", "terrain.width=0.2"],
+         "the channel must be wider than the body"),
+        (["check", "--set", "descending.schedule=[{t=0,turn=2}]"], "descending.schedule[0].turn = 2"),
+        (["check", "--set", 'body.solver="gauss_seidel"', "--set", 'simulation.kernel_schedule="wide"'],
+         "runs in the fused schedule only"),
+        (["run", "--seed", "-5"], "simulation.seed = -5: must be >= 0"),
+        (["run", "--duration", "nan"], "simulation.duration = nan: must be a finite number"),
+    ],
+    "paths": [
+        (["check", "adir"], "is a directory; give a TOML file"),
+        (["check", "fifo.toml"], "not a regular file (a pipe or a device)"),
+        (["check", "nonexist.toml"], "not found"),
+        (["run", "--out", "/nonexist/dir/x.mcap"], "the directory '/nonexist/dir' does not exist"),
+        (["run", "--out", "adir"], "is a directory; give the path of a file"),
+        (["run", "--out", "existing.mcap"], "exists"),
+        (["perf", "--json", "adir"], "is a directory; give the path of a file"),
+        (["sweep", "adir"], "is a directory; give a TOML file"),
+    ],
+    "recordings": [
+        (["info", "nonexist.mcap"], "no such file"),
+        (["info", "badtype.toml"], "not an MCAP file"),
+        (["info", "empty.mcap"], "not an MCAP file"),
+        (["info", "adir"], "is a directory; give a run's .mcap file"),
+        (["info", "fifo.toml"], "a FIFO (named pipe)"),
+        (["replay", "badtype.toml", "--save", "out.rrd"], "not an MCAP file"),
+        (["figure", "run", "nonexist.mcap"], "no such file"),
+    ],
+    "suite": [
+        (["run", "--scenario", "nosuch"], "not a scenario of the suite"),
+        (["run", "--scenario", "step"], "is a ladder; give one of its rungs: step@0.05"),
+        (["run", "--controller", "feedback"], "--controller needs --scenario NAME"),
+        (["bench", "--scenario", "nosuch", "--out", "b"], "not a scenario or ladder of the suite"),
+        (["bench", "--seeds", "0", "--out", "b"], "--seeds: '0': must be an integer >= 1"),
+        (["bench", "--duration", "0", "--out", "b"], "--duration: '0': must be a number of seconds > 0"),
+        (["bench", "--report", "adir"], "results.json: no such file"),
+        (["bench", "--report", "tornresults"], "not the results of a suite"),
+        (["bench", "--trained-on", "adir", "--out", "b"], "holds no tune.toml"),
+        (["sweep", "badsweep.toml", "--out", "sw"], "body.nosuch: not a known key"),
+        (["tune", "badtune.toml", "--out", "tu"], "tune.scenarios: 'step' is not a scenario"),
+    ],
+}
+
+
+@pytest.fixture
+def hostile_dir(tmp_path, monkeypatch):
+    for name, text in FILES.items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "binary.toml").write_bytes(b"\xff\xfe\x00")
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    (tmp_path / "existing.mcap").write_text("a user's file")
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "tornresults").mkdir()
+    (tmp_path / "tornresults" / "results.json").write_text('{"table": [')
+    os.mkfifo(tmp_path / "fifo.toml")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize("family, argv, needle", [(f, a, n) for f, cases in CASES.items() for a, n in cases],
+                         ids=[f"{f}:{' '.join(a)}" for f, cases in CASES.items() for a, _ in cases])
+def test_hostile_input_is_exit_2_naming_it_and_writes_nothing(hostile_dir, capsys, family, argv, needle):
+    from wormfield import cli
+
+    before = sorted(os.listdir(hostile_dir))
+    try:
+        code = cli.main(argv)
+    except SystemExit as e:  # argparse's own refusal of an option's value
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and "Traceback" not in err, err
+    assert sorted(os.listdir(hostile_dir)) == before  # nothing written, nothing replaced
+    assert (hostile_dir / "existing.mcap").read_text() == "a user's file"
+
+
+def test_the_readmes_exit_codes_are_the_command_lines():
+    """The README's exit-code paragraph names exactly the codes ``cli.main`` documents
+    (and the hostile cases above expect one of them)."""
+    from wormfield import cli
+
+    with open(os.path.join(ROOT, "README.md")) as fh:
+        readme = fh.read()
+    paragraph = readme[readme.index("Exit codes:"):].split("\n\n")[0]
+    in_readme = {int(c) for c in re.findall(r"(?<![\w.])(\d{1,3})(?= (?:done|the simulation|bad input|an "
+                                            r"internal|/ 143|stopped))", paragraph)}
+    in_main = {int(c) for c in re.findall(r"\b(\d{1,3})\b", cli.main.__doc__)}
+    assert in_readme == in_main == {0, 1, 2, 3, 130, 143}
