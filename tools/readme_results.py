@@ -1,7 +1,9 @@
 """The README's results section, generated from the committed result files.
 
     python tools/readme_results.py            # print the section
-    python tools/readme_results.py --write    # replace it in README.md
+    python tools/readme_results.py --write    # the suite's tables and figures in its folder
+                                              # (wormfield bench --report), then the section
+                                              # in README.md
 
 The section lies between the markers ``<!-- results: begin -->`` and ``<!-- results: end
 -->``; ``tests/api/test_docs.py`` fails when the README's copy differs from what this
@@ -110,11 +112,21 @@ def replace_in(text: str, new: str) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--write", action="store_true", help="replace the section in README.md")
+    ap.add_argument("--write", action="store_true",
+                    help="write the suite's tables and figures, and the section in README.md")
     args = ap.parse_args()
     if not args.write:
         print(section())
         return
+    import sys
+
+    sys.path.insert(0, ROOT)
+    from wormfield.experiments.bench import report
+
+    folder = os.path.join(ROOT, os.path.dirname(BENCH))
+    written = report(folder)  # the suite's results.md and figures, from its results.json
+    print(f"wrote {os.path.relpath(folder, ROOT)}/results.md, "
+          + ", ".join(os.path.basename(f) for f in written["files"]))
     path = os.path.join(ROOT, "README.md")
     with open(path) as fh:
         text = fh.read()
