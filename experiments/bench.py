@@ -141,8 +141,8 @@ def load_scenarios(suite: str) -> dict:
     if suite in ("all", "ladders"):
         for path in sorted(glob.glob(os.path.join(root, "ladders", "*.toml"))):
             out.update(_rungs(path, _read(path)))
-    for name, sc in out.items():
-        rule_of(sc)  # a rule that does not fit its terrain is refused before any run
+    for sc in out.values():
+        sc["rule"] = rule_of(sc)  # made once; a rule that does not fit its terrain is refused before any run
     return out
 
 
@@ -274,7 +274,7 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
     for name, sc in scenarios.items():
         length = duration or (8.0 if quick else float(sc["scenario"].get("duration", 20.0)))
         count = seeds or (1 if quick else sc["scenario"].get("seeds", SEEDS))
-        rule = rule_of(sc)
+        rule = sc["rule"]
         for ctrl in controllers:
             runs = [(s, HELD_OUT) for s in seeds_of(count)]
             if not quick and ctrl == trained_on["controller"] and name in trained_on["scenarios"]:

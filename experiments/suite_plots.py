@@ -26,6 +26,18 @@ def _ground(scenario: dict):
     return make_terrain(config.Terrain(**scenario.get("config", {}).get("terrain", {})))
 
 
+def _save(fig, title: str | None, path: str) -> str:
+    """The figure, titled, laid out and written to ``path`` (PNG, 80 dpi), then closed."""
+    import matplotlib.pyplot as plt
+
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
 def draw_ground(ax, ground, xlim, ylim) -> None:
     """The walls' and the step's edges as lines, a friction patch shaded."""
     xs = np.linspace(*xlim, 300)
@@ -67,7 +79,7 @@ def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -
     import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
 
-    from .bench import load_scenarios, rule_of
+    from .bench import load_scenarios
 
     scenarios = scenarios if scenarios is not None else load_scenarios("all")
     names = list(dict.fromkeys(r["scenario"] for r in results))
@@ -85,7 +97,7 @@ def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -
         ax.plot(*np.mean(starts, axis=0), "ko", ms=4)
         sc = scenarios.get(name)
         if sc is not None:
-            _draw_rule(ax, rule_of(sc), np.mean(starts, axis=0))
+            _draw_rule(ax, sc["rule"], np.mean(starts, axis=0))
         pts = np.concatenate([np.asarray(r["trajectory"]) for r in runs]) if runs else np.zeros((1, 2))
         pad = 0.25
         xlim = (pts[:, 0].min() - pad, pts[:, 0].max() + pad)
@@ -109,12 +121,7 @@ def trajectories(results: list[dict], out: str, scenarios: dict | None = None) -
                   fontsize=6, loc="best", framealpha=0.7)
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
-    fig.suptitle("the centre of mass seen from above", fontsize=10)
-    fig.tight_layout()
-    path = os.path.join(out, "trajectories.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _save(fig, "the centre of mass seen from above", os.path.join(out, "trajectories.png"))
 
 
 def speeds(rows: list[dict], out: str, controllers=("open_loop", "feedback", "sine")) -> str:
@@ -139,11 +146,7 @@ def speeds(rows: list[dict], out: str, controllers=("open_loop", "feedback", "si
     ax.set_ylabel("speed (body lengths / min)")
     ax.set_title("speed along the initial heading: mean over seeds, whiskers one standard deviation", fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = os.path.join(out, "speed.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _save(fig, None, os.path.join(out, "speed.png"))
 
 
 def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedback", "sine")) -> str | None:
@@ -185,12 +188,8 @@ def ladder_plots(items: list[dict], out: str, controllers=("open_loop", "feedbac
             twin.tick_params(labelsize=7)
             if j == len(controllers) - 1:
                 twin.set_ylabel("speed (BL/min)", fontsize=7)
-    fig.suptitle("ladders: success over held-out seeds (bars) and speed (line) at each rung", fontsize=10)
-    fig.tight_layout()
-    path = os.path.join(out, "ladders.png")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return path
+    return _save(fig, "ladders: success over held-out seeds (bars) and speed (line) at each rung",
+                 os.path.join(out, "ladders.png"))
 
 
 def plots(results: list[dict], rows: list[dict], out: str, scenarios: dict | None = None) -> list[str]:

@@ -159,7 +159,7 @@ def trial_jobs(spec: dict, number: int, values: dict, out: str, arch: str, preci
         length = spec["duration"] or float(sc["scenario"].get("duration", 20.0))
         for seed in spec["seeds"]:
             job = dict(scenario=name, controller=spec["controller"], seed=seed, duration=length, arch=arch,
-                       precision=precision, rule=bench.rule_of(sc), trial=number,
+                       precision=precision, rule=sc["rule"], trial=number,
                        overrides=bench.seed_sets(seed) + spec["settings"] + bench.overrides_of(sc, spec["controller"])
                        + [bench.NOISE] + sets,
                        mcap=os.path.join(out, "runs", f"t{number}_{name}_s{seed}.mcap"))

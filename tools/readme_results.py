@@ -16,8 +16,10 @@ import argparse
 import json
 import math
 import os
+import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)  # the checkout's wormfield, installed or not
 BENCH = "studies/suite/goals/results.json"
 PERF = "benchmarks/results/perf_cpu_f32.json"
 BEGIN, END = "<!-- results: begin -->", "<!-- results: end -->"
@@ -38,9 +40,6 @@ def _num(v, fmt: str) -> str:
 
 
 def bench_section() -> list[str]:
-    import sys
-
-    sys.path.insert(0, ROOT)
     from wormfield.experiments.bench import ladders, load_scenarios, worker_minutes
 
     data = _load(BENCH)
@@ -118,9 +117,6 @@ def main() -> None:
     if not args.write:
         print(section())
         return
-    import sys
-
-    sys.path.insert(0, ROOT)
     from wormfield.experiments.bench import report
 
     folder = os.path.join(ROOT, os.path.dirname(BENCH))

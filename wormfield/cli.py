@@ -218,11 +218,7 @@ def _viewer(args):
 def _rule(args) -> dict | None:
     """``--scenario``'s success rule, to judge the run by (None without a scenario)."""
     sc = _scenario(args)
-    if sc is None:
-        return None
-    from .experiments import bench
-
-    return bench.rule_of(sc)
+    return None if sc is None else sc["rule"]
 
 
 def cmd_run(args) -> int:

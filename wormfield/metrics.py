@@ -37,8 +37,8 @@ class Metrics:
     KYMOGRAPH_RECORDS = 3000
     TRAJECTORY_RECORDS = 4096
     # the columns of a record's row
-    T, COM, HEADING, LENGTH, WORK, ROLL, PITCH, TAIL, HEAD = 0, slice(1, 4), 4, 5, 6, 7, 8, slice(9, 11), slice(11, 13)
-    COLUMNS = 13
+    T, COM, HEADING, LENGTH, WORK, ROLL, PITCH = 0, slice(1, 4), 4, 5, 6, 7, 8
+    COLUMNS = 9
     ROLLED_OVER = math.pi / 2  # rad: past this the body lies on its back or side beyond
     STRAIGHT_DEG = 5.0  # a heading change below this is no turn: its radius is nan
 
@@ -52,9 +52,8 @@ class Metrics:
         self.recent = RecentRows(keep, self.COLUMNS)
         self.strain = RecentRows(keep, sim.rings - 1)  # the sections' strain along the body
         self.squeeze = RecentRows(keep, sim.rings)
-        # t, centre of mass (x, y, z), the tail ring's centre (x, y), the head ring's (x, y),
-        # the heading (unwrapped)
-        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 9)
+        # t, centre of mass (x, y, z), the tail ring's centre (x, y), the heading (unwrapped)
+        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 7)
         self.first = None  # the first record's row
         self.record_dt = float("nan")  # s between the first two records
         self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
@@ -71,11 +70,9 @@ class Metrics:
         """The times of ``trajectory``'s rows, s."""
         return self.path.rows()[:, 0]
 
-    def end_paths(self) -> tuple[np.ndarray, np.ndarray]:
-        """The tail ring's and the head ring's centres (x, y), m, at ``trajectory``'s
-        times: two (rows, 2) arrays."""
-        rows = self.path.rows()
-        return rows[:, 4:6], rows[:, 6:8]
+    def tail_path(self) -> np.ndarray:
+        """(rows, 2) the tail ring's centre (x, y), m, at ``trajectory``'s times."""
+        return self.path.rows()[:, 4:6]
 
     @property
     def count(self) -> int:
@@ -104,14 +101,13 @@ class Metrics:
             self.largest_pitch = max(self.largest_pitch, abs(pitch - self.first[self.PITCH]))
         if abs(roll) > self.ROLLED_OVER and math.isnan(self.rolled_over_at):
             self.rolled_over_at = obs.t
-        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll, pitch,
-                        *centres[-1, :2], *centres[0, :2]], float)
+        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll, pitch], float)
         if self.first is None:
             self.first = row
         elif self.count == 1:
             self.record_dt = row[self.T] - self.first[self.T]
         self.recent.add(row)
-        self.path.add(np.concatenate([row[:4], row[self.TAIL], row[self.HEAD], [head]]))
+        self.path.add(np.array([*row[:4], *centres[-1, :2], head]))
         self.strain.add(observe.section_strain(self.g, x)[0])
         self.squeeze.add(obs.act_c[w].mean(axis=1))
         speed = 0.0
@@ -232,7 +228,7 @@ def judge(metrics: Metrics, rule: dict) -> dict:
     nan: never) and ``margin`` (at the end of the run, how far beyond the rule's line,
     distance or angle it was, negative when short; in ``margin_unit``, m or deg)."""
     rows = metrics.path.rows()
-    return judge_path(rows[:, 0], rows[:, 4:6], rows[:, 8], rule)
+    return judge_path(rows[:, 0], rows[:, 4:6], rows[:, 6], rule)
 
 
 def judge_path(times: np.ndarray, tail: np.ndarray, heading: np.ndarray, rule: dict) -> dict:

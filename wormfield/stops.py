@@ -64,25 +64,9 @@ class StopRequest:
         return signal.Signals(self.signum).name
 
 
-class StopNow:
+class StopNow(StopRequest):
     """SIGINT and SIGTERM raise ``Stopped`` at once while the block lasts: for work with
-    nothing to finish, only something to undo (a replay writing its file). Outside the
-    main thread nothing is installed."""
+    nothing to finish, only something to undo (a replay writing its file)."""
 
-    def __init__(self):
-        self._old = {}
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            for s in STOPPED:
-                self._old[s] = signal.signal(s, self._raise)
-        return self
-
-    def __exit__(self, *exc):
-        for s, handler in self._old.items():
-            signal.signal(s, handler)
-        return False
-
-    @staticmethod
-    def _raise(signum, frame):
+    def _note(self, signum, frame):
         raise Stopped(signum)
