@@ -135,9 +135,12 @@ def format_field_rows(rows, machine_gmac: float) -> str:
 
 
 # the body's rows: the default solver and the ring-matching one, each at the substep it is
-# calibrated at (mechanics.params.SOLVER_SUBSTEP), and the ring-matching one on a 4x finer mesh
-BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi")), ("default 12 x 28, shape", dict(solver="shape")),
-              ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56))]
+# calibrated at (mechanics.params.SOLVER_SUBSTEP), the ring-matching one at 0.5 ms too
+# (its fidelity at both: mechanics/CALIBRATION.md, "The solver") and on a 4x finer mesh;
+# each (name, BodyParams keys, substep or None for the solver's)
+BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi"), None), ("default 12 x 28, shape", dict(solver="shape"), None),
+              ("12 x 28, shape at 0.5 ms", dict(solver="shape"), 5e-4),
+              ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56), None)]
 
 
 @ti.kernel
@@ -168,10 +171,10 @@ def body_rows(quick: bool = False) -> list[dict]:
 
     seconds = 0.5 if quick else 2.0
     rows = []
-    for name, case in BODY_CASES:
+    for name, case, dt in BODY_CASES:
         p = BodyParams(**case)
         t0 = time.perf_counter()
-        body = Body(build(p), dt=SOLVER_SUBSTEP[p.solver])
+        body = Body(build(p), dt=dt or SOLVER_SUBSTEP[p.solver])
         body.set_activation(*prescribed.wave(p.rings, p.strands, 0.0, 1.0, 0.67, 0.5))
         body.step(1)
         ti.sync()

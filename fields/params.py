@@ -12,6 +12,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from wormfield.errors import ConfigError
+
 BOUNDARIES = ("soft", "zero", "mirror", "circular")
 INTEGRATORS = ("euler", "heun")
 INITIAL_PATTERNS = ("sine", "bump")
@@ -91,8 +93,8 @@ class FieldParams:
         # forward Euler of dX/dt = (-X + S(.)) / tau is stable only for dt < 2 tau; keep a
         # margin so that the relaxation itself is not oscillatory (dt < tau).
         if self.dt >= min(self.tau_e, self.tau_i):
-            raise ValueError(
-                f"FieldParams.dt = {self.dt}: must be < min(tau_e, tau_i) = "
+            raise ConfigError(
+                f"fields.dt = {self.dt}: must be < min(tau_e, tau_i) = "
                 f"{min(self.tau_e, self.tau_i)} for the integrator to relax without overshoot")
 
     def replace(self, **changes) -> "FieldParams":
@@ -121,7 +123,7 @@ class FieldParams:
 
 
 def _fail(p, name, allowed):
-    raise ValueError(f"FieldParams.{name} = {getattr(p, name)!r}: must be {allowed}")
+    raise ConfigError(f"fields.{name} = {getattr(p, name)!r}: must be {allowed}")
 
 
 def _check_int(p, name, lo):

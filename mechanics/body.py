@@ -534,15 +534,32 @@ class Body:
         per ring, whatever the order of its arcs: arcs corrected one after the other
         each read what the one before had moved, so that a lowest point close to a node
         touched on both of its arcs in one order and on one in the other, and a run and
-        its mirror image parted (tests/physics/test_closed_loop.py)."""
+        its mirror image parted (tests/physics/test_closed_loop.py). The ring's frame
+        (the way down in its plane) is the same for all its arcs and each node's angle
+        in it is shared by its two arcs, so both are computed once a ring (a quarter of
+        a substep's time when each arc computed its own)."""
         best_i, best_depth = -1, 0.0
         best_wi, best_wj = 0.0, 0.0
         best_p, best_n = ti.Vector([0.0, 0.0, 0.0]), ti.Vector([0.0, 0.0, 1.0])
-        for j in range(self.sectors):
-            i = k * self.sectors + j
-            found, wi, wj, p, n, depth = self._arc_bottom(b, i)
-            if found and depth > best_depth:
-                best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
+        a = self.axis[b]
+        c = self.ring_centre[b, k]
+        gx0, gy0 = self._smooth_slope(c[0], c[1])
+        n0 = ti.Vector([-gx0, -gy0, 1.0]).normalized()
+        u = -n0 + n0.dot(a) * a  # the way down, in the ring's plane
+        if u.norm() > 1e-9:
+            u = u.normalized()
+            e = a.cross(u)
+            first = k * self.sectors
+            ri = self._across(b, first, c, a)
+            ai = ti.atan2(ri.dot(e), ri.dot(u))
+            for j in range(self.sectors):
+                i = first + j
+                rj = self._across(b, self._next_in_ring(i), c, a)
+                aj = ti.atan2(rj.dot(e), rj.dot(u))
+                found, wi, wj, p, n, depth = self._arc_bottom(ri, rj, ai, aj, c, u)
+                if found and depth > best_depth:
+                    best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
+                ri, ai = rj, aj
         if best_i >= 0:
             self._arc_contact(b, best_i, self._next_in_ring(best_i), best_wi, best_wj, best_p, best_n, best_depth,
                               dt, mu_s, mu_k, fwd, bwd, side)
@@ -551,6 +568,12 @@ class Body:
     def _next_in_ring(self, i):
         k = i // self.sectors
         return k * self.sectors + (i - k * self.sectors + 1) % self.sectors
+
+    @ti.func
+    def _across(self, b, i, c, a):
+        """Node i's offset from its ring's centre ``c``, across the body's axis ``a``."""
+        r = self.x[b, i] - c
+        return r - r.dot(a) * a
 
     @ti.func
     def _friction_multiplier(self, b, px, py, slip, lt, fwd, bwd, side):
@@ -563,46 +586,35 @@ class Body:
         return mult
 
     @ti.func
-    def _arc_bottom(self, b, i):
-        """Where the ring's arc from node i to the next node of its ring touches the ground,
-        if it does: (found, wi, wj, the point, the ground's normal there, its depth). The fibers
-        between the crossings run round the tube, not straight, so each ring's contact
-        surface is the circle through its nodes (about the ring's centre, across the
-        body's axis; the radius interpolated between the arc's ends). Where the circle's
-        lowest point lies between the two nodes (at node i, or on toward the next) and
-        below the ground, that point is the touch (``_arc_contact`` projects it out and
-        holds it by Coulomb friction, its correction shared by the two nodes in
-        proportion to its place between them: the force acts where the ring touches,
-        with its moment). With contact at the crossings alone, the section is a polygon
-        standing on a line of crossings, which rolls off it (mechanics/CALIBRATION.md,
-        "Roll")."""
-        k = i // self.sectors
-        j = self._next_in_ring(i)
+    def _arc_bottom(self, ri, rj, ai, aj, c, u):
+        """Where a ring's arc from node i to the next node of its ring touches the ground,
+        if it does: (found, wi, wj, the point, the ground's normal there, its depth);
+        ``ri``, ``rj`` the two nodes' offsets across the body's axis from the ring's
+        centre ``c``, ``ai``, ``aj`` their angles from ``u``, the way down in the ring's
+        plane. The fibers between the crossings run round the tube, not straight, so
+        each ring's contact surface is the circle through its nodes (about the ring's
+        centre, across the body's axis; the radius interpolated between the arc's ends).
+        Where the circle's lowest point lies between the two nodes (at node i, or on
+        toward the next) and below the ground, that point is the touch (``_arc_contact``
+        projects it out and holds it by Coulomb friction, its correction shared by the
+        two nodes in proportion to its place between them: the force acts where the ring
+        touches, with its moment). With contact at the crossings alone, the section is a
+        polygon standing on a line of crossings, which rolls off it
+        (mechanics/CALIBRATION.md, "Roll")."""
         found = False
         wi, wj, depth = 0.0, 0.0, 0.0
         p = ti.Vector([0.0, 0.0, 0.0])
-        a = self.axis[b]
-        c = self.ring_centre[b, k]
-        gx0, gy0 = self._smooth_slope(c[0], c[1])
-        n = ti.Vector([-gx0, -gy0, 1.0]).normalized()
-        u = -n + n.dot(a) * a  # the way down, in the ring's plane
-        if u.norm() > 1e-9:
-            u = u.normalized()
-            e = a.cross(u)
-            ri, rj = self.x[b, i] - c, self.x[b, j] - c
-            ri -= ri.dot(a) * a
-            rj -= rj.dot(a) * a
-            ai, aj = ti.atan2(ri.dot(e), ri.dot(u)), ti.atan2(rj.dot(e), rj.dot(u))
-            # the bottom between them (at node i included, at node j left to the next arc)
-            if ai * aj <= 0.0 and aj != 0.0 and ti.abs(ai - aj) < math.pi:
-                t = ai / (ai - aj)
-                wi, wj = 1.0 - t, t
-                p = c + (wi * ri.norm() + wj * rj.norm()) * u
-                h, gx, gy = self._ground(p[0], p[1])
-                n = ti.Vector([-gx, -gy, 1.0]).normalized()
-                phi = (p[2] - self.node_radius - h) * n[2]
-                if phi < 0.0:
-                    found, depth = True, -phi
+        n = ti.Vector([0.0, 0.0, 1.0])
+        # the bottom between them (at node i included, at node j left to the next arc)
+        if ai * aj <= 0.0 and aj != 0.0 and ti.abs(ai - aj) < math.pi:
+            t = ai / (ai - aj)
+            wi, wj = 1.0 - t, t
+            p = c + (wi * ri.norm() + wj * rj.norm()) * u
+            h, gx, gy = self._ground(p[0], p[1])
+            n = ti.Vector([-gx, -gy, 1.0]).normalized()
+            phi = (p[2] - self.node_radius - h) * n[2]
+            if phi < 0.0:
+                found, depth = True, -phi
         return found, wi, wj, p, n, depth
 
     @ti.func

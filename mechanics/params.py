@@ -11,6 +11,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+from wormfield.errors import ConfigError, InputError
+
 # The body's largest substep: with one Gauss-Seidel pass per substep the lattice's
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
@@ -104,38 +106,38 @@ class BodyParams:
                      "longitudinal_compliance", "end_cap_compliance", "actuator_tau", "ring_shape_stiffness"):
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
-                raise ValueError(f"BodyParams.{name} = {v!r}: must be a number > 0")
+                raise ConfigError(f"body.{name} = {v!r}: must be a number > 0")
         for name in ("damping", "drag"):
             if not _finite(getattr(self, name)) or getattr(self, name) < 0:
-                raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be a number >= 0")
+                raise ConfigError(f"body.{name} = {getattr(self, name)!r}: must be a number >= 0")
         if not isinstance(self.strands, int) or self.strands < 6 or self.strands % 2:
-            raise ValueError(f"BodyParams.strands = {self.strands!r}: must be an even integer >= 6")
+            raise ConfigError(f"body.strands = {self.strands!r}: must be an even integer >= 6")
         if not isinstance(self.rings, int) or self.rings < 8:
-            raise ValueError(f"BodyParams.rings = {self.rings!r}: must be an integer >= 8")
+            raise ConfigError(f"body.rings = {self.rings!r}: must be an integer >= 8")
         if not _finite(self.jacobi_omega) or not 0 < self.jacobi_omega <= 2:
-            raise ValueError(f"BodyParams.jacobi_omega = {self.jacobi_omega!r}: must be in (0, 2]")
+            raise ConfigError(f"body.jacobi_omega = {self.jacobi_omega!r}: must be in (0, 2]")
         if not _finite(self.payload_share) or not 0 <= self.payload_share < 1:
-            raise ValueError(f"BodyParams.payload_share = {self.payload_share!r}: must be in [0, 1)")
+            raise ConfigError(f"body.payload_share = {self.payload_share!r}: must be in [0, 1)")
         for name in ("end_caps", "arc_contact"):
             if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"BodyParams.{name} = {getattr(self, name)!r}: must be true or false")
+                raise ConfigError(f"body.{name} = {getattr(self, name)!r}: must be true or false")
         if self.end_cap_chords not in END_CAP_CHORDS:
-            raise ValueError(f"BodyParams.end_cap_chords = {self.end_cap_chords!r}: must be one of "
+            raise ConfigError(f"body.end_cap_chords = {self.end_cap_chords!r}: must be one of "
                              f"{', '.join(map(repr, END_CAP_CHORDS))}")
         if self.solver not in SOLVERS:
-            raise ValueError(f"BodyParams.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
+            raise ConfigError(f"body.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
         if not isinstance(self.soft_passes, int) or isinstance(self.soft_passes, bool) or not 1 <= self.soft_passes <= 8:
-            raise ValueError(f"BodyParams.soft_passes = {self.soft_passes!r}: must be an integer in [1, 8]")
+            raise ConfigError(f"body.soft_passes = {self.soft_passes!r}: must be an integer in [1, 8]")
         if not _finite(self.chebyshev_rho) or not 0.0 <= self.chebyshev_rho < 1.0:
-            raise ValueError(f"BodyParams.chebyshev_rho = {self.chebyshev_rho!r}: must be a number in [0, 1)")
+            raise ConfigError(f"body.chebyshev_rho = {self.chebyshev_rho!r}: must be a number in [0, 1)")
         if not _finite(self.sor_omega) or not 0.0 < self.sor_omega < 2.0:
-            raise ValueError(f"BodyParams.sor_omega = {self.sor_omega!r}: must be a number in (0, 2)")
+            raise ConfigError(f"body.sor_omega = {self.sor_omega!r}: must be a number in (0, 2)")
         if not isinstance(self.fiber_passes, int) or not 1 <= self.fiber_passes <= 8:
-            raise ValueError(f"BodyParams.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
+            raise ConfigError(f"body.fiber_passes = {self.fiber_passes!r}: must be an integer in [1, 8]")
         for name in ("squeeze_max", "contract_max"):
             v = getattr(self, name)
             if not _finite(v) or not 0 <= v < 0.9:
-                raise ValueError(f"BodyParams.{name} = {v!r}: must be in [0, 0.9)")
+                raise ConfigError(f"body.{name} = {v!r}: must be in [0, 0.9)")
 
     @property
     def ring_spacing(self) -> float:
@@ -152,7 +154,7 @@ class BodyParams:
     def from_braid_angle(cls, braid_angle_deg: float, **kw) -> "BodyParams":
         """Parameters whose ring count gives (about) this braid angle, in (0, 90) degrees."""
         if not _finite(braid_angle_deg) or not 0 < braid_angle_deg < 90:
-            raise ValueError(f"braid_angle_deg = {braid_angle_deg!r}: must be in (0, 90) degrees")
+            raise InputError(f"braid_angle_deg = {braid_angle_deg!r}: must be in (0, 90) degrees")
         base = cls(**kw)
         chord = 2 * base.radius * math.sin(math.pi / (2 * base.strands))
         spacing = chord / math.tan(math.radians(braid_angle_deg))
@@ -176,9 +178,9 @@ class ContactParams:
         for name in ("mu_static", "mu_kinetic", "forward", "backward", "sideways"):
             v = getattr(self, name)
             if not _finite(v) or v < 0:
-                raise ValueError(f"ContactParams.{name} = {v!r}: must be a number >= 0")
+                raise ConfigError(f"contact.{name} = {v!r}: must be a number >= 0")
         if self.mu_kinetic > self.mu_static:
-            raise ValueError(f"ContactParams.mu_kinetic = {self.mu_kinetic}: must be <= mu_static "
+            raise ConfigError(f"contact.mu_kinetic = {self.mu_kinetic}: must be <= mu_static "
                              f"= {self.mu_static}")
 
 

@@ -15,9 +15,18 @@ its parameter gives at any substep: each substep, per worm and ring,
 3. every node moved by the same share ``s`` of the way from its in-plane offset to its
    goal, out-of-plane offsets left to the other springs. ``s = kappa dt^2 / (1 + kappa
    dt^2)`` is an implicit (backward Euler) step of a spring of stiffness kappa per kg of
-   the node's mass toward the goal, so the ring's stiffness is kappa whatever dt.
+   the node's mass toward the goal, so the ring's stiffness is kappa whatever dt;
+4. the nodes on the ground left to the contact: in steps 1 to 3 a node weighs its mass
+   times the share of it that did not touch the ground at the last substep
+   (``Body.contact_share``: 0 in the air, 1 at a node touching, the two nodes' shares of
+   an arc's touch between), and it moves by that share of its correction. Matched with
+   the rest, a touching node's correction was a slip that the contact's friction then
+   took back, so the others kept a push the ground paid for: the prescribed crawl's
+   loaded rings crept forward at 1.1 mm/s (the Jacobi body: 0.5) and it ran 2.6 %
+   faster than eq. 3 from the strain it stands on; left to the contact, 0.5 mm/s and
+   0.3 % (mechanics/CALIBRATION.md, "The solver").
 
-One ``s`` for the whole ring, the mass-weighted centroid and the optimal angle make the
+One ``s`` for the whole ring, the weighted centroid and the optimal angle make the
 corrections sum to zero momentum and zero torque about the ring's normal: a matched ring
 neither drifts nor spins itself (the mirror and momentum tests in tests/physics hold it).
 
@@ -84,6 +93,12 @@ class RingShape:
         return (1.0 - f) * a[b, k, self.node_sector[i]] + f * a[b, k, self.node_next[i]]
 
     @ti.func
+    def _weight(self, body: ti.template(), b, i):
+        """Node i's weight in its ring's match: its mass times the share of it off the
+        ground at the last substep (``contact_share``; the module's step 4)."""
+        return body.mass[i] * (1.0 - body.contact_share[b, i])
+
+    @ti.func
     def match(self, body: ti.template(), b, k):
         """Ring k of worm b one substep toward its actuated shape (the module's steps);
         returns the actuators' positive work through the goal, J."""
@@ -96,11 +111,12 @@ class RingShape:
         qc = ti.Vector([0.0, 0.0])
         for j in range(n):
             i = first + j
-            m = body.mass[i]
+            m = self._weight(body, b, i)
             rho = 1.0 - self.squeeze * self._at_node(body.act_c, b, k, i)
             mass += m
             c += m * body.x[b, i]
             qc += (m * rho) * self.rest_offset[i]
+        mass = ti.max(mass, 1e-12 * body.mass[first])  # a ring wholly on the ground: no match
         c /= mass
         qc /= mass
         # the ring's plane: its area vector, and an in-plane basis from the first node
@@ -116,7 +132,7 @@ class RingShape:
         dot, crs = 0.0, 0.0
         for j in range(n):
             i = first + j
-            m = body.mass[i]
+            m = self._weight(body, b, i)
             rho = 1.0 - self.squeeze * self._at_node(body.act_c, b, k, i)
             q = rho * self.rest_offset[i] - qc
             r = body.x[b, i] - c
@@ -140,7 +156,8 @@ class RingShape:
             # the goal's radial motion this substep: rho fell by squeeze * d(activation)
             drho = -self.squeeze * self._at_node(body.dact_c, b, k, i)
             radial = goal.normalized() * (drho * self.rest_offset[i].norm())
-            work += ti.cast((body.mass[i] * force) * d.dot(radial), ti.f64)
-            body.x[b, i] = body.x[b, i] + share * d
+            free = 1.0 - body.contact_share[b, i]
+            work += ti.cast((body.mass[i] * free * force) * d.dot(radial), ti.f64)
+            body.x[b, i] = body.x[b, i] + (share * free) * d
         return ti.max(work, ti.cast(0.0, ti.f64))
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from wormfield.errors import ConfigError
+
 
 AROUND = ("local", "mean", "mirror")
 CONTACT_READINGS = ("nearest", "share")
@@ -68,15 +70,15 @@ class SensorParams:
         for name in ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch", "head_hold", "delay", "noise"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"SensorParams.{name} = {v!r}: must be a finite number")
+                raise ConfigError(f"sensors.{name} = {v!r}: must be a finite number")
         for name in ("head_hold", "delay", "noise"):
             if getattr(self, name) < 0:
-                raise ValueError(f"SensorParams.{name} = {getattr(self, name)!r}: must be >= 0")
+                raise ConfigError(f"sensors.{name} = {getattr(self, name)!r}: must be >= 0")
         if self.contact_reading not in CONTACT_READINGS:
-            raise ValueError(f"SensorParams.contact_reading = {self.contact_reading!r}: must be one of "
+            raise ConfigError(f"sensors.contact_reading = {self.contact_reading!r}: must be one of "
                              f"{', '.join(map(repr, CONTACT_READINGS))}")
         if self.contact_sensors not in CONTACT_SENSORS:
-            raise ValueError(f"SensorParams.contact_sensors = {self.contact_sensors!r}: must be one of "
+            raise ConfigError(f"sensors.contact_sensors = {self.contact_sensors!r}: must be one of "
                              f"{', '.join(map(repr, CONTACT_SENSORS))}")
         if self.around not in AROUND:
-            raise ValueError(f"SensorParams.around = {self.around!r}: must be one of {', '.join(map(repr, AROUND))}")
+            raise ConfigError(f"sensors.around = {self.around!r}: must be one of {', '.join(map(repr, AROUND))}")

@@ -30,12 +30,8 @@ from wormfield.fields.params import SIMULATION_GRID, FieldParams
 from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
-from .errors import InputError
+from .errors import ConfigError
 from .runtime import ARCHES, PRECISIONS
-
-class ConfigError(InputError):
-    """A bad key or value; the message names it and what is allowed."""
-
 
 @dataclass(frozen=True)
 class Simulation:
@@ -465,6 +461,12 @@ def load(path: str | None = None, overrides: list[str] | tuple = ()) -> Config:
     """The embedded default (``Config()``), updated by the TOML file at ``path`` and
     ``key=value`` overrides (``section.key=value``, the value in TOML syntax, strings bare
     or quoted)."""
+    if isinstance(overrides, (str, bytes)) or not hasattr(overrides, "__iter__"):
+        raise ConfigError(f"overrides = {overrides!r}: must be a list of 'section.key=value' strings")
+    overrides = list(overrides)
+    for k, item in enumerate(overrides):
+        if not isinstance(item, str):
+            raise ConfigError(f"overrides[{k}] = {item!r}: must be a 'section.key=value' string")
     data = {}
     if path:
         data = _merge(data, read_toml(path, "config file"))

@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 from . import runtime
 from .config import Config
+from .errors import InputError
 from .metrics import Metrics
 from .simulation import Simulation
 from .stops import STOPPED, StopRequest
@@ -133,9 +134,12 @@ class Recording:
     one ``sim.observe()`` returned last, ``sim.last_observation``) and the worm's
     ``Metrics.add`` row. A failed write (a full disk) is kept in ``failed`` and ends the
     recording; the run asks ``failed`` and stops (``run``). ``out`` must not exist unless
-    ``force``, and its folder must."""
+    ``force``, and its folder must; ``worm`` must be one of the simulation's (checked at
+    the first record, before the file is made)."""
 
     def __init__(self, cfg: Config, out: str, worm: int = 0, force: bool = False):
+        if isinstance(worm, bool) or not isinstance(worm, int) or worm < 0:
+            raise InputError(f"worm = {worm!r}: must be an integer >= 0")
         folder = os.path.dirname(os.path.abspath(out))
         if not os.path.isdir(folder):
             raise FileNotFoundError(f"out = {out!r}: the folder {folder!r} does not exist")
@@ -161,6 +165,8 @@ class Recording:
 
         cfg = self.cfg
         if self.recorder is None:
+            if self.worm >= sim.batch:
+                raise InputError(f"worm = {self.worm}: the simulation has {sim.batch} worm(s), 0 to {sim.batch - 1}")
             rt = runtime.current()
             self.recorder = Recorder(self.out, config_mod.to_toml(cfg),
                                      dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,

@@ -30,6 +30,7 @@ from wormfield.sensors.orientation import contact_roll
 
 from .config import Config
 from .descending import in_body_frame, per_column, signals_at, squeeze
+from .errors import InputError
 
 # a node this far below the ground, or a non-finite value, stops the run as unstable
 PENETRATION_LIMIT = 0.02  # m
@@ -196,9 +197,13 @@ class Simulation:
             key = layout_key(cfg)
             for k, w in enumerate(worms):
                 if layout_key(w) != key:
-                    raise ValueError(f"worm {k}: its config differs from the batch's beyond descending.* "
+                    raise InputError(f"worm {k}: its config differs from the batch's beyond descending.* "
                                      f"and simulation.seed; such runs cannot share one batch")
+            if not worms:
+                raise InputError("worms = []: must hold at least one config (or give None for batch copies of cfg)")
             batch = len(worms)
+        elif isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+            raise InputError(f"batch = {batch!r}: must be an integer >= 1")
         self.worms = worms or [cfg] * batch
         self.seeds = [w.simulation.seed for w in self.worms]
         self.batch = batch
@@ -300,14 +305,14 @@ class Simulation:
 
         worms = range(self.batch) if worm is None else [worm]
         if worm is not None and not (isinstance(worm, int) and not isinstance(worm, bool) and 0 <= worm < self.batch):
-            raise ValueError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
+            raise InputError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
         for name, value in signals.items():
             if name not in ("w_iae", "w_ipe", "turn", "pitch"):
-                raise ValueError(f"set_descending: {name!r} is not a descending signal; "
+                raise InputError(f"set_descending: {name!r} is not a descending signal; "
                                  "allowed: w_iae, w_ipe, turn, pitch")
             lo, hi, _ = RANGES[f"descending.{name}"]
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
-                raise ValueError(f"set_descending: {name} = {value!r}: must be a number in [{lo}, {hi}]")
+                raise InputError(f"set_descending: {name} = {value!r}: must be a number in [{lo}, {hi}]")
         for b in worms:
             self._held[b] = {**self._held.get(b, {}), **{k: float(v) for k, v in signals.items()}}
         if self.coupling is not None:
@@ -329,7 +334,7 @@ class Simulation:
         (``_advance_ahead``); else one control step at a time."""
         self._check_open()
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
-            raise ValueError(f"count = {count!r}: must be a whole number of control steps >= 0")
+            raise InputError(f"count = {count!r}: must be a whole number of control steps >= 0")
         if self.one_launch and not self.cfg.sensors.feedback:
             self._advance_ahead(count)
             return

@@ -1,6 +1,6 @@
 """Where a crawl departs from eq. 3: the strain it stands on, and what slides under load.
 
-    python studies/body/probe_slip.py [--set body.KEY=VALUE ...]
+    python studies/body/probe_slip.py [--set body.KEY=VALUE ...] [--set simulation.substep=S]
     python studies/body/probe_slip.py --neural [--set KEY=VALUE ...]
 
 Eq. 3 assumes that a section touches the ground when its strain has returned to zero
@@ -134,9 +134,10 @@ def main(argv=None) -> int:
                          "any key of the run's config, as `wormfield run --set` takes it")
     ap.add_argument("--neural", action="store_true", help="the closed loop's crawl instead")
     args = ap.parse_args(argv)
-    bad = [s for s in args.set if not s.startswith("body.")]
+    bad = [s for s in args.set if not s.startswith(("body.", "simulation.substep="))]
     if bad and not args.neural:
-        ap.error(f"--set {bad[0]!r}: only body.KEY=VALUE changes the prescribed crawl's body")
+        ap.error(f"--set {bad[0]!r}: only body.KEY=VALUE and simulation.substep=S change the prescribed "
+                 f"crawl's body")
     from wormfield import config, runtime
 
     runtime.init("cpu", "f64")

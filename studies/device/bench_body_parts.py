@@ -1,10 +1,11 @@
 """Where a body substep's time goes: the default body with one part of its solver
 removed at a time (an empty replacement), microseconds per substep.
 
-    python studies/device/bench_body_parts.py [--precision f32]
+    python studies/device/bench_body_parts.py [--precision f32] [--solver shape]
 
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
-Jacobi projection, the fibers' mirrored Gauss-Seidel sweeps, the ground contact. A
+Jacobi projection, the rings' shape matching (``--solver shape``), the fibers' mirrored
+Gauss-Seidel sweeps, the ground contact (the nodes', and the rings' arcs). A
 part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
@@ -16,6 +17,7 @@ import argparse
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
+    ap.add_argument("--solver", choices=["jacobi", "shape"], default="jacobi")
     a = ap.parse_args()
 
     from wormfield import runtime
@@ -27,7 +29,7 @@ def main() -> int:
     from wormfield.mechanics import terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
-    from wormfield.mechanics.params import BodyParams
+    from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
 
     @ti.data_oriented
     class NoDamping(Body):
@@ -59,13 +61,32 @@ def main() -> int:
         def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
             pass
 
-    g = build(BodyParams())
+    @ti.data_oriented
+    class NoArcContact(Body):
+        @ti.func
+        def _contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
+            pass
+
+    parts = [("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
+             ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
+             ("without node contact", NoContact), ("without arc contact", NoArcContact)]
+    if a.solver == "shape":
+        @ti.data_oriented
+        class NoRingShape(Body):
+            def __init__(self, *args, **kw):
+                super().__init__(*args, **kw)
+                self.ring_shape.match = self._no_match
+
+            @ti.func
+            def _no_match(self, body: ti.template(), b, k):
+                return ti.cast(0.0, ti.f64)
+
+        parts.append(("without ring matching", NoRingShape))
+    g = build(BodyParams(solver=a.solver))
     full = None
-    print(f"default body, {a.precision}: us per substep (and the part's share)")
-    for name, cls in (("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
-                      ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
-                      ("without contact", NoContact)):
-        body = cls(g)
+    print(f"default body, {a.solver} solver, {a.precision}: us per substep (and the part's share)")
+    for name, cls in parts:
+        body = cls(g, dt=SOLVER_SUBSTEP[a.solver])
         body.reset(placed(g, terrain.flat()))
         body.set_activation(0.5, 0.3)
         body.step(1)  # compile

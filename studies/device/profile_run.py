@@ -1,7 +1,7 @@
 """Profile the default coupled run: Taichi's kernel profiler and the host's cProfile,
 then where the wall time of a record interval goes, timed without a profiler.
 
-    python studies/device/profile_run.py [--duration 10] [--precision f32] [--top 20]
+    python studies/device/profile_run.py [--duration 10] [--precision f32] [--top 20] [--set KEY=VALUE ...]
 
 1. Runs the embedded default (after one control step to compile), prints the kernels'
    time per call and in all, then the host functions by their own time; the wall time
@@ -26,6 +26,7 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     ap.add_argument("--top", type=int, default=20)
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="config overrides, as run's")
     a = ap.parse_args()
 
     import taichi as ti
@@ -35,7 +36,7 @@ def main() -> int:
     from wormfield.simulation import Simulation
 
     runtime.init("cpu", a.precision, kernel_profiler=True)
-    cfg = config.load(None, [f"simulation.duration={a.duration}", f'simulation.precision="{a.precision}"'])
+    cfg = config.load(None, [f"simulation.duration={a.duration}", f'simulation.precision="{a.precision}"', *a.set])
     sim = Simulation(cfg)
     sim.control_step()  # compile outside the profile
     ti.profiler.clear_kernel_profiler_info()

@@ -2,7 +2,8 @@
 what must come back: exit 2 with one line naming the thing and what is allowed, no
 traceback, nothing written. Each case runs ``wormfield.cli.main`` in this process (none
 starts Taichi); a bug found by a fresh hostile sweep becomes a case here. The exit codes
-met are the README's."""
+met are the README's. The last family is the Python API's (``API_CASES``): what a script
+gives the library, refused as an ``InputError`` naming the argument."""
 
 import os
 import re
@@ -31,7 +32,7 @@ CASES = {
         (["check", "--set", "simulation.seed=1.5"], "simulation.seed = 1.5: must be an integer"),
         (["check", "--set", 'sensors.feedback="yes"'], "sensors.feedback = 'yes': must be true or false"),
         (["check", "--set", 'terrain.kind="lava"'], "terrain.kind = 'lava': must be one of"),
-        (["check", "--set", "body.rings=3"], "BodyParams.rings = 3: must be an integer >= 8"),
+        (["check", "--set", "body.rings=3"], "body.rings = 3: must be an integer >= 8"),
         (["check", "--set", "control.field_margin=1000"], "control.field_margin = 1000: must leave"),
         (["check", "--set", "simulation.control_dt=0.0033"], "must be a whole number of simulation.substep"),
         (["check", "--set", "world.start_jitter_m=5"], "world.start_jitter_m = 5.0: must be >= 0 and <= 0.1"),
@@ -122,3 +123,84 @@ def test_the_readmes_exit_codes_are_the_command_lines():
                                             r"internal|/ 143|stopped))", paragraph)}
     in_main = {int(c) for c in re.findall(r"\b(\d{1,3})\b", cli.main.__doc__)}
     assert in_readme == in_main == {0, 1, 2, 3, 130, 143}
+
+
+# The Python API's family: what a script gives the library, and what must come back: an
+# ``InputError`` (``ConfigError`` for a config's key) whose message names the argument or
+# ``section.key`` as a config file would, raised before anything is run or written. Each
+# case is (what it does, a function of the shared simulation and a folder, the needle).
+API_CASES = [
+    ("FieldParams(n_axial=0)", lambda sim, d: _section("fields", n_axial=0), "fields.n_axial = 0"),
+    ("BodyParams(strands=True)", lambda sim, d: _section("body", strands=True), "body.strands = True"),
+    ("ContactParams(mu_kinetic > mu_static)", lambda sim, d: _section("contact", mu_static=0.5, mu_kinetic=0.9),
+     "contact.mu_kinetic = 0.9: must be <= mu_static"),
+    ("SensorParams(around='x')", lambda sim, d: _section("sensors", around="x"), "sensors.around = 'x'"),
+    ("SensorParams(feedback='no') in a Config", lambda sim, d: _config(sensors=("feedback", "no")),
+     "sensors.feedback = 'no': must be true or false"),
+    ("load_config(overrides='...')", lambda sim, d: _load(overrides="simulation.duration=1"),
+     "must be a list of 'section.key=value' strings"),
+    ("load_config(overrides=[1])", lambda sim, d: _load(overrides=[1]), "overrides[0] = 1"),
+    ("load_config(a folder)", lambda sim, d: _load(str(d)), "is a directory; give a TOML file"),
+    ("Simulation(batch=0)", lambda sim, d: _simulation(batch=0), "batch = 0: must be an integer >= 1"),
+    ("Simulation(batch=2.0)", lambda sim, d: _simulation(batch=2.0), "batch = 2.0: must be an integer >= 1"),
+    ("Simulation(worms=[])", lambda sim, d: _simulation(worms=[]), "worms = []: must hold at least one config"),
+    ("advance(-1)", lambda sim, d: sim.advance(-1), "count = -1"),
+    ("advance(1.5)", lambda sim, d: sim.advance(1.5), "count = 1.5"),
+    ("set_descending(worm=True)", lambda sim, d: sim.set_descending(True, turn=0.5), "worm = True"),
+    ("set_descending(worm=5)", lambda sim, d: sim.set_descending(5, turn=0.5), "worm = 5"),
+    ("set_descending(turn=nan)", lambda sim, d: sim.set_descending(0, turn=float("nan")), "turn = nan"),
+    ("set_descending(nosuch=1)", lambda sim, d: sim.set_descending(0, nosuch=1.0), "'nosuch' is not a descending"),
+    ("Recording(worm=-1)", lambda sim, d: _recording(d, worm=-1), "worm = -1: must be an integer >= 0"),
+    ("Recording(worm=3) of one worm", lambda sim, d: _recording(d, worm=3).record(sim, None, sim.observe()),
+     "worm = 3: the simulation has 1 worm(s)"),
+]
+
+
+def _section(name, **kw):
+    from wormfield.config import Config
+
+    return type(getattr(Config(), name))(**kw)
+
+
+def _config(sensors):
+    import dataclasses
+
+    import wormfield
+
+    return wormfield.Config(sensors=dataclasses.replace(wormfield.Config().sensors, **{sensors[0]: sensors[1]}))
+
+
+def _load(path=None, overrides=()):
+    import wormfield
+
+    return wormfield.load_config(path, overrides)
+
+
+def _simulation(**kw):
+    import wormfield
+
+    return wormfield.Simulation(wormfield.load_config(), **kw)
+
+
+def _recording(folder, worm):
+    import wormfield
+
+    return wormfield.Recording(wormfield.load_config(), str(folder / "run.mcap"), worm=worm)
+
+
+@pytest.fixture(scope="module")
+def api_sim():
+    import wormfield
+
+    wormfield.init()
+    return wormfield.Simulation(wormfield.load_config(overrides=["simulation.duration=0.1"]))
+
+
+@pytest.mark.parametrize("what, call, needle", API_CASES, ids=[c[0] for c in API_CASES])
+def test_hostile_python_api_calls_are_input_errors_naming_the_argument(api_sim, tmp_path, what, call, needle):
+    from wormfield.errors import InputError
+
+    with pytest.raises(InputError) as e:
+        call(api_sim, tmp_path)
+    assert needle in str(e.value), str(e.value)
+    assert list(tmp_path.iterdir()) == []  # nothing written

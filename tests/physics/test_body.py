@@ -467,7 +467,10 @@ def test_100k_substeps_of_full_actuation_keep_the_body_within_its_physical_bound
     (dict(strands=13), "strands"), (dict(rings=3), "rings"), (dict(mass=0), "mass"),
 ])
 def test_bad_geometry_names_the_parameter(kw, name):
-    with pytest.raises(ValueError, match=f"BodyParams.{name} = "):
+    """As a config file names it (body.KEY), and as the user's input (exit 2), not a bug."""
+    from wormfield.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"^body.{name} = "):
         BodyParams(**kw)
 
 

@@ -72,7 +72,10 @@ def test_noise_is_standard_normal_and_reproducible():
     ("integrator", "rk4"), ("dt", 1.2), ("ramp_fraction", 0.7), ("w_ee", float("nan")),
 ])
 def test_bad_parameters_name_themselves(key, value):
-    with pytest.raises(ValueError, match=f"FieldParams.{key} = "):
+    """As a config file names them (fields.KEY), and as the user's input (exit 2)."""
+    from wormfield.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"^fields.{key} = "):
         FieldParams(**{key: value})
 
 
