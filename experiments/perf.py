@@ -338,3 +338,21 @@ def format_batch_rows(rows) -> str:
         out.append(f"| {r['batch']} | {r['schedule']} | {r['worm_seconds_per_s']:.2f} | {r['vs_one']:.2f}x | "
                    f"{vs_fused} | {r['state_bytes'] / r['batch'] / 1024:.0f} KiB |")
     return "\n".join(out)
+
+
+def history_path(folder: str, table: dict) -> str:
+    """A new file in ``folder`` (made if missing) for one run's ``table`` (``wormfield perf
+    --history``): ``<UTC time>-<commit>-<device>-<precision>.json``, asv's habit of one
+    JSON a run, so that a run's figures are never written over and a history is the
+    folder's files in their names' order."""
+    import os
+
+    os.makedirs(folder, exist_ok=True)
+    stamp = table["time"].replace("-", "").replace(":", "")
+    commit = table["commit"].rsplit(" ", 1)[-1].replace("+", "-")
+    name = "-".join(part for part in (stamp, commit, table["device"], table["precision"]) if part)
+    path, k = os.path.join(folder, name + ".json"), 1
+    while os.path.exists(path):
+        path, k = os.path.join(folder, f"{name}-{k}.json"), k + 1
+    return path
+

@@ -56,6 +56,8 @@ def cmd_perf(args) -> int:
 
     if args.json:
         check_output(args.json, args.force, "--json")
+    if args.history and os.path.exists(args.history) and not os.path.isdir(args.history):
+        raise UsageError(f"--history {args.history!r}: not a folder; give the folder that keeps one JSON a run")
     rt = _init(args)
     print(f"device: {rt.device} ({platform.processor() or platform.machine()}), precision {rt.precision}",
           flush=True)
@@ -74,11 +76,20 @@ def cmd_perf(args) -> int:
     first = perf.first_run_rows(rt.precision) if rt.device in ("x64", "arm64") else []
     if first:
         print(perf.format_first_run_rows(first))
+    from .experiments.workers import code_version
+
+    table = dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine, versions=perf.versions(),
+                 commit=code_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                 field=rows, body=body, coupled=coupled, batch=batch, first_run=first)
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine, versions=perf.versions(),
-                           field=rows, body=body, coupled=coupled, batch=batch, first_run=first), fh, indent=1)
+            json.dump(table, fh, indent=1)
         print(f"wrote {args.json}")
+    if args.history:
+        path = perf.history_path(args.history, table)
+        with open(path, "x") as fh:  # one file a run, never written over
+            json.dump(table, fh, indent=1)
+        print(f"wrote {path}")
     return 0
 
 
@@ -610,6 +621,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="shorter timings")
     p.add_argument("--json", help="also write the table as JSON here")
     p.add_argument("--force", action="store_true", help="overwrite the JSON file if it exists")
+    p.add_argument("--history", metavar="DIR",
+                   help="also keep this run's table as a new JSON file in DIR, named by time, commit, device and "
+                        "precision (benchmarks/results/history/ is the project's)")
     common(p, precision="f32")
     p.set_defaults(func=cmd_perf)
     return ap

@@ -53,6 +53,7 @@ CASES = {
         (["run", "--out", "adir"], "is a directory; give the path of a file"),
         (["run", "--out", "existing.mcap"], "exists"),
         (["perf", "--json", "adir"], "is a directory; give the path of a file"),
+        (["perf", "--history", "existing.mcap"], "not a folder; give the folder that keeps one JSON a run"),
         (["sweep", "adir"], "is a directory; give a TOML file"),
     ],
     "recordings": [
