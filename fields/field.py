@@ -246,6 +246,12 @@ class NeuralField:
                 self._wide_step(self.n_steps + s)
         self.n_steps += n
 
+    def count_steps(self, n: int) -> None:
+        """Count ``n`` steps that another kernel ran through ``advance_worm`` (the
+        coupling's launch, wormfield/coupling.py), or take back ``-n`` that it dropped: the
+        step index the noise is drawn at, as ``step`` keeps it."""
+        self.n_steps += int(n)
+
     @property
     def state_bytes(self) -> int:
         """Bytes of Taichi memory this field holds."""
@@ -255,6 +261,13 @@ class NeuralField:
         return size * sum(int(np.prod(f.shape)) for f in fields)
 
     # --- per-cell stages (shared by both schedules) ---------------------------------------
+    @ti.func
+    def excitatory(self, g, b, i, j):
+        """E of group g (0 circumferential, 1 longitudinal), worm b, cell (i, j), read
+        inside a kernel (the coupling's readout, wormfield/coupling.py; on the host:
+        ``read``)."""
+        return self.X[g, 0, b, i, j]
+
     @ti.func
     def S(self, x):
         return (self.params.sig_gain / (1.0 + self.params.sig_a * fastexp.exp(-self.params.sig_slope * x))

@@ -195,7 +195,7 @@ class Body:
         self.compliance = self._const(compliance)
         # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
         # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection
-        # realises (``_spring_work``), computed once (``_dt_constants``) rather than with
+        # realises (``spring_work``), computed once (``_dt_constants``) rather than with
         # two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
         self.work_stiffness = mem.field(float, self.S - self.n_fibers)
@@ -313,6 +313,19 @@ class Body:
                 self._advance(1, *self.friction_args())
         self.time += max(n, 0) * self.dt
 
+    @ti.func
+    def command(self, b, k, j, circumferential, longitudinal):
+        """Worm b's two actuator commands at ring k, sector j, in [0, 1], set inside a
+        kernel (the coupling's readout, wormfield/coupling.py; on the host:
+        ``set_activation``). The actuators follow them with their lag."""
+        self.cmd_c[b, k, j] = circumferential
+        self.cmd_l[b, k, j] = longitudinal
+
+    def count_substeps(self, n: int) -> None:
+        """Count ``n`` substeps that another kernel ran through ``advance_worm`` (the
+        coupling's launch, wormfield/coupling.py): the body's time, as ``step`` keeps it."""
+        self.time += max(int(n), 0) * self.dt
+
     def friction_args(self) -> tuple:
         """The substep and the friction coefficients, as ``_substeps`` takes them."""
         c = self.contact
@@ -371,7 +384,7 @@ class Body:
         """(batch,) positive mechanical work of the actuators since the reset, J: per
         substep and actuated spring, max(0, F dr) for a rest-length change dr against
         the spring's force F = k (length - rest) (tension positive; k the stiffness the
-        solver realises, see ``_spring_work``). A motor
+        solver realises, see ``spring_work``). A motor
         cannot take energy back, so negative work is not credited."""
         return self.work.to_numpy()
 
@@ -452,7 +465,7 @@ class Body:
         return (1.0 - f) * a[b, k, self.sector_of[c]] + f * a[b, k, self.sector_next[c]]
 
     @ti.func
-    def _rest_length(self, b, c):
+    def rest_length(self, b, c):
         """Rest length under the activations: the rings (and their bending springs) shrink
         with the circumferential activation, the longitudinal springs with theirs, and
         the fiber bending springs follow the braid's shape at the commanded radius."""
@@ -469,7 +482,7 @@ class Body:
         return r
 
     @ti.func
-    def _spring_correction(self, b, c):
+    def spring_correction(self, b, c):
         """XPBD multiplier of spring c along its unit direction: node ``ends[c][0]`` moves
         by its inverse mass times it, the other end by its own times the negative."""
         i, j = self.ends[c][0], self.ends[c][1]
@@ -482,7 +495,7 @@ class Body:
         return corr
 
     @ti.func
-    def _solve_fiber(self, x: ti.template(), b, c, alpha):
+    def solve_fiber(self, x: ti.template(), b, c, alpha):
         """A fiber segment on positions ``x``: fixed rest length, one compliance, ``alpha``
         = compliance / dt^2; each end moves by its inverse mass over w_i + w_j + alpha."""
         i, j = self.ends[c][0], self.ends[c][1]
@@ -496,7 +509,7 @@ class Body:
             x[b, j] = xj - wj * corr
 
     @ti.func
-    def _damping_impulse(self, b, c, keep):
+    def damping_impulse(self, b, c, keep):
         """Spring c's damping: its unit direction n (end 1 to end 0) and dv, each end's
         velocity change along n times its inverse mass being the impulse (0 and a zero
         n for a spring of no length)."""
@@ -513,13 +526,13 @@ class Body:
 
     @ti.func
     def _damp_spring(self, b, c, keep):
-        dv, n = self._damping_impulse(b, c, keep)
+        dv, n = self.damping_impulse(b, c, keep)
         i, j = self.ends[c][0], self.ends[c][1]
         self.v[b, i] = self.v[b, i] - (self.inv_mass[i] * dv) * n  # an impulse along the spring: momentum kept
         self.v[b, j] = self.v[b, j] + (self.inv_mass[j] * dv) * n
 
     @ti.func
-    def _ring_centre(self, b, k):
+    def locate_ring_centre(self, b, k):
         """Ring k's centre (for the arcs' contact)."""
         c = ti.Vector([0.0, 0.0, 0.0])
         for j in range(self.sectors):
@@ -527,7 +540,7 @@ class Body:
         self.ring_centre[b, k] = c / self.sectors
 
     @ti.func
-    def _contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
+    def contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
         """Ring k's contact on its arcs: the circle's lowest point, on the one arc that
         holds it (``_arc_bottom``; where a dented ring has it on more, the deepest), found
         from the ring as it stands before any correction, then projected out. One touch
@@ -649,7 +662,7 @@ class Body:
         self.contact_share[b, j] = ti.max(self.contact_share[b, j], wj)
 
     @ti.func
-    def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
+    def contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
         p = self.x[b, i]
         h, gx, gy = self._ground(p[0], p[1])
         n = ti.Vector([-gx, -gy, 1.0]).normalized()
@@ -689,16 +702,16 @@ class Body:
     def _rest_lengths_and_work(self, b):
         """The soft springs' rest lengths under this substep's activations, kept in
         ``rest_now`` for the Jacobi pass (computed once a substep, not twice); returns the
-        actuators' positive work of the substep (``_spring_work``)."""
+        actuators' positive work of the substep (``spring_work``)."""
         w = ti.cast(0.0, ti.f64)
         for c in range(self.S - self.n_fibers):
-            rest = self._rest_length(b, c)
+            rest = self.rest_length(b, c)
             self.rest_now[b, c] = rest
-            w += self._spring_work(b, c, rest)
+            w += self.spring_work(b, c, rest)
         return w
 
     @ti.func
-    def _spring_work(self, b, c, rest):
+    def spring_work(self, b, c, rest):
         """Positive work of this substep's rest-length change of spring c, if actuated
         (rings and their bending springs, longitudinal springs), against its force, with
         the stiffness the solver gives a soft spring: one Jacobi projection per substep
@@ -723,7 +736,7 @@ class Body:
         constraints leaves a chiral residual that spins the braid up)."""
         nsoft = self.S - self.n_fibers
         for c in range(nsoft):
-            self.corr[b, c] = self._spring_correction(b, c)
+            self.corr[b, c] = self.spring_correction(b, c)
         for c in range(nsoft):
             i, j = self.ends[c][0], self.ends[c][1]
             corr = self.jacobi_omega * self.corr[b, c]
@@ -790,8 +803,8 @@ class Body:
             self.x_alt[b, i] = self.x[b, i]
         for _pass in range(self.fiber_passes):
             for c in range(self.n_fibers):
-                self._solve_fiber(self.x, b, nsoft + c, alpha)
-                self._solve_fiber(self.x_alt, b, nsoft + self.fiber_mirror[c], alpha)
+                self.solve_fiber(self.x, b, nsoft + c, alpha)
+                self.solve_fiber(self.x_alt, b, nsoft + self.fiber_mirror[c], alpha)
         for i in range(self.N):
             self.x[b, i] = 0.5 * (self.x_alt[b, i] + self.x[b, i])
 
@@ -817,16 +830,16 @@ class Body:
         between the field's steps. ``dt`` s and the friction coefficients as
         ``friction_args()`` gives them; the worm's commands ``cmd_c``, ``cmd_l``
         (batch, rings, sectors), in [0, 1], are read as they stand."""
-        self._begin_worm(b)
-        keep = self._keep(dt)
+        self.begin_worm(b)
+        keep = self.damping_keep(dt)
         fiber_alpha = self.geometry.params.fiber_compliance / (dt * dt)
         work = ti.cast(0.0, ti.f64)
         for sub in range(n):
             for k, j in ti.ndrange(self.rings, self.sectors):
-                self._actuator_cell(b, k, j, dt)
+                self.actuator_cell(b, k, j, dt)
             work += self._rest_lengths_and_work(b)
             for i in range(self.N):
-                self._predict_node(b, i, dt)
+                self.predict_node(b, i, dt)
             if ti.static(self.gauss_seidel):
                 self._soft_springs_gauss_seidel(b)
             else:
@@ -838,25 +851,31 @@ class Body:
                 work += ring_work
             self._fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
-                self._clear_contact_node(b, i)
+                self.clear_contact_node(b, i)
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
                 for k in range(self.rings):
-                    self._ring_centre(b, k)
+                    self.locate_ring_centre(b, k)
                 for k in range(self.rings):
-                    self._contact_ring_arcs(b, k, dt, mu_s, mu_k, fwd, bwd, side)
+                    self.contact_ring_arcs(b, k, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):
-                self._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
+                self.contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):
-                self._velocity_node(b, i, dt)
+                self.velocity_node(b, i, dt)
             for c in range(self.S):
                 self._damp_spring(b, c, keep)
         for i in range(self.N):
-            self._average_forces_node(b, i, n)
+            self.average_forces_node(b, i, n)
         self.work[b] = self.work[b] + work
 
-    # --- the substep's stages, item by item (both schedules: mechanics/body_wide.py) ----
+    # --- the substep's stages, item by item. The ti.funcs without a leading underscore,
+    # here and above (rest_length, spring_correction, solve_fiber, damping_impulse,
+    # spring_work, locate_ring_centre, contact_ring_arcs, contact_node), are the interface
+    # both schedules build a substep from (``advance_worm`` in series,
+    # ``mechanics/body_wide.py`` a parallel loop a stage), each for one item (a worm, a
+    # node, a spring, a ring, an actuator cell); those with one are the fused schedule's
+    # own. ----
     @ti.func
-    def _begin_worm(self, b):
+    def begin_worm(self, b):
         """At the start of a ``step`` call: the body's axis (the anisotropy's), the forces
         cleared for the call's average."""
         head = ti.Vector([0.0, 0.0, 0.0])
@@ -870,12 +889,12 @@ class Body:
             self.f_friction[b, i] = ti.Vector([0.0, 0.0, 0.0])
 
     @ti.func
-    def _keep(self, dt):
+    def damping_keep(self, dt):
         """The share of a spring's relative velocity its damping keeps over a substep."""
         return ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
 
     @ti.func
-    def _actuator_cell(self, b, k, j, dt):
+    def actuator_cell(self, b, k, j, dt):
         """Ring k, sector j's actuators one substep toward their commands."""
         follow = ti.min(dt / self.actuator_tau, 1.0)
         ac, al = self.act_c[b, k, j], self.act_l[b, k, j]
@@ -886,23 +905,23 @@ class Body:
         self.dact_l[b, k, j] = dl
 
     @ti.func
-    def _predict_node(self, b, i, dt):
+    def predict_node(self, b, i, dt):
         drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * dt)
         self.v[b, i] = self.v[b, i] * drag_keep + self.gravity[None] * dt
         self.x_prev[b, i] = self.x[b, i]
         self.x[b, i] = self.x[b, i] + self.v[b, i] * dt
 
     @ti.func
-    def _clear_contact_node(self, b, i):
+    def clear_contact_node(self, b, i):
         self.in_contact[b, i] = 0
         self.contact_share[b, i] = 0.0
 
     @ti.func
-    def _velocity_node(self, b, i, dt):
+    def velocity_node(self, b, i, dt):
         self.v[b, i] = (self.x[b, i] - self.x_prev[b, i]) / dt
         self.v_undamped[b, i] = self.v[b, i]
 
     @ti.func
-    def _average_forces_node(self, b, i, n):
+    def average_forces_node(self, b, i, n):
         self.f_normal[b, i] = self.f_normal[b, i] / n
         self.f_friction[b, i] = self.f_friction[b, i] / n

@@ -3,7 +3,8 @@ the batch's worms x their items (actuator cells, nodes, springs, rings), for a G
 a thread per worm (the fused schedule, ``mechanics/body.py``) leaves most of the device
 idle and runs each worm's thousands of springs in series.
 
-The same per-item functions as the fused schedule, in the same order within a substep,
+The same per-item functions as the fused schedule (the body's stage interface, the
+section "the substep's stages" of ``mechanics/body.py``), in the same order within a substep,
 so the same physics to rounding (``tests/physics/test_body_wide.py``); what a thread per
 item changes:
 - a node's corrections (the soft springs' Jacobi pass, the damping's impulses) are
@@ -100,13 +101,13 @@ class WideSteps:
     @ti.kernel
     def _begin(self):
         for b in range(self.body.batch):
-            self.body._begin_worm(b)
+            self.body.begin_worm(b)
             self.work_acc[b] = ti.cast(0.0, ti.f64)
 
     @ti.kernel
     def _end(self, n: ti.i32):
         for b, i in ti.ndrange(self.body.batch, self.body.N):
-            self.body._average_forces_node(b, i, n)
+            self.body.average_forces_node(b, i, n)
         for b in range(self.body.batch):
             self.body.work[b] = self.body.work[b] + self.work_acc[b]
 
@@ -114,18 +115,18 @@ class WideSteps:
     def _substep(self, dt: float, mu_s: float, mu_k: float, fwd: float, bwd: float, side: float):
         B, N = ti.static(self.B, self.N)
         for b, k, j in ti.ndrange(B, self.body.rings, self.body.sectors):
-            self.body._actuator_cell(b, k, j, dt)
+            self.body.actuator_cell(b, k, j, dt)
         for b, c in ti.ndrange(B, self.nsoft):
-            rest = self.body._rest_length(b, c)
+            rest = self.body.rest_length(b, c)
             self.body.rest_now[b, c] = rest
-            self.spring_work[b, c] = ti.cast(self.body._spring_work(b, c, rest), float)
+            self.spring_work[b, c] = ti.cast(self.body.spring_work(b, c, rest), float)
         for b in range(B):  # the substep's work, summed as Body._rest_lengths_and_work sums it
             w = ti.cast(0.0, ti.f64)
             for c in range(self.nsoft):
                 w += ti.cast(self.spring_work[b, c], ti.f64)
             self.work_acc[b] = self.work_acc[b] + w
         for b, i in ti.ndrange(B, N):
-            self.body._predict_node(b, i, dt)
+            self.body.predict_node(b, i, dt)
         # the soft springs by Jacobi (Body._soft_springs_jacobi): all corrections, then
         # each node's gathered
         cheb = ti.static(self.body.chebyshev)  # Chebyshev-weighted passes (Body._soft_springs)
@@ -137,7 +138,7 @@ class WideSteps:
                 for b, i in ti.ndrange(B, N):
                     self.body.x_alt[b, i] = self.body.x[b, i]
             for b, c in ti.ndrange(B, self.nsoft):
-                self.body.corr[b, c] = self.body._spring_correction(b, c)
+                self.body.corr[b, c] = self.body.spring_correction(b, c)
             for b, i in ti.ndrange(B, N):
                 x = self.body.x[b, i]
                 for e in range(self.node_start[i], self.node_soft_end[i]):
@@ -172,24 +173,24 @@ class WideSteps:
                 for b, k in ti.ndrange(B, (lo, hi)):
                     alpha = self.body.geometry.params.fiber_compliance / (dt * dt)
                     c = self.fiber_by_colour[k]
-                    self.body._solve_fiber(self.body.x, b, self.nsoft + c, alpha)
-                    self.body._solve_fiber(self.body.x_alt, b, self.nsoft + self.body.fiber_mirror[c], alpha)
+                    self.body.solve_fiber(self.body.x, b, self.nsoft + c, alpha)
+                    self.body.solve_fiber(self.body.x_alt, b, self.nsoft + self.body.fiber_mirror[c], alpha)
         for b, i in ti.ndrange(B, N):
             self.body.x[b, i] = 0.5 * (self.body.x_alt[b, i] + self.body.x[b, i])
         for b, i in ti.ndrange(B, N):
-            self.body._clear_contact_node(b, i)
+            self.body.clear_contact_node(b, i)
         if ti.static(self.body.arcs):
             for b, k in ti.ndrange(B, self.body.rings):
-                self.body._ring_centre(b, k)
+                self.body.locate_ring_centre(b, k)
             for b, k in ti.ndrange(B, self.body.rings):
-                self.body._contact_ring_arcs(b, k, dt, mu_s, mu_k, fwd, bwd, side)
+                self.body.contact_ring_arcs(b, k, dt, mu_s, mu_k, fwd, bwd, side)
         for b, i in ti.ndrange(B, N):
-            self.body._contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
+            self.body.contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
         for b, i in ti.ndrange(B, N):
-            self.body._velocity_node(b, i, dt)
+            self.body.velocity_node(b, i, dt)
         # the damping (Body._damp_spring): every spring's impulse, then each node's gathered
         for b, c in ti.ndrange(B, self.body.S):
-            dv, n = self.body._damping_impulse(b, c, self.body._keep(dt))
+            dv, n = self.body.damping_impulse(b, c, self.body.damping_keep(dt))
             self.damp_dv[b, c] = dv
             self.damp_n[b, c] = n
         for b, i in ti.ndrange(B, N):

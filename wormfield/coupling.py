@@ -149,16 +149,16 @@ class FieldToBody:
             raise ValueError("FieldToBody needs the field's fused schedule; use field.step, apply and body.step")
         self._run_ahead(int(chained), body_count, self.head, field_count, (self.head + self.ahead) % QUEUE,
                         field_steps, self.field.n_steps, substeps, *self.body.friction_args())
-        self.field.n_steps += field_count * field_steps
+        self.field.count_steps(field_count * field_steps)
         for _ in range(body_count):  # the same sum as one control step at a time
-            self.body.time += substeps * self.body.dt
+            self.body.count_substeps(substeps)
         self.head = (self.head + body_count) % QUEUE
 
     def rewind(self) -> None:
         """Drop what the field ran ahead: its state back to ``held``, the body's time."""
         if self.ahead:
             self._restore()
-            self.field.n_steps -= self.ahead * self._ahead_field_steps
+            self.field.count_steps(-self.ahead * self._ahead_field_steps)
             self.ahead = 0
 
     def reset(self) -> None:
@@ -206,8 +206,7 @@ class FieldToBody:
     def _take_commands(self, b, slot):
         for k in range(self.rings):
             for s in range(self.sectors):
-                self.body.cmd_c[b, k, s] = self.queue_c[b, slot, k, s]
-                self.body.cmd_l[b, k, s] = self.queue_l[b, slot, k, s]
+                self.body.command(b, k, s, self.queue_c[b, slot, k, s], self.queue_l[b, slot, k, s])
 
     @ti.func
     def _readout_worm(self, b, slot, queued: ti.template()):
@@ -225,8 +224,7 @@ class FieldToBody:
                     self.queue_c[b, slot, k, s] = c
                     self.queue_l[b, slot, k, s] = l
                 else:
-                    self.body.cmd_c[b, k, s] = c
-                    self.body.cmd_l[b, k, s] = l
+                    self.body.command(b, k, s, c, l)
 
     @ti.kernel
     def _restore(self):
@@ -255,8 +253,7 @@ class FieldToBody:
             self._ring_cell(b, k, j)
         for b, k, s in ti.ndrange(self.body.batch, self.rings, self.sectors):  # after all of the above
             c, l = self._commands(b, k, s)
-            self.body.cmd_c[b, k, s] = c
-            self.body.cmd_l[b, k, s] = l
+            self.body.command(b, k, s, c, l)
 
     @ti.func
     def _ring_cell(self, b, k, j):
@@ -264,8 +261,8 @@ class FieldToBody:
         ec, el = 0.0, 0.0
         for t in range(self.a_idx.shape[1]):
             i = self.a_idx[k, t]
-            ec += self.a_w[k, t] * self.field.X[0, 0, b, i, j]
-            el += self.a_w[k, t] * self.field.X[1, 0, b, i, j]
+            ec += self.a_w[k, t] * self.field.excitatory(0, b, i, j)
+            el += self.a_w[k, t] * self.field.excitatory(1, b, i, j)
         self.ring_e[0, b, k, j] = ec
         self.ring_e[1, b, k, j] = el
 

@@ -40,7 +40,7 @@ def main() -> int:
     @ti.data_oriented
     class NoWork(Body):
         @ti.func
-        def _spring_work(self, b, c, rest):
+        def spring_work(self, b, c, rest):
             return ti.cast(0.0, ti.f64)
 
     @ti.data_oriented
@@ -58,13 +58,13 @@ def main() -> int:
     @ti.data_oriented
     class NoContact(Body):
         @ti.func
-        def _contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
+        def contact_node(self, b, i, dt, mu_s, mu_k, fwd, bwd, side):
             pass
 
     @ti.data_oriented
     class NoArcContact(Body):
         @ti.func
-        def _contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
+        def contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
             pass
 
     parts = [("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),

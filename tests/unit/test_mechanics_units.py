@@ -445,7 +445,7 @@ def test_a_ring_touching_between_two_nodes_is_read_by_both_by_their_nearness(rol
 
 
 def test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_once():
-    """Body._contact_ring_arcs: one touch a ring, on the arc holding its lowest point, in
+    """Body.contact_ring_arcs: one touch a ring, on the arc holding its lowest point, in
     whatever order the ring's arcs are visited. The rest tube rolled by +-0.02 degrees puts
     the even rings' lowest point 35 um beside a node; pressed 2 mm into flat ground and
     sliding sideways at +-1 m/s, one substep's friction moves that node by about a
