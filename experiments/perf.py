@@ -349,10 +349,9 @@ def history_path(folder: str, table: dict) -> str:
 
     os.makedirs(folder, exist_ok=True)
     stamp = table["time"].replace("-", "").replace(":", "")
-    commit = table["commit"].rsplit(" ", 1)[-1].replace("+", "-")
+    commit = table["commit"].replace("+", "-")  # workers.code_version(): version+commit[+changes]
     name = "-".join(part for part in (stamp, commit, table["device"], table["precision"]) if part)
     path, k = os.path.join(folder, name + ".json"), 1
     while os.path.exists(path):
         path, k = os.path.join(folder, f"{name}-{k}.json"), k + 1
     return path
-

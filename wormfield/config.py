@@ -33,6 +33,7 @@ from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, 
 from .errors import ConfigError
 from .runtime import ARCHES, PRECISIONS
 
+
 @dataclass(frozen=True)
 class Simulation:
     section: ClassVar[str] = "simulation"
