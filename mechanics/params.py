@@ -27,8 +27,8 @@ END_CAP_CHORDS = ("quarter", "disc")
 #   caps every soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms) and the
 #   rings are as round as the substep is short: 0.25 ms;
 # - "shape": the same Jacobi pass, then every ring matched to its actuated shape
-#   (mechanics/ring_shape.py), which holds the rings round at any substep: 1 ms, about
-#   3 times the body's speed, and a crawl that differs from the calibrated one (its
+#   (mechanics/ring_shape.py), which holds the rings round at any substep: 1 ms, 3.6
+#   times the body's speed, and a crawl that differs from the calibrated one (its
 #   loaded rings creep at 1 ms, as Jacobi's do there; it turns a third less under an
 #   uneven squeeze: CALIBRATION.md, "The solver");
 # - "gauss_seidel": the soft springs swept in their order and in its mirror image and

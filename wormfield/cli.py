@@ -53,6 +53,7 @@ def cmd_figure(args) -> int:
 
 def cmd_perf(args) -> int:
     from .experiments import perf
+    from .experiments.workers import code_version
 
     if args.json:
         check_output(args.json, args.force, "--json")
@@ -76,8 +77,6 @@ def cmd_perf(args) -> int:
     first = perf.first_run_rows(rt.precision) if rt.device in ("x64", "arm64") else []
     if first:
         print(perf.format_first_run_rows(first))
-    from .experiments.workers import code_version
-
     table = dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine, versions=perf.versions(),
                  commit=code_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                  field=rows, body=body, coupled=coupled, batch=batch, first_run=first)

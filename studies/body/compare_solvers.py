@@ -56,6 +56,12 @@ def describe(kw: dict) -> str:
     return kw["solver"] + (f" ({rest})" if rest else "")
 
 
+def variant_sets(kw: dict, dt: float) -> list[str]:
+    """A variant as ``--set`` overrides of the run's config: its body keys and its substep."""
+    sets = [f"body.{k}={v!r}" if not isinstance(v, str) else f'body.{k}="{v}"' for k, v in kw.items()]
+    return sets + [f"simulation.substep={dt!r}"]
+
+
 def body_rate(params, dt) -> float:
     """Simulated seconds per wall second of the body alone (the prescribed wave)."""
     import taichi as ti
@@ -119,8 +125,7 @@ def main() -> int:
         rate = body_rate(p, dt)
         sep = separation(dt, p)
         speed, predicted, _ = crawl(p, dt=dt)
-        sets = [f"body.{k}={v!r}" if not isinstance(v, str) else f'body.{k}="{v}"' for k, v in kw.items()]
-        sets.append(f"simulation.substep={dt!r}")
+        sets = variant_sets(kw, dt)
         s = coupled(sets, a.duration, a.precision)
         shape = shape_crawl(sets, a.duration, a.precision)
         q = np.percentile(shape["ratio"], [0, 5]) if len(shape["ratio"]) else (np.nan, np.nan)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 
 from calibrate_body import crawl_record
+from compare_solvers import describe, variant_sets
 from probe_slip import decompose, neural_record
 
 # (the body's parameters that differ from the default's, substep s)
@@ -40,10 +41,6 @@ VARIANTS = [
     (dict(solver="shape"), 5e-4),
     (dict(solver="shape"), 1e-3),
 ]
-
-
-def body_sets(kw: dict, dt: float) -> list[str]:
-    return [f"body.{k}={v!r}".replace("'", '"') for k, v in kw.items()] + [f"simulation.substep={dt!r}"]
 
 
 def touching_slip(sets: list[str], seconds: float = 12.0, warmup: float = 4.0) -> float:
@@ -114,7 +111,7 @@ def main(argv=None) -> int:
     if args.turn_stiffness:
         print(f"the prescribed turn (bias 0.9, reach 0.34, 10 s), ring matching at {1e3 * args.substep:g} ms")
         for k in args.turn_stiffness:
-            sets = body_sets(dict(solver="shape", ring_shape_stiffness=k), args.substep)
+            sets = variant_sets(dict(solver="shape", ring_shape_stiffness=k), args.substep)
             print(f"  ring_shape_stiffness {k:g}: {turn_heading(sets):.1f} deg", flush=True)
         return 0
     print("| solver | substep ms | neural: speed / eq. 3 | neural: rings between, mm/s | their touching nodes, "
@@ -124,13 +121,11 @@ def main(argv=None) -> int:
     for k, (kw, dt) in enumerate(VARIANTS):
         if args.only and k not in args.only:
             continue
-        sets = body_sets(kw, dt)
+        sets = variant_sets(kw, dt)
         neural = decompose(neural_record(["descending.w_iae=1.25", "descending.w_ipe=0.55", *sets]))
         body = config.load(None, sets).body
         crawl = decompose(crawl_record(body, dt=dt))
-        rest = ", ".join(f"{key} {v}" for key, v in kw.items() if key != "solver")
-        name = kw["solver"] + (f" ({rest})" if rest else "")
-        print(f"| {name} | {1e3 * dt:g} | {neural['speed'] / neural['predicted']:.3f} | "
+        print(f"| {describe(kw)} | {1e3 * dt:g} | {neural['speed'] / neural['predicted']:.3f} | "
               f"{1e3 * neural['drift_parts'][2]:+.2f} | {1e3 * touching_slip(sets):+.2f} | "
               f"{crawl['speed'] / crawl['from_standing']:.3f} | "
               f"{1e3 * crawl['anchor_velocity']:+.2f} | {turn_heading(sets):.1f} | {step_head(body, dt):.3f} |",
