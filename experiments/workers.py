@@ -111,7 +111,7 @@ def result_row(job: dict, cfg, sim, metrics, error: str | None, worm: int, wall_
     from ..metrics import judge, rolled_over, stuck, succeeded
 
     s = metrics.summary()
-    flipped = s["rolled_over_at_s"] is not None or rolled_over(sim.body.positions()[worm], sim.rings, sim.sectors)
+    flipped = s["rolled_over_at_s"] is not None or rolled_over(sim.body.positions()[worm], *sim.geometry.grid)
     L = cfg.body.length
     rule = job.get("rule") or dict(kind="forward", distance_m=DEFAULT_RULE_BL * L,
                                    text=f"tail ring {DEFAULT_RULE_BL:g} body lengths forward")

@@ -50,8 +50,8 @@ class Metrics:
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
         keep = min(self.KYMOGRAPH_RECORDS, records)
         self.recent = RecentRows(keep, self.COLUMNS)
-        self.strain = RecentRows(keep, sim.rings - 1)  # the sections' strain along the body
-        self.squeeze = RecentRows(keep, sim.rings)
+        self.strain = RecentRows(keep, sim.geometry.grid[0] - 1)  # the sections' strain along the body
+        self.squeeze = RecentRows(keep, sim.geometry.grid[0])
         # t, centre of mass (x, y, z), the tail ring's centre (x, y), the heading (unwrapped)
         self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 7)
         self.first = None  # the first record's row

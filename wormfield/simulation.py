@@ -130,18 +130,25 @@ def start_positions(g, ground: terrain.Terrain, world, seeds: list[int]) -> np.n
 
 @dataclass
 class Observation:
-    """What one record holds: host arrays of the whole batch."""
-    t: float
-    positions: np.ndarray  # (batch, N, 3) m
-    in_contact: np.ndarray  # (batch, N) bool
-    contact_share: np.ndarray  # (batch, N) each node's share of the touch, 0 to 1 (mechanics.Body.contact_share)
-    f_normal: np.ndarray  # (batch, N, 3) N
-    f_friction: np.ndarray  # (batch, N, 3) N
+    """One record of the whole batch, copied to the host (``Simulation.observe``).
+
+    Frames and orders: positions in the world frame, m, z up, the ground's height at
+    (x, y) given by the run's terrain; N = rings x sectors nodes, ring by ring from the
+    head, each ring in increasing angle from +y through +z (``Simulation.topology``);
+    the body grid (rings, sectors) in the same order. Forces are averaged over the
+    substeps of the last control step."""
+    t: float  # s, simulated time of the record
+    positions: np.ndarray  # (batch, N, 3) m, the nodes' centres
+    in_contact: np.ndarray  # (batch, N) bool: the node, or an arc of its ring nearest to it, touched the ground
+    contact_share: np.ndarray  # (batch, N) each node's share of its ring's touch, 0 to 1 (mechanics.Body.contact_share)
+    f_normal: np.ndarray  # (batch, N, 3) N, the ground's push on each node, along the ground's normal
+    f_friction: np.ndarray  # (batch, N, 3) N, the ground's friction on each node, tangential
     act_c: np.ndarray  # (batch, rings, sectors) circumferential commands, 0 (none) to 1 (full squeeze)
     act_l: np.ndarray  # (batch, rings, sectors) longitudinal commands, 0 to 1
-    axial_strain: np.ndarray  # (batch, rings, sectors) length / rest - 1 of the longitudinal springs
-    descending: list  # per worm: {w_iae, w_ipe, turn, pitch}
-    work: np.ndarray  # (batch,) the actuators' positive work since the start, J
+    axial_strain: np.ndarray  # (batch, rings, sectors) length / rest - 1 of the longitudinal springs spanning
+    # rings k-1 to k+1, at ring k (the end rings copy their neighbours')
+    descending: list  # per worm, the descending signals it ran under: {w_iae, w_ipe, turn, pitch}
+    work: np.ndarray  # (batch,) J, the actuators' positive work since the start
 
 
 class Simulation:
@@ -150,19 +157,28 @@ class Simulation:
     in their descending signals and seeds. Worm b then computes what a single run of
     ``worms[b]`` computes. ``ground``: a ``mechanics.terrain.Terrain`` of the caller's
     (``terrain.heightfield(heights, origin, spacing)``) instead of ``cfg.terrain``'s; it
-    is recorded with the run.
+    is recorded with the run. Taichi must be set up first (``wormfield.init``).
 
-    Taichi must be set up first (``wormfield.init``). The public interface:
-    ``advance(n)`` runs n control steps (``cfg.simulation.control_dt`` s each);
-    ``set_descending(worm, w_iae=..., turn=...)`` changes a worm's descending signals
-    while it runs; ``observe()`` copies the batch's state to the host (``Observation``:
-    node positions (batch, N, 3) m in the world frame, z up, nodes ring by ring from the
-    head; contacts, forces, commands, strain; the latest kept as ``last_observation``);
-    ``start_positions`` (batch, N, 3) m are where ``reset()`` puts the worms (each its
-    seed's start, ``world.start_jitter_*``); ``logged_maps(obs, worm)`` gives that
-    worm's field populations and sensor maps on the field grid ((n_axial, n_circ), row 0
-    at the head); ``reset()`` starts over. ``t`` (s), ``steps`` and ``batch`` say where
-    it stands; ``geometry``, ``body``, ``field`` and ``sensors`` are the parts.
+    Running it:
+    - ``advance(n)``: n control steps of ``cfg.simulation.control_dt`` s
+      (``control_step()``: one); ``reset()``: back to the start;
+    - ``set_descending(worm, w_iae=..., turn=...)``: a worm's descending signals (every
+      worm's with ``worm=None``) from the next control step on;
+    - ``observe()``: the batch's state on the host, an ``Observation`` (the latest is
+      kept as ``last_observation``, None before the first);
+    - ``logged_maps(obs, worm)``: that worm's field populations and sensor maps on the
+      field grid, each (n_axial, n_circ), row 0 at the head;
+    - ``topology()``: the mesh for drawing; ``problems(x)``: the worms of ``x`` (batch,
+      N, 3) that went unsound, with why.
+    Where it stands: ``t`` (s) and ``steps`` (control steps) since the start; ``batch``;
+    ``substeps_per_step`` and ``field_steps_per_step``, the body's substeps and the
+    field's steps a control step takes.
+    What it is made of: ``cfg``; ``geometry`` (``mechanics.geometry.BodyGeometry``: the
+    mesh, ``geometry.grid`` = (rings, sectors)); ``ground`` (the terrain);
+    ``start_positions`` (batch, N, 3) m, where ``reset()`` puts the worms (each its
+    seed's start, ``world.start_jitter_*``); ``grid`` (``sensors.GridMap``: the field's
+    grid onto the body's and back); the parts ``body`` (``mechanics.body.Body``),
+    ``field`` and ``coupling`` (None in the prescribed mode) and ``sensors``.
 
     ``close()`` (or leaving a ``with Simulation(...) as sim:`` block) hands the body, field
     and coupling on, their memory and compiled kernels, to the next Simulation built in
@@ -204,31 +220,41 @@ class Simulation:
             batch = len(worms)
         elif isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
             raise InputError(f"batch = {batch!r}: must be an integer >= 1")
-        self.worms = worms or [cfg] * batch
-        self.seeds = [w.simulation.seed for w in self.worms]
+        self._worms = worms or [cfg] * batch
+        self._seeds = [w.simulation.seed for w in self._worms]
         self.batch = batch
         self.geometry = build(cfg.body)
         self.ground = ground if ground is not None else make_terrain(cfg.terrain)
-        self.start_positions = start_positions(self.geometry, self.ground, cfg.world, self.seeds)
-        self.rings, self.sectors = self.geometry.grid
-        self.neural = cfg.control.mode == "neural"
-        self.substeps = int(round(s.control_dt / s.substep))
-        self.field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
-        self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self.rings, self.sectors,
+        self.start_positions = start_positions(self.geometry, self.ground, cfg.world, self._seeds)
+        self._rings, self._sectors = self.geometry.grid
+        self._neural = cfg.control.mode == "neural"
+        self._substeps = int(round(s.control_dt / s.substep))
+        self._field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
+        self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self._rings, self._sectors,
                             margin=cfg.control.field_margin)
         self.body, self.field, self.coupling = self._parts(cfg, batch)
-        self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self.seeds)
-        self.reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
+        self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self._seeds)
+        self._reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
                        if cfg.sensors.feedback and cfg.sensors.head_pitch else None)
         # the field's steps, the readout and the body's substeps of a control step in one
         # launch (FieldToBody): on the CPU, with the fused schedule; elsewhere one launch
         # a step (wormfield/device.py, many_steps_per_launch)
-        self.one_launch = self.neural and self.field.schedule == "fused" and device.many_steps_per_launch()
-        self.ground_frame = np.array([w.descending.turn_frame == "ground" and steers(w.descending) for w in self.worms])
-        self.last_maps = None
-        self.last_injection = None
+        self._one_launch = self._neural and self.field.schedule == "fused" and device.many_steps_per_launch()
+        self._ground_frame = np.array([w.descending.turn_frame == "ground" and steers(w.descending) for w in self._worms])
+        self._last_maps = None
+        self._last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
         self.reset()
+
+    @property
+    def substeps_per_step(self) -> int:
+        """The body's substeps in a control step (``control_dt / substep``)."""
+        return self._substeps
+
+    @property
+    def field_steps_per_step(self) -> int:
+        """The field's steps in a control step (``control_dt / (fields.dt tau_e)``)."""
+        return self._field_steps
 
     def _parts(self, cfg: Config, batch: int) -> tuple:
         """The body, field and coupling: a closed simulation's of the same key, renewed
@@ -240,7 +266,7 @@ class Simulation:
 
         s = cfg.simulation
         gravity = (0.0, 0.0, -cfg.world.gravity)
-        fields = cfg.fields if self.neural else None
+        fields = cfg.fields if self._neural else None
         self._parts_key = _parts_key(self.geometry, cfg.contact, self.ground, batch, s.substep, gravity,
                                      s.kernel_schedule, fields, cfg.control.field_margin, cfg.control.readout_blur,
                                      str(device.np_float()))
@@ -279,18 +305,19 @@ class Simulation:
         self._check_open()
         self.body.reset(self.start_positions)
         if self.field is not None:
-            self.field.reset(seed=self.seeds)
+            self.field.reset(seed=self._seeds)
             self.coupling.reset()
         self.sensors.reset()
-        if self.reflex is not None:
-            self.reflex.reset()
+        if self._reflex is not None:
+            self._reflex.reset()
         self.t, self.steps = 0.0, 0
-        self.act_c = np.zeros((self.batch, self.rings, self.sectors))
-        self.act_l = np.zeros_like(self.act_c)
+        self._act_c = np.zeros((self.batch, self._rings, self._sectors))
+        self._act_l = np.zeros_like(self._act_c)
         self._held = {}  # worm -> the signals set_descending holds
-        self.signals = self._signals_at(0.0)  # per worm
+        self._signals = self._signals_at(0.0)  # per worm
         self._descending_sent = None
-        self.rolls = {}  # control step -> (batch,) rad: the contacts' roll read then
+        self._rolls = {}  # control step -> (batch,) rad: the contacts' roll read then
+        self.last_observation = None
 
     # --- descending signals ---------------------------------------------------------------
     def set_descending(self, worm: int | None = None, **signals: float) -> None:
@@ -317,12 +344,12 @@ class Simulation:
             self._held[b] = {**self._held.get(b, {}), **{k: float(v) for k, v in signals.items()}}
         if self.coupling is not None:
             self.coupling.rewind()
-        self.signals = self._signals_at(self.t)
+        self._signals = self._signals_at(self.t)
 
     def _signals_at(self, t: float) -> list[dict]:
         """Each worm's descending signals at time ``t``: its config's, and what
         ``set_descending`` holds over them."""
-        return [{**signals_at(w.descending, t), **self._held.get(b, {})} for b, w in enumerate(self.worms)]
+        return [{**signals_at(w.descending, t), **self._held.get(b, {})} for b, w in enumerate(self._worms)]
 
     # --- one control step ----------------------------------------------------------------
     def control_step(self) -> None:
@@ -335,7 +362,7 @@ class Simulation:
         self._check_open()
         if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
             raise InputError(f"count = {count!r}: must be a whole number of control steps >= 0")
-        if self.one_launch and not self.cfg.sensors.feedback:
+        if self._one_launch and not self.cfg.sensors.feedback:
             self._advance_ahead(count)
             return
         for _ in range(count):
@@ -357,24 +384,24 @@ class Simulation:
             if c.ahead > count:
                 c.rewind()
             if c.ahead == 0:
-                c.run_ahead(0, self._field_block(self.steps, min(count, AHEAD_MOST)), self.field_steps, self.substeps)
+                c.run_ahead(0, self._field_block(self.steps, min(count, AHEAD_MOST)), self._field_steps, self._substeps)
             taken = c.ahead
             count -= taken
             ahead = self._field_block(self.steps + taken, min(count or asked, AHEAD_MOST))
-            c.run_ahead(taken, ahead, self.field_steps, self.substeps)
+            c.run_ahead(taken, ahead, self._field_steps, self._substeps)
             self.steps += taken
             self.t = self.steps * self.cfg.simulation.control_dt
-        self.signals = self._signals_at(self.t)  # the body's, for the record
+        self._signals = self._signals_at(self.t)  # the body's, for the record
 
     def _field_block(self, start: int, most: int) -> int:
         """The field's descending signals set as at control step ``start``; how many
         control steps from there (at most ``most``) they stay the same."""
         dt = self.cfg.simulation.control_dt
-        if self.ground_frame.any():  # a block takes one roll reading: it ends where the next one is due
+        if self._ground_frame.any():  # a block takes one roll reading: it ends where the next one is due
             most = min(most, FRAME_EVERY - start % FRAME_EVERY)
         at = self._signals_at(start * dt)
         self._send_descending(at, start)
-        if not any(w.descending.schedule for w in self.worms):
+        if not any(w.descending.schedule for w in self._worms):
             return most
         for n in range(1, most):
             if self._signals_at((start + n) * dt) != at:
@@ -383,31 +410,31 @@ class Simulation:
 
     def _one_control_step(self) -> None:
         self._sense_roll()
-        if self.one_launch:
+        if self._one_launch:
             self._neural_inputs()
-            self.coupling.advance(self.field_steps, self.substeps)  # field, commands, body: one launch
+            self.coupling.advance(self._field_steps, self._substeps)  # field, commands, body: one launch
         else:
-            if self.neural:
+            if self._neural:
                 self._neural_commands()
             else:
                 self._prescribed_commands()
-            self.body.step(self.substeps)
+            self.body.step(self._substeps)
         self.steps += 1
         self.t = self.steps * self.cfg.simulation.control_dt
 
     def _neural_commands(self) -> None:
         self._neural_inputs()
-        self.field.step(self.field_steps)
+        self.field.step(self._field_steps)
         self.coupling.apply()  # E -> actuator commands, on the device
 
     def _neural_inputs(self) -> None:
         """The descending signals (with the head's pitch reflex) and the sensors'
         injection, into the field."""
-        self.signals = self._signals_at(self.t)
+        self._signals = self._signals_at(self.t)
         state = self.body.snapshot() if self.cfg.sensors.feedback else None  # one launch
-        if self.reflex is not None:
-            self.signals = self.reflex.apply(self.signals, obstacle_ahead(self.geometry, state["x"], state["f_normal"]))
-        self._send_descending(self.signals, self.steps)
+        if self._reflex is not None:
+            self._signals = self._reflex.apply(self._signals, obstacle_ahead(self.geometry, state["x"], state["f_normal"]))
+        self._send_descending(self._signals, self.steps)
         if state is not None:
             self._feed_sensors(state)
 
@@ -416,53 +443,53 @@ class Simulation:
         (one dict per worm), for the field's steps from control step ``start`` on (the
         ground-frame worms' turn and pitch rotated into the body's frame by the roll
         their contacts sensed): a host -> device copy only when they change."""
-        if self.ground_frame.any():
+        if self._ground_frame.any():
             roll = self._roll_for(start)
-            signals = [in_body_frame(s, r) if g else s for s, g, r in zip(signals, self.ground_frame, roll)]
+            signals = [in_body_frame(s, r) if g else s for s, g, r in zip(signals, self._ground_frame, roll)]
         key = tuple(tuple(s.values()) for s in signals)
         if key != self._descending_sent:
             n_circ = self.cfg.fields.n_circ
             cols = [per_column(s, w.descending.turn_gain, n_circ, w.descending.turn_circ)
-                    for s, w in zip(signals, self.worms)]  # per worm: (2 groups, n_circ)
+                    for s, w in zip(signals, self._worms)]  # per worm: (2 groups, n_circ)
             self.field.set_descending(np.stack([c[0] for c in cols], axis=1), np.stack([c[1] for c in cols], axis=1))
-            self.coupling.set_squeeze([squeeze(s, w.descending, self.rings, self.sectors)
-                                       for s, w in zip(signals, self.worms)])
+            self.coupling.set_squeeze([squeeze(s, w.descending, self._rings, self._sectors)
+                                       for s, w in zip(signals, self._worms)])
             self._descending_sent = key
 
     def _sense_roll(self) -> None:
         """With a ground-frame turn, at every FRAME_EVERY-th control step, the roll the
         contacts sense now (``sensors.orientation.contact_roll``; a worm touching nothing
         keeps its last reading). Called where the body has just reached ``self.steps``."""
-        if not self.ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self.rolls:
+        if not self._ground_frame.any() or self.steps % FRAME_EVERY or self.steps in self._rolls:
             return
         roll = contact_roll(self.geometry, device.read(getattr(self.body, self._contact_key())))  # a serial copy
-        if self.rolls:
-            roll = np.where(np.isnan(roll), self.rolls[max(self.rolls)], roll)
-        self.rolls = {k: v for k, v in self.rolls.items() if k >= self.steps - FRAME_EVERY}
-        self.rolls[self.steps] = np.nan_to_num(roll)
+        if self._rolls:
+            roll = np.where(np.isnan(roll), self._rolls[max(self._rolls)], roll)
+        self._rolls = {k: v for k, v in self._rolls.items() if k >= self.steps - FRAME_EVERY}
+        self._rolls[self.steps] = np.nan_to_num(roll)
 
     def _roll_for(self, start: int) -> np.ndarray:
         """(batch,) rad: the roll the field's steps from control step ``start`` take, read
         at the start of the FRAME_EVERY steps before theirs (the first block's: at 0)."""
         at = max(start // FRAME_EVERY - 1, 0) * FRAME_EVERY
-        if at not in self.rolls:
+        if at not in self._rolls:
             raise RuntimeError(f"no roll read at control step {at} for the field's steps from {start}: "
                                "a ground-frame turn needs the body stepped through advance()")
-        return self.rolls[at]
+        return self._rolls[at]
 
     def _prescribed_commands(self) -> None:
         c = self.cfg.control
         if c.pattern == "uniform":
-            circ, long = prescribed.uniform(self.rings, self.sectors, c.amplitude)
+            circ, long = prescribed.uniform(self._rings, self._sectors, c.amplitude)
         elif c.pattern == "wave":
-            circ, long = prescribed.wave(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
+            circ, long = prescribed.wave(self._rings, self._sectors, self.t, c.amplitude, c.wavelength,
                                          c.frequency, c.longitudinal)
         else:
-            circ, long = prescribed.turn(self.rings, self.sectors, self.t, c.amplitude, c.wavelength,
+            circ, long = prescribed.turn(self._rings, self._sectors, self.t, c.amplitude, c.wavelength,
                                          c.frequency, c.bias, c.longitudinal, c.bias_reach)
-        self.act_c = np.broadcast_to(circ, self.act_c.shape).copy()
-        self.act_l = np.broadcast_to(long, self.act_l.shape).copy()
-        self.body.set_activation(self.act_c, self.act_l)
+        self._act_c = np.broadcast_to(circ, self._act_c.shape).copy()
+        self._act_l = np.broadcast_to(long, self._act_l.shape).copy()
+        self.body.set_activation(self._act_c, self._act_l)
 
     def _contact_key(self) -> str:
         """What the contact sensors read (``sensors.contact_reading``): the name of the
@@ -472,10 +499,10 @@ class Simulation:
     def _feed_sensors(self, state: dict) -> None:
         x = state["x"]
         contact = observe.contact_fraction(self.geometry, state[self._contact_key()])
-        self.last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
-        inj = self.sensors.injection(self.last_maps)
+        self._last_maps = self.sensors.read(observe.axial_strain(self.geometry, x), contact)
+        inj = self.sensors.injection(self._last_maps)
         if inj is not None:
-            self.last_injection = inj
+            self._last_injection = inj
             self.field.inject_inhibitory(inj[0], inj[1])
 
     # --- records ---------------------------------------------------------------------------
@@ -484,12 +511,12 @@ class Simulation:
         self._check_open()
         state = self.body.snapshot()  # one launch
         x = state["x"]
-        if self.neural:  # the commands live on the device; copied only for the record
-            self.act_c, self.act_l = state["cmd_c"], state["cmd_l"]
+        if self._neural:  # the commands live on the device; copied only for the record
+            self._act_c, self._act_l = state["cmd_c"], state["cmd_l"]
         self.last_observation = Observation(
             t=self.t, positions=x, in_contact=state["in_contact"], contact_share=state["contact_share"],
-            f_normal=state["f_normal"], f_friction=state["f_friction"], act_c=self.act_c, act_l=self.act_l,
-            axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self.signals],
+            f_normal=state["f_normal"], f_friction=state["f_friction"], act_c=self._act_c, act_l=self._act_l,
+            axial_strain=observe.axial_strain(self.geometry, x), descending=[dict(s) for s in self._signals],
             work=state["work"])
         return self.last_observation
 
@@ -505,10 +532,10 @@ class Simulation:
         if X is not None:
             pops = {(g, p): X[gi, pi, worm] for gi, g in enumerate(GROUPS) for pi, p in enumerate(POPULATIONS)}
         sensors = {"axial_strain": strain[worm], "contact": contact[worm]}
-        if self.last_maps is not None:
-            sensors.update({f"read_{k}": v[worm] for k, v in self.last_maps.items()})
-        if self.last_injection is not None:
-            sensors["injected_Ia"], sensors["injected_Ip"] = self.last_injection[0][worm], self.last_injection[1][worm]
+        if self._last_maps is not None:
+            sensors.update({f"read_{k}": v[worm] for k, v in self._last_maps.items()})
+        if self._last_injection is not None:
+            sensors["injected_Ia"], sensors["injected_Ip"] = self._last_injection[0][worm], self._last_injection[1][worm]
         return pops, sensors
 
     def _batch_maps(self, obs: Observation):
@@ -524,7 +551,7 @@ class Simulation:
     def topology(self) -> dict:
         """Mesh topology for drawing, as the recording's attachment."""
         g = self.geometry
-        return dict(nodes=g.n_nodes, rings=self.rings, sectors=self.sectors,
+        return dict(nodes=g.n_nodes, rings=self._rings, sectors=self._sectors,
                     order="ring by ring from the head, each ring in increasing angle from +y through +z",
                     edges=g.springs[g.kinds == FIBER].tolist(), triangles=g.triangles.tolist())
 
@@ -539,16 +566,16 @@ class Simulation:
             bad = ~np.isfinite(xb).all(axis=-1)
             if bad.any():
                 i = int(np.argmax(bad))
-                out[b] = f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is no longer finite"
+                out[b] = f"t = {self.t:.3f} s: node {i} (ring {i // self._sectors}) is no longer finite"
                 continue
             spread = np.linalg.norm(xb - xb.mean(axis=0), axis=-1)
             if spread.max() > FLY_APART * L:
                 i = int(np.argmax(spread))
-                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is {spread[i]:.2f} m "
+                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self._sectors}) is {spread[i]:.2f} m "
                           f"from the centre of mass: the body flew apart")
             elif depth[b].min() < -PENETRATION_LIMIT:
                 i = int(np.argmin(depth[b]))
-                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self.sectors}) is {-depth[b, i] * 1000:.1f} mm "
+                out[b] = (f"t = {self.t:.3f} s: node {i} (ring {i // self._sectors}) is {-depth[b, i] * 1000:.1f} mm "
                           f"below the ground at x = {xb[i, 0]:.3f} m, y = {xb[i, 1]:.3f} m "
                           f"(limit {PENETRATION_LIMIT * 1000:.0f} mm)")
         return out

@@ -42,7 +42,7 @@ def main() -> int:
     simulation.make_terrain = mirrored
     image = simulation.Simulation(c)
     mirror, flip = build(c.body).mirror_nodes, np.array([1.0, -1.0, 1.0])
-    n = run.sectors
+    n = run.geometry.grid[1]
     before, error = 0.0, 0.0
     for step in range(1, a.steps + 1):
         run.advance(1)

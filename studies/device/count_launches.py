@@ -52,7 +52,7 @@ def main() -> int:
     per_step = sum(counts.values()) / args.steps
     dt = cfg.simulation.control_dt
     print(f"device {rt.device}, schedules: field {sim.field.schedule}, body {sim.body.schedule}; "
-          f"{sim.substeps} body substeps and {sim.field_steps} field steps a control step of {dt * 1e3:g} ms")
+          f"{sim.substeps_per_step} body substeps and {sim.field_steps_per_step} field steps a control step of {dt * 1e3:g} ms")
     print(f"launches per control step: {per_step:g}")
     for name, n in counts.most_common():
         print(f"  {n / args.steps:8g}  {name}")

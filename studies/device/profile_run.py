@@ -96,8 +96,8 @@ def record_split(cfg, sim) -> None:
         return 1e3 / _rate(lambda n: [step() for _ in range(n)], 8, 0.5)
 
     print(f"one control step's kernel halves launched alone, from the final state, ms: "
-          f"body ({sim.substeps} substeps) {ms(lambda: sim.body.step(sim.substeps)):.3f}, "
-          f"field ({sim.field_steps} steps) {ms(lambda: sim.field.step(sim.field_steps)):.3f}")
+          f"body ({sim.substeps_per_step} substeps) {ms(lambda: sim.body.step(sim.substeps_per_step)):.3f}, "
+          f"field ({sim.field_steps_per_step} steps) {ms(lambda: sim.field.step(sim.field_steps_per_step)):.3f}")
 
 
 if __name__ == "__main__":

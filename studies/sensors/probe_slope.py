@@ -43,20 +43,18 @@ def main() -> int:
         ap.error(f"--scenario {a.scenario!r}: the scenarios are {', '.join(sorted(scenarios))}")
     same = ['simulation.precision="f32"', f"simulation.duration={a.duration}"]
 
-    def sim_of(name, controller):
-        return Simulation(config.load(None, overrides_of(scenarios[name], controller) + same))
+    def sim_of(name, controller, *extra):
+        return Simulation(config.load(None, overrides_of(scenarios[name], controller) + same + list(extra)))
 
     print("1. longitudinal commands scaled (neural open loop): displacement along +x, m")
+    contract = config.load(None, []).body.contract_max
     for name in ("flat", a.scenario):
         for scale in (1.0, 0.5, 0.0):
-            sim = sim_of(name, "open_loop")
+            # the longitudinal springs shorten by contract_max times their command: scaling
+            # the one scales what the commands do, exactly (the actuators' lag is linear)
+            sim = sim_of(name, "open_loop", f"body.contract_max={scale * contract}")
             x0 = sim.body.positions()[0].mean(axis=0)
-            for _ in range(int(round(a.duration / sim.cfg.simulation.control_dt))):
-                sim._neural_commands()  # field steps and E -> commands, then scale them
-                if scale != 1.0:
-                    cmd = sim.body.cmd_l.to_numpy()
-                    sim.body.cmd_l.from_numpy((cmd * scale).astype(cmd.dtype))
-                sim.body.step(sim.substeps)
+            sim.advance(int(round(a.duration / sim.cfg.simulation.control_dt)))
             dx = sim.body.positions()[0].mean(axis=0)[0] - x0[0]
             print(f"   {name:>14}  longitudinal x {scale:3.1f}: {dx:+.4f}")
 
@@ -68,7 +66,7 @@ def main() -> int:
             sim.control_step()
             if sim.t > 3.0 and k % 10 == 0:
                 s = sim.body.snapshot()
-                c = s["cmd_c"][0] if sim.neural else sim.act_c[0]
+                c = s["cmd_c"][0]
                 above.append((c > 0.5).mean()), mean.append(c.mean()), contact.append(s["in_contact"][0].mean())
         print(f"   {controller:>9}: cells above 0.5 {np.mean(above):.3f}, mean command {np.mean(mean):.3f}, "
               f"nodes in contact {np.mean(contact):.3f}")
@@ -99,13 +97,13 @@ def main() -> int:
             c, dt = sim.cfg.control, sim.cfg.simulation.control_dt
             x0 = sim.body.positions()[0].mean(axis=0)
             for k in range(int(round(a.duration / dt))):
-                circ, _ = prescribed.wave(sim.rings, sim.sectors, k * dt, c.amplitude, c.wavelength, c.frequency)
+                circ, _ = prescribed.wave(*sim.geometry.grid, k * dt, c.amplitude, c.wavelength, c.frequency)
                 if threshold is not None:
                     circ = np.where(circ > threshold * c.amplitude, c.amplitude, 0.0)
                 if dead:
                     circ[:dead] = circ[-dead:] = 0.0
                 sim.body.set_activation(circ, 0.0)
-                sim.body.step(sim.substeps)
+                sim.body.step(sim.substeps_per_step)
             row.append(sim.body.positions()[0].mean(axis=0)[0] - x0[0])
         print(f"   {label:>34}: flat {row[0]:+.4f}, {a.scenario} {row[1]:+.4f}")
     return 0

@@ -27,12 +27,12 @@ def main() -> int:
     c = config.load(None, ['terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75",
                            "sensors.feedback=true", "fields.noise_std=0.005", f"simulation.seed={a.seed}", *a.set])
     sim = simulation.Simulation(c)
-    n, every = sim.sectors, round(0.5 / c.simulation.control_dt)
+    n, every = sim.geometry.grid[1], round(0.5 / c.simulation.control_dt)
     print(f"{'t s':>6} {'head x m':>9} {'lowest m':>9} {'pitch':>6} {'centre x m':>10}")
     while sim.t < a.duration - 1e-9:
         sim.advance(every)
         x = sim.body.positions()[0]
-        print(f"{sim.t:6.1f} {x[:n, 0].mean():9.4f} {x[:n, 2].min():9.4f} {sim.signals[0]['pitch']:6.2f} "
+        print(f"{sim.t:6.1f} {x[:n, 0].mean():9.4f} {x[:n, 2].min():9.4f} {sim.observe().descending[0]['pitch']:6.2f} "
               f"{x[:, 0].mean():10.4f}")
     return 0
 

@@ -282,3 +282,23 @@ def test_simulate_gives_a_named_result_that_unpacks_as_before():
     sim, metrics, wall, error = result  # a tuple still
     assert sim is result.sim and metrics is result.metrics
     result.sim.close()
+
+
+def test_a_simulations_public_names_are_the_documented_ones():
+    """The narrow API: a Simulation's public attributes are the ones its docstring
+    documents, no more (the rest are the class's own, with a leading underscore), and
+    each is there before the first ``observe`` (``last_observation`` None)."""
+    wormfield.init()
+    sim = wormfield.Simulation(config.load(None, ['control.mode="prescribed"', "simulation.duration=0.1"]))
+    public = {n for n in vars(sim) if not n.startswith("_")} | {
+        n for n, v in vars(wormfield.Simulation).items() if not n.startswith("_") and isinstance(v, property)}
+    assert public == {"cfg", "batch", "geometry", "ground", "start_positions", "grid", "body", "field", "coupling",
+                      "sensors", "t", "steps", "last_observation", "substeps_per_step", "field_steps_per_step"}
+    doc = wormfield.Simulation.__doc__
+    assert all(f"``{n}``" in doc for n in public), [n for n in public if f"``{n}``" not in doc]
+    assert sim.last_observation is None and sim.substeps_per_step == 40 and sim.field_steps_per_step == 4
+    sim.advance(2)
+    obs = sim.observe()
+    assert sim.last_observation is obs and obs.t == sim.t == 0.02 and sim.steps == 2
+    n = sim.geometry.n_nodes
+    assert obs.positions.shape == (1, n, 3) and obs.act_c.shape == (1, *sim.geometry.grid)

@@ -52,7 +52,7 @@ def crawls():
     def record(sim, b):
         obs = sim.last_observation
         positions[b].append(obs.positions[b].copy())
-        normal[b].append(obs.f_normal[b][:, 2].reshape(sim.rings, -1).sum(axis=1))
+        normal[b].append(obs.f_normal[b][:, 2].reshape(sim.geometry.grid[0], -1).sum(axis=1))
 
     records = [lambda sim, row, b=b: record(sim, b) for b in range(len(CRAWLS))]
     sim, metrics, _, errors = simulate_batch(cfgs, records)
@@ -77,7 +77,7 @@ def test_coupled_control_step_equals_the_three_launches():
     for _ in range(50):
         one.control_step()
         three._neural_commands()
-        three.body.step(three.substeps)
+        three.body.step(three.substeps_per_step)
     assert one.field.n_steps == three.field.n_steps and one.body.time == three.body.time
     assert np.array_equal(one.body.positions(), three.body.positions())
     assert np.array_equal(one.field.read_all(), three.field.read_all())
@@ -113,7 +113,7 @@ def test_the_field_running_ahead_equals_one_control_step_at_a_time():
         ahead.advance(n)
     for _ in range(sum(counts)):
         single._neural_commands()
-        single.body.step(single.substeps)
+        single.body.step(single.substeps_per_step)
         single.steps += 1
         single.t = single.steps * c.simulation.control_dt
     # the prologue, then body and field together; the switch: control step 26 is the first
@@ -125,7 +125,7 @@ def test_the_field_running_ahead_equals_one_control_step_at_a_time():
     assert np.array_equal(ahead.body.positions(), single.body.positions())
     assert np.array_equal(ahead.coupling.field_state(), single.field.read_all())
     assert np.array_equal(ahead.body.actuator_work(), single.body.actuator_work())
-    assert [s["w_iae"] for s in ahead.signals] == [s["w_iae"] for s in single.signals]
+    assert [s["w_iae"] for s in ahead._signals] == [s["w_iae"] for s in single._signals]
     ahead.coupling.rewind()
     assert ahead.field.n_steps == single.field.n_steps
     assert np.array_equal(ahead.field.read_all(), single.field.read_all())
@@ -166,13 +166,13 @@ def test_a_ground_frame_turn_running_ahead_equals_one_control_step_at_a_time():
         single._sense_roll()
         single._neural_commands()
         sent.append(single._descending_sent)
-        single.body.step(single.substeps)
+        single.body.step(single.substeps_per_step)
         single.steps += 1
         single.t = single.steps * c.simulation.control_dt
     assert all(f <= FRAME_EVERY for _, f in launches) and (7, 3) in launches, launches  # from 17: 3 to the reading at 20
     assert np.array_equal(ahead.body.positions(), single.body.positions())
     assert np.array_equal(ahead.coupling.field_state(), single.field.read_all())
-    roll = single.rolls[max(single.rolls)][0]
+    roll = single._rolls[max(single._rolls)][0]
     assert abs(np.degrees(roll)) > 10.0, np.degrees(roll)  # a roll was read, not the upright start
     assert len(set(sent)) >= 2  # the command was sent rotated (unrolled at step 0's block, then by the reading)
 
@@ -209,9 +209,9 @@ def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
         seen = []
-        sim, _, _, error = simulate(cfg(*step, *extra, duration=5.0), lambda sim, row: seen.append(sim.signals[0]["pitch"]))
+        sim, _, _, error = simulate(cfg(*step, *extra, duration=5.0), lambda sim, row: seen.append(sim.last_observation.descending[0]["pitch"]))
         assert error is None
-        x = sim.body.positions()[0, :sim.sectors]
+        x = sim.body.positions()[0, :sim.geometry.grid[1]]
         heads.append((x[:, 0].mean(), x[:, 2].min()))
         pitches.append(max(seen))
         sim.close()
@@ -315,10 +315,10 @@ def test_sensor_delay_holds_the_injection_back():
     sim = Simulation(c)
     for _ in range(4):  # 4 control steps of 10 ms: still inside the 50 ms delay line
         sim.control_step()
-        assert sim.last_injection is None
+        assert "injected_Ia" not in sim.logged_maps(sim.observe())[1]
     for _ in range(3):
         sim.control_step()
-    assert sim.last_injection is not None
+    assert "injected_Ia" in sim.logged_maps(sim.observe())[1]
 
 
 @pytest.mark.slow

@@ -60,7 +60,7 @@ def test_the_coupled_field_follows_the_reference_fed_the_same_sensors(turn, sets
             ref.inject(group, "Ia", ia)
             ref.inject(group, "Ip", ip)
         sim.advance(1)
-        ref.step(sim.field_steps)
+        ref.step(sim.field_steps_per_step)
         worst = max(worst, np.abs(sim.coupling.field_state() - ref.X).max())
     assert np.abs(ia).max() > 1e-3  # the sensors did inject
     assert np.abs(ip).max() > 1e-3 if sets else not ip.any()

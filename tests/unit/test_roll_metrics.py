@@ -26,7 +26,7 @@ def test_the_summary_reads_the_roll_unwrapped_its_largest_and_when_it_rolled_ove
     sim = wormfield.Simulation(cfg)
     m = wormfield.Metrics(sim)
     x0 = sim.geometry.rest_positions
-    n, rings, sectors = sim.geometry.n_nodes, sim.rings, sim.sectors
+    n, (rings, sectors) = sim.geometry.n_nodes, sim.geometry.grid
     angles = np.radians([0, 40, 80, 120, 160, 200, 150])  # past 180: unwrapped, not -160
     upright = wormfield.Metrics(sim)
     for k, a in enumerate(angles):
