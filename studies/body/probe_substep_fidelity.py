@@ -40,6 +40,9 @@ VARIANTS = [
     (dict(solver="shape"), 2.5e-4),
     (dict(solver="shape"), 5e-4),
     (dict(solver="shape"), 1e-3),
+    (dict(solver="gauss_seidel"), 5e-4),
+    (dict(solver="gauss_seidel"), 1e-3),
+    (dict(solver="gauss_seidel", soft_passes=2), 1e-3),
 ]
 
 
