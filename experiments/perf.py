@@ -20,7 +20,7 @@
   GPU up to 4,096 worms, the wide schedule and the fused one side by side.
 
 The field's and the body's rates are the best of five timings, the field's two sides
-timed in turn (``_rates``); the coupled and batch rows time whole runs once.
+timed in turn (``rates``); the coupled and batch rows time whole runs once.
 """
 
 
@@ -81,7 +81,7 @@ def _count(step, n_min: int, seconds: float) -> int:
     return n
 
 
-def _rates(steps, n_mins, seconds: float, windows: int = 5) -> list[float]:
+def rates(steps, n_mins, seconds: float, windows: int = 5) -> list[float]:
     """Steps per second of each of ``steps`` (callables ``step(n)``): the best of
     ``windows`` timings of each, taken in turn (a, b, a, b, ...) so that the two sides of
     a ratio see the same spells of the machine, all together about ``seconds`` a side.
@@ -95,8 +95,9 @@ def _rates(steps, n_mins, seconds: float, windows: int = 5) -> list[float]:
     return [n / t for n, t in zip(counts, best)]
 
 
-def _rate(step, n_min: int, seconds: float) -> float:
-    return _rates([step], [n_min], seconds)[0]
+def rate(step, n_min: int, seconds: float) -> float:
+    """Steps per second of ``step`` alone (``rates``'s way; studies time with it too)."""
+    return rates([step], [n_min], seconds)[0]
 
 
 def field_rows(quick: bool = False) -> list[dict]:
@@ -116,7 +117,7 @@ def field_rows(quick: bool = False) -> list[dict]:
         compile_s = time.perf_counter() - t0
         r = ReferenceField(p)
         r.set_descending(1.3, 0.7)
-        taichi_rate, ref_rate = _rates([f.step, r.step], [8, 1], seconds)
+        taichi_rate, ref_rate = rates([f.step, r.step], [8, 1], seconds)
         rows.append(dict(case=name, schedule=f.schedule, compile_s=compile_s,
                          taichi_steps_s=taichi_rate, reference_steps_s=ref_rate,
                          ratio=taichi_rate / ref_rate,
@@ -185,11 +186,11 @@ def body_rows(quick: bool = False) -> list[dict]:
             _stream_springs(bound.x, bound.ends, n)
 
         one_pass(1)
-        rate, bound_rate = _rates([body.step, one_pass], [10, 10], seconds)
+        per_s, bound_per_s = rates([body.step, one_pass], [10, 10], seconds)  # substeps a second
         rows.append(dict(case=name, solver=p.solver, nodes=p.rings * p.strands, springs=body.S, dt=body.dt,
-                         compile_s=compile_s, substeps_s=rate, realtime=rate * body.dt,
-                         ns_spring_substep=1e9 / (rate * body.S), ns_node_substep=1e9 / (rate * body.N),
-                         bound_ns_spring=1e9 / (bound_rate * body.S), of_bound=rate / bound_rate,
+                         compile_s=compile_s, substeps_s=per_s, realtime=per_s * body.dt,
+                         ns_spring_substep=1e9 / (per_s * body.S), ns_node_substep=1e9 / (per_s * body.N),
+                         bound_ns_spring=1e9 / (bound_per_s * body.S), of_bound=per_s / bound_per_s,
                          state_bytes=body.state_bytes))
     jacobi = rows[0]
     for r in rows:

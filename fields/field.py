@@ -471,15 +471,15 @@ class NeuralField:
     # an integer div/mod per axis, more than the work of a cheap stage.
     @ti.func
     def _convolve_worm(self, b):
-        self._pad_worm(b)
-        self._along_worm(b)
+        self.pad_worm(b)
+        self.along_worm(b)
         if ti.static(self.M > 1):
-            self._halo_worm(b)
-            self._around_worm(b)
+            self.halo_worm(b)
+            self.around_worm(b)
 
     # the stages of _convolve_worm (studies/field/bench_field_stages.py times them one by one)
     @ti.func
-    def _pad_worm(self, b):
+    def pad_worm(self, b):
         # the halo rows through the boundary's source index; the body's rows as a plain
         # copy, which LLVM can vectorise (the source index's gather and test cannot be)
         for g, q in ti.ndrange(2, 3):
@@ -495,7 +495,7 @@ class NeuralField:
                     self._pad_cell(g, q, b, r, j)
 
     @ti.func
-    def _along_worm(self, b):
+    def along_worm(self, b):
         for g in range(2):
             for c in range(self.SOE // LANES):
                 self._axial_e_chunk(g, b, c)
@@ -504,7 +504,7 @@ class NeuralField:
                     self._axial_i_chunk(g, q, b, c)
 
     @ti.func
-    def _halo_worm(self, b):
+    def halo_worm(self, b):
         for g in range(2):
             for i in range(self.N):
                 self._halo_e_row(g, b, i)
@@ -513,7 +513,7 @@ class NeuralField:
                     self._halo_i_row(g, q, b, e)
 
     @ti.func
-    def _around_worm(self, b):
+    def around_worm(self, b):
         for g in range(2):
             for c in range(self.SCE // LANES):
                 self._circ_e_chunk(g, b, c)
@@ -522,7 +522,7 @@ class NeuralField:
                     self._circ_i_chunk(g, q, b, c)
 
     @ti.func
-    def _begin_worm(self, b):
+    def begin_worm(self, b):
         """The start of a step: the soft boundary's ramp, and Heun's copy of the state."""
         for g in range(2):
             for i in range(self.N):
@@ -534,22 +534,24 @@ class NeuralField:
                             self._save_cell(g, q, b, i, j)
 
     @ti.func
-    def _update_worm(self, b, stage):
+    def update_worm(self, b, stage):
         """The update of ``stage`` (Heun's 0 or 1) of every cell: the sigmoids' arguments
         cell by cell, then the sigmoids and the step chunk by chunk."""
-        self._drives_worm(b)
-        self._chunks_worm(b, stage)
+        self.drives_worm(b)
+        self.chunks_worm(b, stage)
 
-    # the update's two passes (studies/field/bench_field_stages.py times them apart)
+    # the update's two passes (studies/field/bench_field_stages.py times them apart; the
+    # ti.funcs named ``*_worm`` without a leading underscore are one worm's stages of a
+    # fused step, public for that timing)
     @ti.func
-    def _drives_worm(self, b):
+    def drives_worm(self, b):
         for g in range(2):
             for i in range(self.N):
                 for j in range(self.M):
                     self._drives_cell(g, b, i, j)
 
     @ti.func
-    def _chunks_worm(self, b, stage):
+    def chunks_worm(self, b, stage):
         for g, q in ti.ndrange(2, 3):
             for r in range(self.NR):
                 for c in range(self.NC):
@@ -581,12 +583,12 @@ class NeuralField:
         the noise). The state ``X`` (2 groups, 3 populations, batch, n_axial, n_circ) is
         read and written in place; the coupling reads worm b's E from it."""
         for s in range(n):
-            self._begin_worm(b)
+            self.begin_worm(b)
             # Heun's two stages in a loop rather than written out: the convolutions are
             # inlined once (their unrolled chunks take most of the compile time)
             for stage in range(2 if ti.static(self.heun) else 1):
                 self._convolve_worm(b)
-                self._update_worm(b, stage)
+                self.update_worm(b, stage)
             if ti.static(self.noisy):
                 for g in range(2):
                     for i in range(self.N):

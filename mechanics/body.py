@@ -525,7 +525,7 @@ class Body:
         return dv, n
 
     @ti.func
-    def _damp_spring(self, b, c, keep):
+    def damp_spring(self, b, c, keep):
         dv, n = self.damping_impulse(b, c, keep)
         i, j = self.ends[c][0], self.ends[c][1]
         self.v[b, i] = self.v[b, i] - (self.inv_mass[i] * dv) * n  # an impulse along the spring: momentum kept
@@ -730,7 +730,7 @@ class Body:
         return w
 
     @ti.func
-    def _soft_springs_jacobi(self, b):
+    def soft_springs_jacobi(self, b):
         """All soft-spring corrections from the same positions, then applied: their sum
         exerts no torque (a Gauss-Seidel sweep over these compliant, mutually inconsistent
         constraints leaves a chiral residual that spins the braid up)."""
@@ -747,7 +747,7 @@ class Body:
     def _soft_springs_gauss_seidel(self, b):
         """``soft_passes`` Gauss-Seidel sweeps over the soft springs in their order on
         ``x`` and, from the same start, in its mirror image on ``x_alt``, averaged (as
-        ``_fibers_mirrored``: one order's handedness spins the braid, the pair's
+        ``fibers_mirrored``: one order's handedness spins the braid, the pair's
         cancels); each projection over-relaxed by ``sor_omega``."""
         nsoft = self.S - self.n_fibers
         for i in range(self.N):
@@ -783,7 +783,7 @@ class Body:
             if ti.static(self.chebyshev and p > 0):
                 for i in range(self.N):
                     self.x_alt[b, i] = self.x[b, i]
-            self._soft_springs_jacobi(b)
+            self.soft_springs_jacobi(b)
             if ti.static(self.chebyshev and p > 0):
                 w = ti.static(self.chebyshev_omega[p])
                 for i in range(self.N):
@@ -791,7 +791,7 @@ class Body:
                     self.x_cheb[b, i] = self.x_alt[b, i]
 
     @ti.func
-    def _fibers_mirrored(self, b, alpha):
+    def fibers_mirrored(self, b, alpha):
         """Gauss-Seidel over the fibers (last in the spring order), swept in their order and
         in its mirror image (y -> -y) from the same start, and averaged: an order has a
         handedness, and the two sweeps' residual torques cancel; both keep momentum.
@@ -849,7 +849,7 @@ class Body:
                 for k in range(self.rings):
                     ring_work += self.ring_shape.match(self, b, k)
                 work += ring_work
-            self._fibers_mirrored(b, fiber_alpha)
+            self.fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
                 self.clear_contact_node(b, i)
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground
@@ -862,7 +862,7 @@ class Body:
             for i in range(self.N):
                 self.velocity_node(b, i, dt)
             for c in range(self.S):
-                self._damp_spring(b, c, keep)
+                self.damp_spring(b, c, keep)
         for i in range(self.N):
             self.average_forces_node(b, i, n)
         self.work[b] = self.work[b] + work
@@ -872,7 +872,9 @@ class Body:
     # spring_work, locate_ring_centre, contact_ring_arcs, contact_node), are the interface
     # both schedules build a substep from (``advance_worm`` in series,
     # ``mechanics/body_wide.py`` a parallel loop a stage), each for one item (a worm, a
-    # node, a spring, a ring, an actuator cell); those with one are the fused schedule's
+    # node, a spring, a ring, an actuator cell); damp_spring, soft_springs_jacobi and
+    # fibers_mirrored are the fused schedule's passes, public so that a study can replace
+    # them (studies/device/bench_body_parts.py); those with one are the fused schedule's
     # own. ----
     @ti.func
     def begin_worm(self, b):

@@ -15,7 +15,7 @@ item changes:
   geometry's fibers are sorted by colour, so this is the fused schedule's serial sweep
   (on fibers in another order it is a Gauss-Seidel sweep in another order, which
   differs by more than rounding: each fiber reads what the fibers before it moved). The
-  mirrored sweep (``Body._fibers_mirrored``) runs the mirror image of each colour, as
+  mirrored sweep (``Body.fibers_mirrored``) runs the mirror image of each colour, as
   the fused one does;
 - the arcs' contact runs ring by ring (one thread a ring: it finds the arc that holds
   the ring's lowest point, then projects that one, as the fused schedule does);
@@ -127,7 +127,7 @@ class WideSteps:
             self.work_acc[b] = self.work_acc[b] + w
         for b, i in ti.ndrange(B, N):
             self.body.predict_node(b, i, dt)
-        # the soft springs by Jacobi (Body._soft_springs_jacobi): all corrections, then
+        # the soft springs by Jacobi (Body.soft_springs_jacobi): all corrections, then
         # each node's gathered
         cheb = ti.static(self.body.chebyshev)  # Chebyshev-weighted passes (Body._soft_springs)
         if ti.static(cheb):
@@ -162,7 +162,7 @@ class WideSteps:
                 for k in range(self.body.rings):
                     w += self.ring_work[b, k]
                 self.work_acc[b] = self.work_acc[b] + w
-        # the fibers, colour by colour, and the mirrored sweep beside (Body._fibers_mirrored)
+        # the fibers, colour by colour, and the mirrored sweep beside (Body.fibers_mirrored)
         for b, i in ti.ndrange(B, N):
             self.body.x_alt[b, i] = self.body.x[b, i]
         # alpha in each loop: a statement between the loops would be a serial task of its
@@ -188,7 +188,7 @@ class WideSteps:
             self.body.contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
         for b, i in ti.ndrange(B, N):
             self.body.velocity_node(b, i, dt)
-        # the damping (Body._damp_spring): every spring's impulse, then each node's gathered
+        # the damping (Body.damp_spring): every spring's impulse, then each node's gathered
         for b, c in ti.ndrange(B, self.body.S):
             dv, n = self.body.damping_impulse(b, c, self.body.damping_keep(dt))
             self.damp_dv[b, c] = dv

@@ -2,9 +2,9 @@
 replayed into a headless rerun viewer (``rerun --headless``; on a machine without a
 GPU it renders through lavapipe), which saves a PNG once everything has arrived.
 
-    python tools/replay_screenshots.py RUN.mcap OUT.png [RUN.mcap OUT.png ...] [--size 1400x800]
+    python tools/replay_screenshots.py RUN.mcap OUT.png [RUN.mcap OUT.png ...]
 
-The README's replay figures: ``docs/figures/replay_*.png`` of the runs named there.
+The README's figures are made by ``tools/readme_figures.py``, which uses the same screenshot.
 """
 
 import argparse

@@ -555,9 +555,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", help="RUN.mcap")
     p.set_defaults(func=cmd_info)
 
-    p = sub.add_parser("check", help="validate a config and print it resolved (no config: the defaults)")
+    p = sub.add_parser("check", help="validate a config and print it resolved (no config: the defaults), "
+                       "as `run` with the same options would run it")
     p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE")
+    p.add_argument("--scenario", metavar="NAME", help="one of the suite's scenarios, as `run --scenario`")
+    p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
+                   help="with --scenario: the suite's controller (default open_loop)")
+    p.add_argument("--seed", type=int, help="override simulation.seed (with --scenario: its ground too)")
+    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("bench", help="the benchmark suite: turning, terrain and ladders of difficulty")

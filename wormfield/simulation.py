@@ -235,7 +235,7 @@ class Simulation:
         self.body, self.field, self.coupling = self._parts(cfg, batch)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self._seeds)
         self._reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
-                       if cfg.sensors.feedback and cfg.sensors.head_pitch else None)
+                        if cfg.sensors.feedback and cfg.sensors.head_pitch else None)
         # the field's steps, the readout and the body's substeps of a control step in one
         # launch (FieldToBody): on the CPU, with the fused schedule; elsewhere one launch
         # a step (wormfield/device.py, many_steps_per_launch)

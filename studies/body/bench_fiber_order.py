@@ -5,7 +5,7 @@ side in one process:
     python studies/body/bench_fiber_order.py [--precision f32|f64] [--seconds 6]
 
 The default body under the prescribed wave, substeps per second, the best of five
-timings of each taken in turn (``experiments.perf._rates``)."""
+timings of each taken in turn (``experiments.perf.rates``)."""
 
 import argparse
 
@@ -22,7 +22,7 @@ def main() -> int:
     runtime.init(arch="cpu", precision=a.precision)
     import taichi as ti
 
-    from wormfield.experiments.perf import _rates
+    from wormfield.experiments.perf import rates
     from wormfield.mechanics import geometry, prescribed
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.params import BodyParams
@@ -42,7 +42,7 @@ def main() -> int:
         b.step(1)
         ti.sync()
         bodies.append(b)
-    colour_rate, lattice_rate = _rates([b.step for b in bodies], [10, 10], a.seconds)
+    colour_rate, lattice_rate = rates([b.step for b in bodies], [10, 10], a.seconds)
     print(f"fused body, {a.precision}: colour order {colour_rate:,.0f} substeps/s, lattice order "
           f"{lattice_rate:,.0f} substeps/s, ratio {colour_rate / lattice_rate:.3f}")
     return 0

@@ -25,7 +25,7 @@ def main() -> int:
     runtime.init("cpu", a.precision)
     import taichi as ti
 
-    from wormfield.experiments.perf import _rate
+    from wormfield.experiments.perf import rate
     from wormfield.mechanics import terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
@@ -34,7 +34,7 @@ def main() -> int:
     @ti.data_oriented
     class NoDamping(Body):
         @ti.func
-        def _damp_spring(self, b, c, keep):
+        def damp_spring(self, b, c, keep):
             pass
 
     @ti.data_oriented
@@ -46,13 +46,13 @@ def main() -> int:
     @ti.data_oriented
     class NoSoftSprings(Body):
         @ti.func
-        def _soft_springs_jacobi(self, b):
+        def soft_springs_jacobi(self, b):
             pass
 
     @ti.data_oriented
     class NoFibers(Body):
         @ti.func
-        def _fibers_mirrored(self, b, gain):
+        def fibers_mirrored(self, b, gain):
             pass
 
     @ti.data_oriented
@@ -90,7 +90,7 @@ def main() -> int:
         body.reset(placed(g, terrain.flat()))
         body.set_activation(0.5, 0.3)
         body.step(1)  # compile
-        us = 1e6 / _rate(body.step, 8, 1.0)
+        us = 1e6 / rate(body.step, 8, 1.0)
         full = us if full is None else full
         share = "" if cls is Body else f"  ({100 * (full - us) / full:4.1f} %)"
         print(f"  {name:>22} {us:6.1f}{share}")

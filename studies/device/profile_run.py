@@ -60,7 +60,7 @@ def record_split(cfg, sim) -> None:
 
     import taichi as ti
 
-    from wormfield.experiments.perf import _rate
+    from wormfield.experiments.perf import rate
     from wormfield.run import Recording
     from wormfield.metrics import Metrics
 
@@ -91,9 +91,9 @@ def record_split(cfg, sim) -> None:
           + f"; in all {sum(parts.values()):.2f}")
 
     def ms(step):
-        """Milliseconds a call of ``step``, timed as perf's rows are (``_rate``)."""
+        """Milliseconds a call of ``step``, timed as perf's rows are (``rate``)."""
         step()
-        return 1e3 / _rate(lambda n: [step() for _ in range(n)], 8, 0.5)
+        return 1e3 / rate(lambda n: [step() for _ in range(n)], 8, 0.5)
 
     print(f"one control step's kernel halves launched alone, from the final state, ms: "
           f"body ({sim.substeps_per_step} substeps) {ms(lambda: sim.body.step(sim.substeps_per_step)):.3f}, "

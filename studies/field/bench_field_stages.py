@@ -60,14 +60,14 @@ def main() -> int:
         return kernel
 
     def update(b):
-        f._begin_worm(b)
-        f._update_worm(b, 0)
+        f.begin_worm(b)
+        f.update_worm(b, 0)
 
-    stages = [("pad", repeated(f._pad_worm)), ("along the body", repeated(f._along_worm))]
+    stages = [("pad", repeated(f.pad_worm)), ("along the body", repeated(f.along_worm))]
     if f.M > 1:
-        stages += [("halo copy", repeated(f._halo_worm)), ("around the body", repeated(f._around_worm))]
-    stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(f._drives_worm)),
-               ("  the sigmoids", repeated(f._chunks_worm, 0)), ("whole step", lambda n: f._advance_fused(n, 0))]
+        stages += [("halo copy", repeated(f.halo_worm)), ("around the body", repeated(f.around_worm))]
+    stages += [("per-cell update", repeated(ti.func(update))), ("  the arguments", repeated(f.drives_worm)),
+               ("  the sigmoids", repeated(f.chunks_worm, 0)), ("whole step", f.step)]
     print(f"field {f.N} x {f.M}, {a.precision}, {field_module.LANES} lanes, {f.UL} per update chunk: first compile of the step "
           f"{compile_s:.2f} s; one worm, one thread: us per step")
     for name, k in stages:

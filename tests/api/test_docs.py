@@ -31,6 +31,29 @@ def test_the_readme_results_are_the_result_files():
     assert in_readme == r.stdout.strip(), "run: python tools/readme_results.py --write"
 
 
+def test_every_readme_figure_was_made_from_the_config_its_command_runs_now():
+    """The README's figures are made by tools/readme_figures.py, which records each one's
+    command and the hash of the config that command resolves to; a default changed since
+    makes a figure stale. A second hash of one figure's command with a setting changed
+    differs, so the hash reads the config."""
+    import importlib.util
+    import json
+
+    spec = importlib.util.spec_from_file_location("readme_figures", os.path.join(ROOT, "tools", "readme_figures.py"))
+    figures = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figures)
+    with open(os.path.join(ROOT, "README.md")) as fh:
+        shown = set(re.findall(r"docs/figures/([\w.-]+\.png)", fh.read()))
+    with open(figures.MANIFEST) as fh:
+        made = json.load(fh)
+    assert shown <= set(figures.FIGURES) and shown <= set(made), shown - set(made)
+    stale = [name for name in sorted(shown)
+             if made[name]["config_hash"] != figures.config_hash(*figures.FIGURES[name][1:])]
+    assert not stale, f"{stale}: made from another config; run python tools/readme_figures.py --only {' '.join(stale)}"
+    assert figures.config_hash(["run"]) != figures.config_hash(["run", "--duration", "7"])
+    assert figures.config_hash(["run"], ("fields",)) == figures.config_hash(["run", "--duration", "7"], ("fields",))
+
+
 def test_no_tracked_file_speaks_of_rounds_of_work_or_issue_numbers():
     # the words, spelt so that this file does not match them itself
     pattern = re.compile(r"\b(" + "ses" + r"sions?|" + "iss" + r"ue\s+#?\d+|" + "round" + r" of work)\b", re.I)

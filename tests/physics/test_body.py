@@ -529,7 +529,7 @@ def test_the_interleaved_mirrored_fiber_sweeps_equal_two_sweeps_in_numpy():
         @ti.kernel
         def fibers(self, alpha: float):
             for _ in range(1):
-                self._fibers_mirrored(0, alpha)
+                self.fibers_mirrored(0, alpha)
 
     g = build(P.replace(payload_share=0.5))
     b = FibersOnly(g)
