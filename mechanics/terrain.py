@@ -9,9 +9,12 @@ steep ramp over one cell, which a node climbs instead of being teleported over.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from wormfield.errors import InputError
 
 KINDS = ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch")
 
@@ -83,13 +86,15 @@ def _grid(x_range, y_range, spacing):
 def heightfield(heights: np.ndarray, origin=(0.0, 0.0), spacing: float = 0.02, kind="heightfield",
                 friction: np.ndarray | None = None) -> Terrain:
     h = np.asarray(heights, dtype=np.float64)
-    if h.ndim != 2 or min(h.shape) < 2 or not np.all(np.isfinite(h)):
-        raise ValueError(f"heights: must be a finite 2-D array of at least 2 x 2, got shape {h.shape}")
-    if spacing <= 0:
-        raise ValueError(f"spacing = {spacing}: must be > 0")
+    if h.ndim != 2 or min(h.shape) < 2:
+        raise InputError(f"{kind} heights: must be a 2-D array of at least 2 x 2, got shape {h.shape}")
+    if not np.all(np.isfinite(h)):  # from a builder: one of its arguments was not finite
+        raise InputError(f"{kind} heights: {int((~np.isfinite(h)).sum())} of {h.size} are not finite (NaN or inf)")
+    if isinstance(spacing, bool) or not isinstance(spacing, numbers.Real) or not math.isfinite(spacing) or spacing <= 0:
+        raise InputError(f"spacing = {spacing!r}: must be a number > 0")
     f = np.ones_like(h) if friction is None else np.asarray(friction, dtype=np.float64)
     if f.shape != h.shape or not np.all(np.isfinite(f)) or f.min() < 0:
-        raise ValueError(f"friction: must be a finite, non-negative array of the heights' shape {h.shape}, "
+        raise InputError(f"friction: must be a finite, non-negative array of the heights' shape {h.shape}, "
                          f"got shape {f.shape}")
     return Terrain(heights=h, origin=(float(origin[0]), float(origin[1])), spacing=float(spacing), kind=kind,
                    friction=f)

@@ -207,7 +207,7 @@ def _run_config(args):
     cfg = _load_config(args)
     out = args.out or cfg.log.out
     if out:
-        check_output(out, args.force)
+        check_output(out, args.force, "--out" if args.out else "log.out =")
     else:
         out = default_out()
     return cfg, out

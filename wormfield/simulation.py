@@ -331,8 +331,8 @@ class Simulation:
         from .config import RANGES
 
         worms = range(self.batch) if worm is None else [worm]
-        if worm is not None and not (isinstance(worm, int) and not isinstance(worm, bool) and 0 <= worm < self.batch):
-            raise InputError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
+        if worm is not None:
+            self._check_worm(worm)
         for name, value in signals.items():
             if name not in ("w_iae", "w_ipe", "turn", "pitch"):
                 raise InputError(f"set_descending: {name!r} is not a descending signal; "
@@ -345,6 +345,10 @@ class Simulation:
         if self.coupling is not None:
             self.coupling.rewind()
         self._signals = self._signals_at(self.t)
+
+    def _check_worm(self, worm) -> None:
+        if not (isinstance(worm, (int, np.integer)) and not isinstance(worm, bool) and 0 <= worm < self.batch):
+            raise InputError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
 
     def _signals_at(self, t: float) -> list[dict]:
         """Each worm's descending signals at time ``t``: its config's, and what
@@ -527,6 +531,9 @@ class Simulation:
         on the readings the field got and what was injected."""
         from wormfield.fields import GROUPS, POPULATIONS
 
+        if not isinstance(obs, Observation):
+            raise InputError(f"obs = {type(obs).__name__}: must be an Observation (sim.observe())")
+        self._check_worm(worm)
         X, strain, contact = self._batch_maps(obs)
         pops = {}
         if X is not None:
@@ -558,6 +565,10 @@ class Simulation:
     def problems(self, x: np.ndarray) -> dict:
         """{worm: what went wrong} for the worms of ``x`` (batch, N, 3) that are no longer
         sound: a non-finite node, a body flown apart, a node deep under the ground."""
+        x = np.asarray(x)
+        if x.ndim != 3 or x.shape[1:] != (self.geometry.n_nodes, 3):
+            raise InputError(f"x has shape {x.shape}: must be (batch, {self.geometry.n_nodes}, 3), as "
+                             "Observation.positions")
         out = {}
         L = self.cfg.body.length
         depth = x[..., 2] - self.cfg.body.node_radius - self.ground.height(x[..., 0], x[..., 1])

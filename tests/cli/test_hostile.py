@@ -8,11 +8,14 @@ gives the library, refused as an ``InputError`` naming the argument."""
 import os
 import re
 
+import numpy as np
 import pytest
 
 from tests.conftest import ROOT
 
 FILES = {
+    "outdir.toml": '[log]\nout = "adir"\n',
+    "outexisting.toml": '[log]\nout = "existing.mcap"\n',
     "badtype.toml": '[simulation]\nduration = "long"\n',
     "infinite.toml": "[simulation]\nduration = 1e400\n",
     "badsection.toml": "[nosuch]\nx = 1\n",
@@ -56,6 +59,8 @@ CASES = {
         (["run", "--out", "/nonexist/dir/x.mcap"], "the directory '/nonexist/dir' does not exist"),
         (["run", "--out", "adir"], "is a directory; give the path of a file"),
         (["run", "--out", "existing.mcap"], "exists"),
+        (["run", "outdir.toml"], "log.out = 'adir': is a directory; give the path of a file"),
+        (["run", "outexisting.toml"], "log.out = 'existing.mcap': the file exists; give --force"),
         (["perf", "--json", "adir"], "is a directory; give the path of a file"),
         (["perf", "--history", "existing.mcap"], "not a folder; give the folder that keeps one JSON a run"),
         (["sweep", "adir"], "is a directory; give a TOML file"),
@@ -155,10 +160,24 @@ API_CASES = [
     ("set_descending(worm=5)", lambda sim, d: sim.set_descending(5, turn=0.5), "worm = 5"),
     ("set_descending(turn=nan)", lambda sim, d: sim.set_descending(0, turn=float("nan")), "turn = nan"),
     ("set_descending(nosuch=1)", lambda sim, d: sim.set_descending(0, nosuch=1.0), "'nosuch' is not a descending"),
+    ("terrain.heightfield(NaN heights)", lambda sim, d: _terrain().heightfield(np.full((4, 4), np.nan)),
+     "heightfield heights: 16 of 16 are not finite"),
+    ("terrain.step(height=nan)", lambda sim, d: _terrain().step(height=float("nan")), "step heights:"),
+    ("terrain.heightfield(spacing='a')", lambda sim, d: _terrain().heightfield(np.zeros((4, 4)), spacing="a"),
+     "spacing = 'a': must be a number > 0"),
+    ("logged_maps(None)", lambda sim, d: sim.logged_maps(None), "obs = NoneType: must be an Observation"),
+    ("logged_maps(worm=5)", lambda sim, d: sim.logged_maps(sim.observe(), 5), "worm = 5: must be an integer in [0, 0]"),
+    ("problems(a flat array)", lambda sim, d: sim.problems(np.zeros(3)), "x has shape (3,): must be (batch,"),
     ("Recording(worm=-1)", lambda sim, d: _recording(d, worm=-1), "worm = -1: must be an integer >= 0"),
     ("Recording(worm=3) of one worm", lambda sim, d: _recording(d, worm=3).record(sim, None, sim.observe()),
      "worm = 3: the simulation has 1 worm(s)"),
 ]
+
+
+def _terrain():
+    from wormfield.mechanics import terrain
+
+    return terrain
 
 
 def _section(name, **kw):
