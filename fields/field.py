@@ -269,6 +269,18 @@ class NeuralField:
         return self.X[g, 0, b, i, j]
 
     @ti.func
+    def state(self, g, q, b, i, j):
+        """Population q (0 E, 1 Ia, 2 Ip) of group g, worm b, cell (i, j), read inside a
+        kernel (the coupling keeps the state at the body's time while the field runs
+        ahead, wormfield/coupling.py; on the host: ``read_all``)."""
+        return self.X[g, q, b, i, j]
+
+    @ti.func
+    def set_state(self, g, q, b, i, j, value):
+        """Write what ``state`` reads (the coupling's restore of the state it kept)."""
+        self.X[g, q, b, i, j] = value
+
+    @ti.func
     def S(self, x):
         return (self.params.sig_gain / (1.0 + self.params.sig_a * fastexp.exp(-self.params.sig_slope * x))
                 - self.params.sig_shift)

@@ -200,7 +200,7 @@ class FieldToBody:
     @ti.func
     def _hold_worm(self, b):
         for g, q, i, j in ti.ndrange(2, 3, self.field.N, self.field.M):
-            self.held[g, q, b, i, j] = self.field.X[g, q, b, i, j]
+            self.held[g, q, b, i, j] = self.field.state(g, q, b, i, j)
 
     @ti.func
     def _take_commands(self, b, slot):
@@ -230,7 +230,7 @@ class FieldToBody:
     def _restore(self):
         ti.loop_config(serialize=self.serial_copies)
         for g, q, b, i, j in ti.ndrange(2, 3, self.field.B, self.field.N, self.field.M):
-            self.field.X[g, q, b, i, j] = self.held[g, q, b, i, j]
+            self.field.set_state(g, q, b, i, j, self.held[g, q, b, i, j])
 
     def apply(self) -> None:
         """body.cmd_c, body.cmd_l = clip(resampled E of each group, 0, 1), the
