@@ -186,7 +186,7 @@ def _simulate_unit(unit: list[dict]) -> list[dict]:
     t0 = time.perf_counter()
     sim, metrics, _, errors = simulate_batch(cfgs, [r.record for r in recordings])
     for rec, error in zip(recordings, errors):
-        if rec.recorder is not None:
+        if rec.started:
             rec.close(sim, error)
     share = (time.perf_counter() - t0) / len(unit)  # each run's share of the unit's wall time
     return [result_row(j, c, sim, m, e, b, share) for b, (j, c, m, e) in enumerate(zip(unit, cfgs, metrics, errors))]

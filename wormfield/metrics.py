@@ -32,7 +32,16 @@ class Metrics:
     shorter); the whole run's trajectory (time, centre of mass) in at most
     ``TRAJECTORY_RECORDS`` evenly spaced rows; and the first record.
     Cost of transport: the actuators' positive work (``Body.actuator_work``) over the
-    weight times the distance travelled."""
+    weight times the distance travelled.
+
+    The public names: ``add(obs)`` takes worm ``worm``'s record of an ``Observation`` and
+    returns its row (t s, com (3,) m, heading and roll rad, speed m/s over the last two
+    records, body_length m, slip over the last records); ``summary()`` the run's numbers, each
+    key with its unit in its name (``speed_body_lengths_per_min``, ``heading_change_deg``,
+    ...); ``trajectory()``, ``trajectory_times()``, ``tail_path()`` the path (m, s);
+    ``wave_speed()`` m/s, ``slip()``, ``forward_distance()`` m over a window of the last
+    records; ``turning_radius()`` body lengths; ``cost_of_transport()``; ``count`` the
+    records added, ``initial_heading`` rad. The rest is the class's own."""
 
     KYMOGRAPH_RECORDS = 3000
     TRAJECTORY_RECORDS = 4096
@@ -44,85 +53,87 @@ class Metrics:
 
     def __init__(self, sim: Simulation, worm: int = 0):
         self.worm = worm
-        self.weight = sim.body.total_mass * sim.cfg.world.gravity  # N, for the cost of transport
-        self.g = sim.geometry
+        self._weight = sim.body.total_mass * sim.cfg.world.gravity  # N, for the cost of transport
+        self._g = sim.geometry
         s = sim.cfg.simulation
         records = int(round(s.duration / s.control_dt)) // sim.cfg.log.every + 2  # the run's, at most
         keep = min(self.KYMOGRAPH_RECORDS, records)
-        self.recent = RecentRows(keep, self.COLUMNS)
-        self.strain = RecentRows(keep, sim.geometry.grid[0] - 1)  # the sections' strain along the body
-        self.squeeze = RecentRows(keep, sim.geometry.grid[0])
+        self._recent = RecentRows(keep, self.COLUMNS)
+        self._strain = RecentRows(keep, sim.geometry.grid[0] - 1)  # the sections' strain along the body
+        self._squeeze = RecentRows(keep, sim.geometry.grid[0])
         # t, centre of mass (x, y, z), the tail ring's centre (x, y), the heading (unwrapped)
-        self.path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 7)
-        self.first = None  # the first record's row
-        self.record_dt = float("nan")  # s between the first two records
-        self.running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
-        self.largest_roll = 0.0  # rad, the largest |roll| of any record
-        self.largest_pitch = 0.0  # rad, the largest |pitch| of any record, from the first
-        self.rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER (nan: none)
+        self._path = ThinnedRows(min(self.TRAJECTORY_RECORDS, max(records, 2)), 7)
+        self._first = None  # the first record's row
+        self._record_dt = float("nan")  # s between the first two records
+        self._running_slip = float("nan")  # over the last SLIP_WINDOW records, every SLIP_EVERY
+        self._largest_roll = 0.0  # rad, the largest |roll| of any record
+        self._largest_pitch = 0.0  # rad, the largest |pitch| of any record, from the first
+        self._rolled_over_at = float("nan")  # s, the first record with |roll| past ROLLED_OVER (nan: none)
 
     def trajectory(self) -> np.ndarray:
         """(rows, 3) centre of mass, m, over the whole run: every record, or when the run
         had more than ``TRAJECTORY_RECORDS``, evenly spaced ones and the last."""
-        return self.path.rows()[:, 1:4]
+        return self._path.rows()[:, 1:4]
 
     def trajectory_times(self) -> np.ndarray:
         """The times of ``trajectory``'s rows, s."""
-        return self.path.rows()[:, 0]
+        return self._path.rows()[:, 0]
 
     def tail_path(self) -> np.ndarray:
         """(rows, 2) the tail ring's centre (x, y), m, at ``trajectory``'s times."""
-        return self.path.rows()[:, 4:6]
+        return self._path.rows()[:, 4:6]
 
     @property
     def count(self) -> int:
         """Records added."""
-        return self.recent.count
+        return self._recent.count
 
     @property
     def initial_heading(self) -> float:
-        return float(self.first[self.HEADING])
+        """The first record's heading, rad (the axis tail -> head from +x, left +)."""
+        return float(self._first[self.HEADING])
 
     def add(self, obs: Observation) -> dict:
+        """Take worm ``worm``'s part of the record ``obs``; its row (above)."""
         w = self.worm
         x = obs.positions[w:w + 1]
-        com = observe.centre_of_mass(x, self.g.node_mass)[0]
-        head = float(observe.heading(self.g, x)[0])
-        roll = float(observe.roll(self.g, x)[0])
-        centres = observe.ring_centres(self.g, x)[0]
+        com = observe.centre_of_mass(x, self._g.node_mass)[0]
+        head = float(observe.heading(self._g, x)[0])
+        roll = float(observe.roll(self._g, x)[0])
+        centres = observe.ring_centres(self._g, x)[0]
         axis = centres[0] - centres[-1]  # tail -> head
         pitch = math.atan2(axis[2], math.hypot(axis[0], axis[1]))  # + nose up
         if self.count:  # unwrap both angles: a turn or a roll may pass a full circle
-            last = self.recent.row(-1)
+            last = self._recent.row(-1)
             head = last[self.HEADING] + math.remainder(head - last[self.HEADING], 2 * math.pi)
             roll = last[self.ROLL] + math.remainder(roll - last[self.ROLL], 2 * math.pi)
-        self.largest_roll = max(self.largest_roll, abs(roll))
-        if self.first is not None:  # from as it started (on a slope: the slope's)
-            self.largest_pitch = max(self.largest_pitch, abs(pitch - self.first[self.PITCH]))
-        if abs(roll) > self.ROLLED_OVER and math.isnan(self.rolled_over_at):
-            self.rolled_over_at = obs.t
-        row = np.array([obs.t, *com, head, observe.body_length(self.g, x)[0], obs.work[w], roll, pitch], float)
-        if self.first is None:
-            self.first = row
+        self._largest_roll = max(self._largest_roll, abs(roll))
+        if self._first is not None:  # from as it started (on a slope: the slope's)
+            self._largest_pitch = max(self._largest_pitch, abs(pitch - self._first[self.PITCH]))
+        if abs(roll) > self.ROLLED_OVER and math.isnan(self._rolled_over_at):
+            self._rolled_over_at = obs.t
+        row = np.array([obs.t, *com, head, observe.body_length(self._g, x)[0], obs.work[w], roll, pitch], float)
+        if self._first is None:
+            self._first = row
         elif self.count == 1:
-            self.record_dt = row[self.T] - self.first[self.T]
-        self.recent.add(row)
-        self.path.add(np.array([*row[:4], *centres[-1, :2], head]))
-        self.strain.add(observe.section_strain(self.g, x)[0])
-        self.squeeze.add(obs.act_c[w].mean(axis=1))
+            self._record_dt = row[self.T] - self._first[self.T]
+        self._recent.add(row)
+        self._path.add(np.array([*row[:4], *centres[-1, :2], head]))
+        self._strain.add(observe.section_strain(self._g, x)[0])
+        self._squeeze.add(obs.act_c[w].mean(axis=1))
         speed = 0.0
         if self.count > 1:
-            prev = self.recent.row(-2)
+            prev = self._recent.row(-2)
             dt = row[self.T] - prev[self.T]
             speed = float(np.linalg.norm((row[self.COM] - prev[self.COM])[:2]) / dt) if dt > 0 else 0.0
         if self.count % SLIP_EVERY == 0:
-            self.running_slip = self.slip(window=SLIP_WINDOW)
+            self._running_slip = self.slip(window=SLIP_WINDOW)
         return dict(t=obs.t, com=com, heading=head, roll=roll, speed=speed, body_length=row[self.LENGTH],
-                    slip=self.running_slip)
+                    slip=self._running_slip)
 
     def _window(self, window: int | None) -> int:
         """Records a measurement spans: the last ``window``, at most those kept."""
-        return min(window or len(self.recent), len(self.recent))
+        return min(window or len(self._recent), len(self._recent))
 
     def wave_speed(self, window: int | None = None) -> float:
         """Speed of the squeeze wave along the undeformed body, m/s (+ toward the tail),
@@ -131,10 +142,10 @@ class Metrics:
         n = self._window(window)
         if n < 8:
             return float("nan")
-        st = wave_stats(self.squeeze.last(n), self.record_dt, margin=0.05)
+        st = wave_stats(self._squeeze.last(n), self._record_dt, margin=0.05)
         if st.amplitude < 0.1:
             return 0.0
-        return st.phase_velocity * self.g.params.ring_spacing
+        return st.phase_velocity * self._g.params.ring_spacing
 
     def slip(self, window: int | None = None) -> float:
         """1 - distance / the theory's no-slip distance, over the last ``window`` records
@@ -146,31 +157,31 @@ class Metrics:
         if n < 8:
             return float("nan")
         V = self.wave_speed(n)
-        predicted = theory.predicted_speed(self.strain.last(n), abs(V))
-        actual = self.forward_distance(n) / (self.recent.row(-1)[self.T] - self.recent.row(-n)[self.T])
+        predicted = theory.predicted_speed(self._strain.last(n), abs(V))
+        actual = self.forward_distance(n) / (self._recent.row(-1)[self.T] - self._recent.row(-n)[self.T])
         return theory.slip(actual, predicted) if predicted > 1e-9 else float("nan")
 
     def forward_distance(self, window: int | None = None) -> float:
         """Distance of the centre of mass along the heading at the start (of the run, or of
         the last ``window`` records, at most those kept), m."""
-        start = self.recent.row(-self._window(window)) if window else self.first
+        start = self._recent.row(-self._window(window)) if window else self._first
         h0 = start[self.HEADING]
-        d = (self.recent.row(-1)[self.COM] - start[self.COM])[:2]
+        d = (self._recent.row(-1)[self.COM] - start[self.COM])[:2]
         return float(d[0] * math.cos(h0) + d[1] * math.sin(h0))
 
     def _travel(self) -> float:
         """Straight-line distance of the centre of mass from the first record to the last, m."""
-        return float(np.linalg.norm((self.recent.row(-1)[self.COM] - self.first[self.COM])[:2])) if self.count else 0.0
+        return float(np.linalg.norm((self._recent.row(-1)[self.COM] - self._first[self.COM])[:2])) if self.count else 0.0
 
     def _change(self, column: int) -> float:
         """Last record's value less the first's."""
-        return float(self.recent.row(-1)[column] - self.first[column]) if self.count else 0.0
+        return float(self._recent.row(-1)[column] - self._first[column]) if self.count else 0.0
 
     def summary(self) -> dict:
         n = self.count
         duration = self._change(self.T)
         dist = self._travel()
-        L = self.g.params.length
+        L = self._g.params.length
         forward = self.forward_distance() if n else 0.0
         return dict(
             simulated_s=duration,
@@ -188,10 +199,10 @@ class Metrics:
             mean_power_w=self._change(self.WORK) / duration if duration > 0 else float("nan"),
             cost_of_transport=self.cost_of_transport(),
             # roll about the body's axis from as built (+: right-handed about tail -> head)
-            roll_deg=math.degrees(self.recent.row(-1)[self.ROLL]) if n else 0.0,
-            largest_roll_deg=math.degrees(self.largest_roll),
-            largest_pitch_deg=math.degrees(self.largest_pitch),
-            rolled_over_at_s=None if math.isnan(self.rolled_over_at) else self.rolled_over_at,  # None: never
+            roll_deg=math.degrees(self._recent.row(-1)[self.ROLL]) if n else 0.0,
+            largest_roll_deg=math.degrees(self._largest_roll),
+            largest_pitch_deg=math.degrees(self._largest_pitch),
+            rolled_over_at_s=None if math.isnan(self._rolled_over_at) else self._rolled_over_at,  # None: never
         )
 
     def turning_radius(self) -> float:
@@ -209,7 +220,7 @@ class Metrics:
         dist = self._travel()
         if dist < 1e-3:
             return float("nan")
-        return self._change(self.WORK) / (self.weight * dist)
+        return self._change(self.WORK) / (self._weight * dist)
 
 
 RULES = ("past", "forward", "heading")

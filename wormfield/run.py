@@ -135,7 +135,9 @@ class Recording:
     ``Metrics.add`` row. A failed write (a full disk) is kept in ``failed`` and ends the
     recording; the run asks ``failed`` and stops (``run``). ``out`` must not exist unless
     ``force``, and its folder must; ``worm`` must be one of the simulation's (checked at
-    the first record, before the file is made)."""
+    the first record, before the file is made). ``close(sim, error, stopped)`` finishes
+    the file; ``started`` says whether it was made. Its other public names are what it
+    was given: ``cfg``, ``out``, ``worm``."""
 
     def __init__(self, cfg: Config, out: str, worm: int = 0, force: bool = False):
         if isinstance(worm, bool) or not isinstance(worm, int) or worm < 0:
@@ -145,8 +147,13 @@ class Recording:
             raise FileNotFoundError(f"out = {out!r}: the folder {folder!r} does not exist")
         if os.path.exists(out) and not force:
             raise FileExistsError(f"out = {out!r}: exists; give force=True to write over it, or another path")
-        self.cfg, self.out, self.worm, self.recorder = cfg, out, worm, None
+        self.cfg, self.out, self.worm, self._recorder = cfg, out, worm, None
         self.failed = None  # why writing failed, or None
+
+    @property
+    def started(self) -> bool:
+        """Whether the file was made (at the first record)."""
+        return self._recorder is not None
 
     def record(self, sim, row, obs=None) -> None:
         if self.failed is None:
@@ -154,8 +161,8 @@ class Recording:
                 self._record(sim, row, sim.last_observation if obs is None else obs)
             except OSError as e:
                 self.failed = f"writing {self.out}: {e.strerror or e}"
-                if self.recorder is not None:
-                    self.recorder.abandon()
+                if self._recorder is not None:
+                    self._recorder.abandon()
 
     def _record(self, sim, row, obs) -> None:
         from wormfield.logs.recorder import Recorder
@@ -164,36 +171,36 @@ class Recording:
         from . import config as config_mod
 
         cfg = self.cfg
-        if self.recorder is None:
+        if self._recorder is None:
             if self.worm >= sim.batch:
                 raise InputError(f"worm = {self.worm}: the simulation has {sim.batch} worm(s), 0 to {sim.batch - 1}")
             rt = runtime.current()
-            self.recorder = Recorder(self.out, config_mod.to_toml(cfg),
+            self._recorder = Recorder(self.out, config_mod.to_toml(cfg),
                                      dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,
                                           device=rt.device, precision=rt.precision, mode=cfg.control.mode),
                                      sim.topology(), sim.ground)
-            self.recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
+            self._recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
         w = self.worm
         pops, sensors = sim.logged_maps(obs, w)
-        self.recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
+        self._recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
                              obs.f_friction[w], pops, sensors, obs.descending[w], row)
 
     def close(self, sim, error: str | None = None, stopped: str | None = None) -> None:
         """Finish the file (summary and index): with the instability ``error`` or the
         ``stopped`` message logged when there is one. After a failed write, what the
         writer had flushed stays on disk, readable as a file cut short."""
-        if self.recorder is None or self.recorder.closed:
+        if self._recorder is None or self._recorder.closed:
             return
         try:
             if error:
-                self.recorder.log(sim.t, "error", f"unstable: {error}")
+                self._recorder.log(sim.t, "error", f"unstable: {error}")
             if stopped:
-                self.recorder.log(sim.t, "warning", stopped)
-            self.recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
-            self.recorder.close()
+                self._recorder.log(sim.t, "warning", stopped)
+            self._recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
+            self._recorder.close()
         except OSError as e:
             self.failed = self.failed or f"writing {self.out}: {e.strerror or e}"
-            self.recorder.abandon()
+            self._recorder.abandon()
 
 
 def default_out() -> str:
@@ -239,7 +246,7 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         recording.close(sim, error, stopped)
         if viewer is not None:  # the recording first: the view may fail, never cost it
             live.close()
-    if summary and recording.recorder is not None:
+    if summary and recording.started:
         print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
     result = metrics.summary()
     result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,

@@ -60,12 +60,12 @@ def test_bounded_metrics_give_the_same_summary_as_keeping_every_record():
     _, full, _, error = simulate(cfg, record=record)
     assert error is None
     small = small[0]
-    assert full.count == small.count == 61 and len(full.recent) == 61 and len(small.recent) == 7
+    assert full.count == small.count == 61 and len(full._recent) == 61 and len(small._recent) == 7
     a, b = full.summary(), small.summary()
     for key in ("simulated_s", "distance_m", "forward_m", "heading_change_deg", "actuator_work_j",
                 "cost_of_transport"):
         assert a[key] == b[key], key
     traj, thin = full.trajectory(), small.trajectory()
-    np.testing.assert_array_equal(thin[:-1], traj[::small.path.spacing][:len(thin) - 1])
+    np.testing.assert_array_equal(thin[:-1], traj[::small._path.spacing][:len(thin) - 1])
     np.testing.assert_array_equal(thin[-1], traj[-1])
     np.testing.assert_array_equal(small.trajectory_times()[[0, -1]], full.trajectory_times()[[0, -1]])
