@@ -36,12 +36,13 @@ class Metrics:
 
     The public names: ``add(obs)`` takes worm ``worm``'s record of an ``Observation`` and
     returns its row (t s, com (3,) m, heading and roll rad, speed m/s over the last two
-    records, body_length m, slip over the last records); ``summary()`` the run's numbers, each
-    key with its unit in its name (``speed_body_lengths_per_min``, ``heading_change_deg``,
-    ...); ``trajectory()``, ``trajectory_times()``, ``tail_path()`` the path (m, s);
-    ``wave_speed()`` m/s, ``slip()``, ``forward_distance()`` m over a window of the last
-    records; ``turning_radius()`` body lengths; ``cost_of_transport()``; ``count`` the
-    records added, ``initial_heading`` rad. The rest is the class's own."""
+    records, body_length m, slip over the last records); ``summary()`` the run's
+    numbers, each key with its unit in its name (``speed_body_lengths_per_min``,
+    ``heading_change_deg``, ...); ``trajectory()``, ``trajectory_times()``,
+    ``tail_path()``, ``heading_path()`` the path (m, s, m, rad); ``wave_speed()`` m/s,
+    ``slip()``, ``forward_distance()`` m over a window of the last records;
+    ``turning_radius()`` body lengths; ``cost_of_transport()``; ``count`` the records
+    added, ``initial_heading`` rad. The rest is the class's own."""
 
     KYMOGRAPH_RECORDS = 3000
     TRAJECTORY_RECORDS = 4096
@@ -82,6 +83,11 @@ class Metrics:
     def tail_path(self) -> np.ndarray:
         """(rows, 2) the tail ring's centre (x, y), m, at ``trajectory``'s times."""
         return self._path.rows()[:, 4:6]
+
+    def heading_path(self) -> np.ndarray:
+        """(rows,) the heading, rad, unwrapped (a turn past a full circle goes on
+        counting), at ``trajectory``'s times."""
+        return self._path.rows()[:, 6]
 
     @property
     def count(self) -> int:
@@ -238,8 +244,7 @@ def judge(metrics: Metrics, rule: dict) -> dict:
     ``time_to_pass_s`` (the first record that met it, counted from the first record;
     nan: never) and ``margin`` (at the end of the run, how far beyond the rule's line,
     distance or angle it was, negative when short; in ``margin_unit``, m or deg)."""
-    rows = metrics.path.rows()
-    return judge_path(rows[:, 0], rows[:, 4:6], rows[:, 6], rule)
+    return judge_path(metrics.trajectory_times(), metrics.tail_path(), metrics.heading_path(), rule)
 
 
 def judge_path(times: np.ndarray, tail: np.ndarray, heading: np.ndarray, rule: dict) -> dict:
