@@ -132,7 +132,9 @@ def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=(), angles=No
                 ),
                 row_shares=[3, 2],
             ),
-            rrb.Vertical(rrb.Horizontal(*maps), *_plots(angles=angles)),
+            # the maps' row as tall as two plots: a 210-cell map drawn in a sixth of the
+            # column's height was a few pixels wide
+            rrb.Vertical(rrb.Horizontal(*maps), *_plots(angles=angles), row_shares=[2, 1, 1, 1, 1, 1]),
             column_shares=[3, 2],
         ),
         rrb.TimePanel(timeline="sim_time", play_state="following"),  # opens on the run's last record
