@@ -176,9 +176,9 @@ class Recording:
                 raise InputError(f"worm = {self.worm}: the simulation has {sim.batch} worm(s), 0 to {sim.batch - 1}")
             rt = runtime.current()
             self._recorder = Recorder(self.out, config_mod.to_toml(cfg),
-                                     dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,
-                                          device=rt.device, precision=rt.precision, mode=cfg.control.mode),
-                                     sim.topology(), sim.ground)
+                                      dict(version=__version__, seed=cfg.simulation.seed, arch=rt.arch,
+                                           device=rt.device, precision=rt.precision, mode=cfg.control.mode),
+                                      sim.topology(), sim.ground)
             self._recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
         w = self.worm
         pops, sensors = sim.logged_maps(obs, w)
