@@ -185,5 +185,8 @@ def read_run(path: str) -> RunFile:
     if unknown:
         raise RecordingError(f"{path}: topics outside the wormfield contract: {', '.join(unknown)}")
     if "/body/nodes" not in run.messages:
+        if run.truncated:  # a run's file cut before its first record was written whole
+            raise RecordingError(f"{path}: cut short before its first record: no /body/nodes message survived "
+                                 f"({run.damage or 'the file ends early'}); nothing to show")
         raise RecordingError(f"{path}: no /body/nodes topic: not a wormfield run")
     return run

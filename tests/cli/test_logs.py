@@ -195,6 +195,20 @@ def test_the_readers_own_fault_is_not_reported_as_a_damaged_file(recorded, monke
         read_run(str(recorded))
 
 
+def test_a_run_cut_before_its_first_record_is_named_as_cut_short(recorded, tmp_path):
+    """A run's file cut before any record was written whole (its header, schemas and
+    attachments only) is a wormfield run cut short, not "not a wormfield run"."""
+    data = recorded.read_bytes()
+    at = 8  # past the magic: records of opcode (1 byte), length (8, little-endian), content
+    while data[at] != 0x06:  # the first chunk, where the messages begin
+        at += 9 + int.from_bytes(data[at + 1:at + 9], "little")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:at + 100])  # into the first chunk: no message whole
+    r = wormfield("info", str(cut))
+    assert r.returncode == 2 and "cut short before its first record" in r.stderr, r.stderr
+    assert "not a wormfield run" not in r.stderr and "Traceback" not in r.stderr
+
+
 def test_bad_files_are_clear_errors(tmp_path):
     missing = wormfield("info", str(tmp_path / "none.mcap"))
     assert missing.returncode == 2 and "no such file" in missing.stderr
