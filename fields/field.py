@@ -244,7 +244,7 @@ class NeuralField:
         else:
             for s in range(n):
                 self._wide_step(self.n_steps + s)
-        self.n_steps += n
+        self.count_steps(n)
 
     def count_steps(self, n: int) -> None:
         """Count ``n`` steps that another kernel ran through ``advance_worm`` (the
@@ -266,7 +266,7 @@ class NeuralField:
         """E of group g (0 circumferential, 1 longitudinal), worm b, cell (i, j), read
         inside a kernel (the coupling's readout, wormfield/coupling.py; on the host:
         ``read``)."""
-        return self.X[g, 0, b, i, j]
+        return self.state(g, 0, b, i, j)
 
     @ti.func
     def state(self, g, q, b, i, j):

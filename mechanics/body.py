@@ -311,7 +311,7 @@ class Body:
         else:
             for _ in range(max(n, 0)):
                 self._advance(1, *self.friction_args())
-        self.time += max(n, 0) * self.dt
+        self.count_substeps(n)
 
     @ti.func
     def command(self, b, k, j, circumferential, longitudinal):

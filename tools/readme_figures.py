@@ -63,12 +63,6 @@ def config_hash(command: list[str], sections=None) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def commit() -> str:
-    from wormfield.experiments.workers import code_version
-
-    return code_version()
-
-
 def make(name: str, settle: float, work: str) -> None:
     """Figure ``name`` of ``FIGURES``, into docs/figures/."""
     _, command, _ = FIGURES[name]
@@ -95,7 +89,9 @@ def main(argv=None) -> int:
     if os.path.exists(MANIFEST):
         with open(MANIFEST) as fh:
             manifest = json.load(fh)
-    made_at = commit()
+    from wormfield.experiments.workers import code_version
+
+    made_at = code_version()
     if made_at.endswith("+changes"):
         print(f"note: the checkout has uncommitted changes ({made_at}): the figures record it so", file=sys.stderr)
     with tempfile.TemporaryDirectory() as work:

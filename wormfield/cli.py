@@ -484,6 +484,19 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _config_options(p) -> None:
+    """The options ``_load_config`` reads into a run's config, as ``run`` and ``check`` take them."""
+    p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. "
+                   "--set descending.turn=0.5 (repeatable)")
+    p.add_argument("--scenario", metavar="NAME", help="one of the suite's scenarios (wormfield bench), "
+                   "its settings before the config's and --set's")
+    p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
+                   help="with --scenario: the suite's controller (default open_loop)")
+    p.add_argument("--seed", type=int, help="override simulation.seed (with --scenario: its ground too)")
+    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     from .logs.live import DEFAULT_PORT, LOCAL
@@ -520,20 +533,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--precision", choices=runtime.PRECISIONS, default=precision)
 
     p = sub.add_parser("run", help="run a simulation (the embedded default: forward crawling on flat ground)")
-    p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a config key, e.g. "
-                   "--set descending.turn=0.5 (repeatable)")
-    p.add_argument("--scenario", metavar="NAME", help="one of the suite's scenarios (wormfield bench), "
-                   "its settings before the config's and --set's")
-    p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
-                   help="with --scenario: the suite's controller (default open_loop)")
+    _config_options(p)
     p.add_argument("--out", help="MCAP file to write (default runs/<time>.mcap)")
     p.add_argument("--force", action="store_true", help="overwrite the --out file if it exists")
     p.add_argument("--arch", dest="arch_override", choices=runtime.ARCHES, help="override simulation.arch")
     p.add_argument("--precision", dest="precision_override", choices=runtime.PRECISIONS,
                    help="override simulation.precision")
-    p.add_argument("--seed", type=int, help="override simulation.seed (with --scenario: its ground too)")
-    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--json", action="store_true",
                    help="the summary as one JSON object on stdout (everything else on stderr)")
@@ -557,13 +562,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("check", help="validate a config and print it resolved (no config: the defaults), "
                        "as `run` with the same options would run it")
-    p.add_argument("config", nargs="?", help="TOML config (default: the embedded one)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE")
-    p.add_argument("--scenario", metavar="NAME", help="one of the suite's scenarios, as `run --scenario`")
-    p.add_argument("--controller", choices=["open_loop", "feedback", "sine"],
-                   help="with --scenario: the suite's controller (default open_loop)")
-    p.add_argument("--seed", type=int, help="override simulation.seed (with --scenario: its ground too)")
-    p.add_argument("--duration", type=float, help="override simulation.duration (s)")
+    _config_options(p)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("bench", help="the benchmark suite: turning, terrain and ladders of difficulty")

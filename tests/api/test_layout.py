@@ -5,12 +5,15 @@ modules import each other at their top level (a cycle that works only by import 
 import ast
 import os
 import subprocess
+import tomllib
 
 from tests.conftest import ROOT
 
-# the top-level folders of the one import package (pyproject.toml maps them into wormfield)
-PACKAGES = {"wormfield": "wormfield", "fields": "wormfield.fields", "mechanics": "wormfield.mechanics",
-            "sensors": "wormfield.sensors", "logs": "wormfield.logs", "experiments": "wormfield.experiments"}
+# folder -> package: the top-level folders the one import package is made of, as
+# pyproject.toml maps them into wormfield
+with open(os.path.join(ROOT, "pyproject.toml"), "rb") as _fh:
+    PACKAGES = {folder: package for package, folder in
+                tomllib.load(_fh)["tool"]["setuptools"]["package-dir"].items()}
 SCRIPTS = ("studies", "benchmarks", "tools", "examples")
 
 
