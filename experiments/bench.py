@@ -69,6 +69,10 @@ CONTROLLERS = {
 }
 SUITES = ("turning", "terrain", "ladders", "all")
 QUICK_SCENARIOS = ("flat", "bumps@0.02")
+# simulated seconds of a --quick run: a smoke test of the machinery, long enough for the
+# wave to set in (the six speeds at 5 s lie within 0.08 BL/min, 3 %, of those at 8 s:
+# `wormfield bench --quick --duration 8` against `--duration 5`), not for any rule to pass
+QUICK_DURATION = 5.0
 SCENARIO_KEYS = ("suite", "description", "turn", "duration", "seeds", "success")
 SUCCESS_KEYS = ("rule", "within_s", "distance_m", "heading_deg")
 LADDER_KEYS = ("key", "rungs", "unit", "description")
@@ -244,7 +248,7 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
          arch: str = "cpu", precision: str = "f32", sets=(), only=(), controllers=None,
          trained_on: dict | None = None) -> list[dict]:
     """The jobs: every scenario x controller x held-out seed, each ``duration`` simulated
-    seconds (default: the scenario's ``duration``, else 20 s; 8 s with ``quick``), over
+    seconds (default: the scenario's ``duration``, else 20 s; ``QUICK_DURATION`` with ``quick``), over
     ``seeds`` seeds (default: the scenario's ``seeds``, else ``SEEDS``; 1 with ``quick``),
     and the trained controller on its training seeds in its training scenarios
     (``trained_on``: ``{"controller", "seeds", "scenarios"}``, default the shipped gains'
@@ -272,7 +276,7 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
         scenarios = {k: v for k, v in scenarios.items() if k in QUICK_SCENARIOS} or dict(list(scenarios.items())[:2])
     jobs = []
     for name, sc in scenarios.items():
-        length = duration or (8.0 if quick else float(sc["scenario"].get("duration", 20.0)))
+        length = duration or (QUICK_DURATION if quick else float(sc["scenario"].get("duration", 20.0)))
         count = seeds or (1 if quick else sc["scenario"].get("seeds", SEEDS))
         rule = sc["rule"]
         for ctrl in controllers:

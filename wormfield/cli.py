@@ -395,8 +395,9 @@ def cmd_bench(args) -> int:
     written = bench.write(results, out, command, wall_s=wall if not args.resume else None, sets=args.set or ())
     print(written["table"])
     if args.quick:
-        print("(--quick: runs of 8 s, shorter than the scenarios' rules allow for, so the success column says "
-              "nothing; a smoke test of the suite's machinery)")
+        length = jobs[0]["duration"] if jobs else bench.QUICK_DURATION
+        print(f"(--quick: runs of {length:g} s, shorter than the scenarios' rules allow for, so the success column "
+              "says nothing; a smoke test of the suite's machinery)")
     print(f"wrote {out}/results.md, results.csv, results.json, " + ", ".join(os.path.basename(f) for f in written["files"])
           + f" and {len(jobs)} MCAP files; {len(todo)} runs in {wall:.0f} s ({wall / 60:.1f} min) of wall time "
           f"on {args.workers} workers")
@@ -572,7 +573,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only this scenario or ladder (repeatable; e.g. flat, step, step@0.1)")
     p.add_argument("--controller", action="append", choices=["open_loop", "feedback", "sine"],
                    help="only this controller (repeatable; default all three)")
-    p.add_argument("--quick", action="store_true", help="two scenarios, one seed, 8 s each")
+    p.add_argument("--quick", action="store_true", help="a smoke test: two scenarios, one seed, runs of a few seconds")
     p.add_argument("--out", help="results folder (default bench/)")
     p.add_argument("--seeds", type=_positive,
                    help="held-out seeds per scenario and controller (default: the scenario's own, else 3; "

@@ -220,6 +220,13 @@ def test_a_ladders_headline_is_its_hardest_rung_passed_by_five_of_six_with_every
     assert item["hardest"] is None  # the easiest failed: the harder ones passing do not count
 
 
+def test_quick_plan_is_two_scenarios_one_seed_short_runs(tmp_path):
+    jobs = bench.plan("all", quick=True, out=str(tmp_path), seeds=None, duration=None)
+    assert {j["scenario"] for j in jobs} == set(bench.QUICK_SCENARIOS)
+    assert len(jobs) == len(bench.QUICK_SCENARIOS) * len(bench.CONTROLLERS)  # one seed each, no training seeds
+    assert {j["duration"] for j in jobs} == {bench.QUICK_DURATION}
+
+
 def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
     jobs = [j for j in bench.plan("all", quick=True, out=str(tmp_path), seeds=1, duration=1.0)
             if j["scenario"] == "flat"]

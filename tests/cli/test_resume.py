@@ -183,7 +183,8 @@ def test_a_stopped_suite_resumes_from_its_rows(tmp_path):
     a row planted as a worker's failure is the one run again."""
     out = tmp_path / "bench"
     args = ("bench", "--quick", "--duration", "0.3", "--out", str(out))
-    assert wormfield(*args).returncode == 0
+    r = wormfield(*args)
+    assert r.returncode == 0 and "(--quick: runs of 0.3 s," in r.stdout  # the length run, not the default
     table = without_wall_time(out / "results.csv")
     lines = (out / "rows.jsonl").read_text().splitlines()
     assert len(lines) == 6
