@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from wormfield.console import say
+
 DEFAULT_PORT = 9876
 LOCAL = "127.0.0.1"
 
@@ -170,7 +172,7 @@ class LiveView:
     def __init__(self, cfg, viewer: Viewer, worm: int = 0):
         self.cfg, self.viewer, self.worm = cfg, viewer, worm
         self.scene = None
-        self.failed = False
+        self.failed = None  # why the view stopped, or None
         self.com: list[np.ndarray] = []
         self.sensor_range: dict[str, tuple[float, float]] = {}
 
@@ -202,9 +204,8 @@ class LiveView:
         try:
             self._record(sim, row)
         except Exception as e:  # noqa: BLE001 (any failure of the view, reported)
-            self.failed = True
-            print(f"wormfield: the live view stopped at t = {sim.t:.2f} s ({type(e).__name__}: {e}); "
-                  "the run goes on", file=sys.stderr)
+            self.failed = f"the live view stopped at t = {sim.t:.2f} s ({type(e).__name__}: {e}); the run went on"
+            say(f"wormfield: {self.failed}")
 
     def _record(self, sim, row) -> None:
         if self.scene is None:
@@ -237,9 +238,8 @@ class LiveView:
         try:
             rr.get_global_data_recording().flush(timeout_sec=30.0)
         except Exception as e:  # noqa: BLE001 (any failure of the view, reported)
-            self.failed = True
-            print(f"wormfield: warning: the live view could not send its last records ({type(e).__name__}: {e}); "
-                  "the recording is complete", file=sys.stderr)
+            self.failed = f"the live view could not send its last records ({type(e).__name__}: {e})"
+            say(f"wormfield: warning: {self.failed}; the recording is complete")
 
 
 class _Row:

@@ -2,7 +2,7 @@
 
 Exit codes (``main``): 0 done, 1 a run that went unstable, 2 bad input (config, file,
 path; the message names what and what is allowed), 3 an internal error (a bug: the
-traceback follows), 130 / 143 stopped by SIGINT / SIGTERM.
+traceback follows), 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP.
 """
 
 from __future__ import annotations
@@ -636,7 +636,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Exit codes: 0 done, 1 unstable, 2 bad input, 3 an internal error (a bug), 130 /
-    143 stopped by SIGINT / SIGTERM."""
+    143 / 129 stopped by SIGINT / SIGTERM / SIGHUP."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

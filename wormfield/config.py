@@ -401,6 +401,9 @@ def _check_consistency(cfg: Config) -> None:
     if s.substep > DT_MAX:
         raise ConfigError(f"simulation.substep = {s.substep}: must be <= {DT_MAX} s (beyond it the body's "
                           f"fibers stretch under the squeeze)")
+    if s.duration < s.control_dt * (1 - 1e-9):  # fewer than one control step: a run of nothing
+        raise ConfigError(f"simulation.duration = {s.duration:g}: must be at least one control step, "
+                          f"simulation.control_dt = {s.control_dt:g} s")
     steps = s.control_dt / s.substep
     if abs(steps - round(steps)) > 1e-6:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number of "
@@ -435,7 +438,9 @@ def read_toml(path: str, what: str) -> dict:
     try:
         mode = os.stat(path).st_mode
     except FileNotFoundError:
-        raise ConfigError(f"{what} {path!r}: not found") from None
+        hint = (f" (a setting? each takes its own --set: --set {path})"
+                if "=" in path and "." in path.split("=")[0] else "")
+        raise ConfigError(f"{what} {path!r}: not found{hint}") from None
     except OSError as e:
         raise ConfigError(f"{what} {path!r}: cannot be read ({e.strerror})") from None
     if stat.S_ISDIR(mode):

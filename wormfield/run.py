@@ -14,6 +14,7 @@ from .config import Config
 from .errors import InputError
 from .metrics import Metrics
 from .simulation import Simulation
+from .console import say
 from .stops import STOPPED, StopRequest
 
 
@@ -26,12 +27,23 @@ class Progress:
         self.total, self.enabled = total, enabled and total > 0
         self.start = self.last = time.perf_counter()
         self.since = None  # (simulated s, wall clock) of the first update
+        self.failed = None  # why the display stopped (its stream failed), or None
+
+    def _write(self, text: str) -> None:
+        """``text`` to stderr. The display is an extra: a stream that fails (a terminal
+        closed, a full disk behind ``2>``) turns it off, the reason kept in ``failed``,
+        and the run goes on."""
+        if not self.enabled:
+            return
+        try:
+            sys.stderr.write(text)
+            sys.stderr.flush()
+        except (OSError, ValueError) as e:  # ValueError: the stream was closed
+            self.enabled, self.failed = False, f"{type(e).__name__}: {e}"
 
     def compiling(self) -> None:
         """Say that the kernels are being compiled (before the first steps)."""
-        if self.enabled:
-            sys.stderr.write(f"\r[{'.' * 24}] t {0.0:7.2f}/{self.total:.2f} s  compiling the kernels ...   ")
-            sys.stderr.flush()
+        self._write(f"\r[{'.' * 24}] t {0.0:7.2f}/{self.total:.2f} s  compiling the kernels ...   ")
 
     def update(self, t: float, extra: str = ""):
         now = time.perf_counter()
@@ -45,13 +57,11 @@ class Progress:
         rate = f"{(t - t0) / (now - wall0):5.2f} sim s / wall s" if t > t0 and now > wall0 else "  -  "
         width = 24
         done = int(width * min(t / self.total, 1.0))
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] t {t:7.2f}/{self.total:.2f} s  "
-                         f"{rate} (compile {self.compile_s:.1f} s)  {extra}   ")
-        sys.stderr.flush()
+        self._write(f"\r[{'#' * done}{'.' * (width - done)}] t {t:7.2f}/{self.total:.2f} s  "
+                    f"{rate} (compile {self.compile_s:.1f} s)  {extra}   ")
 
     def close(self):
-        if self.enabled:
-            sys.stderr.write("\n")
+        self._write("\n")
 
 
 class RunResult(NamedTuple):
@@ -149,6 +159,7 @@ class Recording:
             raise FileExistsError(f"out = {out!r}: exists; give force=True to write over it, or another path")
         self.cfg, self.out, self.worm, self._recorder = cfg, out, worm, None
         self.failed = None  # why writing failed, or None
+        self._last_t = 0.0  # the last record's time
 
     @property
     def started(self) -> bool:
@@ -182,21 +193,29 @@ class Recording:
             self._recorder.log(0.0, "info", f"start: {cfg.control.mode} mode, {cfg.simulation.duration} s")
         w = self.worm
         pops, sensors = sim.logged_maps(obs, w)
+        self._last_t = obs.t
         self._recorder.record(obs.t, sim.steps, obs.positions[w], obs.in_contact[w], obs.f_normal[w],
                              obs.f_friction[w], pops, sensors, obs.descending[w], row)
 
-    def close(self, sim, error: str | None = None, stopped: str | None = None) -> None:
-        """Finish the file (summary and index): with the instability ``error`` or the
-        ``stopped`` message logged when there is one. After a failed write, what the
-        writer had flushed stays on disk, readable as a file cut short."""
+    def close(self, sim, error: str | None = None, stopped: str | None = None, warnings=()) -> None:
+        """Finish the file (summary and index): with the instability ``error``, the
+        ``stopped`` message and the ``warnings`` (what went wrong beside the run: a
+        progress display or a view that failed) logged when there are any. After a failed
+        write, what the writer had flushed stays on disk, readable as a file cut short."""
+        self._finish(sim.t, [("error", f"unstable: {error}")] * bool(error) + [("warning", w) for w in warnings]
+                     + [("warning", stopped)] * bool(stopped) + [("info", f"end at t = {sim.t:.3f} s")])
+
+    def abort(self, why: str) -> None:
+        """Finish the file after the run raised (a bug, a second Ctrl-C), ``why`` logged
+        as an error at the last record: what was recorded stays a whole file."""
+        self._finish(self._last_t, [("error", f"the run ended early: {why}")])
+
+    def _finish(self, t: float, lines) -> None:
         if self._recorder is None or self._recorder.closed:
             return
         try:
-            if error:
-                self._recorder.log(sim.t, "error", f"unstable: {error}")
-            if stopped:
-                self._recorder.log(sim.t, "warning", stopped)
-            self._recorder.log(sim.t, "info", f"end at t = {sim.t:.3f} s")
+            for level, text in lines:
+                self._recorder.log(t, level, text)
             self._recorder.close()
         except OSError as e:
             self.failed = self.failed or f"writing {self.out}: {e.strerror or e}"
@@ -217,9 +236,10 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         json_out=None, viewer=None, rule: dict | None = None) -> int:
     """``wormfield run``: ``cfg`` to its duration, recorded to ``out``; the summary on
     stdout, or as one JSON object on the stream ``json_out`` (and the rest on stderr).
-    SIGINT or SIGTERM end the run at its next record, with the file finished. Returns
-    the exit code: 0 done, 1 unstable, 2 the recording could not be written, 130 / 143
-    stopped by SIGINT / SIGTERM. ``viewer`` (a ``logs.live.Viewer``): the run is also
+    SIGINT, SIGTERM or SIGHUP end the run at its next record, with the file finished;
+    a raised exception finishes it too (``Recording.abort``). Returns the exit code: 0
+    done, 1 unstable, 2 the recording could not be written, 130 / 143 / 129 stopped by
+    SIGINT / SIGTERM / SIGHUP. ``viewer`` (a ``logs.live.Viewer``): the run is also
     streamed to it as it runs. ``rule``: a success rule (``metrics.judge``; a suite
     scenario's, ``experiments.bench.rule_of``) judged into the summary."""
     as_json = json_out is not None
@@ -240,14 +260,21 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         try:
             sim, metrics, wall, error = simulate(cfg, record=record, progress=progress,
                                                  stop=lambda: stop() or recording.failed is not None)
+        except BaseException as e:  # a bug, a second Ctrl-C: what was recorded stays a whole file
+            recording.abort(f"{type(e).__name__}: {e}")
+            raise
         finally:
             progress.close()
         stopped = f"stopped by {stop.name} at t = {sim.t:.3f} s" if stop() else None
-        recording.close(sim, error, stopped)
+        extras = [f"the progress display failed ({progress.failed}); the run went on without it"] * bool(
+            progress.failed) + ([live.failed] if viewer is not None and live.failed else [])
+        recording.close(sim, error, stopped, warnings=extras)
         if viewer is not None:  # the recording first: the view may fail, never cost it
             live.close()
+    # the run is over and recorded: from here on a console that fails (a closed terminal)
+    # loses only its messages, and the exit code still says how the run ended
     if summary and recording.started:
-        print(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
+        say(f"recording      {out}", file=sys.stderr if as_json else sys.stdout)
     result = metrics.summary()
     result.update(wall_s=wall, sim_s_per_wall_s=result["simulated_s"] / wall if wall > 0 else 0.0,
                   device=rt.device, precision=rt.precision, mode=cfg.control.mode, recording=out,
@@ -259,48 +286,51 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         result.update(rule=rule.get("text", rule["kind"]), passed=verdict["passed"],
                       time_to_pass_s=verdict["time_to_pass_s"], rule_margin=verdict["margin"],
                       margin_unit=verdict["margin_unit"])
-    if as_json:
-        print(json.dumps(_json_safe(result)), file=json_out, flush=True)
-    elif summary:
-        _print_summary(result)
+    failed = say(json.dumps(_json_safe(result)), file=json_out) if as_json else (
+        say(_summary_text(result), file=sys.stdout) if summary else None)
+    if failed:
+        say(f"wormfield run: warning: the summary could not be written ({failed}); the recording is complete")
     if error:
-        print(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept",
-              file=sys.stderr)
+        say(f"wormfield run: unstable: {error}; stopped, what was computed up to then is kept")
         return 1
     if recording.failed:
-        print(f"wormfield run: error: {recording.failed}; the run stopped at t = {sim.t:.3f} s, and what "
-              f"reached the disk is readable as a file cut short", file=sys.stderr)
+        say(f"wormfield run: error: {recording.failed}; the run stopped at t = {sim.t:.3f} s, and what "
+            f"reached the disk is readable as a file cut short")
         return 2
     if stopped:
-        print(f"wormfield run: {stopped}; the recording holds everything up to then", file=sys.stderr)
+        say(f"wormfield run: {stopped}; the recording holds everything up to then")
         return STOPPED[stop.signum]
     return 0
 
 
-def _print_summary(s: dict) -> None:
+def _summary_text(s: dict) -> str:
+    """The summary's lines as ``wormfield run`` prints them, the JSON object last."""
+    lines = []
+
     def f(v, fmt):
         return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else format(v, fmt)
 
-    print(f"simulated      {f(s['simulated_s'], '.2f')} s ({s['mode']}, {s['device']}, {s['precision']})")
-    print(f"distance       {f(s['distance_m'], '.4f')} m (forward {f(s['forward_m'], '.4f')} m)")
-    print(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min; along the first heading "
-          f"{f(s['forward_speed_bl_min'], '.2f')} BL/min, {f(s['forward_speed_m_s'], '.4f')} m/s")
-    print(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
-    print(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise), turning radius "
-          f"{f(s['turning_radius_bl'], '.2f')} body lengths")
-    print(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, mean power {f(s['mean_power_w'], '.3f')} W, "
-          f"cost of transport {f(s['cost_of_transport'], '.2f')}")
+    lines.append(f"simulated      {f(s['simulated_s'], '.2f')} s ({s['mode']}, {s['device']}, {s['precision']})")
+    lines.append(f"distance       {f(s['distance_m'], '.4f')} m (forward {f(s['forward_m'], '.4f')} m)")
+    lines.append(f"speed          {f(s['speed_body_lengths_per_min'], '.2f')} body lengths / min; along the first heading "
+                 f"{f(s['forward_speed_bl_min'], '.2f')} BL/min, {f(s['forward_speed_m_s'], '.4f')} m/s")
+    lines.append(f"slip           {f(s['slip'], '.3f')} (1 - distance / theory's no-slip distance)")
+    lines.append(f"heading change {f(s['heading_change_deg'], '.1f')} deg (+ counter-clockwise), turning radius "
+                 f"{f(s['turning_radius_bl'], '.2f')} body lengths")
+    lines.append(f"actuator work  {f(s['actuator_work_j'], '.3f')} J, mean power {f(s['mean_power_w'], '.3f')} W, "
+                 f"cost of transport {f(s['cost_of_transport'], '.2f')}")
     over = s["rolled_over_at_s"]
-    print(f"roll           {f(s['roll_deg'], '.1f')} deg at the end, largest {f(s['largest_roll_deg'], '.1f')} deg"
-          + (f", rolled past 90 deg at t = {over:.2f} s" if over is not None and not math.isnan(over) else "")
-          + f"; largest pitch {f(s['largest_pitch_deg'], '.1f')} deg")
+    lines.append(f"roll           {f(s['roll_deg'], '.1f')} deg at the end, largest {f(s['largest_roll_deg'], '.1f')} deg"
+                 + (f", rolled past 90 deg at t = {over:.2f} s" if over is not None and not math.isnan(over) else "")
+                 + f"; largest pitch {f(s['largest_pitch_deg'], '.1f')} deg")
     if "rule" in s:
-        print(f"success rule   {s['rule']}: {'passed' if s['passed'] else 'not passed'}, time to pass "
-              f"{f(s['time_to_pass_s'], '.1f')} s, margin {f(s['rule_margin'], '+.3f')} {s['margin_unit']}")
-    print(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
+        lines.append(f"success rule   {s['rule']}: {'passed' if s['passed'] else 'not passed'}, time to pass "
+                     f"{f(s['time_to_pass_s'], '.1f')} s, margin {f(s['rule_margin'], '+.3f')} {s['margin_unit']}")
+    lines.append(f"wall time      {f(s['wall_s'], '.1f')} s, {f(s['sim_s_per_wall_s'], '.2f')} simulated s per wall s")
     if s.get("stopped"):
-        print(f"status         {s['stopped']}")
-    print("summary " + json.dumps(_json_safe(s)))
+        lines.append(f"status         {s['stopped']}")
+    lines.append("summary " + json.dumps(_json_safe(s)))
+    return "\n".join(lines)
 
 
 def _json_safe(s: dict) -> dict:

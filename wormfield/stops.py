@@ -1,5 +1,6 @@
-"""SIGINT and SIGTERM: how a run, the suite and a sweep stop, and the exit codes they
-give (128 + the signal's number, as a shell reports it).
+"""SIGINT, SIGTERM and SIGHUP (the terminal closed, an ssh session dropped): how a run,
+the suite and a sweep stop, and the exit codes they give (128 + the signal's number, as
+a shell reports it).
 
 While a ``StopRequest`` block lasts the signal is only noted; the loop asks it between
 steps. A run ends at its next record with its recording finished; the suite and sweeps
@@ -12,7 +13,7 @@ from __future__ import annotations
 import signal
 import threading
 
-STOPPED = {signal.SIGINT: 130, signal.SIGTERM: 143}
+STOPPED = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
 class Stopped(Exception):
@@ -28,7 +29,7 @@ class Stopped(Exception):
 
 
 class StopRequest:
-    """Notes SIGINT and SIGTERM while the block lasts; ``stop()`` says whether one came.
+    """Notes SIGINT, SIGTERM and SIGHUP while the block lasts; ``stop()`` says whether one came.
     Outside the main thread (where Python cannot take signals) nothing is installed and
     it never asks to stop."""
 
@@ -65,7 +66,7 @@ class StopRequest:
 
 
 class StopNow(StopRequest):
-    """SIGINT and SIGTERM raise ``Stopped`` at once while the block lasts: for work with
+    """SIGINT, SIGTERM and SIGHUP raise ``Stopped`` at once while the block lasts: for work with
     nothing to finish, only something to undo (a replay writing its file)."""
 
     def _note(self, signum, frame):

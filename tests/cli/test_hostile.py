@@ -32,6 +32,8 @@ CASES = {
         (["check", "garbage.toml"], "not valid TOML"),
         (["check", "binary.toml"], "not a text file"),
         (["check", "--set", "simulation.duration"], "must be section.key=value"),
+        (["check", "--set", "simulation.duration=1", "simulation.seed=2"],
+         "config file 'simulation.seed=2': not found (a setting? each takes its own --set: --set simulation.seed=2)"),
         (["check", "--set", "simulation.seed=1.5"], "simulation.seed = 1.5: must be an integer"),
         (["check", "--set", 'sensors.feedback="yes"'], "sensors.feedback = 'yes': must be true or false"),
         (["check", "--set", 'terrain.kind="lava"'], "terrain.kind = 'lava': must be one of"),
@@ -51,6 +53,7 @@ CASES = {
         (["check", "--scenario", "flat", "--duration", "-1"], "simulation.duration = -1.0: must be"),
         (["run", "--seed", "-5"], "simulation.seed = -5: must be >= 0"),
         (["run", "--duration", "nan"], "simulation.duration = nan: must be a finite number"),
+        (["run", "--duration", "1e-9"], "simulation.duration = 1e-09: must be at least one control step"),
     ],
     "paths": [
         (["check", "adir"], "is a directory; give a TOML file"),
@@ -130,9 +133,9 @@ def test_the_readmes_exit_codes_are_the_command_lines():
         readme = fh.read()
     paragraph = readme[readme.index("Exit codes:"):].split("\n\n")[0]
     in_readme = {int(c) for c in re.findall(r"(?<![\w.])(\d{1,3})(?= (?:done|the simulation|bad input|an "
-                                            r"internal|/ 143|stopped))", paragraph)}
+                                            r"internal|/ 143|/ 129|stopped))", paragraph)}
     in_main = {int(c) for c in re.findall(r"\b(\d{1,3})\b", cli.main.__doc__)}
-    assert in_readme == in_main == {0, 1, 2, 3, 130, 143}
+    assert in_readme == in_main == {0, 1, 2, 3, 129, 130, 143}
 
 
 # The Python API's family: what a script gives the library, and what must come back: an

@@ -41,7 +41,7 @@ def _start_and_signal(out, signum, after_s: float):
     return proc, out_text, buf + err_text, reached
 
 
-@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)])
 def test_a_signal_ends_the_run_with_its_recording_finished(tmp_path, signum, code):
     out = tmp_path / "stopped.mcap"
     proc, stdout, stderr, reached = _start_and_signal(out, signum, after_s=1.0)
@@ -85,6 +85,46 @@ def test_a_failed_write_stops_the_run_and_keeps_what_reached_the_disk(tmp_path):
     r = wormfield("run", "--duration", "5", "--quiet", "--out", "/dev/full", "--force")
     assert r.returncode == 2 and "No space left on device" in r.stderr and "Traceback" not in r.stderr
     assert "stopped at t = " in r.stderr
+
+
+def test_a_progress_display_that_fails_costs_nothing_of_the_run(tmp_path):
+    """stderr on a full disk (/dev/full): the progress line fails from its first write;
+    the run goes on to its end, exit 0, its file whole, the failure logged in it."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    out = tmp_path / "run.mcap"
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([sys.executable, "-m", "wormfield.cli", "run", "--duration", "0.3", "--out", str(out)],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=full, text=True, timeout=300)
+    assert r.returncode == 0 and "simulated      0.30 s" in r.stdout
+    run = read_run(str(out))
+    assert not run.truncated and run.duration == pytest.approx(0.3)
+    assert any("the progress display failed (OSError" in m.message for _, m in run.messages["/log"])
+
+
+def test_a_run_that_raises_leaves_its_recording_finished(tmp_path, monkeypatch):
+    """A bug in the middle of a run (played by an advance that raises at its third
+    call): the exception reaches the caller, and the file is whole up to the last
+    record, the reason logged as an error."""
+    from wormfield import config, run as run_mod
+    from wormfield.simulation import Simulation
+
+    calls = []
+    advance = Simulation.advance
+
+    def failing(self, n=1):
+        calls.append(n)
+        if len(calls) == 3:
+            raise ZeroDivisionError("planted")
+        return advance(self, n)
+
+    monkeypatch.setattr(Simulation, "advance", failing)
+    out = tmp_path / "run.mcap"
+    with pytest.raises(ZeroDivisionError):
+        run_mod.run(config.load(None, ["simulation.duration=1"]), str(out), quiet=True, summary=False)
+    run = read_run(str(out))
+    assert not run.truncated and run.duration == pytest.approx(0.2)  # records at 0, 0.1, 0.2 s
+    assert any("the run ended early: ZeroDivisionError: planted" in m.message for _, m in run.messages["/log"])
 
 
 def test_check_refuses_a_substep_over_the_bodys_bound():
