@@ -53,6 +53,9 @@ class Metrics:
     STRAIGHT_DEG = 5.0  # a heading change below this is no turn: its radius is nan
 
     def __init__(self, sim: Simulation, worm: int = 0):
+        from .simulation import check_worm
+
+        check_worm(worm, sim.batch)
         self.worm = worm
         self._weight = sim.body.total_mass * sim.cfg.world.gravity  # N, for the cost of transport
         self._g = sim.geometry

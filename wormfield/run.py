@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -85,6 +86,8 @@ def simulate(cfg: Config, record=None, progress: Progress | None = None, sim: Si
     """Run ``cfg`` to its duration (on ``sim`` reset, or a new Simulation).
     ``record(sim, metrics_row)`` is called every ``log.every`` control steps; ``stop()``,
     when given, is asked after each record whether to end early."""
+    if record is not None and not callable(record):
+        raise TypeError(f"record = {type(record).__name__}: must be a callable record(sim, row), or None")
     sim, metrics, wall, errors = simulate_batch([cfg], [record] if record else None, progress, sim, stop)
     return RunResult(sim, metrics[0], wall, errors[0])
 
@@ -96,10 +99,18 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
     called at each of worm b's records. A worm that goes unstable is measured and
     recorded up to then, and the others go on. ``stop()``, when given, is asked after
     each record whether to end there."""
+    cfgs = list(cfgs)
+    if not cfgs:
+        raise InputError("cfgs = []: must hold at least one config")
+    if records is not None and (len(records) != len(cfgs) or not all(callable(r) for r in records)):
+        raise TypeError(f"records: must be one callable record(sim, row) per config ({len(cfgs)}), or None")
     cfg = cfgs[0]
     if sim is None:
         sim = Simulation(cfg, worms=cfgs)
     else:
+        if [_any_length(c) for c in cfgs] != [_any_length(w) for w in sim.worms]:
+            raise InputError("sim: was built from other configs than these (they may differ in "
+                             "simulation.duration only); give sim=None, or the Simulation of these configs")
         sim.reset()
     metrics = [Metrics(sim, worm=b) for b in range(sim.batch)]
     errors = [None] * sim.batch
@@ -137,6 +148,11 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
     return BatchResult(sim, metrics, wall, errors)
 
 
+def _any_length(cfg: Config) -> Config:
+    """``cfg`` with a duration of 1 s: what a Simulation of it is, whatever it is run for."""
+    return dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, duration=1.0))
+
+
 class Recording:
     """The MCAP recorder of a run (worm ``worm`` of its simulation), opened at the first
     record (when the simulation, and so the mesh topology, exists). ``record(sim, row,
@@ -150,6 +166,8 @@ class Recording:
     was given: ``cfg``, ``out``, ``worm``."""
 
     def __init__(self, cfg: Config, out: str, worm: int = 0, force: bool = False):
+        if not isinstance(cfg, Config):
+            raise TypeError(f"cfg = {type(cfg).__name__}: must be a wormfield.Config (wormfield.load_config(...))")
         if isinstance(worm, bool) or not isinstance(worm, int) or worm < 0:
             raise InputError(f"worm = {worm!r}: must be an integer >= 0")
         folder = os.path.dirname(os.path.abspath(out))

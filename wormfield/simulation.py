@@ -89,6 +89,12 @@ def _parts_key(*built_from) -> str:
     return h.hexdigest()
 
 
+def check_worm(worm, batch: int) -> None:
+    """A worm's index into a batch of ``batch``, or an InputError naming it."""
+    if not (isinstance(worm, (int, np.integer)) and not isinstance(worm, bool) and 0 <= worm < batch):
+        raise InputError(f"worm = {worm!r}: must be an integer in [0, {batch - 1}]")
+
+
 def steers(d) -> bool:
     """Whether the descending signals ``d`` ever turn or pitch (only then does the turn's
     frame matter, and a ground-frame worm read its roll)."""
@@ -173,7 +179,8 @@ class Simulation:
     Where it stands: ``t`` (s) and ``steps`` (control steps) since the start; ``batch``;
     ``substeps_per_step`` and ``field_steps_per_step``, the body's substeps and the
     field's steps a control step takes.
-    What it is made of: ``cfg``; ``geometry`` (``mechanics.geometry.BodyGeometry``: the
+    What it is made of: ``cfg``; ``worms``, the worms' configs (``cfg`` for each of a
+    batch of copies); ``geometry`` (``mechanics.geometry.BodyGeometry``: the
     mesh, ``geometry.grid`` = (rings, sectors)); ``ground`` (the terrain);
     ``start_positions`` (batch, N, 3) m, where ``reset()`` puts the worms (each its
     seed's start, ``world.start_jitter_*``); ``grid`` (``sensors.GridMap``: the field's
@@ -211,7 +218,11 @@ class Simulation:
         if worms is not None:
             worms = list(worms)
             key = layout_key(cfg)
+            if batch != 1 and batch != len(worms):
+                raise InputError(f"batch = {batch!r} with worms of {len(worms)} configs: give one of the two")
             for k, w in enumerate(worms):
+                if not isinstance(w, Config):
+                    raise TypeError(f"worms[{k}] = {type(w).__name__}: must be a wormfield.Config")
                 if layout_key(w) != key:
                     raise InputError(f"worm {k}: its config differs from the batch's beyond descending.* "
                                      f"and simulation.seed; such runs cannot share one batch")
@@ -245,6 +256,11 @@ class Simulation:
         self._last_injection = None
         self._maps_of, self._maps = None, None  # the observation _batch_maps last mapped
         self.reset()
+
+    @property
+    def worms(self) -> tuple:
+        """The worms' configs, one a worm (``cfg`` for each of a batch of copies)."""
+        return tuple(self._worms)
 
     @property
     def substeps_per_step(self) -> int:
@@ -347,8 +363,7 @@ class Simulation:
         self._signals = self._signals_at(self.t)
 
     def _check_worm(self, worm) -> None:
-        if not (isinstance(worm, (int, np.integer)) and not isinstance(worm, bool) and 0 <= worm < self.batch):
-            raise InputError(f"worm = {worm!r}: must be an integer in [0, {self.batch - 1}]")
+        check_worm(worm, self.batch)
 
     def _signals_at(self, t: float) -> list[dict]:
         """Each worm's descending signals at time ``t``: its config's, and what

@@ -293,7 +293,8 @@ def test_a_simulations_public_names_are_the_documented_ones():
     public = {n for n in vars(sim) if not n.startswith("_")} | {
         n for n, v in vars(wormfield.Simulation).items() if not n.startswith("_") and isinstance(v, property)}
     assert public == {"cfg", "batch", "geometry", "ground", "start_positions", "grid", "body", "field", "coupling",
-                      "sensors", "t", "steps", "last_observation", "substeps_per_step", "field_steps_per_step"}
+                      "sensors", "t", "steps", "last_observation", "substeps_per_step", "field_steps_per_step",
+                      "worms"}
     doc = wormfield.Simulation.__doc__
     assert all(f"``{n}``" in doc for n in public), [n for n in public if f"``{n}``" not in doc]
     assert sim.last_observation is None and sim.substeps_per_step == 40 and sim.field_steps_per_step == 4

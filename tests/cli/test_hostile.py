@@ -171,10 +171,26 @@ API_CASES = [
     ("logged_maps(None)", lambda sim, d: sim.logged_maps(None), "obs = NoneType: must be an Observation"),
     ("logged_maps(worm=5)", lambda sim, d: sim.logged_maps(sim.observe(), 5), "worm = 5: must be an integer in [0, 0]"),
     ("problems(a flat array)", lambda sim, d: sim.problems(np.zeros(3)), "x has shape (3,): must be (batch,"),
+    ("Simulation(batch=2, worms=[3 configs])", lambda sim, d: _simulation(batch=2, worms=[sim.cfg] * 3),
+     "batch = 2 with worms of 3 configs"),
+    ("Metrics(sim, worm=3) of one worm", lambda sim, d: _api("Metrics")(sim, worm=3), "worm = 3: must be an integer"),
+    ("simulate_batch([])", lambda sim, d: _api("simulate_batch")([]), "cfgs = []: must hold at least one config"),
+    ("simulate(a step's config, sim=a flat run's)",
+     lambda sim, d: _api("simulate")(_load(overrides=['terrain.kind="step"', "simulation.duration=0.1"]), sim=sim),
+     "sim: was built from other configs than these"),
+    ("simulate(another seed, sim=...)",
+     lambda sim, d: _api("simulate")(_load(overrides=["simulation.seed=7", "simulation.duration=0.1"]), sim=sim),
+     "sim: was built from other configs than these"),
     ("Recording(worm=-1)", lambda sim, d: _recording(d, worm=-1), "worm = -1: must be an integer >= 0"),
     ("Recording(worm=3) of one worm", lambda sim, d: _recording(d, worm=3).record(sim, None, sim.observe()),
      "worm = 3: the simulation has 1 worm(s)"),
 ]
+
+
+def _api(name):
+    import wormfield
+
+    return getattr(wormfield, name)
 
 
 def _terrain():
@@ -231,3 +247,22 @@ def test_hostile_python_api_calls_are_input_errors_naming_the_argument(api_sim, 
         call(api_sim, tmp_path)
     assert needle in str(e.value), str(e.value)
     assert list(tmp_path.iterdir()) == []  # nothing written
+
+
+# Not a value out of range but a thing of the wrong kind: a TypeError, as Python's own
+# functions raise, naming the argument and what it must be
+API_TYPE_CASES = [
+    ("Simulation(worms=[cfg, 'x'])", lambda sim, d: _simulation(worms=[_load(), "x"]),
+     "worms[1] = str: must be a wormfield.Config"),
+    ("Recording('x', ...)", lambda sim, d: _api("Recording")("x", str(d / "run.mcap")), "cfg = str: must be"),
+    ("simulate(cfg, record=5)", lambda sim, d: _api("simulate")(sim.cfg, record=5), "record = int: must be a callable"),
+]
+
+
+@pytest.mark.parametrize("what, call, needle", API_TYPE_CASES, ids=[c[0] for c in API_TYPE_CASES])
+def test_python_api_calls_of_the_wrong_kind_are_type_errors_naming_the_argument(api_sim, tmp_path, what, call,
+                                                                                needle):
+    with pytest.raises(TypeError) as e:
+        call(api_sim, tmp_path)
+    assert needle in str(e.value), str(e.value)
+    assert list(tmp_path.iterdir()) == []
