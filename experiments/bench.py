@@ -482,6 +482,8 @@ class RowLog:
                     try:
                         item = json.loads(line)
                         key, row = item["key"], item["row"]
+                        if not isinstance(row, dict):
+                            raise TypeError
                     except (ValueError, KeyError, TypeError):
                         raise InputError(f"{self.path}, line {number}: not a row of the suite ({line[:60]!r}); "
                                          "the file was changed by hand: move it away, or run without --resume "

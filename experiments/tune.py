@@ -210,6 +210,8 @@ def _open_study(spec: dict, out: str, force: bool, progress):
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
+    from .appended import drop_torn_tail
+
     journal, stored = os.path.join(out, "study.journal"), os.path.join(out, "tune.toml")
     if os.path.exists(journal) and os.path.exists(stored):
         changed = _changes(open(stored).read(), spec["text"])
@@ -225,6 +227,10 @@ def _open_study(spec: dict, out: str, force: bool, progress):
     os.makedirs(out, exist_ok=True)
     with open(stored, "w") as fh:
         fh.write(spec["text"])
+    # a stop during the journal's append leaves its last line torn: Optuna reads past it,
+    # but glues the next line onto it and then cannot read the journal at all; dropped,
+    # the operation it held is undone (a trial told complete is again interrupted, and runs again)
+    drop_torn_tail(journal, progress)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(study_name="tune", storage=JournalStorage(JournalFileBackend(journal)),
                                 sampler=_sampler(spec), direction=spec["direction"], load_if_exists=True)

@@ -280,3 +280,12 @@ def test_a_unit_whose_rows_outgrow_a_pipe_comes_back(tmp_path):
     results = workers.execute(jobs, workers=1, batch=8, progress=lambda m: None)
     assert len(json.dumps(results)) > 65536
     assert all(r["stable"] for r in results) and [r["seed"] for r in results] == list(range(6))
+
+
+@pytest.mark.parametrize("line", ['{"key": "b", "row": 5}', '{"key": "b"}', "[1, 2]", "not json"])
+def test_a_hand_edited_rows_file_is_refused_naming_its_line(tmp_path, line):
+    from wormfield.errors import InputError
+
+    (tmp_path / "rows.jsonl").write_text('{"key": "a", "row": {"error": ""}}\n' + line + "\n")
+    with pytest.raises(InputError, match="rows.jsonl, line 2: not a row of the suite"):
+        bench.RowLog(str(tmp_path), resume=True)

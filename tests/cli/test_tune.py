@@ -92,6 +92,39 @@ def test_a_trial_a_stop_interrupted_or_whose_worker_failed_is_run_again(tmp_path
     assert float(rows[3]["sensors.contact_Ip"]) == killed.params["sensors.contact_Ip"]
 
 
+def test_a_journal_torn_by_a_stop_is_cut_and_its_last_trial_runs_again(tmp_path):
+    """The journal's last line torn (a kill while Optuna appended the second trial's
+    result): the resume cuts it, saying so; that trial is again an interrupted one, run
+    again; and what is appended next reads back (Optuna alone glues it onto the torn line,
+    and the journal no longer opens)."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    f = tmp_path / "t.toml"
+    f.write_text(TUNE)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tune.toml").write_text(TUNE)
+    journal = out / "study.journal"
+    study = optuna.create_study(study_name="tune", direction="maximize",
+                                storage=JournalStorage(JournalFileBackend(str(journal))))
+    space = {"sensors.contact_Ip": optuna.distributions.FloatDistribution(0.0, 2.0)}
+    for value in (1.0, 2.0):
+        study.tell(study.ask(space), value)
+    journal.write_bytes(journal.read_bytes()[:-20])
+    said = []
+    spec = tune.read_tune(str(f))
+    study = tune._open_study(spec, str(out), force=False, progress=said.append)
+    assert len(said) == 1 and "study.journal: its last line was cut short" in said[0]
+    states = [t.state for t in study.trials]
+    assert states[:2] == [optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL]
+    assert study.trials[2].user_attrs["rerun_of"] == 1  # the torn trial's values, queued again
+    study.tell(study.ask(space), 3.0)
+    again = tune._open_study(spec, str(out), force=False, progress=said.append)
+    assert len(said) == 1 and [t.value for t in again.trials][:1] == [1.0]
+
+
 def test_a_changed_search_is_refused_and_force_starts_it_again(tmp_path):
     f = tmp_path / "t.toml"
     f.write_text(TUNE)
