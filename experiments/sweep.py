@@ -43,6 +43,7 @@ import tomllib
 import numpy as np
 
 from ..config import ConfigError, load, read_toml
+from .folder_lock import folder_lock
 from .workers import UNIT_TIMEOUT_S
 
 SWEEP_KEYS = {"base", "duration", "seeds", "metrics", "keep_mcap", "axes"}
@@ -221,11 +222,18 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
     ``arch`` in ``precision`` (part of each run's key); returns all rows.
     A sweep that changed since its rows were written is a ``SweepChanged`` unless
     ``force``."""
-    from .appended import drop_torn_tail
-    from .workers import check_ray_address, run_jobs, worker_failed
+    from .workers import check_ray_address
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
+    with folder_lock(out, "wormfield sweep"):
+        return _run_sweep(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress)
+
+
+def _run_sweep(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress):
+    from .appended import drop_torn_tail
+    from .workers import run_jobs, worker_failed
+
     table = os.path.join(out, "results.csv")
     stored = os.path.join(out, "sweep.toml")
     drop_torn_tail(table, progress)  # a row cut short by a stop is not a row (experiments/appended.py)

@@ -50,6 +50,7 @@ import tomllib
 
 from ..config import ConfigError, load, read_toml
 from . import bench
+from .folder_lock import folder_lock
 from .sweep import _flat, _is_number, _toml_literal
 from .sweep import _typed as _sweep_typed
 from .workers import worker_failed
@@ -304,12 +305,19 @@ def run_tune(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: st
              arch: str = "cpu", precision: str = "f32", progress=print) -> dict:
     """Run trials until ``spec["trials"]`` have run to an end (``evaluated``), ``parallel``
     at a time; returns {"best": FrozenTrial or None, "trials": how many ran to an end}."""
-    import optuna
-
-    from .workers import UNIT_TIMEOUT_S, check_ray_address, run_jobs
+    from .workers import check_ray_address
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
+    with folder_lock(out, "wormfield tune"):
+        return _run_tune(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress)
+
+
+def _run_tune(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress):
+    import optuna
+
+    from .workers import UNIT_TIMEOUT_S, run_jobs
+
     study = _open_study(spec, out, force, progress)
     finished = lambda: len(evaluated(study))
     write_trials(spec, study, out)

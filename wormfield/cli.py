@@ -346,7 +346,6 @@ def _stopped(command: str, e, where: str, resume: str) -> int:
 
 def cmd_bench(args) -> int:
     from .experiments import bench, workers
-    from .stops import Stopped
 
     if args.report:
         written = bench.report(args.report)  # a missing results.json is an InputError
@@ -363,6 +362,17 @@ def cmd_bench(args) -> int:
         job["key"] = workers.job_key(job)
     if args.resume and os.path.exists(os.path.join(out, "sweep.toml")):
         raise UsageError(f"--out {out!r}: is a sweep's folder (it holds sweep.toml); give the suite a folder of its own")
+    from .experiments.folder_lock import folder_lock
+
+    with folder_lock(out, "wormfield bench"):  # one command at a time in a folder
+        return _run_suite(args, out, jobs)
+
+
+def _run_suite(args, out: str, jobs: list[dict]) -> int:
+    """The suite's ``jobs`` into ``out``, resumed from its rows where ``--resume``."""
+    from .experiments import bench, workers
+    from .stops import Stopped
+
     log = bench.RowLog(out, resume=args.resume, progress=lambda m: print(m, flush=True))
     stale = set(log.rows) - {j["key"] for j in jobs}
     if stale and not args.force:

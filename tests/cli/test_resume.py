@@ -273,3 +273,18 @@ def test_a_runs_key_holds_the_codes_version(monkeypatch):
     assert workers.code_version().startswith(__import__("wormfield").__version__)
     monkeypatch.setattr(workers, "code_version", lambda: "0.0.0+another")
     assert workers.job_key(job) != here
+
+
+def test_a_results_folder_takes_one_command_at_a_time(tmp_path):
+    """A second suite, sweep or search in a folder another holds is refused at once,
+    naming the holder; the lock goes with its holder (here: the block's end; a killed
+    process's descriptors close with it)."""
+    from wormfield.errors import InputError
+    from wormfield.experiments.folder_lock import folder_lock
+
+    with folder_lock(str(tmp_path / "out"), "wormfield bench"):
+        with pytest.raises(InputError, match=r"in use by wormfield bench \(pid \d+\)"):
+            with folder_lock(str(tmp_path / "out"), "wormfield sweep"):
+                pass
+    with folder_lock(str(tmp_path / "out"), "wormfield sweep"):  # free again
+        pass
