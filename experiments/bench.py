@@ -216,6 +216,19 @@ def rule_of(scenario: dict) -> dict:
     return out
 
 
+def refuse_overridden(sets, name: str, scenario: dict, controller: str, what: str) -> None:
+    """What a scenario and a controller set is what they are, and their settings come
+    after the user's: a user's setting ``sets`` ("key=value") of one of their keys would
+    be overridden without a word, so it is an InputError naming the key (``what``: where
+    the user gave it)."""
+    given = {item.split("=", 1)[0].strip() for item in sets}
+    clash = sorted(given & {item.split("=", 1)[0].strip() for item in overrides_of(scenario, controller)})
+    if clash:
+        raise InputError(f"{what} {clash[0]}: scenario {name!r} with controller {controller!r} sets it itself (it "
+                         "is part of what they are); leave it to them, or run only the scenarios and controllers "
+                         "that leave it alone")
+
+
 def seed_sets(seed: int) -> list[str]:
     """A run's seed as config overrides: it draws the start (``world.start_jitter_*``),
     and the random ground (``terrain.seed``; only rough ground has one), so that a rough
@@ -256,8 +269,9 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
     ``quick``). ``only``: scenario or ladder names (default all of the suite);
     ``controllers``: names of ``CONTROLLERS`` (default all). ``sets``: config overrides
     ("key=value") for every run, a variant of the body, the field or the readout to
-    compare; the scenario's and the controller's own settings come after them. A bad
-    one is a ``ConfigError`` before any run."""
+    compare: after the suite's field noise (``NOISE``, so that they may change it), before
+    the scenario's and the controller's own settings, whose keys they may not set
+    (``refuse_overridden``). A bad one is an ``InputError`` before any run."""
     from wormfield.sensors.params import TRAINED_ON
 
     trained_on = TRAINED_ON if trained_on is None else trained_on
@@ -280,13 +294,14 @@ def plan(suite: str, quick: bool, out: str, seeds: int | None, duration: float |
         count = seeds or (1 if quick else sc["scenario"].get("seeds", SEEDS))
         rule = sc["rule"]
         for ctrl in controllers:
+            refuse_overridden(sets, name, sc, ctrl, "--set")
             runs = [(s, HELD_OUT) for s in seeds_of(count)]
             if not quick and ctrl == trained_on["controller"] and name in trained_on["scenarios"]:
                 runs += [(s, TRAINING) for s in trained_on["seeds"] if s not in seeds_of(count)]
             for seed, kind in runs:
                 jobs.append(dict(scenario=name, controller=ctrl, seed=seed, seed_set=kind, duration=length,
                                  arch=arch, precision=precision, rule=rule,
-                                 overrides=seed_sets(seed) + sets + overrides_of(sc, ctrl) + [NOISE],
+                                 overrides=seed_sets(seed) + [NOISE] + sets + overrides_of(sc, ctrl),
                                  mcap=os.path.join(out, "runs", f"{name}__{ctrl}__s{seed}.mcap")))
     return jobs
 

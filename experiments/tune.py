@@ -116,6 +116,8 @@ def read_tune(path: str) -> dict:
     if not isinstance(inline_config, dict) or not all(isinstance(v, dict) for v in inline_config.values()):
         raise ConfigError("[config]: must hold config sections as tables, e.g. fields = {noise_std = 0.005}")
     inline = [f"{sec}.{k}={_toml_literal(v)}" for sec, vals in inline_config.items() for k, v in vals.items()]
+    for s in scenarios:
+        bench.refuse_overridden(inline, s, known[s], controller, "[config]")
     settings = inline + bench.CONTROLLERS[controller]
     bounds = {}
     for key, spec in params.items():

@@ -212,8 +212,38 @@ class Config:
     PRESCRIBED_ONLY: ClassVar[tuple] = ("pattern", "amplitude", "wavelength", "frequency", "bias", "bias_reach",
                                         "longitudinal")
     NEURAL_ONLY: ClassVar[tuple] = ("readout_blur", "field_margin")
+    # the terrain's keys each kind reads (``simulation.make_terrain``); the seed aside,
+    # which the suite sets for every run
+    TERRAIN_READS: ClassVar[dict] = {
+        "flat": (), "slope": ("slope_deg", "direction_deg"), "bumps": ("height", "wavelength", "end_x"),
+        "step": ("height", "at_x"), "rough": ("rms", "correlation", "end_x"),
+        "channel": ("width", "height"), "bend": ("width", "height", "radius", "at_x", "angle_deg"),
+        "patch": ("friction_scale", "at_x", "length")}
+    # what only the feedback reads: with sensors.feedback off nothing is injected
+    FEEDBACK_ONLY: ClassVar[tuple] = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch",
+                                      "head_hold", "delay", "around")
 
     def _unused(self) -> list[str]:
+        """Settings given that the run never reads: the control mode's, the terrain
+        kind's, the feedback's when it is off."""
+        out = self._unused_by_mode()
+        t, kind = self.terrain, self.terrain.kind
+        given = [f.name for f in dataclasses.fields(Terrain) if f.name not in ("kind", "seed") + self.TERRAIN_READS[kind]
+                 and getattr(t, f.name) != getattr(Terrain(), f.name)]
+        if given:
+            reads = ", ".join(self.TERRAIN_READS[kind])
+            out.append(f"terrain.{', terrain.'.join(given)} set, but terrain.kind = {kind!r} reads none of them "
+                       f"({'it reads ' + reads if reads else 'flat ground has no settings'}; terrain.kind chooses "
+                       "the ground)")
+        if not self.sensors.feedback and self.control.mode == "neural":
+            default = SensorParams()
+            given = [k for k in self.FEEDBACK_ONLY if getattr(self.sensors, k) != getattr(default, k)]
+            if given:
+                out.append(f"sensors.{', sensors.'.join(given)} set, but sensors.feedback = false: nothing is "
+                           "injected (give sensors.feedback = true for them to act)")
+        return out
+
+    def _unused_by_mode(self) -> list[str]:
         """Settings given that the run's control mode never reads."""
         c, default = self.control, Control()
         out = []

@@ -1,6 +1,6 @@
 """Lines for the user's terminal that may fail without ending anything.
 
-After the terminal closes (SIGHUP: an ssh session dropped) its streams fail with EIO, a
+After the terminal closes (SIGHUP: an ssh connection dropped) its streams fail with EIO, a
 full disk behind ``2> log`` with ENOSPC, a reader that quit (``| head``) with EPIPE.
 What the run computed and recorded must not be lost for a message nobody can read, so
 the messages of a run's end and of its extras (the progress line, the live view) go

@@ -1,4 +1,4 @@
-"""SIGINT, SIGTERM and SIGHUP (the terminal closed, an ssh session dropped): how a run,
+"""SIGINT, SIGTERM and SIGHUP (the terminal closed, an ssh connection dropped): how a run,
 the suite and a sweep stop, and the exit codes they give (128 + the signal's number, as
 a shell reports it).
 

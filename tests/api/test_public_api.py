@@ -228,6 +228,13 @@ def test_settings_the_control_mode_never_reads_are_warned_and_a_channel_narrower
                                             "descending.turn=0.4"])
     assert any("descending.turn, sensors.feedback set, but control.mode = 'prescribed'" in x for x in sine.warnings())
     assert not wormfield.load_config(overrides=['control.mode="prescribed"', 'control.pattern="turn"']).warnings()
+    (w,) = wormfield.load_config(overrides=["terrain.height=0.1"]).warnings()  # the step's height on flat ground
+    assert "terrain.height set, but terrain.kind = 'flat' reads none of them" in w
+    (w,) = wormfield.load_config(overrides=['terrain.kind="bumps"', "terrain.at_x=2", "terrain.height=0.03"]).warnings()
+    assert "terrain.at_x set, but terrain.kind = 'bumps' reads none of them (it reads height, wavelength, end_x" in w
+    (w,) = wormfield.load_config(overrides=["sensors.delay=0.05", "sensors.contact_Ip=1"]).warnings()
+    assert "sensors.contact_Ip, sensors.delay set, but sensors.feedback = false: nothing is injected" in w
+    assert not wormfield.load_config(overrides=["sensors.feedback=true", "sensors.delay=0.05"]).warnings()
     with pytest.raises(wormfield.ConfigError, match=r"terrain.width = 0.18: the channel must be wider than the body"):
         wormfield.load_config(overrides=['terrain.kind="bend"', "terrain.width=0.18"])
 

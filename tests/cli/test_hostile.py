@@ -22,6 +22,8 @@ FILES = {
     "garbage.toml": "garbage =\n",
     "badsweep.toml": '[sweep]\nduration = 1\n[sweep.axes]\n"body.nosuch" = [1, 2]\n',
     "badtune.toml": '[tune]\nscenarios = ["step"]\n',
+    "clashtune.toml": ('[tune]\nscenarios = ["step@0.05"]\n[tune.objective]\nspeed_bl_min = 1.0\n'
+                       '[tune.params]\n"sensors.contact_Ip" = {low = 0.0, high = 2.0}\n[config]\nterrain = {height = 0.1}\n'),
 }
 
 CASES = {
@@ -87,6 +89,12 @@ CASES = {
         (["bench", "--report", "adir"], "results.json: no such file"),
         (["bench", "--report", "tornresults"], "not the results of a suite"),
         (["bench", "--trained-on", "adir", "--out", "b"], "holds no tune.toml"),
+        # what a scenario or controller sets itself would override the --set without a word
+        (["bench", "--set", "sensors.feedback=false", "--out", "b"],
+         "--set sensors.feedback: scenario 'bend' with controller 'feedback' sets it itself"),
+        (["bench", "--set", "terrain.height=0.03", "--scenario", "bumps", "--out", "b"],
+         "--set terrain.height: scenario 'bumps@0.01' with controller 'open_loop' sets it itself"),
+        (["tune", "clashtune.toml", "--out", "tu"], "[config] terrain.height: scenario 'step@0.05'"),
         (["sweep", "badsweep.toml", "--out", "sw"], "body.nosuch: not a known key"),
         (["tune", "badtune.toml", "--out", "tu"], "tune.scenarios: 'step' is not a scenario"),
     ],
