@@ -13,6 +13,8 @@ import numpy as np
 from wormfield.fields import FieldParams
 from wormfield.fields.analysis import wave_stats
 
+from .png import write_png
+
 # Fig. 6's schedule of descending signals: (time in tau_e, difference, sum) knots,
 # linear in between. Waves first run toward the head (backward crawling), swing to the
 # tail (forward), stop (static), restart; the sum rises and falls to change their shape.
@@ -82,7 +84,7 @@ def plot_fig6(out: str, params: FieldParams | None = None) -> str:
     ax[3].set_xlabel("time (tau_e)")
     fig.suptitle("Fig. 6 reproduced: difference sets speed and direction, sum sets shape")
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    write_png(fig, out, dpi=90)
     plt.close(fig)
     return out
 
@@ -133,7 +135,7 @@ def plot_phase(out: str, params: FieldParams | None = None) -> str:
         fig.colorbar(im, ax=a)
     fig.text(0.5, 0.005, "white: no pattern (amplitude below 0.3)", ha="center", fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    write_png(fig, out, dpi=90)
     plt.close(fig)
     return out
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .png import write_png
+
 
 def plot_run(run, out: str) -> str:
     """``run``: a ``logs.reader.RunFile``; writes the PNG ``out``."""
@@ -68,6 +70,6 @@ def plot_run(run, out: str) -> str:
     ax.legend(fontsize=8, loc="best")
     fig.suptitle(run.path, fontsize=9)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    write_png(fig, out, dpi=90)
     plt.close(fig)
     return out

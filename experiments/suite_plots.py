@@ -14,6 +14,8 @@ import os
 
 import numpy as np
 
+from .png import write_png
+
 COLOURS = {"open_loop": "tab:blue", "feedback": "tab:green", "sine": "tab:gray"}
 SEED_STYLES = ["-", "--", ":", "-.", (0, (5, 1, 1, 1)), (0, (1, 3))]
 WALL_KINDS = ("step", "channel", "bend")  # terrains whose edges are drawn as lines
@@ -33,7 +35,7 @@ def _save(fig, title: str | None, path: str) -> str:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=80)
+    write_png(fig, path, dpi=80)
     plt.close(fig)
     return path
 

@@ -8,6 +8,7 @@ traceback follows), 130 / 143 / 129 stopped by SIGINT / SIGTERM / SIGHUP.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
@@ -17,6 +18,7 @@ import sys
 import time
 
 from . import runtime
+from .console import say
 from .errors import InputError
 
 
@@ -80,16 +82,24 @@ def cmd_perf(args) -> int:
     table = dict(device=rt.device, precision=rt.precision, machine_gmac_s=machine, versions=perf.versions(),
                  commit=code_version(), time=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
                  field=rows, body=body, coupled=coupled, batch=batch, first_run=first)
+    text = json.dumps(table, indent=1)
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(table, fh, indent=1)
+        _write_file(args.json, text, "w")
         print(f"wrote {args.json}")
     if args.history:
         path = perf.history_path(args.history, table)
-        with open(path, "x") as fh:  # one file a run, never written over
-            json.dump(table, fh, indent=1)
+        _write_file(path, text, "x")  # one file a run, never written over
         print(f"wrote {path}")
     return 0
+
+
+def _write_file(path: str, text: str, mode: str) -> None:
+    """``text`` into ``path``; a failed write (a full disk) an OSError naming the file."""
+    try:
+        with open(path, mode) as fh:
+            fh.write(text)
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, path) from None
 
 
 def _scenario(args) -> dict | None:
@@ -167,14 +177,20 @@ def _is_fifo(path: str) -> bool:
         return False
 
 
-def check_output(path: str, force: bool, option: str = "--out") -> None:
+def check_output(path: str, force: bool, option: str = "--out", renamed: bool = False) -> None:
     """An output file, checked before anything compiles: its folder exists and is
-    writable, it is not a folder, and an existing file is overwritten only with force."""
+    writable, it is not a folder, and an existing file is overwritten only with force.
+    ``renamed``: the output is written beside and renamed into place when whole, so an
+    existing path must be a regular file (a rename onto a device, /dev/null, would replace
+    the device itself)."""
     folder = os.path.dirname(os.path.abspath(path))
     if os.path.isdir(path):
         raise UsageError(f"{option} {path!r}: is a directory; give the path of a file")
     if _is_fifo(path):  # it would block the open below (a device, /dev/null, is a file to write to)
         raise UsageError(f"{option} {path!r}: a FIFO (named pipe), which would block; give the path of a file")
+    if renamed and os.path.exists(path) and not os.path.isfile(path):
+        raise UsageError(f"{option} {path!r}: not a regular file (a device); this output is written whole and "
+                         "renamed into place, which would replace it: give the path of a file")
     if not os.path.isdir(folder):
         raise UsageError(f"{option} {path!r}: the directory {folder!r} does not exist")
     if os.path.exists(path) and not force:
@@ -283,7 +299,7 @@ def cmd_replay(args) -> int:
     if not args.save and not args.spawn:
         raise UsageError("replay: give --save RUN.rrd or --spawn")
     if args.save:
-        check_output(args.save, args.force, "--save")
+        check_output(args.save, args.force, "--save", renamed=True)
     runs = [_read(path) for path in args.runs]
     viewer = _viewer(args) if args.spawn else None
     # written beside under another name and renamed when whole: a replay stopped or
@@ -668,8 +684,19 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # the reader of stdout went away (| head): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as e:
+        if e.errno not in WRITE_REFUSED or e.filename is None:
+            return internal_error(args)
+        say(f"wormfield {args.command}: error: writing {e.filename}: {e.strerror}; what was printed above is all "
+            "that came of it")
+        return 2
     except Exception:
         return internal_error(args)
+
+
+# a file the machine would not let us write (a full disk or quota, a read-only file
+# system, no permission): the user's to fix, exit 2, not a bug
+WRITE_REFUSED = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM}
 
 
 def internal_error(args) -> int:

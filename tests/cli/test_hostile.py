@@ -69,6 +69,8 @@ CASES = {
         (["perf", "--json", "adir"], "is a directory; give the path of a file"),
         (["perf", "--history", "existing.mcap"], "not a folder; give the folder that keeps one JSON a run"),
         (["sweep", "adir"], "is a directory; give a TOML file"),
+        # written beside and renamed into place: a rename onto a device replaces the device
+        (["replay", "badtype.toml", "--save", "/dev/null", "--force"], "'/dev/null': not a regular file (a device)"),
     ],
     "recordings": [
         (["info", "nonexist.mcap"], "no such file"),
@@ -274,3 +276,40 @@ def test_python_api_calls_of_the_wrong_kind_are_type_errors_naming_the_argument(
         call(api_sim, tmp_path)
     assert needle in str(e.value), str(e.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_png_that_cannot_be_written_says_so():
+    """Matplotlib's own savefig to /dev/full (every write fails: a full disk) returns
+    without an error; write_png raises one naming the file."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full here")
+    import errno
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from wormfield.experiments.png import write_png
+
+    fig = plt.figure()
+    with pytest.raises(OSError) as e:
+        write_png(fig, "/dev/full", dpi=50)
+    plt.close(fig)
+    assert e.value.errno == errno.ENOSPC and e.value.filename == "/dev/full"
+
+
+def test_a_refused_write_is_exit_2_naming_the_file(monkeypatch, capsys):
+    """A full disk (or a read-only file system) under any command's output is the user's
+    to fix: exit 2 with the file and the reason, no traceback."""
+    import errno
+
+    from wormfield import cli
+
+    def full(args):
+        raise OSError(errno.ENOSPC, "No space left on device", "out.png")
+
+    monkeypatch.setattr(cli, "cmd_check", full)
+    code = cli.main(["check"])
+    err = capsys.readouterr().err
+    assert code == 2 and "writing out.png: No space left on device" in err and "Traceback" not in err
