@@ -685,10 +685,10 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     except OSError as e:
-        if e.errno not in WRITE_REFUSED or e.filename is None:
+        if e.errno not in WRITE_REFUSED:
             return internal_error(args)
-        say(f"wormfield {args.command}: error: writing {e.filename}: {e.strerror}; what was printed above is all "
-            "that came of it")
+        where = f" {e.filename}" if e.filename else " its output"
+        say(f"wormfield {args.command}: error: writing{where}: {e.strerror}; what was written before it is kept")
         return 2
     except Exception:
         return internal_error(args)
