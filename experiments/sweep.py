@@ -36,6 +36,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 import os
 import time
 import tomllib
@@ -51,6 +52,7 @@ METRICS = ("speed_bl_min", "speed_m_s", "forward_m", "distance_m", "slip", "head
            "turning_radius_bl", "cost_of_transport", "mean_power_w", "time_to_pass_s", "rule_margin",
            "largest_roll_deg", "largest_pitch_deg", "stuck", "flipped", "passed", "success", "stable")
 DEFAULT_METRICS = ("speed_bl_min", "slip", "heading_change_deg")
+MAX_RUNS = 100_000  # runs of one sweep: a guard against a typo in an axis, not a limit of the machines
 
 
 class SweepChanged(ConfigError):
@@ -75,6 +77,11 @@ def _values(key: str, spec) -> list:
         raise ConfigError(f"sweep.axes.{key} = {spec!r}: must be a list of values or {{start, stop, num}}")
     if not values:
         raise ConfigError(f"sweep.axes.{key}: empty axis")
+    seen = set()
+    for v in values:
+        if (type(v), v) in seen:  # the same run twice: twice the work, and two rows of one key
+            raise ConfigError(f"sweep.axes.{key}: {v!r} is given twice; give each value once")
+        seen.add((type(v), v))
     for v in values:
         if not isinstance(v, (bool, int, float, str)):
             raise ConfigError(f"sweep.axes.{key}: {v!r} is not a value (a number, a string or a boolean)")
@@ -117,7 +124,12 @@ def read_sweep(path: str) -> dict:
         if m not in METRICS:
             raise ConfigError(f"sweep.metrics: {m!r} is not a metric; allowed: {', '.join(METRICS)}")
     seeds = _typed(sw, "seeds", lambda v: isinstance(v, list) and v and all(
-        isinstance(s, int) and not isinstance(s, bool) for s in v), "a non-empty list of integers", [0])
+        isinstance(s, int) and not isinstance(s, bool) for s in v) and len(set(v)) == len(v),
+        "a non-empty list of distinct integers", [0])
+    runs = math.prod(len(v) for v in axes.values()) * len(seeds)
+    if runs > MAX_RUNS:  # a typo in a num (1000000 for 100) would plan for hours before a word
+        raise ConfigError(f"sweep: {runs:,} runs ({' x '.join(str(len(v)) for v in axes.values())} values x "
+                          f"{len(seeds)} seeds): more than {MAX_RUNS:,}; give fewer values, or split the sweep")
     keep_mcap = _typed(sw, "keep_mcap", lambda v: isinstance(v, bool), "true or false", False)
     duration = _typed(sw, "duration", lambda v: _is_number(v) and v > 0, "a number of seconds > 0", None)
     base = _typed(sw, "base", lambda v: isinstance(v, str) and v, "the path of a config file", None)

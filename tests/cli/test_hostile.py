@@ -21,6 +21,9 @@ FILES = {
     "badsection.toml": "[nosuch]\nx = 1\n",
     "garbage.toml": "garbage =\n",
     "badsweep.toml": '[sweep]\nduration = 1\n[sweep.axes]\n"body.nosuch" = [1, 2]\n',
+    "hugesweep.toml": '[sweep]\n[sweep.axes]\n"descending.turn" = {start = 0, stop = 1, num = 1000000}\n',
+    "twicesweep.toml": '[sweep]\n[sweep.axes]\n"descending.turn" = [0.1, 0.2, 0.1]\n',
+    "seedsweep.toml": '[sweep]\nseeds = [3, 3]\n[sweep.axes]\n"descending.turn" = [0.1]\n',
     "badtune.toml": '[tune]\nscenarios = ["step"]\n',
     "clashtune.toml": ('[tune]\nscenarios = ["step@0.05"]\n[tune.objective]\nspeed_bl_min = 1.0\n'
                        '[tune.params]\n"sensors.contact_Ip" = {low = 0.0, high = 2.0}\n[config]\nterrain = {height = 0.1}\n'),
@@ -99,6 +102,9 @@ CASES = {
         (["tune", "clashtune.toml", "--out", "tu"], "[config] terrain.height: scenario 'step@0.05'"),
         (["sweep", "badsweep.toml", "--out", "sw"], "body.nosuch: not a known key"),
         (["tune", "badtune.toml", "--out", "tu"], "tune.scenarios: 'step' is not a scenario"),
+        (["sweep", "hugesweep.toml", "--out", "sw"], "sweep: 1,000,000 runs (1000000 values x 1 seeds): more than"),
+        (["sweep", "twicesweep.toml", "--out", "sw"], "sweep.axes.descending.turn: 0.1 is given twice"),
+        (["sweep", "seedsweep.toml", "--out", "sw"], "sweep.seeds = [3, 3]: must be a non-empty list of distinct"),
     ],
 }
 
