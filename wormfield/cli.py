@@ -210,6 +210,16 @@ def check_output_folder(path: str, holds: list[str], force: bool, resume: str = 
     ``force`` (or the caller's ``resume`` option, named in the message)."""
     if os.path.exists(path) and not os.path.isdir(path):
         raise UsageError(f"--out {path!r}: is a file; give a folder")
+    if not os.path.isdir(path):  # a folder made later must be makeable: tried now, in the nearest that exists
+        import tempfile
+
+        parent = os.path.dirname(os.path.abspath(path))
+        while not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+        try:
+            os.rmdir(tempfile.mkdtemp(dir=parent))
+        except OSError as e:
+            raise UsageError(f"--out {path!r}: cannot be made in {parent!r} ({e.strerror})") from None
     found = [h for h in holds if os.path.exists(os.path.join(path, h))]
     if found and not force:
         raise UsageError(f"--out {path!r}: holds earlier results ({', '.join(found)}); give "
@@ -436,6 +446,7 @@ def cmd_sweep(args) -> int:
     from .stops import Stopped
 
     out = args.out or os.path.splitext(os.path.basename(args.sweep))[0] + "_sweep"
+    check_output_folder(out, [], args.force)  # its rows are resumed: only the path is checked
     try:
         spec = sweep.read_sweep(args.sweep)
         rows = sweep.run_sweep(spec, out, workers=args.workers, batch=args.batch, backend=args.backend,
@@ -463,6 +474,7 @@ def cmd_tune(args) -> int:
     from .stops import Stopped
 
     out = args.out or os.path.splitext(os.path.basename(args.tune))[0] + "_tune"
+    check_output_folder(out, [], args.force)  # its rows are resumed: only the path is checked
     try:
         spec = tune.read_tune(args.tune)
         if args.trials is not None:

@@ -119,10 +119,18 @@ def make_terrain(t) -> terrain.Terrain:
     return terrain.channel(width=t.width, wall=t.height)
 
 
+# grounds made of planes and walls, on which a tube at rest lies on every ring (a rough
+# or bumpy ground is meant to hold it up in places)
+SMOOTH_GROUNDS = ("flat", "slope", "step", "channel", "bend", "patch")
+PERCHED_M = 0.005  # a start ring that much higher above the ground than on its plane hangs off a wall or an edge
+
+
 def start_positions(g, ground: terrain.Terrain, world, seeds: list[int]) -> np.ndarray:
     """(batch, N, 3) m: each worm placed on the ground at rest, its tail end at (0, 0)
     heading +x, moved and turned by the jitter its seed draws (``world.start_jitter_m``,
-    ``world.start_jitter_deg``; none by default)."""
+    ``world.start_jitter_deg``; none by default). On smooth ground every ring must rest on
+    it: a start that lays the body across a wall or a step's edge (the lowest node set on
+    top of it, the rest hanging) is an InputError naming the seed."""
     out = []
     for seed in seeds:
         dx = dy = dh = 0.0
@@ -130,8 +138,28 @@ def start_positions(g, ground: terrain.Terrain, world, seeds: list[int]) -> np.n
             # a stream of its own: the field's noise draws from the seed alone
             u = np.random.default_rng([seed, 0x5354415254]).uniform(-1.0, 1.0, 3)
             dx, dy, dh = u[0] * world.start_jitter_m, u[1] * world.start_jitter_m, u[2] * world.start_jitter_deg
-        out.append(placed(g, ground, x=dx, y=dy, heading_deg=dh))
+        x = placed(g, ground, x=dx, y=dy, heading_deg=dh)
+        if ground.kind in SMOOTH_GROUNDS:
+            # against the same start on the ground's plane alone: the rings of a polygon
+            # tube, staggered, touch it in turn (every other one a few mm up)
+            plane = terrain.Terrain(slope_x=ground.slope_x, slope_y=ground.slope_y)
+            hanging = _highest_ring(g, ground, x) - _highest_ring(g, plane, placed(g, plane, dx, dy, dh))
+        if ground.kind in SMOOTH_GROUNDS and hanging > PERCHED_M:
+            raise InputError(f"the start of seed {seed} (tail at ({dx:.3f}, {dy:.3f}) m, heading {dh:.1f} deg; "
+                             f"world.start_jitter_m = {world.start_jitter_m:g}, start_jitter_deg = "
+                             f"{world.start_jitter_deg:g}) lays the body across the {ground.kind}'s wall or edge: "
+                             f"a ring hangs {hanging:.3f} m higher than on a plane; give a smaller jitter, or move the "
+                             "feature away from the start (terrain.at_x, terrain.width)")
+        out.append(x)
     return np.stack(out)
+
+
+def _highest_ring(g, ground: terrain.Terrain, x: np.ndarray) -> float:
+    """How high the ring hanging highest above the ground under it is (m): its lowest
+    node's clearance; 0 for a tube lying on a plane."""
+    rings, sectors = g.grid
+    clearance = x[:, 2] - g.params.node_radius - ground.height(x[:, 0], x[:, 1])
+    return float(clearance.reshape(rings, sectors).min(axis=1).max())
 
 
 @dataclass

@@ -72,6 +72,9 @@ CASES = {
         (["perf", "--json", "adir"], "is a directory; give the path of a file"),
         (["perf", "--history", "existing.mcap"], "not a folder; give the folder that keeps one JSON a run"),
         (["sweep", "adir"], "is a directory; give a TOML file"),
+        (["bench", "--quick", "--out", "/proc/x"], "--out '/proc/x': cannot be made in '/proc'"),
+        (["sweep", "badsweep.toml", "--out", "/proc/x"], "--out '/proc/x': cannot be made in '/proc'"),
+        (["tune", "badtune.toml", "--out", "existing.mcap"], "--out 'existing.mcap': is a file; give a folder"),
         # written beside and renamed into place: a rename onto a device replaces the device
         (["replay", "badtype.toml", "--save", "/dev/null", "--force"], "'/dev/null': not a regular file (a device)"),
     ],
@@ -187,6 +190,11 @@ API_CASES = [
     ("logged_maps(None)", lambda sim, d: sim.logged_maps(None), "obs = NoneType: must be an Observation"),
     ("logged_maps(worm=5)", lambda sim, d: sim.logged_maps(sim.observe(), 5), "worm = 5: must be an integer in [0, 0]"),
     ("problems(a flat array)", lambda sim, d: sim.problems(np.zeros(3)), "x has shape (3,): must be (batch,"),
+    ("Simulation(a start across a wall)",
+     lambda sim, d: wormfield_simulation(['terrain.kind="bend"', "world.start_jitter_deg=30"], batch=4),
+     "lays the body across the bend's wall or edge"),
+    ("Simulation(a step under the body)", lambda sim, d: wormfield_simulation(['terrain.kind="step"', "terrain.at_x=0.5"]),
+     "the start of seed 0 (tail at (0.000, 0.000) m, heading 0.0 deg;"),
     ("Simulation(batch=2, worms=[3 configs])", lambda sim, d: _simulation(batch=2, worms=[sim.cfg] * 3),
      "batch = 2 with worms of 3 configs"),
     ("Metrics(sim, worm=3) of one worm", lambda sim, d: _api("Metrics")(sim, worm=3), "worm = 3: must be an integer"),
@@ -201,6 +209,14 @@ API_CASES = [
     ("Recording(worm=3) of one worm", lambda sim, d: _recording(d, worm=3).record(sim, None, sim.observe()),
      "worm = 3: the simulation has 1 worm(s)"),
 ]
+
+
+def wormfield_simulation(overrides, **kw):
+    import wormfield
+
+    cfg = wormfield.load_config(overrides=overrides)
+    worms = [wormfield.load_config(overrides=overrides + [f"simulation.seed={b}"]) for b in range(kw.pop("batch", 1))]
+    return wormfield.Simulation(cfg, worms=worms)
 
 
 def _api(name):
