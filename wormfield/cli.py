@@ -235,7 +235,11 @@ def _run_config(args):
     if out:
         check_output(out, args.force, "--out" if args.out else "log.out =")
     else:
-        out = default_out()
+        try:
+            out = default_out()
+        except OSError as e:
+            raise UsageError(f"the default output folder {os.path.abspath('runs')!r} cannot be made here "
+                             f"({e.strerror}); give --out PATH, or run from a folder you can write") from None
     return cfg, out
 
 

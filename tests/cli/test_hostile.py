@@ -335,3 +335,17 @@ def test_a_refused_write_is_exit_2_naming_the_file(monkeypatch, capsys):
     code = cli.main(["check"])
     err = capsys.readouterr().err
     assert code == 2 and "writing out.png: No space left on device" in err and "Traceback" not in err
+
+
+def test_a_run_where_its_default_folder_cannot_be_made_is_exit_2(monkeypatch, capsys):
+    """``wormfield run`` without --out writes runs/<time>.mcap under the current folder;
+    where that folder cannot be made (played by /proc, where nothing can be, even by
+    root) the run is refused before it starts, naming the folder and the fix."""
+    if not os.path.isdir("/proc/self"):
+        pytest.skip("no /proc here")
+    from wormfield import cli
+
+    monkeypatch.chdir("/proc")
+    code = cli.main(["run", "--duration", "0.1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "the default output folder '/proc/runs' cannot be made here" in err and "--out" in err
