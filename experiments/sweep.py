@@ -79,12 +79,11 @@ def _values(key: str, spec) -> list:
         raise ConfigError(f"sweep.axes.{key}: empty axis")
     seen = set()
     for v in values:
+        if not isinstance(v, (bool, int, float, str)):
+            raise ConfigError(f"sweep.axes.{key}: {v!r} is not a value (a number, a string or a boolean)")
         if (type(v), v) in seen:  # the same run twice: twice the work, and two rows of one key
             raise ConfigError(f"sweep.axes.{key}: {v!r} is given twice; give each value once")
         seen.add((type(v), v))
-    for v in values:
-        if not isinstance(v, (bool, int, float, str)):
-            raise ConfigError(f"sweep.axes.{key}: {v!r} is not a value (a number, a string or a boolean)")
     return values
 
 

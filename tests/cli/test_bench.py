@@ -247,17 +247,19 @@ def test_bench_runs_three_controllers_and_writes_its_results(tmp_path):
         assert (tmp_path / "runs" / f"flat__{r['controller']}__s{bench.HELD_OUT_SEED}.mcap").stat().st_size > 0
 
 
-def test_bench_sets_change_every_run_before_the_scenario_and_a_bad_one_is_named(tmp_path):
-    sets = ["control.readout_blur=8", "terrain.height=0.07"]
+def test_bench_sets_change_every_run_but_not_what_a_scenario_is_and_a_bad_one_is_named(tmp_path):
+    sets = ["control.readout_blur=8", "fields.noise_std=0.0"]
     jobs = bench.plan("all", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=sets)
     assert {j["scenario"] for j in jobs} == {"flat", "bumps@0.02"}
-    n = len(bench.seed_sets(0))
-    assert all(j["overrides"][n:n + 2] == sets for j in jobs)  # after the seed's own
+    n = len(bench.seed_sets(0)) + 1
+    assert all(j["overrides"][n:n + 2] == sets for j in jobs)  # after the seed's own and the suite's noise
     cfgs = {(j["scenario"], j["controller"]): workers.job_config(j) for j in jobs}
-    assert all(c.control.readout_blur == 8 for c in cfgs.values())
-    assert cfgs["flat", "open_loop"].terrain.height == 0.07  # the variant's, where the scenario is silent
-    assert cfgs["bumps@0.02", "open_loop"].terrain.height == 0.02  # the scenario's own wins
+    assert all(c.control.readout_blur == 8 and c.fields.noise_std == 0.0 for c in cfgs.values())
+    assert cfgs["bumps@0.02", "open_loop"].terrain.height == 0.02  # the scenario's own
     assert cfgs["flat", "sine"].control.mode == "prescribed"  # and the controller's
+    # a key the scenario sets would be overridden by it: refused, naming it
+    with pytest.raises(ValueError, match="--set terrain.height: scenario 'bumps@0.02' with controller 'open_loop'"):
+        bench.plan("all", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=["terrain.height=0.07"])
     with pytest.raises(ValueError, match="control.readout_blurr: not a known key"):
         bench.plan("all", quick=True, out=str(tmp_path), seeds=1, duration=1.0, sets=["control.readout_blurr=8"])
 

@@ -64,7 +64,7 @@ AXIS = '[sweep.axes]\n"descending.w_iae" = [1.0]\n'
     ('[sweep]\naxes = 3\n', "sweep.axes = 3: must be a table"),
     ('[sweep]\nkeep_mcap = "no"\n' + AXIS, "sweep.keep_mcap = 'no': must be true or false"),
     ('[sweep]\nmetrics = "slip"\n' + AXIS, "sweep.metrics = 'slip': must be a non-empty list"),
-    ('[sweep]\nseeds = [1.5]\n' + AXIS, "sweep.seeds = [1.5]: must be a non-empty list of integers"),
+    ('[sweep]\nseeds = [1.5]\n' + AXIS, "sweep.seeds = [1.5]: must be a non-empty list of distinct integers"),
     ('[sweep]\nduration = "5"\n' + AXIS, "sweep.duration = '5': must be a number of seconds > 0"),
     ('[sweep]\nbase = 3\n' + AXIS, "sweep.base = 3: must be the path of a config file"),
     ('[sweep.axes]\n"descending.w_iae" = {start = "a", stop = 1, num = 2}\n', "start = 'a': must be a number"),
