@@ -58,13 +58,17 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_for_port(host: str, port: int, timeout_s: float) -> bool:
+def wait_for_port(host: str, port: int, timeout_s: float, process=None) -> bool:
+    """Whether ``host:port`` accepts a connection within ``timeout_s``; no longer than
+    ``process`` (the server that should open it) lives."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         try:
             with socket.create_connection((host, port), timeout=0.5):
                 return True
         except OSError:
+            if process is not None and process.poll() is not None:
+                return False
             time.sleep(0.1)
     return False
 
@@ -97,12 +101,15 @@ class Viewer:
         log = tempfile.TemporaryFile()
         self.process = subprocess.Popen(viewer_command(self.bind, self.port, self.headless),
                                         stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
-        if not wait_for_port(host, self.port, self.start_timeout_s):
+        if not wait_for_port(host, self.port, self.start_timeout_s, self.process):
+            code = self.process.poll()
             self.stop()
             log.seek(0)
             err = log.read().decode(errors="replace").strip().splitlines()[-1:]
-            raise ViewerError(f"the rerun viewer did not open port {self.port} within {self.start_timeout_s:g} s"
-                              + (f": {err[0]}" if err else ""))
+            why = (f"the rerun viewer exited at once (code {code})" if code is not None else
+                   f"the rerun viewer did not open port {self.port} within {self.start_timeout_s:g} s")
+            raise ViewerError(why + (f": {err[0].rstrip('.')}" if err else "") + "; without a display, record the run and "
+                              "replay it into a file (wormfield replay RUN.mcap --save RUN.rrd)")
         self.url = self.checked = f"rerun+http://{host}:{self.port}/proxy"
         return self.url
 

@@ -92,6 +92,21 @@ def test_connect_without_view_is_a_usage_error():
     assert r.returncode == 2 and "--view" in r.stderr
 
 
+def test_a_viewer_that_exits_at_once_is_reported_at_once(monkeypatch):
+    """A viewer that cannot start (no display: rerun's window exits with an error) is
+    named with its last message as soon as it exits, not after the start timeout."""
+    from wormfield.logs import live
+
+    monkeypatch.setattr(live, "viewer_command", lambda *a: [
+        sys.executable, "-c", "import sys; print('Error: neither DISPLAY nor WAYLAND_DISPLAY is set.', "
+        "file=sys.stderr); sys.exit(1)"])
+    t0 = time.monotonic()
+    with pytest.raises(ViewerError, match=r"exited at once \(code 1\): Error: neither DISPLAY nor WAYLAND_DISPLAY is "
+                                          r"set; without a display, record the run"):
+        Viewer(port=free_port(), start_timeout_s=30.0).start()
+    assert time.monotonic() - t0 < 10.0  # the 30 s timeout not waited out
+
+
 def test_a_viewer_that_cannot_be_reached_is_named_before_any_work(tmp_path):
     port = free_port()
     busy = socket.socket()
