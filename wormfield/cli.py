@@ -61,6 +61,8 @@ def cmd_perf(args) -> int:
         check_output(args.json, args.force, "--json")
     if args.history and os.path.exists(args.history) and not os.path.isdir(args.history):
         raise UsageError(f"--history {args.history!r}: not a folder; give the folder that keeps one JSON a run")
+    if args.history:
+        check_output_folder(args.history, [], True, option="--history")  # before the minutes of timings
     rt = _init(args)
     print(f"device: {rt.device} ({platform.processor() or platform.machine()}), precision {rt.precision}",
           flush=True)
@@ -205,11 +207,12 @@ def check_output(path: str, force: bool, option: str = "--out", renamed: bool = 
         os.remove(path)
 
 
-def check_output_folder(path: str, holds: list[str], force: bool, resume: str = "") -> None:
-    """An output folder: not a file, and not holding ``holds`` (earlier results) unless
-    ``force`` (or the caller's ``resume`` option, named in the message)."""
+def check_output_folder(path: str, holds: list[str], force: bool, resume: str = "", option: str = "--out") -> None:
+    """An output folder: not a file, makeable where it is missing, and not holding
+    ``holds`` (earlier results) unless ``force`` (or the caller's ``resume`` option,
+    named in the message)."""
     if os.path.exists(path) and not os.path.isdir(path):
-        raise UsageError(f"--out {path!r}: is a file; give a folder")
+        raise UsageError(f"{option} {path!r}: is a file; give a folder")
     if not os.path.isdir(path):  # a folder made later must be makeable: tried now, in the nearest that exists
         import tempfile
 
@@ -219,10 +222,10 @@ def check_output_folder(path: str, holds: list[str], force: bool, resume: str = 
         try:
             os.rmdir(tempfile.mkdtemp(dir=parent))
         except OSError as e:
-            raise UsageError(f"--out {path!r}: cannot be made in {parent!r} ({e.strerror})") from None
+            raise UsageError(f"{option} {path!r}: cannot be made in {parent!r} ({e.strerror})") from None
     found = [h for h in holds if os.path.exists(os.path.join(path, h))]
     if found and not force:
-        raise UsageError(f"--out {path!r}: holds earlier results ({', '.join(found)}); give "
+        raise UsageError(f"{option} {path!r}: holds earlier results ({', '.join(found)}); give "
                          + (f"{resume} to go on with them, or " if resume else "") + "--force to write over them")
 
 

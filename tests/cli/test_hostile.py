@@ -71,6 +71,7 @@ CASES = {
         (["run", "outexisting.toml"], "log.out = 'existing.mcap': the file exists; give --force"),
         (["perf", "--json", "adir"], "is a directory; give the path of a file"),
         (["perf", "--history", "existing.mcap"], "not a folder; give the folder that keeps one JSON a run"),
+        (["perf", "--history", "/proc/x"], "--history '/proc/x': cannot be made in '/proc'"),
         (["sweep", "adir"], "is a directory; give a TOML file"),
         (["bench", "--quick", "--out", "/proc/x"], "--out '/proc/x': cannot be made in '/proc'"),
         (["sweep", "badsweep.toml", "--out", "/proc/x"], "--out '/proc/x': cannot be made in '/proc'"),
