@@ -104,6 +104,10 @@ class Metrics:
 
     def add(self, obs: Observation) -> dict:
         """Take worm ``worm``'s part of the record ``obs``; its row (above)."""
+        from .simulation import Observation
+
+        if not isinstance(obs, Observation):
+            raise TypeError(f"obs = {type(obs).__name__}: must be an Observation (sim.observe())")
         w = self.worm
         x = obs.positions[w:w + 1]
         com = observe.centre_of_mass(x, self._g.node_mass)[0]

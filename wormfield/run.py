@@ -102,6 +102,10 @@ def simulate_batch(cfgs: list, records: list | None = None, progress: Progress |
     cfgs = list(cfgs)
     if not cfgs:
         raise InputError("cfgs = []: must hold at least one config")
+    if progress is not None and not isinstance(progress, Progress):
+        raise TypeError(f"progress = {type(progress).__name__}: must be a wormfield.run.Progress, or None")
+    if stop is not None and not callable(stop):
+        raise TypeError(f"stop = {type(stop).__name__}: must be a callable stop() -> bool, or None")
     if records is not None and (len(records) != len(cfgs) or not all(callable(r) for r in records)):
         raise TypeError(f"records: must be one callable record(sim, row) per config ({len(cfgs)}), or None")
     cfg = cfgs[0]

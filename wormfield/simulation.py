@@ -377,6 +377,8 @@ class Simulation:
         worms = range(self.batch) if worm is None else [worm]
         if worm is not None:
             self._check_worm(worm)
+        if not signals:
+            raise InputError("set_descending: no signal given; give any of w_iae, w_ipe, turn, pitch (e.g. turn=0.5)")
         for name, value in signals.items():
             if name not in ("w_iae", "w_ipe", "turn", "pitch"):
                 raise InputError(f"set_descending: {name!r} is not a descending signal; "

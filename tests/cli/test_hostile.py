@@ -182,6 +182,7 @@ API_CASES = [
     ("set_descending(worm=True)", lambda sim, d: sim.set_descending(True, turn=0.5), "worm = True"),
     ("set_descending(worm=5)", lambda sim, d: sim.set_descending(5, turn=0.5), "worm = 5"),
     ("set_descending(turn=nan)", lambda sim, d: sim.set_descending(0, turn=float("nan")), "turn = nan"),
+    ("set_descending(0) with no signal", lambda sim, d: sim.set_descending(0), "set_descending: no signal given"),
     ("set_descending(nosuch=1)", lambda sim, d: sim.set_descending(0, nosuch=1.0), "'nosuch' is not a descending"),
     ("terrain.heightfield(NaN heights)", lambda sim, d: _terrain().heightfield(np.full((4, 4), np.nan)),
      "heightfield heights: 16 of 16 are not finite"),
@@ -289,6 +290,9 @@ API_TYPE_CASES = [
      "worms[1] = str: must be a wormfield.Config"),
     ("Recording('x', ...)", lambda sim, d: _api("Recording")("x", str(d / "run.mcap")), "cfg = str: must be"),
     ("simulate(cfg, record=5)", lambda sim, d: _api("simulate")(sim.cfg, record=5), "record = int: must be a callable"),
+    ("simulate(cfg, stop=5)", lambda sim, d: _api("simulate")(sim.cfg, stop=5), "stop = int: must be a callable"),
+    ("simulate(cfg, progress=5)", lambda sim, d: _api("simulate")(sim.cfg, progress=5), "progress = int: must be"),
+    ("Metrics.add(None)", lambda sim, d: _api("Metrics")(sim).add(None), "obs = NoneType: must be an Observation"),
 ]
 
 
