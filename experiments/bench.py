@@ -151,8 +151,13 @@ def load_scenarios(suite: str) -> dict:
 
 
 def overrides_of(scenario: dict, controller: str) -> list[str]:
+    """A scenario's config settings and the controller's, as "key=value" strings; the
+    prescribed wave (sine) takes a turn as its bias, not the neural field's descending
+    signals, which it never reads (so they are left out of its runs)."""
     sets = []
     for section, values in scenario.get("config", {}).items():
+        if controller == "sine" and section == "descending":
+            continue
         for key, value in values.items():
             sets.append(f"{section}.{key}={json.dumps(value)}")
     sets += CONTROLLERS[controller]

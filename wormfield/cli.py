@@ -381,6 +381,9 @@ def cmd_bench(args) -> int:
     from .experiments import bench, workers
 
     if args.report:
+        if args.out:
+            raise UsageError(f"--report {args.report!r} writes its tables and plots into that folder; --out does not "
+                             "apply (copy the folder first to keep the old ones)")
         written = bench.report(args.report)  # a missing results.json is an InputError
         print(written["table"])
         print(f"wrote {args.report}/results.md, " + ", ".join(os.path.basename(f) for f in written["files"]))

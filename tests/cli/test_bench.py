@@ -291,3 +291,16 @@ def test_a_hand_edited_rows_file_is_refused_naming_its_line(tmp_path, line):
     (tmp_path / "rows.jsonl").write_text('{"key": "a", "row": {"error": ""}}\n' + line + "\n")
     with pytest.raises(InputError, match="rows.jsonl, line 2: not a row of the suite"):
         bench.RowLog(str(tmp_path), resume=True)
+
+
+def test_no_run_of_the_suite_sets_what_it_never_reads():
+    """Every scenario with every controller, as the suite runs it: no setting its run
+    never reads (``Config.warnings``): a scenario's turn is the sine wave's bias, not
+    descending signals it would ignore."""
+    said = {}
+    for name, sc in bench.load_scenarios("all").items():
+        for ctrl in bench.CONTROLLERS:
+            cfg = config.load(None, bench.seed_sets(bench.HELD_OUT_SEED) + bench.overrides_of(sc, ctrl) + [bench.NOISE])
+            if cfg.warnings():
+                said[name, ctrl] = cfg.warnings()
+    assert not said, said

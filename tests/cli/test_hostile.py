@@ -97,6 +97,7 @@ CASES = {
         (["bench", "--duration", "0", "--out", "b"], "--duration: '0': must be a number of seconds > 0"),
         (["bench", "--report", "adir"], "results.json: no such file"),
         (["bench", "--report", "tornresults"], "not the results of a suite"),
+        (["bench", "--report", "tornresults", "--out", "b"], "--out does not apply"),
         (["bench", "--trained-on", "adir", "--out", "b"], "holds no tune.toml"),
         # what a scenario or controller sets itself would override the --set without a word
         (["bench", "--set", "sensors.feedback=false", "--out", "b"],
