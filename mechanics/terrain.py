@@ -71,8 +71,8 @@ def flat() -> Terrain:
 
 def slope(angle_deg: float, direction_deg: float = 0.0) -> Terrain:
     """A plane rising at ``angle_deg`` toward ``direction_deg`` (0 = +x, 90 = +y)."""
-    if not -80 < angle_deg < 80:
-        raise ValueError(f"slope angle_deg = {angle_deg}: must be in (-80, 80) degrees")
+    if not (isinstance(angle_deg, numbers.Real) and -80 <= angle_deg <= 80):  # terrain.slope_deg's range
+        raise InputError(f"slope angle_deg = {angle_deg!r}: must be a number in [-80, 80] degrees")
     t, d = math.tan(math.radians(angle_deg)), math.radians(direction_deg)
     return Terrain(slope_x=t * math.cos(d), slope_y=t * math.sin(d), kind="slope")
 

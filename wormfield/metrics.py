@@ -229,9 +229,9 @@ class Metrics:
 
     def cost_of_transport(self) -> float:
         """The actuators' positive work over weight times distance (dimensionless; nan
-        when the worm moved less than a millimetre)."""
+        when the worm moved less than a millimetre, or weighs nothing: world.gravity = 0)."""
         dist = self._travel()
-        if dist < 1e-3:
+        if dist < 1e-3 or self._weight <= 0:
             return float("nan")
         return self._change(self.WORK) / (self._weight * dist)
 

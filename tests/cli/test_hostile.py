@@ -187,6 +187,7 @@ API_CASES = [
     ("set_descending(nosuch=1)", lambda sim, d: sim.set_descending(0, nosuch=1.0), "'nosuch' is not a descending"),
     ("terrain.heightfield(NaN heights)", lambda sim, d: _terrain().heightfield(np.full((4, 4), np.nan)),
      "heightfield heights: 16 of 16 are not finite"),
+    ("terrain.slope(81)", lambda sim, d: _terrain().slope(81.0), "slope angle_deg = 81.0: must be a number in [-80, 80]"),
     ("terrain.step(height=nan)", lambda sim, d: _terrain().step(height=float("nan")), "step heights:"),
     ("terrain.heightfield(spacing='a')", lambda sim, d: _terrain().heightfield(np.zeros((4, 4)), spacing="a"),
      "spacing = 'a': must be a number > 0"),
@@ -355,3 +356,22 @@ def test_a_run_where_its_default_folder_cannot_be_made_is_exit_2(monkeypatch, ca
     code = cli.main(["run", "--duration", "0.1"])
     err = capsys.readouterr().err
     assert code == 2 and "the default output folder '/proc/runs' cannot be made here" in err and "--out" in err
+
+
+@pytest.mark.parametrize("overrides", [["world.gravity=0"], ['terrain.kind="slope"', "terrain.slope_deg=80"]],
+                         ids=["weightless", "the steepest slope allowed"])
+def test_the_edges_of_the_allowed_ranges_run(overrides):
+    """Values at the ends of what a config allows run to the end (they failed after the
+    run or before it: a cost of transport divided by a weight of 0, the terrain refusing
+    the slope the config allows)."""
+    import math
+
+    import wormfield
+
+    wormfield.init()
+    result = wormfield.simulate(wormfield.load_config(overrides=overrides + ["simulation.duration=0.1"]))
+    summary = result.metrics.summary()
+    assert result.error is None and summary["simulated_s"] == pytest.approx(0.1)
+    if "world.gravity=0" in overrides:
+        assert math.isnan(summary["cost_of_transport"])  # work over weight x distance: no weight
+    result.sim.close()
