@@ -12,10 +12,10 @@ from typing import NamedTuple
 
 from . import runtime
 from .config import Config
+from .console import say
 from .errors import InputError
 from .metrics import Metrics
 from .simulation import Simulation
-from .console import say
 from .stops import STOPPED, StopRequest
 
 
@@ -224,8 +224,9 @@ class Recording:
         ``stopped`` message and the ``warnings`` (what went wrong beside the run: a
         progress display or a view that failed) logged when there are any. After a failed
         write, what the writer had flushed stays on disk, readable as a file cut short."""
-        self._finish(sim.t, [("error", f"unstable: {error}")] * bool(error) + [("warning", w) for w in warnings]
-                     + [("warning", stopped)] * bool(stopped) + [("info", f"end at t = {sim.t:.3f} s")])
+        lines = [("error", f"unstable: {error}")] if error else []
+        lines += [("warning", w) for w in warnings] + ([("warning", stopped)] if stopped else [])
+        self._finish(sim.t, lines + [("info", f"end at t = {sim.t:.3f} s")])
 
     def abort(self, why: str) -> None:
         """Finish the file after the run raised (a bug, a second Ctrl-C), ``why`` logged
@@ -288,8 +289,11 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         finally:
             progress.close()
         stopped = f"stopped by {stop.name} at t = {sim.t:.3f} s" if stop() else None
-        extras = [f"the progress display failed ({progress.failed}); the run went on without it"] * bool(
-            progress.failed) + ([live.failed] if viewer is not None and live.failed else [])
+        extras = []  # what failed beside the run, logged in its file
+        if progress.failed:
+            extras.append(f"the progress display failed ({progress.failed}); the run went on without it")
+        if viewer is not None and live.failed:
+            extras.append(live.failed)
         recording.close(sim, error, stopped, warnings=extras)
         if viewer is not None:  # the recording first: the view may fail, never cost it
             live.close()
@@ -308,8 +312,11 @@ def run(cfg: Config, out: str | None = None, quiet: bool = False, summary: bool 
         result.update(rule=rule.get("text", rule["kind"]), passed=verdict["passed"],
                       time_to_pass_s=verdict["time_to_pass_s"], rule_margin=verdict["margin"],
                       margin_unit=verdict["margin_unit"])
-    failed = say(json.dumps(_json_safe(result)), file=json_out) if as_json else (
-        say(_summary_text(result), file=sys.stdout) if summary else None)
+    failed = None  # why the summary could not be written
+    if as_json:
+        failed = say(json.dumps(_json_safe(result)), file=json_out)
+    elif summary:
+        failed = say(_summary_text(result), file=sys.stdout)
     if failed:
         say(f"wormfield run: warning: the summary could not be written ({failed}); the recording is complete")
     if error:

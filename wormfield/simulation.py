@@ -144,12 +144,12 @@ def start_positions(g, ground: terrain.Terrain, world, seeds: list[int]) -> np.n
             # tube, staggered, touch it in turn (every other one a few mm up)
             plane = terrain.Terrain(slope_x=ground.slope_x, slope_y=ground.slope_y)
             hanging = _highest_ring(g, ground, x) - _highest_ring(g, plane, placed(g, plane, dx, dy, dh))
-        if ground.kind in SMOOTH_GROUNDS and hanging > PERCHED_M:
-            raise InputError(f"the start of seed {seed} (tail at ({dx:.3f}, {dy:.3f}) m, heading {dh:.1f} deg; "
-                             f"world.start_jitter_m = {world.start_jitter_m:g}, start_jitter_deg = "
-                             f"{world.start_jitter_deg:g}) lays the body across the {ground.kind}'s wall or edge: "
-                             f"a ring hangs {hanging:.3f} m higher than on a plane; give a smaller jitter, or move the "
-                             "feature away from the start (terrain.at_x, terrain.width)")
+            if hanging > PERCHED_M:
+                raise InputError(f"the start of seed {seed} (tail at ({dx:.3f}, {dy:.3f}) m, heading {dh:.1f} deg; "
+                                 f"world.start_jitter_m = {world.start_jitter_m:g}, start_jitter_deg = "
+                                 f"{world.start_jitter_deg:g}) lays the body across the {ground.kind}'s wall or "
+                                 f"edge: a ring hangs {hanging:.3f} m higher than on a plane; give a smaller jitter, "
+                                 "or move the feature away from the start (terrain.at_x, terrain.width)")
         out.append(x)
     return np.stack(out)
 
