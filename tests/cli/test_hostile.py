@@ -378,32 +378,21 @@ def test_the_edges_of_the_allowed_ranges_run(overrides):
 
 
 def _at_the_ends():
-    """Every numeric key of RANGES at each closed end of its range, with what makes it
-    count: the terrain kind that reads it, the mode or the feedback that does."""
-    from wormfield import config
+    """tools/range_ends.py's cases: every numeric key at each closed end of its range."""
+    import importlib.util
 
-    default = config.Config()
-    cases = []
-    for key, (lo, hi, lo_open) in config.RANGES.items():
-        section, name = key.split(".")
-        kind = type(getattr(getattr(default, section), name))
-        given = []
-        if section == "terrain":
-            given = [f'terrain.kind="{k}"' for k, reads in config.Config.TERRAIN_READS.items() if name in reads][:1]
-        elif section == "sensors":
-            given = ["sensors.feedback=true"]
-        elif section == "control" and name in config.Config.PRESCRIBED_ONLY:
-            given = ['control.mode="prescribed"']
-        for end in ([] if lo_open else [lo]) + [hi]:
-            cases.append([f"{key}={kind(end)!r}"] + given)
-    return cases
+    spec = importlib.util.spec_from_file_location("range_ends", os.path.join(ROOT, "tools", "range_ends.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.cases()
 
 
 @pytest.mark.parametrize("overrides", _at_the_ends(), ids=lambda o: o[0])
 def test_each_key_at_the_ends_of_its_range_builds_its_world_or_is_refused_by_name(overrides):
     """A value a config allows builds the body, the ground and the start (no Taichi:
     geometry, terrain and placement are NumPy), or is refused as an InputError naming
-    why (a combination the ranges alone cannot rule out); never another exception."""
+    why (a combination the ranges alone cannot rule out); never another exception
+    (``python tools/range_ends.py`` runs each case too)."""
     from wormfield import config
     from wormfield.errors import InputError
     from wormfield.mechanics.geometry import build
