@@ -358,22 +358,21 @@ def test_a_run_where_its_default_folder_cannot_be_made_is_exit_2(monkeypatch, ca
     assert code == 2 and "the default output folder '/proc/runs' cannot be made here" in err and "--out" in err
 
 
-@pytest.mark.parametrize("overrides", [["world.gravity=0"], ['terrain.kind="slope"', "terrain.slope_deg=80"]],
-                         ids=["weightless", "the steepest slope allowed"])
-def test_the_edges_of_the_allowed_ranges_run(overrides):
-    """Values at the ends of what a config allows run to the end (they failed after the
-    run or before it: a cost of transport divided by a weight of 0, the terrain refusing
-    the slope the config allows)."""
+def test_a_weightless_worm_runs_to_its_summary():
+    """world.gravity = 0, the end of its range, runs to the end (a cost of transport
+    divided by a weight of 0 was a traceback after the run): the cost is NaN. (The
+    steepest slope, the other end that failed, is among the range ends below: it failed
+    in the terrain's builder.)"""
     import math
 
     import wormfield
 
     wormfield.init()
-    result = wormfield.simulate(wormfield.load_config(overrides=overrides + ["simulation.duration=0.1"]))
+    cfg = wormfield.load_config(overrides=["world.gravity=0", "simulation.duration=0.2"])
+    result = wormfield.simulate(cfg)
     summary = result.metrics.summary()
-    assert result.error is None and summary["simulated_s"] == pytest.approx(0.1)
-    if "world.gravity=0" in overrides:
-        assert math.isnan(summary["cost_of_transport"])  # work over weight x distance: no weight
+    assert result.error is None and summary["simulated_s"] == pytest.approx(0.2)
+    assert summary["distance_m"] > 1e-3 and math.isnan(summary["cost_of_transport"])  # work / (weight x distance)
     result.sim.close()
 
 
