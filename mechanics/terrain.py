@@ -146,6 +146,13 @@ def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spac
     return heightfield(h, (xs[0], ys[0]), spacing, kind="channel")
 
 
+def bend_extent(radius: float, at_x: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The x and y ranges (m) of a bend's heightfield: the square of its arc and a metre
+    around (a 90 degree arc's exit runs along +y; wider turns stay inside it)."""
+    reach = radius + 1.0
+    return (-1.0, at_x + reach), (-1.0, radius + reach)
+
+
 def bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0, spacing=0.02) -> Terrain:
     """A channel ``width`` wide between walls of height ``wall``: straight along +x up to
     ``x = at_x``, then an arc of ``radius`` (its centreline) turning by ``angle_deg`` (to
@@ -159,8 +166,7 @@ def bend(width=0.4, wall=0.15, radius=1.4, at_x=0.8, angle_deg=90.0, spacing=0.0
     cx, cy = at_x, radius  # the arc's centre
     ex, ey = cx + radius * math.sin(a), cy - radius * math.cos(a)  # where the arc ends
     tx, ty = math.cos(a), math.sin(a)  # direction of the last straight
-    reach = radius + 1.0
-    xs, ys, (X, Y) = _grid((-1.0, at_x + reach), (-1.0, radius + reach), spacing)
+    xs, ys, (X, Y) = _grid(*bend_extent(radius, at_x), spacing)
     before = np.where(X <= at_x, np.abs(Y), np.hypot(X - at_x, Y))  # to the first straight (x <= at_x)
     phi = np.arctan2(X - cx, cy - Y)  # angle swept along the arc from its start
     on_arc = (phi >= 0) & (phi <= a)

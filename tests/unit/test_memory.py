@@ -56,3 +56,26 @@ def test_a_config_too_big_for_the_machine_is_refused_by_check_and_run_naming_its
         r = wormfield(command, "--set", "fields.n_axial=1000000000", timeout=60)
         assert r.returncode == 2 and "needs about" in r.stderr and "fields.n_axial = 1000000000" in r.stderr
         assert "Traceback" not in r.stderr
+
+
+def test_a_bends_ground_is_counted_by_its_cells_and_the_memory_that_builds_it():
+    """A bend's heightfield spans the square of its arc: the estimate counts its cells
+    exactly (those of the grid the builder makes), and the build's peak within a factor
+    of 1.5 (NumPy's allocations traced while a 5 m bend is built); the largest radius
+    allowed is refused on a small machine, naming terrain.radius."""
+    import tracemalloc
+
+    from wormfield.simulation import make_terrain
+
+    cfg = config.load(None, ['terrain.kind="bend"', "terrain.radius=5"])
+    tracemalloc.start()
+    ground = make_terrain(cfg.terrain)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    cells = memory.ground_cells(cfg.terrain)
+    assert cells == ground.heights.size
+    counted = 8 * memory.BUILD_PER_GROUND_CELL * cells
+    assert peak / 1.5 < counted < 1.5 * peak
+    big = config.load(None, ['terrain.kind="bend"', "terrain.radius=100"])
+    assert "terrain.radius = 100" in memory.check_fits(big, available=2 * 2**30)
+    assert memory.ground_cells(config.load().terrain) == 0  # flat ground: nothing counted
