@@ -147,8 +147,8 @@ def channel(width=0.4, wall=0.15, x_range=(-1.0, 4.0), y_range=(-1.0, 1.0), spac
 
 
 def bend_extent(radius: float, at_x: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The x and y ranges (m) of a bend's heightfield: the square of its arc and a metre
-    around (a 90 degree arc's exit runs along +y; wider turns stay inside it)."""
+    """The x and y ranges (m) of a bend's heightfield: from a metre behind the start to a
+    metre past the square of its arc (what ``bend`` builds, and the memory check counts)."""
     reach = radius + 1.0
     return (-1.0, at_x + reach), (-1.0, radius + reach)
 
