@@ -10,12 +10,10 @@ from __future__ import annotations
 
 import io
 
+from ..files import write_whole
+
 
 def write_png(fig, path: str, dpi: int) -> None:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi)
-    try:
-        with open(path, "wb") as fh:
-            fh.write(buffer.getvalue())
-    except OSError as e:
-        raise OSError(e.errno, e.strerror, path) from None
+    write_whole(path, buffer.getvalue(), "wb")

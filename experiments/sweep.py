@@ -233,63 +233,57 @@ def run_sweep(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: s
     ``arch`` in ``precision`` (part of each run's key); returns all rows.
     A sweep that changed since its rows were written is a ``SweepChanged`` unless
     ``force``."""
-    from .workers import check_ray_address
+    from .appended import drop_torn_tail
+    from .workers import check_ray_address, run_jobs, worker_failed
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
-    with folder_lock(out, "wormfield sweep"):
-        return _run_sweep(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress)
+    with folder_lock(out, "wormfield sweep"):  # one command at a time in a folder
+        table = os.path.join(out, "results.csv")
+        stored = os.path.join(out, "sweep.toml")
+        drop_torn_tail(table, progress)  # a row cut short by a stop is not a row (experiments/appended.py)
+        header, old_rows = read_results(table)
+        fields = ["key"] + list(spec["axes"]) + ["seed"] + spec["metrics"] + ["mcap", "error"]
+        jobs = _jobs(spec, out, arch, precision)
+        planned = {j["key"] for j in jobs}
+        stale = sum(1 for r in old_rows if r["key"] not in planned)
+        header_changed = bool(old_rows) and header != fields
+        if stale or header_changed:
+            old_text = open(stored).read() if os.path.exists(stored) else None
+            change = _what_changed(old_text, spec["text"], stale, header_changed)
+            if not force:
+                raise SweepChanged(f"{out}: the sweep changed since its results were written: {change}; give "
+                                   f"--force to rerun what changed (the old table is kept beside it), or another --out")
+            backup = os.path.join(out, f"results.before-{time.strftime('%Y%m%d-%H%M%S')}.csv")
+            os.replace(table, backup)
+            progress(f"the sweep changed ({change}); the old table is now {backup}")
+        done = {r["key"]: r for r in old_rows
+                if r["key"] in planned and not worker_failed(r["error"]) and set(fields) <= set(header)}
+        os.makedirs(out, exist_ok=True)
+        with open(stored, "w") as fh:
+            fh.write(spec["text"])
+        _write_table(table, fields, [done[j["key"]] for j in jobs if j["key"] in done])
+        todo = [j for j in jobs if j["key"] not in done]
+        rerun = sum(1 for r in old_rows if r["key"] in planned and worker_failed(r["error"]))
+        progress(f"{len(jobs)} runs, {len(done)} already done, {len(todo)} to run"
+                 + (f" ({rerun} whose worker failed)" if rerun else ""))
+        if todo:
+            with open(table, "a", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=fields)
 
+                def on_row(job, res):
+                    # one line a row (the rule of experiments/appended.py): no line end inside
+                    row = dict(key=job["key"], seed=job["seed"], error=" / ".join(res["error"].splitlines()),
+                               mcap=res["mcap"] if job["keep_mcap"] else "")
+                    row.update(job["values"])
+                    row.update({m: res[m] for m in spec["metrics"]})
+                    writer.writerow(row)
+                    fh.flush()  # a row is safe as soon as its run ends: resumable
+                    done[job["key"]] = row
+                    if not job["keep_mcap"] and os.path.exists(res["mcap"]):
+                        os.remove(res["mcap"])
 
-def _run_sweep(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress):
-    from .appended import drop_torn_tail
-    from .workers import run_jobs, worker_failed
-
-    table = os.path.join(out, "results.csv")
-    stored = os.path.join(out, "sweep.toml")
-    drop_torn_tail(table, progress)  # a row cut short by a stop is not a row (experiments/appended.py)
-    header, old_rows = read_results(table)
-    fields = ["key"] + list(spec["axes"]) + ["seed"] + spec["metrics"] + ["mcap", "error"]
-    jobs = _jobs(spec, out, arch, precision)
-    planned = {j["key"] for j in jobs}
-    stale = sum(1 for r in old_rows if r["key"] not in planned)
-    header_changed = bool(old_rows) and header != fields
-    if stale or header_changed:
-        old_text = open(stored).read() if os.path.exists(stored) else None
-        change = _what_changed(old_text, spec["text"], stale, header_changed)
-        if not force:
-            raise SweepChanged(f"{out}: the sweep changed since its results were written: {change}; give "
-                               f"--force to rerun what changed (the old table is kept beside it), or another --out")
-        backup = os.path.join(out, f"results.before-{time.strftime('%Y%m%d-%H%M%S')}.csv")
-        os.replace(table, backup)
-        progress(f"the sweep changed ({change}); the old table is now {backup}")
-    done = {r["key"]: r for r in old_rows
-            if r["key"] in planned and not worker_failed(r["error"]) and set(fields) <= set(header)}
-    os.makedirs(out, exist_ok=True)
-    with open(stored, "w") as fh:
-        fh.write(spec["text"])
-    _write_table(table, fields, [done[j["key"]] for j in jobs if j["key"] in done])
-    todo = [j for j in jobs if j["key"] not in done]
-    rerun = sum(1 for r in old_rows if r["key"] in planned and worker_failed(r["error"]))
-    progress(f"{len(jobs)} runs, {len(done)} already done, {len(todo)} to run"
-             + (f" ({rerun} whose worker failed)" if rerun else ""))
-    if todo:
-        with open(table, "a", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=fields)
-
-            def on_row(job, res):
-                # one line a row (the rule of experiments/appended.py): no line end inside
-                row = dict(key=job["key"], seed=job["seed"], error=" / ".join(res["error"].splitlines()),
-                           mcap=res["mcap"] if job["keep_mcap"] else "")
-                row.update(job["values"])
-                row.update({m: res[m] for m in spec["metrics"]})
-                writer.writerow(row)
-                fh.flush()  # a row is safe as soon as its run ends: resumable
-                done[job["key"]] = row
-                if not job["keep_mcap"] and os.path.exists(res["mcap"]):
-                    os.remove(res["mcap"])
-
-            run_jobs(todo, backend=backend, workers=workers, batch=batch, address=address,
-                     timeout_s=timeout_s, progress=progress,
-                     on_result=on_row)
-    return [done[j["key"]] for j in jobs if j["key"] in done]
+                run_jobs(todo, backend=backend, workers=workers, batch=batch, address=address,
+                         timeout_s=timeout_s, progress=progress,
+                         on_result=on_row)
+        return [done[j["key"]] for j in jobs if j["key"] in done]

@@ -307,51 +307,45 @@ def run_tune(spec: dict, out: str, workers: int = 2, batch: int = 8, backend: st
              arch: str = "cpu", precision: str = "f32", progress=print) -> dict:
     """Run trials until ``spec["trials"]`` have run to an end (``evaluated``), ``parallel``
     at a time; returns {"best": FrozenTrial or None, "trials": how many ran to an end}."""
-    from .workers import check_ray_address
+    import optuna
+
+    from .workers import UNIT_TIMEOUT_S, check_ray_address, run_jobs
 
     if backend == "ray" and address:
         check_ray_address(address)  # before the folder is touched
-    with folder_lock(out, "wormfield tune"):
-        return _run_tune(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress)
-
-
-def _run_tune(spec, out, workers, batch, backend, address, timeout_s, force, arch, precision, progress):
-    import optuna
-
-    from .workers import UNIT_TIMEOUT_S, run_jobs
-
-    study = _open_study(spec, out, force, progress)
-    finished = lambda: len(evaluated(study))
-    write_trials(spec, study, out)
-    progress(f"{finished()} of {spec['trials']} trials done")
-    while finished() < spec["trials"]:
-        asked = []
-        for _ in range(min(spec["parallel"], spec["trials"] - finished())):
-            trial = study.ask({k: optuna.distributions.FloatDistribution(lo, hi, log=log)
-                               for k, (lo, hi, log) in spec["bounds"].items()})
-            asked.append((trial, trial_jobs(spec, trial.number, trial.params, out, arch, precision)))
-        rows = {}
-
-        def on_row(job, res):
-            rows[job["key"]] = res
-            if os.path.exists(res["mcap"]):
-                os.remove(res["mcap"])  # the trials are judged by their rows
-
-        run_jobs([j for _, jobs in asked for j in jobs], backend=backend, workers=workers, batch=batch,
-                 address=address, timeout_s=timeout_s or UNIT_TIMEOUT_S, progress=progress, on_result=on_row)
-        for trial, jobs in asked:
-            value, per, error = score(spec, [rows[j["key"]] for j in jobs])
-            trial.set_user_attr("per", per)
-            if error:
-                trial.set_user_attr("error", error)
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
-            else:
-                study.tell(trial, value)
-            progress(f"trial {trial.number}: " + (f"score {value:.4g}" if not error else f"failed: {error}")
-                     + "  " + " ".join(f"{k}={v:.4g}" for k, v in trial.params.items()))
+    with folder_lock(out, "wormfield tune"):  # one command at a time in a folder
+        study = _open_study(spec, out, force, progress)
+        finished = lambda: len(evaluated(study))
         write_trials(spec, study, out)
-    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    best = study.best_trial if complete else None
-    if best is not None:
-        write_best(spec, best, out)
-    return dict(best=best, trials=finished())
+        progress(f"{finished()} of {spec['trials']} trials done")
+        while finished() < spec["trials"]:
+            asked = []
+            for _ in range(min(spec["parallel"], spec["trials"] - finished())):
+                trial = study.ask({k: optuna.distributions.FloatDistribution(lo, hi, log=log)
+                                   for k, (lo, hi, log) in spec["bounds"].items()})
+                asked.append((trial, trial_jobs(spec, trial.number, trial.params, out, arch, precision)))
+            rows = {}
+
+            def on_row(job, res):
+                rows[job["key"]] = res
+                if os.path.exists(res["mcap"]):
+                    os.remove(res["mcap"])  # the trials are judged by their rows
+
+            run_jobs([j for _, jobs in asked for j in jobs], backend=backend, workers=workers, batch=batch,
+                     address=address, timeout_s=timeout_s or UNIT_TIMEOUT_S, progress=progress, on_result=on_row)
+            for trial, jobs in asked:
+                value, per, error = score(spec, [rows[j["key"]] for j in jobs])
+                trial.set_user_attr("per", per)
+                if error:
+                    trial.set_user_attr("error", error)
+                    study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                else:
+                    study.tell(trial, value)
+                progress(f"trial {trial.number}: " + (f"score {value:.4g}" if not error else f"failed: {error}")
+                         + "  " + " ".join(f"{k}={v:.4g}" for k, v in trial.params.items()))
+            write_trials(spec, study, out)
+        complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+        best = study.best_trial if complete else None
+        if best is not None:
+            write_best(spec, best, out)
+        return dict(best=best, trials=finished())

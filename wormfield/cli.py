@@ -20,6 +20,7 @@ import time
 from . import runtime
 from .console import say
 from .errors import InputError
+from .files import write_whole
 
 
 class UsageError(InputError):
@@ -86,22 +87,14 @@ def cmd_perf(args) -> int:
                  field=rows, body=body, coupled=coupled, batch=batch, first_run=first)
     text = json.dumps(table, indent=1)
     if args.json:
-        _write_file(args.json, text, "w")
+        write_whole(args.json, text, "w")
         print(f"wrote {args.json}")
     if args.history:
         path = perf.history_path(args.history, table)
-        _write_file(path, text, "x")  # one file a run, never written over
+        write_whole(path, text, "x")  # one file a run, never written over
         print(f"wrote {path}")
     return 0
 
-
-def _write_file(path: str, text: str, mode: str) -> None:
-    """``text`` into ``path``; a failed write (a full disk) an OSError naming the file."""
-    try:
-        with open(path, mode) as fh:
-            fh.write(text)
-    except OSError as e:
-        raise OSError(e.errno, e.strerror, path) from None
 
 
 def _scenario(args) -> dict | None:

@@ -12,12 +12,12 @@ from __future__ import annotations
 import sys
 
 
-def say(text: str, file=None) -> str | None:
-    """``text`` and a line end to ``file`` (default stderr), flushed; None when written,
+def say(text: str, file=None, end: str = "\n") -> str | None:
+    """``text`` and ``end`` to ``file`` (default stderr), flushed; None when written,
     else why not (``"OSError: [Errno 5] Input/output error"``)."""
     stream = sys.stderr if file is None else file
     try:
-        print(text, file=stream, flush=True)
+        print(text, file=stream, end=end, flush=True)
     except (OSError, ValueError) as e:  # ValueError: the stream was closed
         return f"{type(e).__name__}: {e}"
     return None

@@ -34,13 +34,9 @@ class Progress:
         """``text`` to stderr. The display is an extra: a stream that fails (a terminal
         closed, a full disk behind ``2>``) turns it off, the reason kept in ``failed``,
         and the run goes on."""
-        if not self.enabled:
-            return
-        try:
-            sys.stderr.write(text)
-            sys.stderr.flush()
-        except (OSError, ValueError) as e:  # ValueError: the stream was closed
-            self.enabled, self.failed = False, f"{type(e).__name__}: {e}"
+        if self.enabled:
+            self.failed = say(text, end="")
+            self.enabled = self.failed is None
 
     def compiling(self) -> None:
         """Say that the kernels are being compiled (before the first steps)."""
