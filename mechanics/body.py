@@ -47,29 +47,13 @@ from wormfield import device
 from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
-from .params import DT_MAX, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: the body's bound, re-exported)
+from .params import DT_MAX, SERIAL_SOLVERS, SOLVER_SUBSTEP, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: re-exported)
 from .ring_shape import RingShape
+from .sweep_order import mirror_colouring, soft_mirror
 from .terrain import Terrain, flat
 
 
 SCHEDULES = ("auto", "fused", "wide")
-
-
-def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
-    """(nsoft,) int: for each soft spring (the springs before the fibers), the soft spring
-    that is its mirror image under y -> -y (the same kind, the mirrored nodes)."""
-    m = g.mirror_nodes
-    index = {}
-    for c in range(nsoft):
-        i, j = g.springs[c]
-        index.setdefault((int(g.kinds[c]), frozenset((int(i), int(j)))), []).append(c)
-    out = np.empty(nsoft, int)
-    for c in range(nsoft):
-        kind, (i, j) = int(g.kinds[c]), g.springs[c]
-        own = index[(kind, frozenset((int(i), int(j))))]
-        images = index[(kind, frozenset((int(m[i]), int(m[j]))))]
-        out[c] = images[own.index(c)]  # a pair that appears twice is paired with its image in order
-    return out
 
 
 def chebyshev_weights(rho: float, passes: int) -> list[float]:
@@ -128,7 +112,12 @@ class Body:
         # omega_2 = 2 / (2 - rho^2), omega_k+1 = 4 / (4 - rho^2 omega_k)
         self.chebyshev = p.chebyshev_rho > 0 and p.soft_passes > 1
         self.chebyshev_omega = chebyshev_weights(p.chebyshev_rho, p.soft_passes)
+        # the soft springs swept in series: "gauss_seidel" in their order and its mirror
+        # image, averaged; "xpbd" in colours closed under the mirror (one sweep its own
+        # image: mechanics/sweep_order.py), each spring's multiplier carried from sweep to
+        # sweep, at the calibrated stiffness
         self.gauss_seidel, self.sor_omega = p.solver == "gauss_seidel", p.sor_omega
+        self.xpbd = p.solver == "xpbd"
         # with the "shape" solver every ring matched to its actuated shape (on a body whose
         # nodes are rings)
         self.ring_shapes = p.solver == "shape" and g.n_nodes == self.rings * self.sectors
@@ -192,13 +181,24 @@ class Body:
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         compliance[g.cap_chords] = p.end_cap_compliance
+        nsoft = self.S - self.n_fibers
+        if self.xpbd:  # the stiffness a "jacobi" pass gives each soft spring at its substep
+            w = 1.0 / self.node_mass[g.springs[:nsoft, 0]] + 1.0 / self.node_mass[g.springs[:nsoft, 1]]
+            compliance[:nsoft] = (compliance[:nsoft] + w * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega
         self.compliance = self._const(compliance)
+        # "xpbd": each soft spring's multiplier over a substep's sweeps, and the sweep's
+        # items in colour order (a spring, and its mirror image where the two share a node)
+        self.lam = mem.field(float, (B, nsoft if self.xpbd else 1))
+        items, self.colour_starts = mirror_colouring(g, nsoft) if self.xpbd else (np.zeros((1, 2), np.int32), [0, 1])
+        self.n_items = len(items)
+        self.sweep_items = mem.field(ti.i32, self.n_items, n=2, fill=items)
         # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
         # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection
         # realises (``spring_work``), computed once (``_dt_constants``) rather than with
         # two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
         self.work_stiffness = mem.field(float, self.S - self.n_fibers)
+        self.alpha = mem.field(float, self.S - self.n_fibers)  # compliance / dt^2
         self.rest = self._const(g.rest_lengths)
         self.n_end = len(g.head_nodes)
         self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
@@ -235,8 +235,8 @@ class Body:
         # stages parallel over worms x items: mechanics/body_wide.py)
         self.schedule = ("fused" if device.on_cpu() else "wide") if schedule == "auto" else schedule
         self._wide = None
-        if self.schedule == "wide" and self.gauss_seidel:
-            raise ValueError("BodyParams.solver = 'gauss_seidel' runs in the fused schedule only (a sweep in "
+        if self.schedule == "wide" and p.solver in SERIAL_SOLVERS:
+            raise ValueError(f"BodyParams.solver = {p.solver!r} runs in the fused schedule only (a sweep in "
                              "series over the springs); use 'jacobi' or 'shape', or kernel_schedule 'fused'")
         if self.schedule == "wide":
             from .body_wide import WideSteps
@@ -397,7 +397,7 @@ class Body:
         """Bytes of Taichi memory the batch's per-worm state holds (the shared constants
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
-                    self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now,
+                    self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now, self.lam,
                     self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
@@ -695,8 +695,12 @@ class Body:
         for c in range(self.S - self.n_fibers):
             alpha = self.compliance[c] / (dt * dt)
             w = self.inv_mass[self.ends[c][0]] + self.inv_mass[self.ends[c][1]]
+            self.alpha[c] = alpha
             self.jacobi_denominator[c] = w + alpha
-            self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + w * dt * dt)
+            if ti.static(self.xpbd):  # the sweeps converge to the springs' own stiffness
+                self.work_stiffness[c] = 1.0 / self.compliance[c]
+            else:
+                self.work_stiffness[c] = self.jacobi_omega / (self.compliance[c] + w * dt * dt)
 
     @ti.func
     def _rest_lengths_and_work(self, b):
@@ -744,6 +748,17 @@ class Body:
             self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr
 
     @ti.func
+    def solve_soft_springs(self, b):
+        """The soft springs by the body's solver: Jacobi passes, mirrored Gauss-Seidel
+        sweeps or the xpbd sweeps (the ring matching follows in ``advance_worm``)."""
+        if ti.static(self.xpbd):
+            self._soft_springs_xpbd(b)
+        elif ti.static(self.gauss_seidel):
+            self._soft_springs_gauss_seidel(b)
+        else:
+            self._soft_springs(b)
+
+    @ti.func
     def _soft_springs_gauss_seidel(self, b):
         """``soft_passes`` Gauss-Seidel sweeps over the soft springs in their order on
         ``x`` and, from the same start, in its mirror image on ``x_alt``, averaged (as
@@ -770,6 +785,60 @@ class Body:
             corr = (self.sor_omega * (self.rest_now[b, c] - length) / (self.jacobi_denominator[c] * length)) * d
             x[b, i] = xi + self.inv_mass[i] * corr
             x[b, j] = xj - self.inv_mass[j] * corr
+
+    @ti.func
+    def _soft_springs_xpbd(self, b):
+        """``soft_passes`` sweeps over the soft springs in mirror-closed colours
+        (``sweep_items``; a sweep is its own mirror image), each spring's multiplier
+        carried from sweep to sweep, from 0 each substep (XPBD). In the linear regime
+        they converge to the substep's implicit solution of the springs; in the crawl
+        they end 0.2 to 1.8 of its own motion from it, whatever the order (XPBD moves
+        the nodes along each spring's direction of the moment, and the body's internal
+        forces are rebuilt every substep in large moves: ``studies/body/probe_implicit.py
+        --one-substep``)."""
+        for c in range(self.S - self.n_fibers):
+            self.lam[b, c] = 0.0
+        for _pass in range(self.soft_passes):
+            for item in range(self.n_items):
+                self.sweep_item(b, item)
+
+    @ti.func
+    def xpbd_step(self, b, c):
+        """Soft spring c's XPBD step on the positions as they stand: its correction along
+        the spring (node ``ends[c][0]`` moves by its inverse mass times it, the other by
+        its own times the negative), the multiplier updated. The step is
+        -(C + alpha lambda) / (w_i + w_j + alpha) (Macklin et al. 2016)."""
+        i, j = self.ends[c][0], self.ends[c][1]
+        d = self.x[b, i] - self.x[b, j]
+        length = d.norm()
+        corr = ti.Vector([0.0, 0.0, 0.0])
+        if length > 1e-12:
+            dlam = -(length - self.rest_now[b, c] + self.alpha[c] * self.lam[b, c]) / self.jacobi_denominator[c]
+            self.lam[b, c] = self.lam[b, c] + dlam
+            corr = (dlam / length) * d
+        return corr
+
+    @ti.func
+    def sweep_item(self, b, item):
+        """One item of the xpbd sweep: a spring alone, or a spring and its mirror image
+        that share a node, both steps taken from the same positions and the shared node
+        moved by their sum (in either order the same sum: the pair is its own image)."""
+        c, m = self.sweep_items[item][0], self.sweep_items[item][1]
+        i, j = self.ends[c][0], self.ends[c][1]
+        if m < 0:
+            corr = self.xpbd_step(b, c)
+            self.x[b, i] = self.x[b, i] + self.inv_mass[i] * corr
+            self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr
+        else:
+            k, l_ = self.ends[m][0], self.ends[m][1]
+            ci, cm = self.xpbd_step(b, c), self.xpbd_step(b, m)
+            di, dj = self.inv_mass[i] * ci, -self.inv_mass[j] * ci
+            dk, dl = self.inv_mass[k] * cm, -self.inv_mass[l_] * cm
+            xi, xj, xk, xl = self.x[b, i], self.x[b, j], self.x[b, k], self.x[b, l_]
+            self.x[b, i] = xi + (di + (dk if k == i else (dl if l_ == i else ti.Vector([0.0, 0.0, 0.0]))))
+            self.x[b, j] = xj + (dj + (dk if k == j else (dl if l_ == j else ti.Vector([0.0, 0.0, 0.0]))))
+            self.x[b, k] = xk + (dk + (di if i == k else (dj if j == k else ti.Vector([0.0, 0.0, 0.0]))))
+            self.x[b, l_] = xl + (dl + (di if i == l_ else (dj if j == l_ else ti.Vector([0.0, 0.0, 0.0]))))
 
     @ti.func
     def _soft_springs(self, b):
@@ -840,10 +909,7 @@ class Body:
             work += self._rest_lengths_and_work(b)
             for i in range(self.N):
                 self.predict_node(b, i, dt)
-            if ti.static(self.gauss_seidel):
-                self._soft_springs_gauss_seidel(b)
-            else:
-                self._soft_springs(b)
+            self.solve_soft_springs(b)
             if ti.static(self.ring_shapes):
                 ring_work = ti.cast(0.0, ti.f64)
                 for k in range(self.rings):

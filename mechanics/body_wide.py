@@ -17,6 +17,8 @@ item changes:
   differs by more than rounding: each fiber reads what the fibers before it moved). The
   mirrored sweep (``Body.fibers_mirrored``) runs the mirror image of each colour, as
   the fused one does;
+- the "xpbd" solver's sweeps run colour by colour as well (``sweep_order.mirror_colouring``:
+  no two items of a colour share a node), in the order the fused schedule runs them;
 - the arcs' contact runs ring by ring (one thread a ring: it finds the arc that holds
   the ring's lowest point, then projects that one, as the fused schedule does);
 - the actuators' work is summed per worm by one thread, spring by spring, in f64, as the
@@ -133,7 +135,7 @@ class WideSteps:
         if ti.static(cheb):
             for b, i in ti.ndrange(B, N):
                 self.body.x_cheb[b, i] = self.body.x[b, i]
-        for p in ti.static(range(self.body.soft_passes)):
+        for p in ti.static(range(0 if self.body.xpbd else self.body.soft_passes)):
             if ti.static(cheb and p > 0):
                 for b, i in ti.ndrange(B, N):
                     self.body.x_alt[b, i] = self.body.x[b, i]
@@ -154,6 +156,14 @@ class WideSteps:
                     xc = self.body.x_cheb[b, i]
                     self.body.x[b, i] = w * (self.body.x[b, i] - xc) + xc
                     self.body.x_cheb[b, i] = self.body.x_alt[b, i]
+        if ti.static(self.body.xpbd):  # the xpbd sweeps (Body._soft_springs_xpbd), colour by colour
+            for b, c in ti.ndrange(B, self.nsoft):
+                self.body.lam[b, c] = 0.0
+            for _pass in ti.static(range(self.body.soft_passes)):
+                for colour in ti.static(range(len(self.body.colour_starts) - 1)):
+                    lo, hi = ti.static(self.body.colour_starts[colour], self.body.colour_starts[colour + 1])
+                    for b, item in ti.ndrange(B, (lo, hi)):
+                        self.body.sweep_item(b, item)
         if ti.static(self.body.ring_shapes):  # a thread a ring (mechanics/ring_shape.py)
             for b, k in ti.ndrange(B, self.body.rings):
                 self.ring_work[b, k] = self.body.ring_shape.match(self.body, b, k)

@@ -27,7 +27,8 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import SIMULATION_GRID, FieldParams
-from wormfield.mechanics.params import END_CAP_CHORDS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import (END_CAP_CHORDS, SERIAL_SOLVERS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_PASSES,
+                                        SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams)
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
 from .errors import ConfigError
@@ -206,6 +207,10 @@ class Config:
             out.append(f"simulation.substep = {self.simulation.substep:g} s with body.solver = {solver!r}, which keeps "
                        f"the calibrated body's shape up to {calibrated:g} s: beyond it its rings are softer than "
                        "calibrated (mechanics/CALIBRATION.md, \"The solver\")")
+        if self.body.soft_passes < SOLVER_PASSES[solver]:
+            out.append(f"body.soft_passes = {self.body.soft_passes} with body.solver = {solver!r}, which holds the "
+                       f"crawl's loaded rings still from {SOLVER_PASSES[solver]}: with fewer they creep "
+                       "(mechanics/CALIBRATION.md, \"The solver\")")
         return out
 
 
@@ -421,6 +426,8 @@ def from_dict(data: dict) -> Config:
         # the substep follows the solver unless given (one key picks a solver)
         simulation = sections.get("simulation") or SECTIONS["simulation"]()
         sections["simulation"] = dataclasses.replace(simulation, substep=SOLVER_SUBSTEP[body.solver])
+    if body is not None and "soft_passes" not in data["body"]:  # and so do its passes
+        sections["body"] = dataclasses.replace(body, soft_passes=SOLVER_PASSES[body.solver])
     return Config(**sections)
 
 
@@ -442,8 +449,8 @@ def _check_consistency(cfg: Config) -> None:
     if abs(fsteps - round(fsteps)) > 1e-6 or round(fsteps) < 1:
         raise ConfigError(f"simulation.control_dt = {s.control_dt}: must be a whole number (>= 1) of "
                           f"field steps, fields.dt x simulation.tau_e = {cfg.fields.dt * s.tau_e:g} s")
-    if cfg.body.solver == "gauss_seidel" and s.kernel_schedule == "wide":
-        raise ConfigError("body.solver = 'gauss_seidel' runs in the fused schedule only; with "
+    if cfg.body.solver in SERIAL_SOLVERS and s.kernel_schedule == "wide":
+        raise ConfigError(f"body.solver = {cfg.body.solver!r} runs in the fused schedule only; with "
                           "simulation.kernel_schedule = 'wide' use 'jacobi' or 'shape'")
     t = cfg.terrain
     if t.kind == "bend" and t.angle_deg == 0:

@@ -43,6 +43,12 @@ VARIANTS = [
     (dict(solver="gauss_seidel"), 5e-4),
     (dict(solver="gauss_seidel"), 1e-3),
     (dict(solver="gauss_seidel", soft_passes=2), 1e-3),
+    (dict(solver="xpbd", soft_passes=4), 2.5e-4),
+    (dict(solver="xpbd", soft_passes=4), 5e-4),
+    (dict(solver="xpbd", soft_passes=2), 1e-3),
+    (dict(solver="xpbd", soft_passes=4), 1e-3),
+    (dict(solver="xpbd", soft_passes=16), 1e-3),
+    (dict(solver="xpbd", soft_passes=16), 2e-3),
 ]
 
 

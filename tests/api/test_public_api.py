@@ -217,6 +217,18 @@ def test_the_substep_follows_the_solver_unless_given():
     assert given.simulation.substep == 0.001 and "softer than calibrated" in given.warnings()[0]
 
 
+def test_the_soft_springs_passes_follow_the_solver_unless_given():
+    from wormfield.mechanics.params import SOLVER_PASSES
+
+    assert wormfield.load_config().body.soft_passes == 1
+    xpbd = wormfield.load_config(overrides=['body.solver="xpbd"'])
+    assert xpbd.body.soft_passes == SOLVER_PASSES["xpbd"] > 1 and not xpbd.warnings()
+    given = wormfield.load_config(overrides=['body.solver="xpbd"', "body.soft_passes=2"])
+    assert given.body.soft_passes == 2 and "creep" in given.warnings()[0]
+    again = wormfield.load_config(overrides=['body.solver="jacobi"', "body.soft_passes=4"])
+    assert again.body.soft_passes == 4 and not again.warnings()
+
+
 def test_settings_the_control_mode_never_reads_are_warned_and_a_channel_narrower_than_the_body_refused():
     import wormfield
 

@@ -10,16 +10,16 @@ from wormfield.mechanics import prescribed, terrain
 from wormfield.mechanics.body import Body
 from wormfield.mechanics.body_wide import node_springs
 from wormfield.mechanics.geometry import FIBER, build, fiber_colours, placed
-from wormfield.mechanics.params import BodyParams
+from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams
 
 G = build(BodyParams())
 
 
-def _crawl(schedule: str, seconds: float) -> Body:
+def _crawl(schedule: str, seconds: float, g=G, dt=SUBSTEP) -> Body:
     """Two worms under prescribed waves of different phase and amplitude (so that a stage
     that mixed up the worms would show), on flat ground."""
     ground = terrain.flat()
-    body = Body(G, terrain=ground, batch=2, schedule=schedule)
+    body = Body(g, terrain=ground, batch=2, schedule=schedule, dt=dt)
     body.reset(placed(G, ground))
     rings, sectors = G.grid
     for k in range(int(round(seconds / 0.01))):
@@ -55,6 +55,17 @@ def test_the_wide_schedule_computes_what_the_fused_one_does():
     assert (touch_w != touch_f).sum() <= 4
     for a, b in zip(forces_w, forces_f):
         assert np.abs(a - b).max() < 3e-5
+
+
+def test_the_xpbd_sweeps_run_colour_by_colour_as_the_fused_schedule_runs_them():
+    """The xpbd solver (its sweeps a parallel loop a colour in the wide schedule), 0.5 s
+    at its 1 ms: within the bounds of the test above (the same terms in the same order)."""
+    g = build(BodyParams(solver="xpbd", soft_passes=4))
+    fused, wide = (_crawl(s, 0.5, g, SOLVER_SUBSTEP["xpbd"]) for s in ("fused", "wide"))
+    assert np.abs(fused.positions()[:, :, 0].mean(axis=1) - placed(g, terrain.flat())[:, 0].mean()).min() > 5e-3
+    assert np.abs(wide.positions() - fused.positions()).max() < 1e-8
+    assert np.abs(wide.velocities() - fused.velocities()).max() < 2e-6
+    np.testing.assert_allclose(wide.actuator_work(), fused.actuator_work(), rtol=1e-7)
 
 
 def test_no_two_fibers_of_a_colour_share_a_node_and_the_geometry_sweeps_by_colour():

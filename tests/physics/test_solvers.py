@@ -9,9 +9,10 @@ import pytest
 import taichi as ti
 
 from wormfield.mechanics import observe, prescribed, terrain
-from wormfield.mechanics.body import Body, chebyshev_weights, soft_mirror
+from wormfield.mechanics.body import Body, chebyshev_weights
+from wormfield.mechanics.sweep_order import mirror_colouring, soft_mirror
 from wormfield.mechanics.geometry import build, placed
-from wormfield.mechanics.params import BodyParams, ContactParams
+from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 from wormfield.mechanics.ring_shape import ring_rest_offsets, shape_share
 
 SOLVERS = {  # what each solver is tested with
@@ -19,6 +20,7 @@ SOLVERS = {  # what each solver is tested with
     "chebyshev": dict(solver="jacobi", soft_passes=4, chebyshev_rho=0.9),
     "gauss_seidel": dict(solver="gauss_seidel", soft_passes=2, sor_omega=1.3),
     "shape": dict(solver="shape"),
+    "xpbd": dict(solver="xpbd", soft_passes=4),
 }
 
 
@@ -30,10 +32,7 @@ class Stages(Body):
     def soft(self):
         for _ in range(1):
             _work = self._rest_lengths_and_work(0)
-            if ti.static(self.gauss_seidel):
-                self._soft_springs_gauss_seidel(0)
-            else:
-                self._soft_springs(0)
+            self.solve_soft_springs(0)
 
     def rings_matched(self, share: float) -> None:
         """Every ring matched once with ``share`` (in place of the body's dt's)."""
@@ -136,13 +135,14 @@ def jacobi_pass(x, springs, rest, den, w, omega):
     return out
 
 
-def soft_stage(solver: dict):
-    """A perturbed body's soft springs solved once by ``Stages.soft``: (params, geometry,
-    body, start, (the soft springs, their rest lengths now, the projections'
-    denominators, the nodes' inverse masses)) for a NumPy implementation to redo."""
+def soft_stage(solver: dict, dt: float = SUBSTEP):
+    """A perturbed body's soft springs solved once by ``Stages.soft`` at substep ``dt``:
+    (params, geometry, body, start, (the soft springs, their rest lengths now, the
+    projections' denominators, the nodes' inverse masses)) for a NumPy implementation
+    to redo."""
     p = BodyParams(**solver)
     g = build(p)
-    b = Stages(g)
+    b = Stages(g, dt=dt)
     x0 = perturbed(g)
     b.reset(x0)
     b.soft()
@@ -187,6 +187,91 @@ def test_the_gauss_seidel_sweeps_equal_two_numpy_sweeps_averaged():
 
     expected = 0.5 * (sweep(x0.copy(), range(nsoft)) + sweep(x0.copy(), mirror))
     np.testing.assert_allclose(b.positions()[0], expected, rtol=0, atol=1e-14)
+
+
+def test_the_mirror_colouring_holds_every_spring_once_in_independent_mirror_closed_colours():
+    """Each soft spring in one item; no two items of a colour share a node; a colour holds
+    its springs' mirror images; a pair item is a spring and its image that share a node."""
+    g = build(BodyParams())
+    nsoft = g.n_springs - len(g.fiber_mirror)
+    items, starts = mirror_colouring(g, nsoft)
+    mirror = soft_mirror(g, nsoft)
+    held = items[items >= 0]
+    assert sorted(held) == list(range(nsoft))
+    for k in range(len(starts) - 1):
+        colour = items[starts[k]:starts[k + 1]]
+        springs = colour[colour >= 0]
+        assert set(mirror[springs]) == set(springs)
+        for c, m in colour:
+            if m >= 0:
+                assert mirror[c] == m and set(g.springs[c]) & set(g.springs[m])
+        nodes = [set(g.springs[c]) | (set(g.springs[m]) if m >= 0 else set()) for c, m in colour]
+        assert sum(len(n) for n in nodes) == len(set().union(*nodes))
+    assert len(starts) - 1 <= 16  # 14 as built: a node has up to 13 soft springs
+
+
+def test_the_xpbd_sweeps_equal_numpys():
+    """Four sweeps in the mirror colouring's order, each spring's multiplier carried from
+    sweep to sweep, a pair item's two steps from the same positions: against NumPy, to f64
+    rounding."""
+    p, g, b, x0, (springs, rest, den, w) = soft_stage(SOLVERS["xpbd"], dt=1e-3)
+    alpha = b.alpha.to_numpy()
+    items, _ = mirror_colouring(g, len(springs))
+    lam, x = np.zeros(len(springs)), x0.copy()
+
+    def step(c):
+        i, j = springs[c]
+        d = x[i] - x[j]
+        length = np.linalg.norm(d)
+        dlam = -(length - rest[c] + alpha[c] * lam[c]) / den[c]
+        lam[c] += dlam
+        return dlam / length * d
+
+    for _ in range(p.soft_passes):
+        for c, m in items:
+            moves = [(c, step(c))] + ([(m, step(m))] if m >= 0 else [])
+            for spring, corr in moves:
+                i, j = springs[spring]
+                x[i] += w[i] * corr
+                x[j] -= w[j] * corr
+    np.testing.assert_allclose(b.positions()[0], x, rtol=0, atol=1e-14)
+
+
+def test_the_xpbd_sweeps_converge_to_the_implicit_step_at_the_calibrated_stiffness():
+    """Backward Euler of the soft springs from a perturbed start x0 minimises
+    1/2 sum m |x - x0|^2 + sum C^2 / (2 alpha), alpha = compliance / dt^2 (Macklin et al.
+    2016), with each spring's compliance the one a "jacobi" pass realises at its substep,
+    (c + w dt_J^2) / omega (a NumPy recomputation from the parameters). In the linear
+    regime (nodes 2 um off their rest places) 48 sweeps at 1 ms leave the minimum's
+    gradient below 1e-4 of its terms' size (measured: 0.16 after 4 sweeps, 6e-2 after 8,
+    3e-5 after 32, 2.5e-5 after 48). Farther off it stays at the size of the springs'
+    rotation: XPBD moves each node along the spring's direction at the time of its
+    projection, not the final one (2.5 % at 2 mm)."""
+    p = BodyParams(solver="xpbd", soft_passes=48)
+    g = build(p)
+    b = Stages(g, dt=1e-3)
+    x0 = perturbed(g, scale=2e-6)
+    b.reset(x0)
+    b.soft()
+    nsoft = g.n_springs - len(g.fiber_mirror)
+    springs, rest, w = g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft], 1.0 / g.node_mass
+    nsoft = len(springs)
+    c = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance, p.ring_bending_compliance,
+                  p.longitudinal_compliance])[g.kinds[:nsoft]]
+    c[g.cap_chords[:nsoft]] = p.end_cap_compliance
+    pair = w[springs[:, 0]] + w[springs[:, 1]]
+    alpha = (c + pair * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega / 1e-3 ** 2
+    np.testing.assert_allclose(b.alpha.to_numpy(), alpha, rtol=1e-12)
+    x = b.positions()[0]
+    d = x[springs[:, 0]] - x[springs[:, 1]]
+    length = np.linalg.norm(d, axis=1)
+    force = ((length - rest) / alpha)[:, None] * d / length[:, None]  # -dE/dx at end 1, along the spring
+    inertia = g.node_mass[:, None] * (x - x0)
+    grad = inertia.copy()
+    np.add.at(grad, springs[:, 0], force)
+    np.subtract.at(grad, springs[:, 1], force)
+    assert np.abs(x - x0).max() > 1e-7  # the springs moved the nodes
+    assert np.abs(grad).max() < 1e-4 * np.abs(inertia).max()
 
 
 @pytest.mark.parametrize("solver", SOLVERS)
