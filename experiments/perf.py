@@ -31,6 +31,7 @@ import taichi as ti
 
 from wormfield.fields import FieldParams
 from wormfield.fields import kernels as K
+from wormfield.mechanics.params import SOLVER_PASSES
 
 from .. import config
 
@@ -135,11 +136,13 @@ def format_field_rows(rows, machine_gmac: float) -> str:
     return "\n".join(out)
 
 
-# the body's rows: the default solver and the ring-matching one, each at the substep it is
+# the body's rows: the default solver, the ring-matching one and xpbd (its sweeps as a
+# config gives them: mechanics.params.SOLVER_PASSES), each at the substep it is
 # calibrated at (mechanics.params.SOLVER_SUBSTEP), the ring-matching one at 0.5 ms too
 # (its fidelity at both: mechanics/CALIBRATION.md, "The solver") and on a 4x finer mesh;
 # each (name, BodyParams keys, substep or None for the solver's)
 BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi"), None), ("default 12 x 28, shape", dict(solver="shape"), None),
+              ("default 12 x 28, xpbd", dict(solver="xpbd", soft_passes=SOLVER_PASSES["xpbd"]), None),
               ("12 x 28, shape at 0.5 ms", dict(solver="shape"), 5e-4),
               ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56), None)]
 
@@ -215,8 +218,8 @@ def format_body_rows(rows) -> str:
 def coupled_rows(quick: bool = False) -> list[dict]:
     """The default run, with and without logging, side by side: simulated seconds per
     wall second, the logging overhead, and the file size per simulated second; and the
-    default run with the ring-matching solver (``body.solver = "shape"``, at its
-    substep), logging on."""
+    default run with the ring-matching solver (``body.solver = "shape"``) and with xpbd,
+    each at its substep, logging on."""
     import os
     import tempfile
 
@@ -229,7 +232,8 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
     rows = []
     for name, logging, sets in (("default run, logging off", False, []), ("default run, logging on", True, []),
-                                ("ring-matching solver, logging on", True, ['body.solver="shape"'])):
+                                ("ring-matching solver, logging on", True, ['body.solver="shape"']),
+                                ("xpbd solver, logging on", True, ['body.solver="xpbd"'])):
         cfg = config.load(None, [f"simulation.duration={duration}", *same, *sets])
         sim = Simulation(cfg)
         sim.control_step()  # compile outside the timings
@@ -247,7 +251,8 @@ def coupled_rows(quick: bool = False) -> list[dict]:
                          simulated_s=duration, wall_s=wall, realtime=duration / wall,
                          bytes_per_sim_s=size / duration))
     rows[1]["overhead"] = rows[1]["wall_s"] / rows[0]["wall_s"] - 1
-    rows[2]["vs_default"] = rows[2]["realtime"] / rows[1]["realtime"]
+    for r in rows[2:]:
+        r["vs_default"] = r["realtime"] / rows[1]["realtime"]
     return rows
 
 
@@ -290,7 +295,8 @@ def format_coupled_rows(rows) -> str:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
     out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the ring-matching "
-               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed")
+               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed"
+               + (f", xpbd at {rows[3]['vs_default']:.2f}x" if len(rows) > 3 else ""))
     return "\n".join(out)
 
 

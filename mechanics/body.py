@@ -788,19 +788,52 @@ class Body:
 
     @ti.func
     def _soft_springs_xpbd(self, b):
-        """``soft_passes`` sweeps over the soft springs in mirror-closed colours
+        """``soft_passes`` XPBD sweeps over the soft springs in mirror-closed colours
         (``sweep_items``; a sweep is its own mirror image), each spring's multiplier
-        carried from sweep to sweep, from 0 each substep (XPBD). In the linear regime
-        they converge to the substep's implicit solution of the springs; in the crawl
-        they end 0.2 to 1.8 of its own motion from it, whatever the order (XPBD moves
-        the nodes along each spring's direction of the moment, and the body's internal
-        forces are rebuilt every substep in large moves: ``studies/body/probe_implicit.py
-        --one-substep``)."""
+        carried from sweep to sweep, from 0 each substep, and half-way through them
+        (before sweep ``soft_passes // 2``) one primal restart (``restart_positions``):
+        with four sweeps at 1 ms the crawl's fidelity figures are met
+        (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"). Sweeps alone converge
+        to the substep's implicit solution only in the linear regime: they move the
+        nodes along each spring's direction of the moment, and in the crawl the body's
+        internal forces (the squeezed rings against the fibers) are rebuilt every
+        substep in moves large against the net one, so they end far from it (0.2 to
+        1.2 of its motion, whatever the order: ``studies/body/probe_implicit.py
+        --one-substep``), and the prescribed turn falls from 16 degrees to 5 at 1 ms.
+        The restart brings it back."""
+        for i in range(self.N):
+            self.x_alt[b, i] = self.x[b, i]  # the predicted positions, x~ (x_alt is free until the fibers)
         for c in range(self.S - self.n_fibers):
             self.lam[b, c] = 0.0
-        for _pass in range(self.soft_passes):
+        for sweep in range(self.soft_passes):
+            if sweep > 0 and sweep == self.soft_passes // 2:
+                self.restart_positions(b)
             for item in range(self.n_items):
                 self.sweep_item(b, item)
+
+    @ti.func
+    def restart_positions(self, b):
+        """Backward Euler's positions for the multipliers so far: x = x~ + M^-1 sum
+        grad C(x) lambda, each spring's along its direction now (``corr``), the nodes moved
+        item by item in the sweep's colours (so that the restart is its own mirror
+        image, as a sweep is)."""
+        for c in range(self.S - self.n_fibers):
+            self.corr[b, c] = self.multiplier_move(b, c)
+        for i in range(self.N):
+            self.x[b, i] = self.x_alt[b, i]
+        for item in range(self.n_items):
+            self.restart_item(b, item)
+
+    @ti.func
+    def multiplier_move(self, b, c):
+        """Soft spring c's multiplier along its direction as it stands (end 0's way)."""
+        i, j = self.ends[c][0], self.ends[c][1]
+        d = self.x[b, i] - self.x[b, j]
+        length = d.norm()
+        move = ti.Vector([0.0, 0.0, 0.0])
+        if length > 1e-12:
+            move = (self.lam[b, c] / length) * d
+        return move
 
     @ti.func
     def xpbd_step(self, b, c):
@@ -821,17 +854,34 @@ class Body:
     @ti.func
     def sweep_item(self, b, item):
         """One item of the xpbd sweep: a spring alone, or a spring and its mirror image
-        that share a node, both steps taken from the same positions and the shared node
-        moved by their sum (in either order the same sum: the pair is its own image)."""
+        that share a node, both steps taken from the same positions."""
         c, m = self.sweep_items[item][0], self.sweep_items[item][1]
+        ci = self.xpbd_step(b, c)
+        cm = ti.Vector([0.0, 0.0, 0.0])
+        if m >= 0:
+            cm = self.xpbd_step(b, m)
+        self._move_item(b, c, m, ci, cm)
+
+    @ti.func
+    def restart_item(self, b, item):
+        """One item of the primal restart: its springs' ``corr`` (``multiplier_move``)."""
+        c, m = self.sweep_items[item][0], self.sweep_items[item][1]
+        cm = ti.Vector([0.0, 0.0, 0.0])
+        if m >= 0:
+            cm = self.corr[b, m]
+        self._move_item(b, c, m, self.corr[b, c], cm)
+
+    @ti.func
+    def _move_item(self, b, c, m, ci, cm):
+        """An item's nodes moved by its springs' corrections (end 0 by its inverse mass
+        times the correction, end 1 by the negative); a pair's shared node by the sum of
+        both (in either order the same sum: the pair is its own mirror image)."""
         i, j = self.ends[c][0], self.ends[c][1]
         if m < 0:
-            corr = self.xpbd_step(b, c)
-            self.x[b, i] = self.x[b, i] + self.inv_mass[i] * corr
-            self.x[b, j] = self.x[b, j] - self.inv_mass[j] * corr
+            self.x[b, i] = self.x[b, i] + self.inv_mass[i] * ci
+            self.x[b, j] = self.x[b, j] - self.inv_mass[j] * ci
         else:
             k, l_ = self.ends[m][0], self.ends[m][1]
-            ci, cm = self.xpbd_step(b, c), self.xpbd_step(b, m)
             di, dj = self.inv_mass[i] * ci, -self.inv_mass[j] * ci
             dk, dl = self.inv_mass[k] * cm, -self.inv_mass[l_] * cm
             xi, xj, xk, xl = self.x[b, i], self.x[b, j], self.x[b, k], self.x[b, l_]

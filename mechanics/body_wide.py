@@ -63,6 +63,8 @@ class WideSteps:
         by_colour = np.argsort(colours, kind="stable").astype(np.int32)
         counts = np.bincount(colours)
         self.colour_spans = [(int(a), int(b)) for a, b in zip(np.cumsum(counts) - counts, np.cumsum(counts))]
+        starts = bd.colour_starts  # the xpbd solver's items by colour
+        self.soft_colour_spans = [(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]
         self.work_acc = bd.work_acc  # the actuators' work of a call, f64 (in the body's work tree)
         self._mem = mem = FieldGroup()
         self.node_start = mem.field(ti.i32, N + 1, fill=start)
@@ -156,12 +158,22 @@ class WideSteps:
                     xc = self.body.x_cheb[b, i]
                     self.body.x[b, i] = w * (self.body.x[b, i] - xc) + xc
                     self.body.x_cheb[b, i] = self.body.x_alt[b, i]
-        if ti.static(self.body.xpbd):  # the xpbd sweeps (Body._soft_springs_xpbd), colour by colour
+        if ti.static(self.body.xpbd):  # the xpbd sweeps and restarts (Body._soft_springs_xpbd), colour by colour
+            for b, i in ti.ndrange(B, N):
+                self.body.x_alt[b, i] = self.body.x[b, i]
             for b, c in ti.ndrange(B, self.nsoft):
                 self.body.lam[b, c] = 0.0
-            for _pass in ti.static(range(self.body.soft_passes)):
-                for colour in ti.static(range(len(self.body.colour_starts) - 1)):
-                    lo, hi = ti.static(self.body.colour_starts[colour], self.body.colour_starts[colour + 1])
+            spans = ti.static(self.soft_colour_spans)
+            for sweep in ti.static(range(self.body.soft_passes)):
+                if ti.static(sweep > 0 and sweep == self.body.soft_passes // 2):  # the restart (Body.restart_positions)
+                    for b, c in ti.ndrange(B, self.nsoft):
+                        self.body.corr[b, c] = self.body.multiplier_move(b, c)
+                    for b, i in ti.ndrange(B, N):
+                        self.body.x[b, i] = self.body.x_alt[b, i]
+                    for lo, hi in ti.static(spans):
+                        for b, item in ti.ndrange(B, (lo, hi)):
+                            self.body.restart_item(b, item)
+                for lo, hi in ti.static(spans):
                     for b, item in ti.ndrange(B, (lo, hi)):
                         self.body.sweep_item(b, item)
         if ti.static(self.body.ring_shapes):  # a thread a ring (mechanics/ring_shape.py)

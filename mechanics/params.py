@@ -37,18 +37,20 @@ END_CAP_CHORDS = ("quarter", "disc")
 # - "xpbd": the calibrated body solved toward backward Euler (a study of what the substep
 #   itself moves): each soft spring given the stiffness one "jacobi" pass gives it at that
 #   solver's substep, omega / (compliance + w dt^2), as a compliance of its own, then
-#   ``soft_passes`` mirrored Gauss-Seidel sweeps that carry each spring's multiplier from
-#   sweep to sweep (XPBD, Macklin et al. 2016), which converge to the implicit step of
-#   those springs at any substep; swept in colours closed under the mirror
-#   (mechanics/sweep_order.py), so one sweep is its own mirror image: 1 ms.
+#   ``soft_passes`` Gauss-Seidel sweeps that carry each spring's multiplier from sweep to
+#   sweep (XPBD, Macklin et al. 2016), the positions restarted half-way through them from
+#   the predicted ones and the multipliers (backward Euler's primal equation), which
+#   brings them to the implicit step of those springs; swept in colours closed under the
+#   mirror (mechanics/sweep_order.py), so one sweep is its own mirror image: 1 ms.
 SOLVERS = ("jacobi", "shape", "gauss_seidel", "xpbd")
 SOLVER_SUBSTEP = {"jacobi": 2.5e-4, "shape": 1e-3, "gauss_seidel": 1e-3, "xpbd": 1e-3}  # s
 # the soft springs' passes or sweeps a config gets with its solver unless it gives
-# body.soft_passes: "xpbd" holds the crawl's loaded rings still from 4 sweeps at 1 ms
-# (2 let them creep: mechanics/CALIBRATION.md, "The solver"); the others, 1
+# body.soft_passes: "xpbd", 4 (mechanics/CALIBRATION.md, "The solver"); the others, 1
 SOLVER_PASSES = {"jacobi": 1, "shape": 1, "gauss_seidel": 1, "xpbd": 4}
 SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: the fused schedule only
-SOFT_PASSES_MAX = 64
+# the most soft passes a substep: the Jacobi passes are unrolled when the kernels compile
+# (each with its Chebyshev weight), the sweeps are a loop
+SOFT_PASSES_MAX = {"jacobi": 8, "shape": 8, "gauss_seidel": 64, "xpbd": 64}
 SUBSTEP = SOLVER_SUBSTEP["jacobi"]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
@@ -140,8 +142,10 @@ class BodyParams:
                              f"{', '.join(map(repr, END_CAP_CHORDS))}")
         if self.solver not in SOLVERS:
             raise ConfigError(f"body.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
-        if not isinstance(self.soft_passes, int) or isinstance(self.soft_passes, bool) or not 1 <= self.soft_passes <= SOFT_PASSES_MAX:
-            raise ConfigError(f"body.soft_passes = {self.soft_passes!r}: must be an integer in [1, {SOFT_PASSES_MAX}]")
+        most = SOFT_PASSES_MAX[self.solver]
+        if not isinstance(self.soft_passes, int) or isinstance(self.soft_passes, bool) or not 1 <= self.soft_passes <= most:
+            raise ConfigError(f"body.soft_passes = {self.soft_passes!r}: must be an integer in [1, {most}] "
+                              f"with body.solver = {self.solver!r}")
         if not _finite(self.chebyshev_rho) or not 0.0 <= self.chebyshev_rho < 1.0:
             raise ConfigError(f"body.chebyshev_rho = {self.chebyshev_rho!r}: must be a number in [0, 1)")
         if not _finite(self.sor_omega) or not 0.0 < self.sor_omega < 2.0:

@@ -82,13 +82,14 @@ def bench_section() -> list[str]:
 def perf_section() -> list[str]:
     d = _load(PERF)
     field = d["field"][1]  # the default run's
-    out = [f"Performance (`wormfield perf --json {PERF}`, device {d['device']}, {d['precision']}; each",
-           f"rate against its baseline measured in the same run): the default run's field ({field['case'][4:9]})",
-           f"{field['taichi_steps_s']:,.0f} steps/s, {field['ratio']:.1f}x its NumPy reference (the table in the file).",
+    out = [f"Performance (`wormfield perf --json {PERF}`, device {d['device']}, {d['precision']}; each rate against "
+           f"its baseline in the same run):",
+           f"the default run's field ({field['case'][4:9]}) {field['taichi_steps_s']:,.0f} steps/s, "
+           f"{field['ratio']:.1f}x its NumPy reference (the table in the file).",
            ]
     out += ["", "| body alone, solver | substep (ms) | simulated s / wall s | vs jacobi | ns per spring-substep |",
             "|---|---|---|---|---|"]
-    for r in d["body"][:2]:  # the default mesh under each solver
+    for r in [r for r in d["body"] if r["case"].startswith("default")]:  # the default mesh under each solver
         out.append(f"| {r['case']} | {1e3 * r['dt']:g} | {r['realtime']:.1f} | {r['vs_jacobi']:.2f}x "
                    f"| {r['ns_spring_substep']:.1f} |")
     out += ["", "| coupled run | simulated s / wall s |", "|---|---|"]

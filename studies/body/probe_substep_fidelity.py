@@ -47,8 +47,8 @@ VARIANTS = [
     (dict(solver="xpbd", soft_passes=4), 5e-4),
     (dict(solver="xpbd", soft_passes=2), 1e-3),
     (dict(solver="xpbd", soft_passes=4), 1e-3),
-    (dict(solver="xpbd", soft_passes=16), 1e-3),
-    (dict(solver="xpbd", soft_passes=16), 2e-3),
+    (dict(solver="xpbd", soft_passes=6), 1e-3),
+    (dict(solver="xpbd", soft_passes=4), 2e-3),
 ]
 
 

@@ -227,6 +227,9 @@ def test_the_soft_springs_passes_follow_the_solver_unless_given():
     assert given.body.soft_passes == 2 and "creep" in given.warnings()[0]
     again = wormfield.load_config(overrides=['body.solver="jacobi"', "body.soft_passes=4"])
     assert again.body.soft_passes == 4 and not again.warnings()
+    with pytest.raises(wormfield.ConfigError, match=r"body.soft_passes = 16: must be an integer in \[1, 8\] with"):
+        wormfield.load_config(overrides=["body.soft_passes=16"])  # Jacobi passes unroll when compiled
+    assert wormfield.load_config(overrides=['body.solver="xpbd"', "body.soft_passes=16"]).body.soft_passes == 16
 
 
 def test_settings_the_control_mode_never_reads_are_warned_and_a_channel_narrower_than_the_body_refused():

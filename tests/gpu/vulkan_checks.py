@@ -20,7 +20,7 @@ from wormfield.fields.reference import ReferenceField  # noqa: E402
 from wormfield.mechanics import prescribed, terrain  # noqa: E402
 from wormfield.mechanics.body import Body  # noqa: E402
 from wormfield.mechanics.geometry import build, placed  # noqa: E402
-from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams  # noqa: E402
+from wormfield.mechanics.params import SOLVER_PASSES, SOLVER_SUBSTEP, BodyParams  # noqa: E402
 from wormfield.simulation import Simulation  # noqa: E402
 
 result = {"device": np.array(rt.device)}
@@ -53,11 +53,11 @@ if not body_only:
     del fields, X
 
 # the body alone: two identical worms under the prescribed wave for 1 s, under each
-# schedule (on the CPU the fused one, the reference); the default solver and the
-# ring-matching one, each at its substep
+# schedule (on the CPU the fused one, the reference); the default solver, the
+# ring-matching one and xpbd (its sweeps as a config gives them), each at its substep
 ground = terrain.flat()
-for solver in ("jacobi", "shape"):
-    g = build(BodyParams(solver=solver))
+for solver in ("jacobi", "shape", "xpbd"):
+    g = build(BodyParams(solver=solver, soft_passes=SOLVER_PASSES[solver]))
     rings, sectors = g.grid
     name = "" if solver == "jacobi" else f"_{solver}"
     for schedule in ("fused",) if body_only else ("fused", "wide"):

@@ -210,10 +210,11 @@ def test_the_mirror_colouring_holds_every_spring_once_in_independent_mirror_clos
     assert len(starts) - 1 <= 16  # 14 as built: a node has up to 13 soft springs
 
 
-def test_the_xpbd_sweeps_equal_numpys():
+def test_the_xpbd_sweeps_and_restarts_equal_numpys():
     """Four sweeps in the mirror colouring's order, each spring's multiplier carried from
-    sweep to sweep, a pair item's two steps from the same positions: against NumPy, to f64
-    rounding."""
+    sweep to sweep, a pair item's two steps from the same positions, and half-way (before
+    the third) the positions restarted, x = x~ + M^-1 sum grad C(x) lambda: against
+    NumPy, to f64 rounding."""
     p, g, b, x0, (springs, rest, den, w) = soft_stage(SOLVERS["xpbd"], dt=1e-3)
     alpha = b.alpha.to_numpy()
     items, _ = mirror_colouring(g, len(springs))
@@ -227,10 +228,24 @@ def test_the_xpbd_sweeps_equal_numpys():
         lam[c] += dlam
         return dlam / length * d
 
-    for _ in range(p.soft_passes):
+    def move(corrections):
         for c, m in items:
-            moves = [(c, step(c))] + ([(m, step(m))] if m >= 0 else [])
-            for spring, corr in moves:
+            for spring, corr in [(c, corrections[c])] + ([(m, corrections[m])] if m >= 0 else []):
+                i, j = springs[spring]
+                x[i] += w[i] * corr
+                x[j] -= w[j] * corr
+
+    for sweep in range(p.soft_passes):
+        if sweep == p.soft_passes // 2:
+            d = x[springs[:, 0]] - x[springs[:, 1]]
+            along = (lam / np.linalg.norm(d, axis=1))[:, None] * d
+            x[:] = x0
+            move(along)
+        for c, m in items:
+            corrections = {c: step(c)}
+            if m >= 0:
+                corrections[m] = step(m)
+            for spring, corr in corrections.items():
                 i, j = springs[spring]
                 x[i] += w[i] * corr
                 x[j] -= w[j] * corr
