@@ -71,13 +71,13 @@ def test_the_field_equals_the_reference_under_both_schedules(runs, schedule, gri
     assert np.array_equal(X[:, :, 0], X[:, :, 1]) and np.array_equal(X[:, :, 0], X[:, :, 2])
 
 
-@pytest.mark.parametrize("schedule", ["fused", "wide"])
-@pytest.mark.parametrize("solver", ["", "_shape", "_xpbd"])
+@pytest.mark.parametrize("solver, schedule", [("", "fused"), ("", "wide"), ("_shape", "fused"), ("_shape", "wide"),
+                                              ("_xpbd", "wide")])
 def test_the_body_under_a_prescribed_wave_follows_the_cpu(runs, schedule, solver):
     """1 s of the prescribed wave, two identical worms, under each schedule (a thread per
     worm; a thread per item, mechanics/body_wide.py) and each solver (the default, the
-    ring-matching one: a thread per ring in the wide schedule, and xpbd: a thread per
-    item of a colour): identical to each other,
+    ring-matching one: a thread per ring in the wide schedule, and xpbd in the wide
+    schedule alone: a thread per item of a colour): identical to each other,
     finite, and within the CPU's f32 run (fused) by TOL["body_gpu_vs_cpu_f32"] (the CPU's
     worm crawls centimetres in that time); the actuators' work within 1 %."""
     x, x_cpu = runs["vulkan"][f"body_x{solver}_{schedule}"], runs["cpu"][f"body_x{solver}_fused"]

@@ -54,13 +54,15 @@ if not body_only:
 
 # the body alone: two identical worms under the prescribed wave for 1 s, under each
 # schedule (on the CPU the fused one, the reference); the default solver, the
-# ring-matching one and xpbd (its sweeps as a config gives them), each at its substep
+# ring-matching one and xpbd (its sweeps as a config gives them; the wide schedule only,
+# the one a GPU runs: its serial sweeps in a thread per worm are slow on lavapipe), each
+# at its substep
 ground = terrain.flat()
 for solver in ("jacobi", "shape", "xpbd"):
     g = build(BodyParams(solver=solver, soft_passes=SOLVER_PASSES[solver]))
     rings, sectors = g.grid
     name = "" if solver == "jacobi" else f"_{solver}"
-    for schedule in ("fused",) if body_only else ("fused", "wide"):
+    for schedule in ("fused",) if body_only else ("wide",) if solver == "xpbd" else ("fused", "wide"):
         body = Body(g, terrain=ground, batch=2, schedule=schedule, dt=SOLVER_SUBSTEP[solver])
         body.reset(placed(g, ground))
         for k in range(100):
