@@ -210,7 +210,7 @@ class Config:
         if self.body.soft_passes < SOLVER_PASSES[solver]:
             out.append(f"body.soft_passes = {self.body.soft_passes} with body.solver = {solver!r}, which holds the "
                        f"crawl's loaded rings still from {SOLVER_PASSES[solver]}: with fewer they creep "
-                       "(mechanics/CALIBRATION.md, \"The solver\")")
+                       "(mechanics/CALIBRATION.md, \"A whole-body solve at 1 ms\")")
         return out
 
 
