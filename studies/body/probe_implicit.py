@@ -160,11 +160,8 @@ def implicit_body_class():
 
 
 def restarted_body_class(between: int, restarts: int):
-    """A Body of the xpbd solver whose soft-spring stage adds primal restarts: ``restarts``
-    times, ``between`` sweeps, then the positions set anew from the predicted ones and
-    the multipliers so far along the springs as they stand now, x = x~ + M^-1 sum grad C
-    lambda (what backward Euler's positions are for those multipliers; the sweeps leave
-    them elsewhere, having moved the nodes along each spring's direction of the moment);
+    """A Body of the xpbd solver with another schedule of its primal restarts
+    (``Body.restart_positions``): ``restarts`` times, ``between`` sweeps and a restart;
     then ``between`` sweeps more. Built after Taichi's init."""
     import taichi as ti
 
@@ -174,25 +171,15 @@ def restarted_body_class(between: int, restarts: int):
     class RestartedBody(Body):
         @ti.func
         def _soft_springs_xpbd(self, b):
-            nsoft = self.S - self.n_fibers
             for i in range(self.N):
                 self.x_alt[b, i] = self.x[b, i]  # the predicted positions (x_alt is free until the fibers)
-            for c in range(nsoft):
+            for c in range(self.S - self.n_fibers):
                 self.lam[b, c] = 0.0
             for _round in range(restarts):
                 for _pass in range(between):
                     for item in range(self.n_items):
                         self.sweep_item(b, item)
-                for c in range(nsoft):
-                    i, j = self.ends[c][0], self.ends[c][1]
-                    d = self.x[b, i] - self.x[b, j]
-                    self.corr[b, c] = (self.lam[b, c] / ti.max(d.norm(), 1e-12)) * d
-                for i in range(self.N):
-                    self.x[b, i] = self.x_alt[b, i]
-                for c in range(nsoft):
-                    i, j = self.ends[c][0], self.ends[c][1]
-                    self.x[b, i] = self.x[b, i] + self.inv_mass[i] * self.corr[b, c]
-                    self.x[b, j] = self.x[b, j] - self.inv_mass[j] * self.corr[b, c]
+                self.restart_positions(b)  # the solver's own restart
             for _pass in range(between):
                 for item in range(self.n_items):
                     self.sweep_item(b, item)
