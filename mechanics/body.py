@@ -717,19 +717,32 @@ class Body:
     @ti.func
     def spring_work(self, b, c, rest):
         """Positive work of this substep's rest-length change of spring c, if actuated
-        (rings and their bending springs, longitudinal springs), against its force, with
-        the stiffness the solver gives a soft spring: one Jacobi projection per substep
-        acts as omega / (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py)."""
+        (rings and their bending springs, longitudinal springs): the change times the
+        tension the spring closed the last substep with. Jacobi and ring matching: its
+        stretch at the substep's start positions from the rest length before the change,
+        at the stiffness one Jacobi projection per substep gives a soft spring, omega /
+        (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py). xpbd: its
+        multiplier, -lambda / dt^2 (the force the solve applied; the positions' stretch
+        after the fibers' pass, once used, gave 3.2x the energy the body stores at 1 ms).
+        Not the tension after the change, as it once was: that adds stiffness x change^2
+        a substep, energy the change puts in at fixed positions and the solve spends,
+        which grows with the substep (these springs are stiff, and their stretch is of
+        the order of one substep's change): the power was 2x (Jacobi) and 6x (xpbd at 1
+        ms) the energy's (mechanics/CALIBRATION.md, "The actuators' power")."""
         w = ti.cast(0.0, ti.f64)
         k = self.kind[c]
         if k == RING or k == RING_BEND or k == LONG:
             i, j = self.ends[c][0], self.ends[c][1]
-            tension = ((self.x[b, i] - self.x[b, j]).norm() - rest) * self.work_stiffness[c]
             shrink = 0.0  # how much the rest length fell this substep
             if k == LONG:
                 shrink = self.rest[c] * self.contract * self._at_spring(self.dact_l, b, c)
             else:
                 shrink = self.rest[c] * self.squeeze * self._at_spring(self.dact_c, b, c)
+            tension = 0.0
+            if ti.static(self.xpbd):  # -lambda / dt^2, with alpha = compliance / dt^2
+                tension = -self.lam[b, c] * self.alpha[c] * self.work_stiffness[c]
+            else:
+                tension = ((self.x[b, i] - self.x[b, j]).norm() - (rest + shrink)) * self.work_stiffness[c]
             w = ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
         return w
 

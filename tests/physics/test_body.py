@@ -275,8 +275,10 @@ def test_momentum_is_conserved_without_gravity_and_contact(payload_share):
 def elastic_energy(b, g, x, squeeze=0.0):
     """Potential energy of the springs as the integrator sees them: one XPBD projection
     per substep acts as a spring of stiffness omega / (alpha + (w_i + w_j) dt^2) (omega the
-    Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel). Rest
-    lengths under a uniform circumferential activation ``squeeze``."""
+    Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel); the xpbd
+    solver's soft springs hold that stiffness at the Jacobi solver's substep whatever
+    its own (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"). Rest lengths
+    under a uniform circumferential activation ``squeeze``."""
     p = g.params
     rest = g.rest_lengths.copy()
     rings = (g.kinds == RING) | (g.kinds == RING_BEND)
@@ -287,9 +289,12 @@ def elastic_energy(b, g, x, squeeze=0.0):
     stretch = observe.spring_lengths(g, x)[0] - rest
     comp = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                      p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
-    omega = np.where(g.kinds == FIBER, 1.0, p.jacobi_omega)
+    comp[g.cap_chords] = p.end_cap_compliance
+    fiber = g.kinds == FIBER
+    omega = np.where(fiber, 1.0, p.jacobi_omega)
+    dt = np.where(fiber | (p.solver != "xpbd"), b.dt, SOLVER_SUBSTEP["jacobi"])
     w = 1.0 / g.node_mass
-    k = omega / (comp + (w[g.springs[:, 0]] + w[g.springs[:, 1]]) * b.dt ** 2)
+    k = omega / (comp + (w[g.springs[:, 0]] + w[g.springs[:, 1]]) * dt ** 2)
     return float((0.5 * k * stretch ** 2).sum())
 
 
@@ -297,22 +302,25 @@ def kinetic_energy(g, v):
     return float(0.5 * (g.node_mass[:, None] * v[0] ** 2).sum())
 
 
-def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
+@pytest.mark.parametrize("solver, dt", [("jacobi", SOLVER_SUBSTEP["jacobi"]), ("xpbd", 1e-3), ("xpbd", 5e-4)])
+def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores(solver, dt):
     """Energy balance, free-floating, no drag or damping: squeezing every ring to half
-    costs the actuators the elastic energy the tube then holds (mostly in the
-    longitudinal springs the braid stretches), plus what the integrator dissipates. A
-    relaxed Jacobi pass lags its springs' equilibrium like a dashpot, so the dissipation
-    is viscous: over a ramp of T seconds it goes as 1 / T (measured 22.4 %, 11.1 % and
-    5.4 % of E over 5, 10 and 20 s; 5 and 10 s here). Asserted: W >= E for both ramps,
-    the excess halved by the slower one (a ratio of 2 within 10 %), and the quasi-static
-    limit 2 W(10) - W(5) equal to E within 1 % (-0.2 % measured). The Jacobi solver at
-    its substep, whose lag this is (the ring-matching solver's rings hold an energy of
-    their own, which ``elastic_energy`` does not count: mechanics/CALIBRATION.md, "The
-    solver")."""
-    g = build(P.replace(drag=0.0, damping=0.0, solver="jacobi"))
-    dt = SOLVER_SUBSTEP["jacobi"]
-    excess = {}
-    for ramp in (5, 10):
+    over 5 s and over 2 s costs the actuators the elastic energy the tube then holds
+    (mostly in the longitudinal springs the braid stretches). The work is the tension
+    the spring held times its rest length's change, a substep at a time
+    (``Body.spring_work``); it was once the tension after the change, which adds
+    stiffness x change^2 a substep: 22 % of E over 5 s, 11 % over 10 s with Jacobi, 3.2x E
+    with xpbd at 1 ms, read then as the solver's lag. Measured now (f64): Jacobi -0.2 %
+    (5 s) and +0.1 % (2 s); xpbd -1.5 % at 1 ms and -0.8 % at 0.5 ms over both ramps, a
+    difference that halves with the substep and does not depend on the ramp's rate.
+    Asserted: within 1 % for Jacobi, 3 % for xpbd (whose tension is its multipliers',
+    while this energy is read from the positions after the fibers' pass), and the two
+    ramps within 0.5 % of each other (0.3 % measured, Jacobi), so no rate-dependent loss
+    hides in it. The ring-matching solver's rings hold an energy of their own, which
+    ``elastic_energy`` does not count (mechanics/CALIBRATION.md, "The solver")."""
+    g = build(P.replace(drag=0.0, damping=0.0, solver=solver))
+    ratio = {}
+    for ramp in (2, 5):
         b = Body(g, gravity=(0, 0, 0), dt=dt)
         b.reset(ALOFT)
         for k in range(100 * ramp):
@@ -321,12 +329,10 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores():
         settle(b, 1.0)
         x, v = b.positions(), b.velocities()
         stored = elastic_energy(b, g, x, squeeze=0.5) + kinetic_energy(g, v)
-        work = b.actuator_work()[0]
         assert stored > 0.1  # J: a real load, not a trivial balance
-        assert work >= stored
-        excess[ramp] = work / stored - 1
-    assert excess[5] / excess[10] == pytest.approx(2.0, rel=0.1), excess
-    assert abs(2 * excess[10] - excess[5]) < 0.01, excess
+        ratio[ramp] = b.actuator_work()[0] / stored
+    assert ratio[5] == pytest.approx(1.0, abs=0.01 if solver == "jacobi" else 0.03), ratio
+    assert ratio[2] == pytest.approx(ratio[5], abs=0.005), ratio
 
 
 def test_energy_never_increases_with_damping_and_no_actuation():
