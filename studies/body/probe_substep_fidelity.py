@@ -49,6 +49,8 @@ VARIANTS = [
     (dict(solver="xpbd", soft_passes=4), 1e-3),
     (dict(solver="xpbd", soft_passes=6), 1e-3),
     (dict(solver="xpbd", soft_passes=4), 2e-3),
+    (dict(solver="xpbd", soft_passes=6), 2e-3),
+    (dict(solver="xpbd", soft_passes=8), 2e-3),
 ]
 
 

@@ -1,10 +1,11 @@
 """Where a body substep's time goes: the default body with one part of its solver
 removed at a time (an empty replacement), microseconds per substep.
 
-    python studies/device/bench_body_parts.py [--precision f32] [--solver shape]
+    python studies/device/bench_body_parts.py [--precision f32] [--solver shape|xpbd]
 
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
-Jacobi projection, the rings' shape matching (``--solver shape``), the fibers' mirrored
+Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
+rings' shape matching (``--solver shape``), the fibers' mirrored
 Gauss-Seidel sweeps, the ground contact (the nodes', and the rings' arcs). A
 part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
@@ -17,7 +18,7 @@ import argparse
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
-    ap.add_argument("--solver", choices=["jacobi", "shape"], default="jacobi")
+    ap.add_argument("--solver", choices=["jacobi", "shape", "xpbd"], default="jacobi")
     a = ap.parse_args()
 
     from wormfield import runtime
@@ -29,7 +30,7 @@ def main() -> int:
     from wormfield.mechanics import terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
-    from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
+    from wormfield.mechanics.params import SOLVER_PASSES, SOLVER_SUBSTEP, BodyParams
 
     @ti.data_oriented
     class NoDamping(Body):
@@ -46,7 +47,13 @@ def main() -> int:
     @ti.data_oriented
     class NoSoftSprings(Body):
         @ti.func
-        def soft_springs_jacobi(self, b):
+        def solve_soft_springs(self, b):
+            pass
+
+    @ti.data_oriented
+    class NoRestart(Body):
+        @ti.func
+        def restart_positions(self, b):
             pass
 
     @ti.data_oriented
@@ -82,9 +89,11 @@ def main() -> int:
                 return ti.cast(0.0, ti.f64)
 
         parts.append(("without ring matching", NoRingShape))
-    g = build(BodyParams(solver=a.solver))
+    if a.solver == "xpbd":
+        parts.append(("without the restart", NoRestart))
+    g = build(BodyParams(solver=a.solver, soft_passes=SOLVER_PASSES[a.solver]))  # as a config gives it
     full = None
-    print(f"default body, {a.solver} solver, {a.precision}: us per substep (and the part's share)")
+    print(f"default body, {a.solver} solver ({g.params.soft_passes} soft passes), {a.precision}: us per substep (and the part's share)")
     for name, cls in parts:
         body = cls(g, dt=SOLVER_SUBSTEP[a.solver])
         body.reset(placed(g, terrain.flat()))
