@@ -47,7 +47,7 @@ from wormfield import device
 from wormfield.device import FieldGroup
 
 from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
-from .params import DAMPING_INTERVAL, DT_MAX, SERIAL_SOLVERS, SOLVER_SUBSTEP, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: re-exported)
+from .params import DT_MAX, SERIAL_SOLVERS, SOLVER_SUBSTEP, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: re-exported)
 from .ring_shape import RingShape
 from .sweep_order import mirror_colouring, soft_mirror
 from .terrain import Terrain, flat
@@ -97,10 +97,6 @@ class Body:
         self.terrain = terrain or flat()
         self.batch = B = batch
         self.dt = float(dt)
-        # the springs' damping once every this many substeps (DAMPING_INTERVAL), counted
-        # per worm from its reset (``damp_phase``), so that how a run is cut into step
-        # calls does not matter
-        self.damping_every = max(1, int(round(DAMPING_INTERVAL / self.dt)))
         p = g.params
         self.N, self.S = g.n_nodes, g.n_springs
         self.rings, self.sectors = g.grid
@@ -164,7 +160,6 @@ class Body:
         self.in_contact = mem.field(ti.i32, (B, self.N))
         self.contact_share = mem.field(float, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
-        self.damp_phase = mem.field(ti.i32, B)  # substeps since the springs' last damping
         self.ring_centre = mem.field(float, (B, self.rings), n=3)  # for the arcs' contact
         self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
         self.rest_now = mem.field(float, (B, self.S - self.n_fibers))  # soft springs' rest lengths now
@@ -232,7 +227,7 @@ class Body:
         # what reset sets: the positions (twice), all else zero (one kernel: wormfield/device.py)
         self._reset_state = device.Writer(self.x, self.x_prev, self.v, self.f_normal, self.f_friction,
                                           self.in_contact, self.contact_share, self.cmd_c, self.cmd_l, self.act_c,
-                                          self.act_l, self.dact_c, self.dact_l, self.work, self.damp_phase)
+                                          self.act_l, self.dact_c, self.dact_l, self.work)
         self._dt_constants(self.dt)
         self._gravity = tuple(float(c) for c in gravity)
         self.set_gravity(self._gravity)
@@ -403,7 +398,7 @@ class Body:
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now, self.lam,
-                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work, self.damp_phase]
+                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
     # --- kernels ----------------------------------------------------------------------
@@ -968,7 +963,7 @@ class Body:
         ``friction_args()`` gives them; the worm's commands ``cmd_c``, ``cmd_l``
         (batch, rings, sectors), in [0, 1], are read as they stand."""
         self.begin_worm(b)
-        keep = self.damping_keep(dt * self.damping_every)
+        keep = self.damping_keep(dt)
         fiber_alpha = self.geometry.params.fiber_compliance / (dt * dt)
         work = ti.cast(0.0, ti.f64)
         for sub in range(n):
@@ -995,10 +990,8 @@ class Body:
                 self.contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
             for i in range(self.N):
                 self.velocity_node(b, i, dt)
-            if self.damping_due(b):
-                for c in range(self.S):
-                    self.damp_spring(b, c, keep)
-            self.count_damping_phase(b)
+            for c in range(self.S):
+                self.damp_spring(b, c, keep)
         for i in range(self.N):
             self.average_forces_node(b, i, n)
         self.work[b] = self.work[b] + work
@@ -1028,18 +1021,8 @@ class Body:
 
     @ti.func
     def damping_keep(self, dt):
-        """The share of a spring's relative velocity its damping keeps over ``dt``."""
+        """The share of a spring's relative velocity its damping keeps over a substep."""
         return ti.max(0.0, 1.0 - self.geometry.params.damping * dt)
-
-    @ti.func
-    def damping_due(self, b):
-        """Whether worm b's springs are damped at the end of this substep: the last of
-        every ``damping_every`` since its reset."""
-        return self.damp_phase[b] == self.damping_every - 1
-
-    @ti.func
-    def count_damping_phase(self, b):
-        self.damp_phase[b] = (self.damp_phase[b] + 1) % self.damping_every
 
     @ti.func
     def actuator_cell(self, b, k, j, dt):

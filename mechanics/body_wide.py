@@ -210,23 +210,18 @@ class WideSteps:
             self.body.contact_node(b, i, dt, mu_s, mu_k, fwd, bwd, side)
         for b, i in ti.ndrange(B, N):
             self.body.velocity_node(b, i, dt)
-        # the damping (Body.damp_spring), when due (Body.damping_due): every spring's
-        # impulse, then each node's gathered; then the worms' count of substeps since
+        # the damping (Body.damp_spring): every spring's impulse, then each node's gathered
         for b, c in ti.ndrange(B, self.body.S):
-            if self.body.damping_due(b):
-                dv, n = self.body.damping_impulse(b, c, self.body.damping_keep(dt * self.body.damping_every))
-                self.damp_dv[b, c] = dv
-                self.damp_n[b, c] = n
+            dv, n = self.body.damping_impulse(b, c, self.body.damping_keep(dt))
+            self.damp_dv[b, c] = dv
+            self.damp_n[b, c] = n
         for b, i in ti.ndrange(B, N):
-            if self.body.damping_due(b):
-                v = self.body.v[b, i]
-                for e in range(self.node_start[i], self.node_start[i + 1]):
-                    c = self.node_spring[e]
-                    impulse = (self.body.inv_mass[i] * self.damp_dv[b, c]) * self.damp_n[b, c]
-                    if self.node_end0[e] == 1:
-                        v = v - impulse
-                    else:
-                        v = v + impulse
-                self.body.v[b, i] = v
-        for b in range(B):
-            self.body.count_damping_phase(b)
+            v = self.body.v[b, i]
+            for e in range(self.node_start[i], self.node_start[i + 1]):
+                c = self.node_spring[e]
+                impulse = (self.body.inv_mass[i] * self.damp_dv[b, c]) * self.damp_n[b, c]
+                if self.node_end0[e] == 1:
+                    v = v - impulse
+                else:
+                    v = v + impulse
+            self.body.v[b, i] = v

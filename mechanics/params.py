@@ -17,14 +17,6 @@ from wormfield.errors import ConfigError, InputError
 # stiffest constraints (the fibers) stretch by more than 1 % under full actuation beyond
 # it; see tests/physics/test_body.py::test_fibers_hold_their_length_under_full_actuation.
 DT_MAX = 2e-3  # s
-# The springs' velocity damping (BodyParams.damping, 20/s: a time constant of 50 ms) is
-# applied once in this interval, with the share it keeps over the whole interval, not
-# every substep: at the default 0.25 ms it was a quarter of the body's time
-# (``python studies/device/bench_body_parts.py``), and over 1 ms it keeps 0.98 of the
-# relative velocity where four substeps keep 0.995^4 = 0.98015. A substep of the
-# interval or longer damps every substep, as before (mechanics/CALIBRATION.md, "The
-# springs' damping").
-DAMPING_INTERVAL = 1e-3  # s
 END_CAP_CHORDS = ("quarter", "disc")
 # The body's solvers (BodyParams.solver; mechanics/body.py) and the substep each keeps the
 # calibrated body's shape at, the substep a config gets with its solver unless it gives

@@ -81,11 +81,9 @@ def implicit_body_class():
                     self.contact_node(0, i, dt, mu_s, mu_k, fwd, bwd, side)
                 for i in range(self.N):
                     self.velocity_node(0, i, dt)
-                keep = self.damping_keep(dt * self.damping_every)
-                if self.damping_due(0):
-                    for c in range(self.S):
-                        self.damp_spring(0, c, keep)
-                self.count_damping_phase(0)
+                keep = self.damping_keep(dt)
+                for c in range(self.S):
+                    self.damp_spring(0, c, keep)
 
         @ti.kernel
         def sweep_soft(self):
