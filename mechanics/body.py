@@ -722,13 +722,13 @@ class Body:
         stretch at the substep's start positions from the rest length before the change,
         at the stiffness one Jacobi projection per substep gives a soft spring, omega /
         (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py). xpbd: its
-        multiplier, -lambda / dt^2 (the force the solve applied; the positions' stretch
-        after the fibers' pass, once used, gave 3.2x the energy the body stores at 1 ms).
-        Not the tension after the change, as it once was: that adds stiffness x change^2
-        a substep, energy the change puts in at fixed positions and the solve spends,
-        which grows with the substep (these springs are stiff, and their stretch is of
-        the order of one substep's change): the power was 2x (Jacobi) and 6x (xpbd at 1
-        ms) the energy's (mechanics/CALIBRATION.md, "The actuators' power")."""
+        multiplier, -lambda / dt^2 (the force the solve applied; the stretch after the
+        fibers' pass is not). Not the tension after the change: that adds stiffness x
+        change^2 a substep, energy the change puts in at fixed positions and the solve
+        spends, which grows with the substep (these springs are stiff, and their stretch
+        is of the order of one substep's change); counted so, the default crawl's mean
+        power read 2.1x what it reads now and xpbd's at 1 ms 8.3x (mechanics/CALIBRATION.md,
+        "The actuators' power")."""
         w = ti.cast(0.0, ti.f64)
         k = self.kind[c]
         if k == RING or k == RING_BEND or k == LONG:

@@ -308,9 +308,9 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores(solver, dt):
     over 5 s and over 2 s costs the actuators the elastic energy the tube then holds
     (mostly in the longitudinal springs the braid stretches). The work is the tension
     the spring held times its rest length's change, a substep at a time
-    (``Body.spring_work``); it was once the tension after the change, which adds
-    stiffness x change^2 a substep: 22 % of E over 5 s, 11 % over 10 s with Jacobi, 3.2x E
-    with xpbd at 1 ms, read then as the solver's lag. Measured now (f64): Jacobi -0.2 %
+    (``Body.spring_work``); the tension after the change would add stiffness x change^2
+    a substep (counted so: 22 % of E over 5 s and 11 % over 10 s with Jacobi, a lag's
+    1 / T, and 3.2x E with xpbd at 1 ms). Measured (f64): Jacobi -0.2 %
     (5 s) and +0.1 % (2 s); xpbd -1.5 % at 1 ms and -0.8 % at 0.5 ms over both ramps, a
     difference that halves with the substep and does not depend on the ramp's rate.
     Asserted: within 1 % for Jacobi, 3 % for xpbd (whose tension is its multipliers',
