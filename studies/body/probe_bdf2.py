@@ -60,7 +60,7 @@ def bdf2_body_class():
 
         @ti.func
         def predict_node(self, b, i, dt):
-            """``dt`` here is h: the real substep is dt / BDF2_STEP."""
+            """``dt`` here is h (``friction_args``): the real substep is dt / BDF2_STEP."""
             real = dt / BDF2_STEP
             drag_keep = ti.max(0.0, 1.0 - self.geometry.params.drag * real)
             x, v = self.x[b, i], self.v[b, i] * drag_keep
@@ -71,39 +71,18 @@ def bdf2_body_class():
             self.x_prev[b, i] = q
             self.x[b, i] = q + v_hat * dt
 
+        def friction_args(self) -> tuple:
+            """The substep the kernels take is h (``Body.advance_worm`` and the coupled
+            kernel run the body's stages unchanged on it)."""
+            return (BDF2_STEP * self.dt,) + super().friction_args()[1:]
+
         @ti.func
-        def advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):
-            """``Body.advance_worm`` with h = BDF2_STEP dt where backward Euler has its
-            step, dt where time passes."""
-            h = BDF2_STEP * dt
-            self.begin_worm(b)
-            keep = self.damping_keep(dt)
-            fiber_alpha = self.geometry.params.fiber_compliance / (h * h)
-            work = ti.cast(0.0, ti.f64)
-            for sub in range(n):
-                for k, j in ti.ndrange(self.rings, self.sectors):
-                    self.actuator_cell(b, k, j, dt)
-                work += self._rest_lengths_and_work(b)
-                for i in range(self.N):
-                    self.predict_node(b, i, h)
-                self.solve_soft_springs(b)
-                self.fibers_mirrored(b, fiber_alpha)
-                for i in range(self.N):
-                    self.clear_contact_node(b, i)
-                if ti.static(self.arcs):
-                    for k in range(self.rings):
-                        self.locate_ring_centre(b, k)
-                    for k in range(self.rings):
-                        self.contact_ring_arcs(b, k, h, mu_s, mu_k, fwd, bwd, side)
-                for i in range(self.N):
-                    self.contact_node(b, i, h, mu_s, mu_k, fwd, bwd, side)
-                for i in range(self.N):
-                    self.velocity_node(b, i, h)
-                for c in range(self.S):
-                    self.damp_spring(b, c, keep)
-            for i in range(self.N):
-                self.average_forces_node(b, i, n)
-            self.work[b] = self.work[b] + work
+        def actuator_cell(self, b, k, j, dt):
+            Body.actuator_cell(self, b, k, j, dt / BDF2_STEP)  # time passes: the real substep
+
+        @ti.func
+        def damping_keep(self, dt):
+            return Body.damping_keep(self, dt / BDF2_STEP)
 
     return BDF2Body
 
