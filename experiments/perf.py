@@ -295,8 +295,8 @@ def format_coupled_rows(rows) -> str:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
     out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the ring-matching "
-               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed"
-               + (f", xpbd at {rows[3]['vs_default']:.2f}x" if len(rows) > 3 else ""))
+               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed, xpbd at "
+               f"{rows[3]['vs_default']:.2f}x")
     return "\n".join(out)
 
 

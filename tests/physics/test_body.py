@@ -11,7 +11,7 @@ import pytest
 from wormfield.mechanics import observe, prescribed, terrain, theory
 from wormfield.mechanics.body import DT_MAX, Body
 from wormfield.mechanics.geometry import FIBER, FIBER_BEND, RING, RING_BEND, block, build, placed
-from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams, ContactParams
+from wormfield.mechanics.params import SOLVER_PASSES, SOLVER_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 
 P = BodyParams()
 G = build(P)
@@ -310,15 +310,15 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores(solver, dt):
     the spring held times its rest length's change, a substep at a time
     (``Body.spring_work``); the tension after the change would add stiffness x change^2
     a substep (counted so: 22 % of E over 5 s and 11 % over 10 s with Jacobi, a lag's
-    1 / T, and 3.2x E with xpbd at 1 ms). Measured (f64): Jacobi -0.2 %
-    (5 s) and +0.1 % (2 s); xpbd -1.5 % at 1 ms and -0.8 % at 0.5 ms over both ramps, a
-    difference that halves with the substep and does not depend on the ramp's rate.
+    1 / T, and 3.2x E with xpbd at 1 ms and one sweep). Measured (f64): Jacobi -0.2 %
+    (5 s) and +0.1 % (2 s); xpbd (four sweeps) -1.0 % at 1 ms and -0.8 % at 0.5 ms, within
+    0.15 % over both ramps, so not the ramp's rate.
     Asserted: within 1 % for Jacobi, 3 % for xpbd (whose tension is its multipliers',
     while this energy is read from the positions after the fibers' pass), and the two
     ramps within 0.5 % of each other (0.3 % measured, Jacobi), so no rate-dependent loss
     hides in it. The ring-matching solver's rings hold an energy of their own, which
     ``elastic_energy`` does not count (mechanics/CALIBRATION.md, "The solver")."""
-    g = build(P.replace(drag=0.0, damping=0.0, solver=solver))
+    g = build(P.replace(drag=0.0, damping=0.0, solver=solver, soft_passes=SOLVER_PASSES[solver]))  # as a config gives them
     ratio = {}
     for ramp in (2, 5):
         b = Body(g, gravity=(0, 0, 0), dt=dt)
