@@ -82,6 +82,11 @@ class Body:
     frame; activations (batch, rings, sectors) in [0, 1]; per-node contact (batch, N)
     and forces (batch, N, 3) N, averaged over the last ``step`` call's substeps."""
 
+    # "xpbd" sweeps the fibers with the soft springs; False: the fibers' own mirrored
+    # passes after the soft springs' solve, as the other solvers (a study's setting:
+    # studies/body/probe_split.py)
+    fibers_in_sweeps = True
+
     def __init__(self, geometry: BodyGeometry, contact: ContactParams = ContactParams(),
                  terrain: Terrain | None = None, batch: int = 1, dt: float = SUBSTEP,
                  gravity=(0.0, 0.0, -9.81), schedule: str = "auto"):
@@ -130,6 +135,14 @@ class Body:
         self.bend_chord = 2 * p.radius * math.sin(math.pi / p.strands)
         self.n_fibers = int((g.kinds == FIBER).sum())
         assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
+        # the springs the soft solve takes (the first n_solved of the solve order): the soft
+        # springs; with "xpbd" the fibers too, in the same sweeps with their own compliance
+        # and multipliers, one backward-Euler solve for the whole mesh (solving the fibers
+        # after the soft springs, as the others do, is a split whose error grows with the
+        # substep: at 1 ms it cost a fifth of the neural turn, mechanics/CALIBRATION.md,
+        # "One solve for the soft springs and the fibers")
+        self.fibers_swept = self.xpbd and self.fibers_in_sweeps
+        self.n_solved = self.S if self.fibers_swept else self.S - self.n_fibers
         self.dtype = device.np_float()
         mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
         # the actuators' positive work since the reset, J (f64: a sum of millions of small
@@ -161,8 +174,8 @@ class Body:
         self.contact_share = mem.field(float, (B, self.N))
         self.axis = mem.field(float, B, n=3)  # unit vector tail -> head, for anisotropy
         self.ring_centre = mem.field(float, (B, self.rings), n=3)  # for the arcs' contact
-        self.corr = mem.field(float, (B, self.S - self.n_fibers), n=3)  # Jacobi corrections
-        self.rest_now = mem.field(float, (B, self.S - self.n_fibers))  # soft springs' rest lengths now
+        self.corr = mem.field(float, (B, self.n_solved), n=3)  # Jacobi corrections, the restart's moves
+        self.rest_now = mem.field(float, (B, self.n_solved))  # the solved springs' rest lengths now
         self.jacobi_omega = p.jacobi_omega
         # commanded activations, and what the actuators have reached (first-order lag)
         self.cmd_c = mem.field(float, (B, self.rings, self.sectors))
@@ -186,19 +199,20 @@ class Body:
             w = 1.0 / self.node_mass[g.springs[:nsoft, 0]] + 1.0 / self.node_mass[g.springs[:nsoft, 1]]
             compliance[:nsoft] = (compliance[:nsoft] + w * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega
         self.compliance = self._const(compliance)
-        # "xpbd": each soft spring's multiplier over a substep's sweeps, and the sweep's
+        # "xpbd": each solved spring's multiplier over a substep's sweeps, and the sweep's
         # items in colour order (a spring, and its mirror image where the two share a node)
-        self.lam = mem.field(float, (B, nsoft if self.xpbd else 1))
-        items, self.colour_starts = mirror_colouring(g, nsoft) if self.xpbd else (np.zeros((1, 2), np.int32), [0, 1])
+        self.lam = mem.field(float, (B, self.n_solved if self.xpbd else 1))
+        items, self.colour_starts = (mirror_colouring(g, self.n_solved) if self.xpbd
+                                     else (np.zeros((1, 2), np.int32), [0, 1]))
         self.n_items = len(items)
         self.sweep_items = mem.field(ti.i32, self.n_items, n=2, fill=items)
-        # per soft spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
+        # per solved spring, for this body's dt: the Jacobi projection's denominator w_i + w_j
         # + alpha / dt^2 (w the ends' inverse masses) and the stiffness a projection
         # realises (``spring_work``), computed once (``_dt_constants``) rather than with
         # two divisions a spring every substep
-        self.jacobi_denominator = mem.field(float, self.S - self.n_fibers)
-        self.work_stiffness = mem.field(float, self.S - self.n_fibers)
-        self.alpha = mem.field(float, self.S - self.n_fibers)  # compliance / dt^2
+        self.jacobi_denominator = mem.field(float, self.n_solved)
+        self.work_stiffness = mem.field(float, self.n_solved)
+        self.alpha = mem.field(float, self.n_solved)  # compliance / dt^2
         self.rest = self._const(g.rest_lengths)
         self.n_end = len(g.head_nodes)
         self.head_nodes, self.tail_nodes = self._const_int(g.head_nodes), self._const_int(g.tail_nodes)
@@ -688,11 +702,14 @@ class Body:
 
     @ti.kernel
     def _dt_constants(self, dt: float):
-        """The soft springs' constants for the body's dt (the one ``friction_args`` passes
-        to the substeps)."""
+        """The solved springs' constants for the body's dt (the one ``friction_args``
+        passes to the substeps), and the swept fibers' rest lengths, which no activation
+        changes (``_rest_lengths_and_work`` sets the soft springs' each substep)."""
         if ti.static(self.ring_shapes):
             self.ring_shape.set_dt(dt)
-        for c in range(self.S - self.n_fibers):
+        for b, c in ti.ndrange(self.batch, (self.S - self.n_fibers, self.n_solved)):
+            self.rest_now[b, c] = self.rest[c]
+        for c in range(self.n_solved):
             alpha = self.compliance[c] / (dt * dt)
             w = self.inv_mass[self.ends[c][0]] + self.inv_mass[self.ends[c][1]]
             self.alpha[c] = alpha
@@ -816,7 +833,7 @@ class Body:
         The restart brings it back."""
         for i in range(self.N):
             self.x_alt[b, i] = self.x[b, i]  # the predicted positions, x~ (x_alt is free until the fibers)
-        for c in range(self.S - self.n_fibers):
+        for c in range(self.n_solved):
             self.lam[b, c] = 0.0
         for sweep in range(self.soft_passes):
             if sweep > 0 and sweep == self.soft_passes // 2:
@@ -830,7 +847,7 @@ class Body:
         grad C(x) lambda, each spring's along its direction now (``corr``), the nodes moved
         item by item in the sweep's colours (so that the restart is its own mirror
         image, as a sweep is)."""
-        for c in range(self.S - self.n_fibers):
+        for c in range(self.n_solved):
             self.corr[b, c] = self.multiplier_move(b, c)
         for i in range(self.N):
             self.x[b, i] = self.x_alt[b, i]
@@ -978,7 +995,8 @@ class Body:
                 for k in range(self.rings):
                     ring_work += self.ring_shape.match(self, b, k)
                 work += ring_work
-            self.fibers_mirrored(b, fiber_alpha)
+            if ti.static(not self.fibers_swept):
+                self.fibers_mirrored(b, fiber_alpha)
             for i in range(self.N):
                 self.clear_contact_node(b, i)
             if ti.static(self.arcs):  # the rings' lowest points first, then any node still in the ground

@@ -17,8 +17,9 @@ item changes:
   differs by more than rounding: each fiber reads what the fibers before it moved). The
   mirrored sweep (``Body.fibers_mirrored``) runs the mirror image of each colour, as
   the fused one does;
-- the "xpbd" solver's sweeps run colour by colour as well (``sweep_order.mirror_colouring``:
-  no two items of a colour share a node), in the order the fused schedule runs them;
+- the "xpbd" solver's sweeps (its soft springs and fibers together) run colour by
+  colour as well (``sweep_order.mirror_colouring``: no two items of a colour share a
+  node), in the order the fused schedule runs them;
 - the arcs' contact runs ring by ring (one thread a ring: it finds the arc that holds
   the ring's lowest point, then projects that one, as the fused schedule does);
 - the actuators' work is summed per worm by one thread, spring by spring, in f64, as the
@@ -161,12 +162,12 @@ class WideSteps:
         if ti.static(self.body.xpbd):  # the xpbd sweeps and restarts (Body._soft_springs_xpbd), colour by colour
             for b, i in ti.ndrange(B, N):
                 self.body.x_alt[b, i] = self.body.x[b, i]
-            for b, c in ti.ndrange(B, self.nsoft):
+            for b, c in ti.ndrange(B, self.body.n_solved):
                 self.body.lam[b, c] = 0.0
             spans = ti.static(self.soft_colour_spans)
             for sweep in ti.static(range(self.body.soft_passes)):
                 if ti.static(sweep > 0 and sweep == self.body.soft_passes // 2):  # the restart (Body.restart_positions)
-                    for b, c in ti.ndrange(B, self.nsoft):
+                    for b, c in ti.ndrange(B, self.body.n_solved):
                         self.body.corr[b, c] = self.body.multiplier_move(b, c)
                     for b, i in ti.ndrange(B, N):
                         self.body.x[b, i] = self.body.x_alt[b, i]
@@ -184,21 +185,22 @@ class WideSteps:
                 for k in range(self.body.rings):
                     w += self.ring_work[b, k]
                 self.work_acc[b] = self.work_acc[b] + w
-        # the fibers, colour by colour, and the mirrored sweep beside (Body.fibers_mirrored)
-        for b, i in ti.ndrange(B, N):
-            self.body.x_alt[b, i] = self.body.x[b, i]
-        # alpha in each loop: a statement between the loops would be a serial task of its
-        # own, a launch a substep on a GPU
-        for _pass in ti.static(range(self.body.fiber_passes)):
-            for colour in ti.static(range(len(self.colour_spans))):
-                lo, hi = ti.static(self.colour_spans[colour])
-                for b, k in ti.ndrange(B, (lo, hi)):
-                    alpha = self.body.geometry.params.fiber_compliance / (dt * dt)
-                    c = self.fiber_by_colour[k]
-                    self.body.solve_fiber(self.body.x, b, self.nsoft + c, alpha)
-                    self.body.solve_fiber(self.body.x_alt, b, self.nsoft + self.body.fiber_mirror[c], alpha)
-        for b, i in ti.ndrange(B, N):
-            self.body.x[b, i] = 0.5 * (self.body.x_alt[b, i] + self.body.x[b, i])
+        if ti.static(not self.body.fibers_swept):
+            # the fibers, colour by colour, and the mirrored sweep beside (Body.fibers_mirrored)
+            for b, i in ti.ndrange(B, N):
+                self.body.x_alt[b, i] = self.body.x[b, i]
+            # alpha in each loop: a statement between the loops would be a serial task of
+            # its own, a launch a substep on a GPU
+            for _pass in ti.static(range(self.body.fiber_passes)):
+                for colour in ti.static(range(len(self.colour_spans))):
+                    lo, hi = ti.static(self.colour_spans[colour])
+                    for b, k in ti.ndrange(B, (lo, hi)):
+                        alpha = self.body.geometry.params.fiber_compliance / (dt * dt)
+                        c = self.fiber_by_colour[k]
+                        self.body.solve_fiber(self.body.x, b, self.nsoft + c, alpha)
+                        self.body.solve_fiber(self.body.x_alt, b, self.nsoft + self.body.fiber_mirror[c], alpha)
+            for b, i in ti.ndrange(B, N):
+                self.body.x[b, i] = 0.5 * (self.body.x_alt[b, i] + self.body.x[b, i])
         for b, i in ti.ndrange(B, N):
             self.body.clear_contact_node(b, i)
         if ti.static(self.body.arcs):

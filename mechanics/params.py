@@ -38,11 +38,14 @@ END_CAP_CHORDS = ("quarter", "disc")
 #   suite and the feedback not yet calibrated on it): each soft spring given the
 #   stiffness one "jacobi" pass gives it at that solver's substep, omega / (compliance
 #   + w dt^2), as a compliance of its own, then
-#   ``soft_passes`` Gauss-Seidel sweeps that carry each spring's multiplier from sweep to
-#   sweep (XPBD, Macklin et al. 2016), the positions restarted half-way through them from
-#   the predicted ones and the multipliers (backward Euler's primal equation), which
-#   brings them to the implicit step of those springs; swept in colours closed under the
-#   mirror (mechanics/sweep_order.py), so one sweep is its own mirror image: 1 ms.
+#   ``soft_passes`` Gauss-Seidel sweeps over them and the fibers (at the fibers' own
+#   compliance) that carry each spring's multiplier from sweep to sweep (XPBD, Macklin et
+#   al. 2016), the positions restarted half-way through them from the predicted ones and
+#   the multipliers (backward Euler's primal equation), which brings the soft springs to
+#   their implicit step; swept in colours closed under the mirror
+#   (mechanics/sweep_order.py), so one sweep is its own mirror image: 1 ms. The fibers in
+#   the same sweeps, not after them, keep the field's turn (CALIBRATION.md, "One solve
+#   for the soft springs and the fibers").
 SOLVERS = ("jacobi", "shape", "gauss_seidel", "xpbd")
 SOLVER_SUBSTEP = {"jacobi": 2.5e-4, "shape": 1e-3, "gauss_seidel": 1e-3, "xpbd": 1e-3}  # s
 # the soft springs' passes or sweeps a config gets with its solver unless it gives

@@ -1,5 +1,5 @@
-"""Orders in which the soft springs are swept one after the other, chosen so that a sweep
-has no handedness.
+"""Orders in which the springs the solver takes are swept one after the other, chosen so
+that a sweep has no handedness.
 
 A Gauss-Seidel sweep in the springs' own order is not its own mirror image (y -> -y): the
 residual of an unconverged sweep turns the braid one way (mechanics/CALIBRATION.md,
@@ -17,8 +17,9 @@ from .geometry import BodyGeometry
 
 
 def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
-    """(nsoft,) int: for each soft spring (the springs before the fibers), the soft spring
-    that is its mirror image under y -> -y (the same kind, the mirrored nodes)."""
+    """(nsoft,) int: for each of the first ``nsoft`` springs of the solve order (the soft
+    springs, the springs before the fibers; all of them for "xpbd"), the spring among
+    them that is its mirror image under y -> -y (the same kind, the mirrored nodes)."""
     m = g.mirror_nodes
     index = {}
     for c in range(nsoft):
@@ -34,7 +35,7 @@ def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
 
 
 def mirror_colouring(g: BodyGeometry, nsoft: int) -> tuple[np.ndarray, list[int]]:
-    """The soft springs as items in colours: (items, starts). ``items`` (n, 2) int32,
+    """The first ``nsoft`` springs (``soft_mirror``'s) as items in colours: (items, starts). ``items`` (n, 2) int32,
     each a spring and -1, or a spring and its mirror image where the two share a node
     (a node on the mirror plane: they are projected together, both from the same
     positions, Jacobi-like, so that neither goes first); colour k is

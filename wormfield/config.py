@@ -211,6 +211,10 @@ class Config:
             out.append(f"body.soft_passes = {self.body.soft_passes} with body.solver = {solver!r}, which holds the "
                        f"crawl's loaded rings still from {SOLVER_PASSES[solver]}: with fewer they creep "
                        "(mechanics/CALIBRATION.md, \"A whole-body solve at 1 ms\")")
+        if solver == "xpbd" and self.body.fiber_passes != BodyParams().fiber_passes:
+            out.append(f"body.fiber_passes = {self.body.fiber_passes} set, but body.solver = 'xpbd' sweeps the "
+                       "fibers with the soft springs, body.soft_passes times a substep: fiber_passes is read by "
+                       "the other solvers only")
         return out
 
 

@@ -5,8 +5,8 @@ removed at a time (an empty replacement), microseconds per substep.
 
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
 Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
-rings' shape matching (``--solver shape``), the fibers' mirrored
-Gauss-Seidel sweeps, the ground contact (the nodes', and the rings' arcs). A
+rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sweeps
+(with xpbd the fibers are in its sweeps, and counted with them), the ground contact (the nodes', and the rings' arcs). A
 part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
@@ -77,6 +77,9 @@ def main() -> int:
     parts = [("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
              ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
              ("without node contact", NoContact), ("without arc contact", NoArcContact)]
+    if a.solver == "xpbd":  # its fibers are swept with the soft springs
+        parts = [(name, cls) for name, cls in parts if cls is not NoFibers]
+        parts[3] = ("without soft springs and fibers", NoSoftSprings)
     if a.solver == "shape":
         @ti.data_oriented
         class NoRingShape(Body):
@@ -102,7 +105,7 @@ def main() -> int:
         us = 1e6 / rate(body.step, 8, 1.0)
         full = us if full is None else full
         share = "" if cls is Body else f"  ({100 * (full - us) / full:4.1f} %)"
-        print(f"  {name:>22} {us:6.1f}{share}")
+        print(f"  {name:>31} {us:6.1f}{share}")
     return 0
 
 

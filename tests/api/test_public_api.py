@@ -230,6 +230,8 @@ def test_the_soft_springs_passes_follow_the_solver_unless_given():
     with pytest.raises(wormfield.ConfigError, match=r"body.soft_passes = 16: must be an integer in \[1, 8\] with"):
         wormfield.load_config(overrides=["body.soft_passes=16"])  # Jacobi passes unroll when compiled
     assert wormfield.load_config(overrides=['body.solver="xpbd"', "body.soft_passes=16"]).body.soft_passes == 16
+    (w,) = wormfield.load_config(overrides=['body.solver="xpbd"', "body.fiber_passes=4"]).warnings()
+    assert w.startswith("body.fiber_passes = 4 set, but body.solver = 'xpbd' sweeps the fibers")
 
 
 def test_settings_the_control_mode_never_reads_are_warned_and_a_channel_narrower_than_the_body_refused():

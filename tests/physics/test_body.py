@@ -277,8 +277,11 @@ def elastic_energy(b, g, x, squeeze=0.0):
     per substep acts as a spring of stiffness omega / (alpha + (w_i + w_j) dt^2) (omega the
     Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel); the xpbd
     solver's soft springs hold that stiffness at the Jacobi solver's substep whatever
-    its own (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"). Rest lengths
-    under a uniform circumferential activation ``squeeze``."""
+    its own (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"). Its fibers, swept
+    with them and far from converged (their stretch at 1 / compliance would count a
+    thousand times the tension the sweeps apply), hold the energy of the tension their
+    multipliers carry, compliance (lambda / dt^2)^2 / 2, the tension ``Body.spring_work``
+    reads. Rest lengths under a uniform circumferential activation ``squeeze``."""
     p = g.params
     rest = g.rest_lengths.copy()
     rings = (g.kinds == RING) | (g.kinds == RING_BEND)
@@ -295,7 +298,10 @@ def elastic_energy(b, g, x, squeeze=0.0):
     dt = np.where(fiber | (p.solver != "xpbd"), b.dt, SOLVER_SUBSTEP["jacobi"])
     w = 1.0 / g.node_mass
     k = omega / (comp + (w[g.springs[:, 0]] + w[g.springs[:, 1]]) * dt ** 2)
-    return float((0.5 * k * stretch ** 2).sum())
+    energy = 0.5 * k * stretch ** 2
+    if b.fibers_swept:
+        energy[fiber] = 0.5 * comp[fiber] * (b.lam.to_numpy()[0][fiber] / b.dt ** 2) ** 2
+    return float(energy.sum())
 
 
 def kinetic_energy(g, v):
@@ -311,10 +317,10 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores(solver, dt):
     (``Body.spring_work``); the tension after the change would add stiffness x change^2
     a substep (counted so: 22 % of E over 5 s and 11 % over 10 s with Jacobi, a lag's
     1 / T, and 3.2x E with xpbd at 1 ms and one sweep). Measured (f64): Jacobi -0.2 %
-    (5 s) and +0.1 % (2 s); xpbd (four sweeps) -1.0 % at 1 ms and -0.8 % at 0.5 ms, within
-    0.15 % over both ramps, so not the ramp's rate.
+    (5 s) and +0.1 % (2 s); xpbd (four sweeps, the fibers in them) -0.9 % at 1 ms and
+    -0.4 % at 0.5 ms, within 0.2 % over both ramps, so not the ramp's rate.
     Asserted: within 1 % for Jacobi, 3 % for xpbd (whose tension is its multipliers',
-    while this energy is read from the positions after the fibers' pass), and the two
+    while its soft springs' energy is read from the positions), and the two
     ramps within 0.5 % of each other (0.3 % measured, Jacobi), so no rate-dependent loss
     hides in it. The ring-matching solver's rings hold an energy of their own, which
     ``elastic_energy`` does not count (mechanics/CALIBRATION.md, "The solver")."""

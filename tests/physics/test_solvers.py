@@ -11,7 +11,7 @@ import taichi as ti
 from wormfield.mechanics import observe, prescribed, terrain
 from wormfield.mechanics.body import Body, chebyshev_weights
 from wormfield.mechanics.sweep_order import mirror_colouring, soft_mirror
-from wormfield.mechanics.geometry import build, placed
+from wormfield.mechanics.geometry import FIBER, build, placed
 from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams, ContactParams
 from wormfield.mechanics.ring_shape import ring_rest_offsets, shape_share
 
@@ -137,17 +137,16 @@ def jacobi_pass(x, springs, rest, den, w, omega):
 
 def soft_stage(solver: dict, dt: float = SUBSTEP):
     """A perturbed body's soft springs solved once by ``Stages.soft`` at substep ``dt``:
-    (params, geometry, body, start, (the soft springs, their rest lengths now, the
-    projections' denominators, the nodes' inverse masses)) for a NumPy implementation
-    to redo."""
+    (params, geometry, body, start, (the springs it solves: the soft ones, with "xpbd"
+    the fibers too; their rest lengths now, the projections' denominators, the nodes'
+    inverse masses)) for a NumPy implementation to redo."""
     p = BodyParams(**solver)
     g = build(p)
     b = Stages(g, dt=dt)
     x0 = perturbed(g)
     b.reset(x0)
     b.soft()
-    nsoft = g.n_springs - len(g.fiber_mirror)
-    numpy_inputs = (g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft], b.jacobi_denominator.to_numpy(),
+    numpy_inputs = (g.springs[:b.n_solved], b.rest_now.to_numpy()[0], b.jacobi_denominator.to_numpy(),
                     1.0 / g.node_mass)
     return p, g, b, x0, numpy_inputs
 
@@ -189,11 +188,13 @@ def test_the_gauss_seidel_sweeps_equal_two_numpy_sweeps_averaged():
     np.testing.assert_allclose(b.positions()[0], expected, rtol=0, atol=1e-14)
 
 
-def test_the_mirror_colouring_holds_every_spring_once_in_independent_mirror_closed_colours():
-    """Each soft spring in one item; no two items of a colour share a node; a colour holds
-    its springs' mirror images; a pair item is a spring and its image that share a node."""
+@pytest.mark.parametrize("fibers", [False, True])
+def test_the_mirror_colouring_holds_every_spring_once_in_independent_mirror_closed_colours(fibers):
+    """Each of the springs coloured (the soft ones; with the fibers, as "xpbd" sweeps them)
+    in one item; no two items of a colour share a node; a colour holds its springs'
+    mirror images; a pair item is a spring and its image that share a node."""
     g = build(BodyParams())
-    nsoft = g.n_springs - len(g.fiber_mirror)
+    nsoft = g.n_springs if fibers else g.n_springs - len(g.fiber_mirror)
     items, starts = mirror_colouring(g, nsoft)
     mirror = soft_mirror(g, nsoft)
     held = items[items >= 0]
@@ -207,7 +208,8 @@ def test_the_mirror_colouring_holds_every_spring_once_in_independent_mirror_clos
                 assert mirror[c] == m and set(g.springs[c]) & set(g.springs[m])
         nodes = [set(g.springs[c]) | (set(g.springs[m]) if m >= 0 else set()) for c, m in colour]
         assert sum(len(n) for n in nodes) == len(set().union(*nodes))
-    assert len(starts) - 1 <= 16  # 14 as built: a node has up to 13 soft springs
+    # first fit: 14 colours as built (a node has up to 13 soft springs), 16 with the fibers (15)
+    assert len(starts) - 1 <= (18 if fibers else 16)
 
 
 def test_the_xpbd_sweeps_and_restarts_equal_numpys():
@@ -253,30 +255,36 @@ def test_the_xpbd_sweeps_and_restarts_equal_numpys():
 
 
 def test_the_xpbd_sweeps_converge_to_the_implicit_step_at_the_calibrated_stiffness():
-    """Backward Euler of the soft springs from a perturbed start x0 minimises
-    1/2 sum m |x - x0|^2 + sum C^2 / (2 alpha), alpha = compliance / dt^2 (Macklin et al.
-    2016), with each spring's compliance the one a "jacobi" pass realises at its substep,
-    (c + w dt_J^2) / omega (a NumPy recomputation from the parameters). In the linear
-    regime (nodes 2 um off their rest places) 48 sweeps at 1 ms leave the minimum's
-    gradient below 1e-4 of its terms' size (measured: 0.16 after 4 sweeps, 6e-2 after 8,
-    3e-5 after 32, 2.5e-5 after 48). Farther off it stays at the size of the springs'
-    rotation: XPBD moves each node along the spring's direction at the time of its
-    projection, not the final one (2.5 % at 2 mm)."""
-    p = BodyParams(solver="xpbd", soft_passes=48)
+    """Backward Euler of the mesh (the soft springs and the fibers, one solve) from a
+    perturbed start x0 minimises 1/2 sum m |x - x0|^2 + sum C^2 / (2 alpha), alpha =
+    compliance / dt^2 (Macklin et al. 2016), with each soft spring's compliance the one a
+    "jacobi" pass realises at its substep, (c + w dt_J^2) / omega, the fibers' their own
+    (a NumPy recomputation from the parameters). In the linear regime (nodes 2 um off
+    their rest places) 48 sweeps at 1 ms leave the minimum's gradient below 1e-4 of its
+    terms' size, with fibers of compliance 1e-4 m/N (measured: 0.26 after 4 sweeps, 0.11
+    after 8, 5e-4 after 32, 1.5e-5 after 48). At their own 1e-7 the system is too stiff
+    for sweeps to converge (the gradient 290x the inertia's size after 4, 23x after 64,
+    though the fibers' strain halves): the body's sweeps interleave the fibers with the
+    soft springs, they do not solve the fibers' forces (mechanics/CALIBRATION.md, "One
+    solve for the soft springs and the fibers"). Farther off it stays at the size of the
+    springs' rotation: XPBD moves each node along the spring's direction at the time of
+    its projection, not the final one."""
+    p = BodyParams(solver="xpbd", soft_passes=48, fiber_compliance=1e-4)
     g = build(p)
     b = Stages(g, dt=1e-3)
     x0 = perturbed(g, scale=2e-6)
     b.reset(x0)
     b.soft()
-    nsoft = g.n_springs - len(g.fiber_mirror)
-    springs, rest, w = g.springs[:nsoft], b.rest_now.to_numpy()[0, :nsoft], 1.0 / g.node_mass
-    nsoft = len(springs)
+    assert b.n_solved == g.n_springs  # the fibers in the same solve
+    springs, rest, w = g.springs, b.rest_now.to_numpy()[0], 1.0 / g.node_mass
     c = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance, p.ring_bending_compliance,
-                  p.longitudinal_compliance])[g.kinds[:nsoft]]
-    c[g.cap_chords[:nsoft]] = p.end_cap_compliance
+                  p.longitudinal_compliance])[g.kinds]
+    c[g.cap_chords] = p.end_cap_compliance
     pair = w[springs[:, 0]] + w[springs[:, 1]]
-    alpha = (c + pair * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega / 1e-3 ** 2
+    fiber = g.kinds == FIBER  # the fibers at their own compliance; the soft springs at the calibrated one
+    alpha = np.where(fiber, c, (c + pair * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega) / 1e-3 ** 2
     np.testing.assert_allclose(b.alpha.to_numpy(), alpha, rtol=1e-12)
+    np.testing.assert_array_equal(rest[fiber], g.rest_lengths[fiber])
     x = b.positions()[0]
     d = x[springs[:, 0]] - x[springs[:, 1]]
     length = np.linalg.norm(d, axis=1)
