@@ -4,6 +4,7 @@ other solvers solve them: how much of the neural turn does the split cost at 1 m
     python studies/body/probe_split.py [--blocks R] [--block-sweeps L] [--duration 30]
         [--precision f32] [--set KEY=VALUE ...]
     python studies/body/probe_split.py --swept [...]
+    python studies/body/probe_split.py --time [--precision f64]
 
 The xpbd body sweeps its fibers with its soft springs, one solve
 (``Body.fibers_in_sweeps``). Split, as the other solvers are, a substep solves the
@@ -14,7 +15,9 @@ springs' solve had placed, and the soft springs never see it within the substep,
 operator split whose error grows with the substep. Here the fibers' pass is followed by
 R - 1 more blocks of L xpbd sweeps (the multipliers carried on) and one more fibers'
 pass, so that R = 1 is the split and a larger R brings the two solves toward their joint
-solution. ``--swept``: the body as it is, the fibers in the sweeps.
+solution. ``--swept``: the body as it is, the fibers in the sweeps. ``--time``: the bare
+body's substep at 1 ms (flat ground, half activation), split (R = 1) and swept, timed
+side by side (``experiments.perf.rates``: the best of alternated windows).
 
 The neural turn of ``probe_roll.py`` (command 0.8, the suite's field noise) is run with
 the options given; printed every 2.5 s, the heading change and the roll (deg), then the
@@ -60,11 +63,33 @@ def split_body_class(blocks: int, block_sweeps: int):
     return SplitBody
 
 
+def time_substeps(precision: str) -> int:
+    """The bare body's substep at 1 ms, split and swept, microseconds side by side."""
+    from wormfield.experiments.perf import rates
+    from wormfield.mechanics import terrain
+    from wormfield.mechanics.body import Body
+    from wormfield.mechanics.geometry import build, placed
+    from wormfield.mechanics.params import SOLVER_PASSES, SOLVER_SUBSTEP, BodyParams
+
+    g = build(BodyParams(solver="xpbd", soft_passes=SOLVER_PASSES["xpbd"]))
+    steps = []
+    for cls in (split_body_class(1, 1), Body):
+        body = cls(g, dt=SOLVER_SUBSTEP["xpbd"])
+        body.reset(placed(g, terrain.flat()))
+        body.set_activation(0.5, 0.3)
+        body.step(1)  # compile
+        steps.append(body.step)
+    split, swept = (1e6 / r for r in rates(steps, [8, 8], 8.0, windows=8))
+    print(f"xpbd at 1 ms, {precision}, us a substep: split {split:.1f}, swept {swept:.1f} ({swept / split:.3f}x)")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--blocks", type=int, default=1, help="soft-springs-and-fibers blocks a substep (1: the split)")
     ap.add_argument("--block-sweeps", type=int, default=2, help="xpbd sweeps in each block after the first")
     ap.add_argument("--swept", action="store_true", help="the body as it is: the fibers in the xpbd sweeps")
+    ap.add_argument("--time", action="store_true", help="time a substep, split and swept, side by side")
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--precision", default="f32", choices=["f32", "f64"])
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -83,6 +108,8 @@ def main() -> int:
     from wormfield.mechanics.geometry import FIBER
     from wormfield.simulation import Simulation
 
+    if a.time:
+        return time_substeps(a.precision)
     if not a.swept:
         body_module.Body = split_body_class(a.blocks, a.block_sweeps)
     sets = ['body.solver="xpbd"', *a.set]
