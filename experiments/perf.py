@@ -166,7 +166,9 @@ def body_rows(quick: bool = False) -> list[dict]:
     """Substeps per second of the braided-mesh body crawling under a prescribed wave on
     flat ground, per solver at its calibrated substep: simulated seconds per wall second,
     nanoseconds per spring-substep and per node-substep, and the fraction of the bound (one
-    serial pass over the springs, ``_stream_springs``, timed beside) a substep reaches."""
+    serial pass over the springs, ``_stream_springs``) a substep reaches. Every case and
+    its bound timed in turn in one ``rates`` call, so that the ratios between the cases
+    see the same spells of the machine as each case and its bound do."""
 
     from wormfield.mechanics import prescribed
     from wormfield.mechanics.body import Body
@@ -174,7 +176,7 @@ def body_rows(quick: bool = False) -> list[dict]:
     from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
 
     seconds = 0.5 if quick else 2.0
-    rows = []
+    built = []
     for name, case, dt in BODY_CASES:
         p = BodyParams(**case)
         t0 = time.perf_counter()
@@ -189,7 +191,12 @@ def body_rows(quick: bool = False) -> list[dict]:
             _stream_springs(bound.x, bound.ends, n)
 
         one_pass(1)
-        per_s, bound_per_s = rates([body.step, one_pass], [10, 10], seconds)  # substeps a second
+        built.append((name, p, body, compile_s, one_pass))
+    steps = [f for _, _, body, _, one_pass in built for f in (body.step, one_pass)]
+    per_second = rates(steps, [10] * len(steps), seconds)  # substeps (or passes) a second
+    rows = []
+    for k, (name, p, body, compile_s, _) in enumerate(built):
+        per_s, bound_per_s = per_second[2 * k], per_second[2 * k + 1]
         rows.append(dict(case=name, solver=p.solver, nodes=p.rings * p.strands, springs=body.S, dt=body.dt,
                          compile_s=compile_s, substeps_s=per_s, realtime=per_s * body.dt,
                          ns_spring_substep=1e9 / (per_s * body.S), ns_node_substep=1e9 / (per_s * body.N),
