@@ -137,10 +137,11 @@ class Body:
         assert np.all(g.kinds[self.S - self.n_fibers:] == FIBER), "fibers must come last in the solve order"
         # the springs the soft solve takes (the first n_solved of the solve order): the soft
         # springs; with "xpbd" the fibers too, in the same sweeps with their own compliance
-        # and multipliers, one backward-Euler solve for the whole mesh (solving the fibers
-        # after the soft springs, as the others do, is a split whose error grows with the
-        # substep: at 1 ms it cost a fifth of the neural turn, mechanics/CALIBRATION.md,
-        # "One solve for the soft springs and the fibers")
+        # and multipliers, the whole mesh in one solve toward backward Euler (the stiff
+        # fibers far from converged in it). Solving the fibers after the soft springs, as
+        # the others do, is a split whose error grows with the substep: at 1 ms it cost a
+        # fifth of the neural turn (mechanics/CALIBRATION.md, "One solve for the soft
+        # springs and the fibers")
         self.fibers_swept = self.xpbd and self.fibers_in_sweeps
         self.n_solved = self.S if self.fibers_swept else self.S - self.n_fibers
         self.dtype = device.np_float()

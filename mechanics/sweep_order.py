@@ -35,13 +35,14 @@ def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
 
 
 def mirror_colouring(g: BodyGeometry, nsoft: int) -> tuple[np.ndarray, list[int]]:
-    """The first ``nsoft`` springs (``soft_mirror``'s) as items in colours: (items, starts). ``items`` (n, 2) int32,
-    each a spring and -1, or a spring and its mirror image where the two share a node
-    (a node on the mirror plane: they are projected together, both from the same
-    positions, Jacobi-like, so that neither goes first); colour k is
-    ``items[starts[k]:starts[k + 1]]``. No two items of a colour share a node, so a
-    colour's items may run in any order or at once, and every colour holds each of its
-    springs' mirror images, so a sweep colour after colour is its own mirror image.
+    """The first ``nsoft`` springs (``soft_mirror``'s) as items in colours: (items,
+    starts). ``items`` (n, 2) int32, each a spring and -1, or a spring and its mirror
+    image where the two share a node (a node on the mirror plane: they are projected
+    together, both from the same positions, Jacobi-like, so that neither goes first);
+    colour k is ``items[starts[k]:starts[k + 1]]``. No two items of a colour share a
+    node, so a colour's items may run in any order or at once, and every colour holds
+    each of its springs' mirror images, so a sweep colour after colour is its own mirror
+    image.
     First-fit colouring of the mirror pairs in the springs' order (deterministic)."""
     mirror = soft_mirror(g, nsoft)
     springs = g.springs[:nsoft]

@@ -19,7 +19,10 @@ the fibers, the contact, the damping) the body's own stages, as ``Body.advance_w
 runs them. ``xpbd``: the same springs by the xpbd solver's sweeps (``--sweeps``);
 ``restart:B:R``: the xpbd sweeps with R primal restarts, B sweeps before each and B
 after (``restarted_body_class``); ``jacobi``: the calibrated body. Each row's wall time
-of the turn (the implicit one's is its host solve, about 15 ms a substep).
+of the turn (the implicit one's is its host solve, about 15 ms a substep). The study is
+of the soft springs' solve: its xpbd bodies solve the fibers after it
+(``Body.fibers_in_sweeps = False``), as the solver did when its results were made; the
+solver sweeps them with the soft springs (``probe_split.py``).
 """
 
 import argparse
@@ -41,6 +44,8 @@ def implicit_body_class():
 
     @ti.data_oriented
     class ImplicitBody(Body):
+        fibers_in_sweeps = False  # the soft springs' solve alone, the fibers after it
+
         def step(self, n: int = 1) -> None:
             dt, *friction = self.friction_args()
             self._begin()
@@ -159,6 +164,19 @@ def implicit_body_class():
     return ImplicitBody
 
 
+def split_body_class():
+    """The xpbd body with its fibers solved after its sweeps (the study's, above)."""
+    import taichi as ti
+
+    from wormfield.mechanics.body import Body
+
+    @ti.data_oriented
+    class SplitBody(Body):
+        fibers_in_sweeps = False
+
+    return SplitBody
+
+
 def restarted_body_class(between: int, restarts: int):
     """A Body of the xpbd solver with another schedule of its primal restarts
     (``Body.restart_positions``): ``restarts`` times, ``between`` sweeps and a restart;
@@ -169,6 +187,8 @@ def restarted_body_class(between: int, restarts: int):
 
     @ti.data_oriented
     class RestartedBody(Body):
+        fibers_in_sweeps = False
+
         @ti.func
         def _soft_springs_xpbd(self, b):
             for i in range(self.N):
@@ -204,7 +224,7 @@ def run(variant: str, dt: float, duration: float, sweeps: int) -> tuple[float, f
     if variant.startswith("restart:"):
         cls = restarted_body_class(*(int(v) for v in variant.split(":")[1:]))
     else:
-        cls = implicit_body_class() if variant == "implicit" else Body
+        cls = implicit_body_class() if variant == "implicit" else split_body_class() if solver == "xpbd" else Body
     out = []
     for pattern in ("turn", "wave"):
         ground = terrain.flat()

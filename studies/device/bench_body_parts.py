@@ -6,8 +6,8 @@ removed at a time (an empty replacement), microseconds per substep.
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
 Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
 rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sweeps
-(with xpbd the fibers are in its sweeps, and counted with them), the ground contact (the nodes', and the rings' arcs). A
-part's cost is the full substep's time less the time without it (the bodies without a
+(with xpbd the fibers are in its sweeps, and counted with them), the ground contact
+(the nodes', and the rings' arcs). A part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
 
