@@ -211,10 +211,6 @@ class Config:
             out.append(f"body.soft_passes = {self.body.soft_passes} with body.solver = {solver!r}, which holds the "
                        f"crawl's loaded rings still from {SOLVER_PASSES[solver]}: with fewer they creep "
                        "(mechanics/CALIBRATION.md, \"A whole-body solve at 1 ms\")")
-        if solver == "xpbd" and self.body.fiber_passes != BodyParams().fiber_passes:
-            out.append(f"body.fiber_passes = {self.body.fiber_passes} set, but body.solver = 'xpbd' sweeps the "
-                       "fibers with the soft springs, body.soft_passes times a substep: fiber_passes is read by "
-                       "the other solvers only")
         return out
 
 
@@ -228,14 +224,27 @@ class Config:
         "step": ("height", "at_x"), "rough": ("rms", "correlation", "end_x"),
         "channel": ("width", "height"), "bend": ("width", "height", "radius", "at_x", "angle_deg"),
         "patch": ("friction_scale", "at_x", "length")}
+    # the body's keys only some solvers read (mechanics/body.py): (those solvers, what the
+    # others do instead)
+    SOLVER_ONLY: ClassVar[dict] = {
+        "fiber_passes": (("jacobi", "shape", "gauss_seidel"),
+                         "sweeps the fibers with the soft springs, body.soft_passes times a substep"),
+        "chebyshev_rho": (("jacobi", "shape"), "runs no Jacobi passes to weight"),
+        "sor_omega": (("gauss_seidel",), "runs no Gauss-Seidel sweep to over-relax"),
+        "ring_shape_stiffness": (("shape",), "matches no ring to its shape")}
     # what only the feedback reads: with sensors.feedback off nothing is injected
     FEEDBACK_ONLY: ClassVar[tuple] = ("strain_Ia", "strain_Ip", "contact_Ia", "contact_Ip", "head_pitch",
                                       "head_hold", "delay", "around")
 
     def _unused(self) -> list[str]:
-        """Settings given that the run never reads: the control mode's, the terrain
-        kind's, the feedback's when it is off."""
+        """Settings given that the run never reads: the control mode's, the body
+        solver's, the terrain kind's, the feedback's when it is off."""
         out = self._unused_by_mode()
+        solver, default = self.body.solver, BodyParams()
+        for key, (readers, instead) in self.SOLVER_ONLY.items():
+            if solver not in readers and getattr(self.body, key) != getattr(default, key):
+                out.append(f"body.{key} = {getattr(self.body, key)!r} set, but body.solver = {solver!r} {instead}: "
+                           f"{key} is read by {', '.join(map(repr, readers))} only")
         t, kind = self.terrain, self.terrain.kind
         given = [f.name for f in dataclasses.fields(Terrain) if f.name not in ("kind", "seed") + self.TERRAIN_READS[kind]
                  and getattr(t, f.name) != getattr(Terrain(), f.name)]

@@ -29,6 +29,7 @@ import argparse
 import math
 
 import numpy as np
+from probe_split import split_body_class  # the xpbd body with its fibers after its sweeps
 
 
 TOLERANCE = 1e-5  # the minimiser's gradient against its inertial term (projected Newton: linear, ~25x an iteration)
@@ -164,19 +165,6 @@ def implicit_body_class():
     return ImplicitBody
 
 
-def split_body_class():
-    """The xpbd body with its fibers solved after its sweeps (the study's, above)."""
-    import taichi as ti
-
-    from wormfield.mechanics.body import Body
-
-    @ti.data_oriented
-    class SplitBody(Body):
-        fibers_in_sweeps = False
-
-    return SplitBody
-
-
 def restarted_body_class(between: int, restarts: int):
     """A Body of the xpbd solver with another schedule of its primal restarts
     (``Body.restart_positions``): ``restarts`` times, ``between`` sweeps and a restart;
@@ -224,7 +212,7 @@ def run(variant: str, dt: float, duration: float, sweeps: int) -> tuple[float, f
     if variant.startswith("restart:"):
         cls = restarted_body_class(*(int(v) for v in variant.split(":")[1:]))
     else:
-        cls = implicit_body_class() if variant == "implicit" else split_body_class() if solver == "xpbd" else Body
+        cls = implicit_body_class() if variant == "implicit" else split_body_class(1, 1) if solver == "xpbd" else Body
     out = []
     for pattern in ("turn", "wave"):
         ground = terrain.flat()
