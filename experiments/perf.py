@@ -8,13 +8,13 @@
   kernels), compile time apart from steady state, and the convolution multiply-add rate
   reached, against this machine's BLAS multiply-add rate (an upper bound of what the
   cores can do, measured here with a matrix product);
-- body: substeps per second and simulated seconds per wall second, the default solver
-  (jacobi) against the ring-matching one (shape), each at its substep, and on a 4x finer
-  mesh;
+- body: substeps per second and simulated seconds per wall second, the solver the body
+  was calibrated on (jacobi, 0.25 ms) against the default (xpbd, 1 ms) and the
+  ring-matching one (shape), each at its substep, and on a 4x finer mesh;
   nanoseconds per spring- and node-substep, and the fraction reached of a bound timed
   beside (one serial pass over the springs);
 - coupled: the default run with and without logging (overhead, log size), and with the
-  ring-matching solver;
+  Jacobi and the ring-matching solvers;
 - first run: ``wormfield run --duration 2`` from an empty kernel cache, then warm;
 - batch: worm-seconds per wall second of B worms against B = 1, and state per worm; on a
   GPU up to 4,096 worms, the wide schedule and the fused one side by side.
@@ -31,7 +31,6 @@ import taichi as ti
 
 from wormfield.fields import FieldParams
 from wormfield.fields import kernels as K
-from wormfield.mechanics.params import SOLVER_PASSES
 
 from .. import config
 
@@ -136,13 +135,13 @@ def format_field_rows(rows, machine_gmac: float) -> str:
     return "\n".join(out)
 
 
-# the body's rows: the default solver, the ring-matching one and xpbd (its sweeps as a
-# config gives them: mechanics.params.SOLVER_PASSES), each at the substep it is
-# calibrated at (mechanics.params.SOLVER_SUBSTEP), the ring-matching one at 0.5 ms too
+# the body's rows: the solver the body was calibrated on (the ratios' baseline), the
+# ring-matching one and the default, xpbd, each with its passes and at its substep
+# (mechanics.params.SOLVER_PASSES, SOLVER_SUBSTEP), the ring-matching one at 0.5 ms too
 # (its fidelity at both: mechanics/CALIBRATION.md, "The solver") and on a 4x finer mesh;
 # each (name, BodyParams keys, substep or None for the solver's)
-BODY_CASES = [("default 12 x 28, jacobi", dict(solver="jacobi"), None), ("default 12 x 28, shape", dict(solver="shape"), None),
-              ("default 12 x 28, xpbd", dict(solver="xpbd", soft_passes=SOLVER_PASSES["xpbd"]), None),
+BODY_CASES = [("12 x 28, jacobi", dict(solver="jacobi"), None), ("12 x 28, shape", dict(solver="shape"), None),
+              ("12 x 28, xpbd (the default)", dict(solver="xpbd"), None),
               ("12 x 28, shape at 0.5 ms", dict(solver="shape"), 5e-4),
               ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56), None)]
 
@@ -225,8 +224,8 @@ def format_body_rows(rows) -> str:
 def coupled_rows(quick: bool = False) -> list[dict]:
     """The default run, with and without logging, side by side: simulated seconds per
     wall second, the logging overhead, and the file size per simulated second; and the
-    default run with the ring-matching solver (``body.solver = "shape"``) and with xpbd,
-    each at its substep, logging on."""
+    default run with the solver the body was calibrated on (``body.solver = "jacobi"``)
+    and with the ring-matching one (``"shape"``), each at its substep, logging on."""
     import os
     import tempfile
 
@@ -239,8 +238,8 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
     rows = []
     for name, logging, sets in (("default run, logging off", False, []), ("default run, logging on", True, []),
-                                ("ring-matching solver, logging on", True, ['body.solver="shape"']),
-                                ("xpbd solver, logging on", True, ['body.solver="xpbd"'])):
+                                ("jacobi solver, logging on", True, ['body.solver="jacobi"']),
+                                ("ring-matching solver, logging on", True, ['body.solver="shape"'])):
         cfg = config.load(None, [f"simulation.duration={duration}", *same, *sets])
         sim = Simulation(cfg)
         sim.control_step()  # compile outside the timings
@@ -301,8 +300,8 @@ def format_coupled_rows(rows) -> str:
     for r in rows:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
-    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the ring-matching "
-               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed, xpbd at "
+    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the Jacobi "
+               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed, the ring-matching one at "
                f"{rows[3]['vs_default']:.2f}x")
     return "\n".join(out)
 

@@ -145,6 +145,11 @@ class Body:
         self.fibers_swept = self.xpbd and self.fibers_in_sweeps
         self.n_solved = self.S if self.fibers_swept else self.S - self.n_fibers
         self.dtype = device.np_float()
+        # "xpbd": the sweep's items in colour order (a spring, and its mirror image where the
+        # two share a node); computed before any field is made, so that a mesh it cannot
+        # take leaves no tree half built
+        items, self.colour_starts = (mirror_colouring(g, self.n_solved) if self.xpbd
+                                     else (np.zeros((1, 2), np.int32), [0, 1]))
         mem = FieldGroup()  # all fields in one SNode tree (wormfield/device.py)
         # the actuators' positive work since the reset, J (f64: a sum of millions of small
         # terms). Off the CPU in a tree of its own when the other fields are f32: on
@@ -200,11 +205,8 @@ class Body:
             w = 1.0 / self.node_mass[g.springs[:nsoft, 0]] + 1.0 / self.node_mass[g.springs[:nsoft, 1]]
             compliance[:nsoft] = (compliance[:nsoft] + w * SOLVER_SUBSTEP["jacobi"] ** 2) / p.jacobi_omega
         self.compliance = self._const(compliance)
-        # "xpbd": each solved spring's multiplier over a substep's sweeps, and the sweep's
-        # items in colour order (a spring, and its mirror image where the two share a node)
+        # "xpbd": each solved spring's multiplier over a substep's sweeps
         self.lam = mem.field(float, (B, self.n_solved if self.xpbd else 1))
-        items, self.colour_starts = (mirror_colouring(g, self.n_solved) if self.xpbd
-                                     else (np.zeros((1, 2), np.int32), [0, 1]))
         self.n_items = len(items)
         self.sweep_items = mem.field(ti.i32, self.n_items, n=2, fill=items)
         # per solved spring, for this body's dt: the Jacobi projection's denominator w_i + w_j

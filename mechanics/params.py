@@ -21,11 +21,11 @@ END_CAP_CHORDS = ("quarter", "disc")
 # The body's solvers (BodyParams.solver; mechanics/body.py) and the substep each keeps the
 # calibrated body's shape at, the substep a config gets with its solver unless it gives
 # one (mechanics/CALIBRATION.md, "The solver": ``python studies/body/compare_solvers.py``):
-# - "jacobi" (the default): the soft springs alone, ``soft_passes`` relaxed Jacobi passes
-#   a substep, Chebyshev-weighted with ``chebyshev_rho``. A pass gives a soft spring the
-#   stiffness omega / (compliance + 2 w dt^2), w a node's inverse mass, so the substep
-#   caps every soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m at 0.25 ms) and the
-#   rings are as round as the substep is short: 0.25 ms;
+# - "jacobi" (the body was calibrated on it): the soft springs alone, ``soft_passes``
+#   relaxed Jacobi passes a substep, Chebyshev-weighted with ``chebyshev_rho``. A pass
+#   gives a soft spring the stiffness omega / (compliance + 2 w dt^2), w a node's inverse
+#   mass, so the substep caps every soft spring's stiffness (450 N/m at 1 ms, 7,100 N/m
+#   at 0.25 ms) and the rings are as round as the substep is short: 0.25 ms;
 # - "shape": the same Jacobi pass, then every ring matched to its actuated shape
 #   (mechanics/ring_shape.py), which holds the rings round at any substep: 1 ms, 3.6
 #   times the body's speed, and a crawl that differs from the calibrated one (its
@@ -34,8 +34,8 @@ END_CAP_CHORDS = ("quarter", "disc")
 # - "gauss_seidel": the soft springs swept in their order and in its mirror image and
 #   averaged, as the fibers are, over-relaxed by ``sor_omega`` (the fused schedule only;
 #   a study): 1 ms;
-# - "xpbd": the calibrated body solved toward backward Euler, to run it at 1 ms (the
-#   suite and the feedback not yet calibrated on it): each soft spring given the
+# - "xpbd" (the default): the calibrated body solved toward backward Euler, to run it at
+#   1 ms: each soft spring given the
 #   stiffness one "jacobi" pass gives it at that solver's substep, omega / (compliance
 #   + w dt^2), as a compliance of its own, then
 #   ``soft_passes`` Gauss-Seidel sweeps over them and the fibers (at the fibers' own
@@ -55,7 +55,8 @@ SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: 
 # the most soft passes a substep: the Jacobi passes are unrolled when the kernels compile
 # (each with its Chebyshev weight), the sweeps are a loop
 SOFT_PASSES_MAX = {"jacobi": 8, "shape": 8, "gauss_seidel": 64, "xpbd": 64}
-SUBSTEP = SOLVER_SUBSTEP["jacobi"]  # s, the default solver's: the default run's substep
+DEFAULT_SOLVER = "xpbd"
+SUBSTEP = SOLVER_SUBSTEP[DEFAULT_SOLVER]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
 # 1 ms allows, no end caps, contact at the nodes only and its mass shared equally, at
@@ -89,12 +90,14 @@ class BodyParams:
     ring_bending_compliance: float = 2e-5  # springs over two ring segments (roundness), m/N
     longitudinal_compliance: float = 2e-2  # longitudinal return springs / actuators, m/N
     jacobi_omega: float = 0.25  # relaxation of the Jacobi pass over the soft springs
-    soft_passes: int = 1  # Jacobi passes (or Gauss-Seidel sweeps) over the soft springs per substep
+    # Jacobi passes (or Gauss-Seidel sweeps) over the soft springs per substep; None: the
+    # solver's (SOLVER_PASSES)
+    soft_passes: int | None = None
     # with soft_passes > 1: the passes combined by Chebyshev's weights (Wang 2015) for this
     # estimate of the Jacobi iteration's spectral radius, in [0, 1); 0: plain passes
     chebyshev_rho: float = 0.0
     sor_omega: float = 1.0  # "gauss_seidel": over-relaxation of each projection, in (0, 2)
-    solver: str = "jacobi"  # SOLVERS: "shape" also matches each ring to its actuated shape (1 ms, faster)
+    solver: str = DEFAULT_SOLVER  # SOLVERS; each runs at its own substep (SOLVER_SUBSTEP)
     # "shape": the rings' stiffness toward their actuated shape per kg of node mass, 1/s^2
     # (a ring mode's frequency sqrt(kappa) / 2 pi; mechanics/ring_shape.py)
     ring_shape_stiffness: float = 2e6
@@ -146,6 +149,8 @@ class BodyParams:
                              f"{', '.join(map(repr, END_CAP_CHORDS))}")
         if self.solver not in SOLVERS:
             raise ConfigError(f"body.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
+        if self.soft_passes is None:  # the solver's own count, as a config without the key gets
+            object.__setattr__(self, "soft_passes", SOLVER_PASSES[self.solver])
         most = SOFT_PASSES_MAX[self.solver]
         if not isinstance(self.soft_passes, int) or isinstance(self.soft_passes, bool) or not 1 <= self.soft_passes <= most:
             raise ConfigError(f"body.soft_passes = {self.soft_passes!r}: must be an integer in [1, {most}] "
@@ -183,6 +188,11 @@ class BodyParams:
         return dataclasses.replace(base, rings=max(8, int(round(base.length / spacing)) + 1))
 
     def replace(self, **changes) -> "BodyParams":
+        """A copy with these fields changed; a new solver brings its own passes unless
+        they are given or were set apart from the old solver's."""
+        if ("solver" in changes and "soft_passes" not in changes
+                and self.soft_passes == SOLVER_PASSES[self.solver]):
+            changes["soft_passes"] = None
         return dataclasses.replace(self, **changes)
 
 

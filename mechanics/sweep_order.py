@@ -19,7 +19,9 @@ from .geometry import BodyGeometry
 def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
     """(nsoft,) int: for each of the first ``nsoft`` springs of the solve order (the soft
     springs, the springs before the fibers; all of them for "xpbd"), the spring among
-    them that is its mirror image under y -> -y (the same kind, the mirrored nodes)."""
+    them that is its mirror image under y -> -y (the same kind, the mirrored nodes), or
+    itself where the mesh has none (a mesh that is not the tube's, as the tests' rigid
+    block: the mirror is an involution, so no other spring has it for an image)."""
     m = g.mirror_nodes
     index = {}
     for c in range(nsoft):
@@ -29,7 +31,7 @@ def soft_mirror(g: BodyGeometry, nsoft: int) -> np.ndarray:
     for c in range(nsoft):
         kind, (i, j) = int(g.kinds[c]), g.springs[c]
         own = index[(kind, frozenset((int(i), int(j))))]
-        images = index[(kind, frozenset((int(m[i]), int(m[j]))))]
+        images = index.get((kind, frozenset((int(m[i]), int(m[j])))), own)
         out[c] = images[own.index(c)]  # a pair that appears twice is paired with its image in order
     return out
 

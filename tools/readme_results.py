@@ -89,7 +89,8 @@ def perf_section() -> list[str]:
            ]
     out += ["", "| body alone, solver | substep (ms) | simulated s / wall s | vs jacobi | ns per spring-substep |",
             "|---|---|---|---|---|"]
-    for r in [r for r in d["body"] if r["case"].startswith("default")]:  # the default mesh under each solver
+    # the default mesh under each solver at its own substep
+    for r in [r for r in d["body"] if r["case"].startswith("12 x 28,") and " at " not in r["case"]]:
         out.append(f"| {r['case']} | {1e3 * r['dt']:g} | {r['realtime']:.1f} | {r['vs_jacobi']:.2f}x "
                    f"| {r['ns_spring_substep']:.1f} |")
     out += ["", "| coupled run | simulated s / wall s |", "|---|---|"]

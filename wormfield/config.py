@@ -93,20 +93,20 @@ class Descending:
     w_ipe: float = 0.40
     turn: float = 0.0  # -1 (right) to 1 (left)
     pitch: float = 0.0  # -1 (head dips) to 1 (head rises)
-    # how far a full turn or pitch command scales one side's inhibition: 0.2, of the gains
-    # swept on the mirror-symmetric body, the one whose radius shrinks with the command
-    # by more than the seeds' spread (studies/sensors/sweeps/turning_symmetric.toml; 0.45 and
-    # up at 0.9 stop the wave)
-    turn_gain: float = 0.2
+    # how far a full turn or pitch command scales one side's inhibition: on the Jacobi
+    # body 0.2 and 0.25 shrank the radius with the command by more than the seeds' spread
+    # (studies/sensors/sweeps/turning_symmetric.toml; 0.45 and up at 0.9 stop the wave);
+    # 0.25 on the xpbd body, which turns less (studies/sensors/sweeps/turning_reach_xpbd*.toml)
+    turn_gain: float = 0.25
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
     # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
     # on the rings within turn_reach body lengths of the head, and, times the command's
     # size, behind them: ahead of the body's first anchor the weaker side swings the
     # head toward it, behind it the tail, which turns the body the other way
-    # (studies/sensors/sweeps/turning_reach.toml; sensors/CALIBRATION.md, "The turn's mapping")
+    # (studies/sensors/sweeps/turning_reach_xpbd*.toml; sensors/CALIBRATION.md, "The turn's mapping")
     turn_squeeze: float = 1.0
-    turn_squeeze_behind: float = -0.6
-    turn_reach: float = 0.25
+    turn_squeeze_behind: float = -0.9
+    turn_reach: float = 0.34
     # how far a full pitch weakens the squeeze on its side (head up: the top) over the
     # whole body; the head's pitch reflex climbs the step through it (sensors/
     # CALIBRATION.md, "The turn's mapping")

@@ -11,8 +11,9 @@ For each candidate (the default, and the variations in CANDIDATES) it measures:
   ``observe.section_strain``);
 - weight on wide sections: the share of the normal force on rings whose squeeze
   activation is below 0.2 (the squeezed ones should be lifted).
-The default body's candidate substep of 2 ms is replaced by 0.5 ms (beyond it the body's
-motion is chaotic). ``--soft``: the same for the soft body (``mechanics.params.SOFT_BODY``
+The default body, solved as it was calibrated (``body.solver = "jacobi"`` at 0.25 ms);
+its candidate substep of 2 ms is replaced by 0.5 ms (beyond it the body's motion is
+chaotic). ``--soft``: the same for the soft body (``mechanics.params.SOFT_BODY``
 at its substep of 1 ms, the 2 ms candidate as it is). The tables in
 mechanics/CALIBRATION.md are this command's output.
 """
@@ -110,9 +111,10 @@ def main(argv=None) -> int:
     from wormfield import runtime
 
     runtime.init("cpu", "f64")
-    from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SUBSTEP, BodyParams
+    from wormfield.mechanics.params import SOFT_BODY, SOFT_SUBSTEP, SOLVER_SUBSTEP, BodyParams
 
-    base, substep = (SOFT_BODY, SOFT_SUBSTEP) if args.soft else ({}, SUBSTEP)
+    # the body as it was calibrated: the "jacobi" solver at its substep
+    base, substep = (SOFT_BODY, SOFT_SUBSTEP) if args.soft else ({"solver": "jacobi"}, SOLVER_SUBSTEP["jacobi"])
 
     cands = list(CANDIDATES)
     if args.set:

@@ -210,7 +210,9 @@ def test_a_config_file_with_a_byte_order_mark_is_read(tmp_path):
 def test_the_substep_follows_the_solver_unless_given():
     from wormfield.mechanics.params import SOLVER_SUBSTEP
 
-    assert wormfield.load_config().simulation.substep == SOLVER_SUBSTEP["jacobi"]
+    assert wormfield.load_config().simulation.substep == SOLVER_SUBSTEP["xpbd"]
+    jacobi = wormfield.load_config(overrides=['body.solver="jacobi"'])
+    assert jacobi.simulation.substep == SOLVER_SUBSTEP["jacobi"] < SOLVER_SUBSTEP["xpbd"] and not jacobi.warnings()
     shape = wormfield.load_config(overrides=['body.solver="shape"'])
     assert shape.simulation.substep == SOLVER_SUBSTEP["shape"] and not shape.warnings()
     given = wormfield.load_config(overrides=['body.solver="jacobi"', "simulation.substep=0.001"])
@@ -218,18 +220,25 @@ def test_the_substep_follows_the_solver_unless_given():
 
 
 def test_the_soft_springs_passes_follow_the_solver_unless_given():
-    from wormfield.mechanics.params import SOLVER_PASSES
+    from wormfield.mechanics.params import SOLVER_PASSES, BodyParams
 
-    assert wormfield.load_config().body.soft_passes == 1
+    assert wormfield.load_config().body.soft_passes == SOLVER_PASSES["xpbd"] > 1
+    jacobi = wormfield.load_config(overrides=['body.solver="jacobi"'])
+    assert jacobi.body.soft_passes == 1 and not jacobi.warnings()
     xpbd = wormfield.load_config(overrides=['body.solver="xpbd"'])
-    assert xpbd.body.soft_passes == SOLVER_PASSES["xpbd"] > 1 and not xpbd.warnings()
+    assert xpbd.body.soft_passes == SOLVER_PASSES["xpbd"] and not xpbd.warnings()
+    # the Python API alike: a body's passes follow its solver, and a copy with another solver
+    # takes that solver's unless they were given
+    assert BodyParams(solver="jacobi").soft_passes == 1 and BodyParams().soft_passes == SOLVER_PASSES["xpbd"]
+    assert BodyParams().replace(solver="jacobi").soft_passes == 1
+    assert BodyParams(soft_passes=8).replace(solver="jacobi").soft_passes == 8
     given = wormfield.load_config(overrides=['body.solver="xpbd"', "body.soft_passes=2"])
     assert given.body.soft_passes == 2 and "creep" in given.warnings()[0]
     again = wormfield.load_config(overrides=['body.solver="jacobi"', "body.soft_passes=4"])
     assert again.body.soft_passes == 4 and not again.warnings()
     with pytest.raises(wormfield.ConfigError, match=r"body.soft_passes = 16: must be an integer in \[1, 8\] with"):
-        wormfield.load_config(overrides=["body.soft_passes=16"])  # Jacobi passes unroll when compiled
-    assert wormfield.load_config(overrides=['body.solver="xpbd"', "body.soft_passes=16"]).body.soft_passes == 16
+        wormfield.load_config(overrides=['body.solver="jacobi"', "body.soft_passes=16"])  # unrolled when compiled
+    assert wormfield.load_config(overrides=["body.soft_passes=16"]).body.soft_passes == 16
     (w,) = wormfield.load_config(overrides=['body.solver="xpbd"', "body.fiber_passes=4"]).warnings()
     assert w.startswith("body.fiber_passes = 4 set, but body.solver = 'xpbd' sweeps the fibers")
 
@@ -321,7 +330,7 @@ def test_a_simulations_public_names_are_the_documented_ones():
                       "worms"}
     doc = wormfield.Simulation.__doc__
     assert all(f"``{n}``" in doc for n in public), [n for n in public if f"``{n}``" not in doc]
-    assert sim.last_observation is None and sim.substeps_per_step == 40 and sim.field_steps_per_step == 4
+    assert sim.last_observation is None and sim.substeps_per_step == 10 and sim.field_steps_per_step == 4
     sim.advance(2)
     obs = sim.observe()
     assert sim.last_observation is obs and obs.t == sim.t == 0.02 and sim.steps == 2

@@ -266,7 +266,7 @@ def test_bench_sets_change_every_run_but_not_what_a_scenario_is_and_a_bad_one_is
 
 def test_a_crashing_run_becomes_a_failed_row(tmp_path):
     job = bench.plan("all", quick=True, out=str(tmp_path), seeds=1, duration=1.0)[0]
-    job["overrides"] = job["overrides"] + ["body.jacobi_omega=1.9"]  # blows up
+    job["overrides"] = job["overrides"] + ['body.solver="jacobi"', "body.jacobi_omega=1.9"]  # blows up
     (r,) = workers.execute([job], workers=1, progress=lambda m: None)
     assert not r["stable"] and "t = " in r["error"] and not r["success"]
 

@@ -90,7 +90,8 @@ def test_check_prints_the_resolved_config(tmp_path):
 
 
 def test_unstable_run_exits_1_and_says_when_and_where():
-    r = wormfield("run", "--set", "body.jacobi_omega=1.9", "--duration", "2", "--quiet")
+    # the Jacobi body, whose passes a relaxation of 1.9 blows up
+    r = wormfield("run", "--set", 'body.solver="jacobi"', "--set", "body.jacobi_omega=1.9", "--duration", "2", "--quiet")
     assert r.returncode == 1
     assert "unstable: t = " in r.stderr and "node" in r.stderr
     assert "Traceback" not in r.stderr

@@ -18,6 +18,8 @@ metrics = ["speed_bl_min", "heading_change_deg", "stable"]
 [sweep.axes]
 "descending.w_iae" = [1.25, 1.35]
 "body.jacobi_omega" = [0.25, 1.9]
+[config]
+body = {solver = "jacobi"}  # whose passes a relaxation of 1.9 blows up
 """
 
 
@@ -90,6 +92,7 @@ metrics = ["speed_bl_min", "forward_m", "heading_change_deg", "slip", "stable"]
 "body.jacobi_omega" = [0.25, 1.9]
 [config]
 fields = {noise_std = 0.005}
+body = {solver = "jacobi"}  # whose passes a relaxation of 1.9 blows up
 """
 
 

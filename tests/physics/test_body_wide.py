@@ -10,12 +10,12 @@ from wormfield.mechanics import prescribed, terrain
 from wormfield.mechanics.body import Body
 from wormfield.mechanics.body_wide import node_springs
 from wormfield.mechanics.geometry import FIBER, build, fiber_colours, placed
-from wormfield.mechanics.params import SOLVER_SUBSTEP, SUBSTEP, BodyParams
+from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
 
-G = build(BodyParams())
+G = build(BodyParams(solver="jacobi"))  # the Jacobi body here; the xpbd sweeps: their own test below
 
 
-def _crawl(schedule: str, seconds: float, g=G, dt=SUBSTEP) -> Body:
+def _crawl(schedule: str, seconds: float, g=G, dt=SOLVER_SUBSTEP["jacobi"]) -> Body:
     """Two worms under prescribed waves of different phase and amplitude (so that a stage
     that mixed up the worms would show), on flat ground."""
     ground = terrain.flat()

@@ -203,9 +203,11 @@ def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
     50 ms in some: sensors/CALIBRATION.md, "The head's pitch reflex"); with it the
     face's push raises the pitch and the head rides onto the step (0.92 m measured): the
     bounds are half-way. On level ground nothing faces back, so the reflex never acts
-    and the run is the run without it, bit for bit."""
+    and the run is the run without it, bit for bit. The Jacobi body, on which the reflex
+    was found: the default xpbd body's head gets onto this step without it too (0.918 m
+    against 0.922 with it, measured)."""
     step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true",
-            "body.actuator_tau=0.035")
+            "body.actuator_tau=0.035", 'body.solver="jacobi"')
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
         seen = []
@@ -378,25 +380,25 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
     """The body turns toward the named side, and keeps more than half its straight speed:
     the excitation wider than the inhibition around the body (fields/CALIBRATION.md)
     keeps each ring's squeeze coherent; the other way round an uneven drive broke the
-    rings into static stripes along the body and the worm stopped. In 12 s: 14.5 and
-    -14.5 degrees, against a drift straight under 0.01 (noise off); the bound, 9.6, is
+    rings into static stripes along the body and the worm stopped. In 12 s: 22.6 and
+    -22.6 degrees, against a drift straight under 0.01 (noise off); the bound, 15, is
     two thirds of the turn and many times the drift."""
     m = crawls[(1.25, 0.55, turn)][0]
     straight = crawls[(1.25, 0.55, 0.0)][0]
     change = m.summary()["heading_change_deg"]
-    assert np.sign(change) == np.sign(turn) and abs(change) > 9.6, change
+    assert np.sign(change) == np.sign(turn) and abs(change) > 15.0, change
     assert m.summary()["distance_m"] > 0.5 * straight.summary()["distance_m"]
 
 
 def test_the_turn_grows_with_the_command_on_both_sides(crawls):
-    """The turn's calibration (descending.turn_gain 0.2, the squeeze 1 within 0.25 body
-    lengths of the head and -0.6 behind, with the blurred readout and the field margin;
-    studies/sensors/sweeps/turning_reach.toml): a command of 0.9 turns the worm further than
-    0.45, to the left and to the right (in 12 s, noise off, 5.7 and 14.5 degrees). Body,
+    """The turn's calibration (descending.turn_gain 0.25, the squeeze 1 within 0.34 body
+    lengths of the head and -0.9 behind, with the blurred readout and the field margin;
+    studies/sensors/sweeps/turning_reach_xpbd*.toml): a command of 0.9 turns the worm further
+    than 0.45, to the left and to the right (in 12 s, noise off, 7.2 and 22.6 degrees). Body,
     field and readout are mirror-symmetric, so without noise a right turn is a left
     one's mirror image: the headings' sum is rounding (f64; mechanics/CALIBRATION.md,
-    "Left and right"), which the contacts' stick and slip over the run's 48,000 substeps
-    can grow by jumps: 4.3e-11 and 5.0e-11 degrees here, up to 6.8e-3 with the squeeze
+    "Left and right"), which the contacts' stick and slip over the run's 12,000 substeps
+    can grow by jumps: 3.4e-14 and 2.7e-12 degrees here, up to 6.8e-3 with the squeeze
     over the whole body (turn_reach 1); bound 0.03, 4 times that and 0.5 % of the smaller turn (the
     asymmetries of mechanics/CALIBRATION.md's "Left and right" were degrees)."""
     change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
@@ -439,15 +441,15 @@ def rolled_turns():
 
 
 @pytest.mark.parametrize("frame", ["ground", "body"])
-def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(rolled_turns, frame):
+def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(crawls, rolled_turns, frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
     the payload on the belly rolls the body back upright within a second (4 degrees at
-    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 15.1 degrees in
-    the ground's frame, 15.3 in the body's (which steers the top while it is rolled),
-    against 14.5 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
+    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 23.2 degrees in
+    the ground's frame, 22.6 in the body's (which steers the top while it is rolled),
+    against 22.6 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
     from half the unrolled turn to 1.6 times it."""
-    least, most = 7.2, 23.2
-    assert least < rolled_turns[frame] < most, rolled_turns
+    unrolled = crawls[(1.25, 0.55, 0.9)][0].summary()["heading_change_deg"]
+    assert 0.5 * unrolled < rolled_turns[frame] < 1.6 * unrolled, (rolled_turns, unrolled)
 
 
 def test_prescribed_wave_baseline_crawls():

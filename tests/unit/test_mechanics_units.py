@@ -35,7 +35,7 @@ def test_the_end_caps_are_chords_across_the_end_rings_alone(chords, spans):
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import RING_BEND
 
-    p = BodyParams(end_cap_chords=chords, end_cap_compliance=7e-4)
+    p = BodyParams(end_cap_chords=chords, end_cap_compliance=7e-4, solver="jacobi")  # xpbd stores its effective ones
     g = build(p)
     n, R = p.strands, p.rings
     caps = g.springs[g.cap_chords]
