@@ -42,7 +42,7 @@ def test_sweep_runs_the_grid_reports_failures_and_resumes(tmp_path):
     good = [x for x in rows if x["body.jacobi_omega"] == "0.25"]
     assert all(not x["error"] for x in good)
     # the same as wormfield run with that config
-    one = wormfield("run", "--quiet", "--duration", "0.5", "--set", "descending.w_iae=1.35",
+    one = wormfield("run", "--quiet", "--duration", "0.5", "--set", "descending.w_iae=1.35", "--set", 'body.solver="jacobi"',
                     "--set", 'simulation.precision="f32"', "--out", str(tmp_path / "one.mcap"))
     s = summary_of(one.stdout)
     row = next(x for x in good if x["descending.w_iae"] == "1.35")
