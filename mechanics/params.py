@@ -35,9 +35,8 @@ END_CAP_CHORDS = ("quarter", "disc")
 #   averaged, as the fibers are, over-relaxed by ``sor_omega`` (the fused schedule only;
 #   a study): 1 ms;
 # - "xpbd" (the default): the calibrated body solved toward backward Euler, to run it at
-#   1 ms: each soft spring given the
-#   stiffness one "jacobi" pass gives it at that solver's substep, omega / (compliance
-#   + w dt^2), as a compliance of its own, then
+#   1 ms: each soft spring given the stiffness one "jacobi" pass gives it at that
+#   solver's substep, omega / (compliance + w dt^2), as a compliance of its own, then
 #   ``soft_passes`` Gauss-Seidel sweeps over them and the fibers (at the fibers' own
 #   compliance) that carry each spring's multiplier from sweep to sweep (XPBD, Macklin et
 #   al. 2016), the positions restarted half-way through them from the predicted ones and
