@@ -46,7 +46,7 @@ import taichi as ti
 from wormfield import device
 from wormfield.device import FieldGroup
 
-from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry
+from .geometry import FIBER, FIBER_BEND, LONG, RING, RING_BEND, BodyGeometry, ring_arcs
 from .params import DT_MAX, SERIAL_SOLVERS, SOLVER_SUBSTEP, SUBSTEP, ContactParams  # noqa: F401  (DT_MAX: re-exported)
 from .ring_shape import RingShape
 from .sweep_order import mirror_colouring, soft_mirror
@@ -111,6 +111,9 @@ class Body:
         # body whose nodes are not rings: geometry.block, the friction tests' body)
         self.arcs = p.arc_contact and g.n_nodes == self.rings * self.sectors
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
+        # the ring bending springs' rest lengths from the circle the squeezed ring closes
+        # on (BodyParams.ring_bend_rest; on a body whose nodes are rings)
+        self.bend_circle = p.ring_bend_rest == "circle" and g.n_nodes == self.rings * self.sectors
         self.fiber_passes = p.fiber_passes
         self.soft_passes = p.soft_passes
         # Chebyshev's weights of the passes after the first (Wang 2015): omega_1 = 1,
@@ -231,6 +234,16 @@ class Body:
         self.sector_of = self._const_int(np.maximum(g.sector_of, 0))
         self.sector_next = self._const_int((np.maximum(g.sector_of, 0) + 1) % self.sectors)
         self.sector_frac = self._const(g.sector_frac)
+        if self.bend_circle:  # each ring's segments, each bending spring's arc (geometry.ring_arcs)
+            ring_seg, arc_start, arc_span = ring_arcs(g)
+            self.ring_seg = mem.field(ti.i32, ring_seg.shape, fill=ring_seg)
+            self.arc_start, self.arc_span = self._const_int(arc_start), self._const_int(arc_span)
+            half_angle = np.pi * arc_span / self.sectors  # half the arc's angle at rest
+            self.arc_half_angle = self._const(half_angle)
+            self.arc_sin = self._const(np.where(arc_span > 0, np.sin(half_angle), 1.0))
+        # the squeezed rings' circumferences as fractions of the rest one, after and before
+        # the substep's change of the activations (``ring_circumference``)
+        self.ring_f = mem.field(float, (B, self.rings if self.bend_circle else 1, 2))
         t = self.terrain
         self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self.dtype))
         # friction multiplier, on the same grid
@@ -415,7 +428,7 @@ class Body:
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now, self.lam,
-                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.work]
+                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.ring_f, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
     # --- kernels ----------------------------------------------------------------------
@@ -482,6 +495,39 @@ class Body:
         return (1.0 - f) * a[b, k, self.sector_of[c]] + f * a[b, k, self.sector_next[c]]
 
     @ti.func
+    def ring_circumference(self, b, k):
+        """Ring k's squeezed circumference as a fraction of its rest one, its ring springs'
+        mean factor, after (``ring_f[b, k, 0]``) and before (``[1]``) the substep's change
+        of the activations: the circle ``_bend_rest`` puts the ring on."""
+        after, before = 0.0, 0.0
+        for j in range(self.sectors):
+            c = self.ring_seg[k, j]
+            a = self._at_spring(self.act_c, b, c)
+            after += 1.0 - self.squeeze * a
+            before += 1.0 - self.squeeze * (a - self._at_spring(self.dact_c, b, c))
+        self.ring_f[b, k, 0] = after / self.sectors
+        self.ring_f[b, k, 1] = before / self.sectors
+
+    @ti.func
+    def _bend_rest(self, b, c, before):
+        """Ring bending spring (or end cap chord) c's rest length with ``ring_bend_rest =
+        "circle"``: the chord of its arc on the circle of the ring's squeezed circumference,
+        the arc as long as its ring springs' squeezed rest lengths together (``before``
+        = 1: at the activations before the substep's change). The arc's half angle at
+        rest phi0 grows to phi0 f_arc / f_ring and the circle's radius shrinks by f_ring,
+        so the chord is rest f_ring sin(phi0 f_arc / f_ring) / sin(phi0); under an even
+        squeeze f_arc = f_ring and the chord is rest f_ring, as the local rule gives."""
+        k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
+        f_arc = 0.0
+        for t in range(span):
+            s = self.ring_seg[k, (start + t) % self.sectors]
+            a = self._at_spring(self.act_c, b, s) - before * self._at_spring(self.dact_c, b, s)
+            f_arc += 1.0 - self.squeeze * a
+        f_arc /= span
+        f_ring = self.ring_f[b, k, before]
+        return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
+
+    @ti.func
     def rest_length(self, b, c):
         """Rest length under the activations: the rings (and their bending springs) shrink
         with the circumferential activation, the longitudinal springs with theirs, and
@@ -490,6 +536,9 @@ class Body:
         k = self.kind[c]
         if k == RING or k == RING_BEND:
             r *= 1.0 - self.squeeze * self._at_spring(self.act_c, b, c)
+            if ti.static(self.bend_circle):
+                if k == RING_BEND:
+                    r = self._bend_rest(b, c, 0)
         elif k == LONG:
             r *= 1.0 - self.contract * self._at_spring(self.act_l, b, c)
         elif k == FIBER_BEND:
@@ -758,6 +807,9 @@ class Body:
                 shrink = self.rest[c] * self.contract * self._at_spring(self.dact_l, b, c)
             else:
                 shrink = self.rest[c] * self.squeeze * self._at_spring(self.dact_c, b, c)
+                if ti.static(self.bend_circle):
+                    if k == RING_BEND:
+                        shrink = self._bend_rest(b, c, 1) - rest
             tension = 0.0
             if ti.static(self.xpbd):  # -lambda / dt^2, with alpha = compliance / dt^2
                 tension = -self.lam[b, c] * self.alpha[c] * self.work_stiffness[c]
@@ -989,6 +1041,9 @@ class Body:
         for sub in range(n):
             for k, j in ti.ndrange(self.rings, self.sectors):
                 self.actuator_cell(b, k, j, dt)
+            if ti.static(self.bend_circle):
+                for k in range(self.rings):
+                    self.ring_circumference(b, k)
             work += self._rest_lengths_and_work(b)
             for i in range(self.N):
                 self.predict_node(b, i, dt)

@@ -121,6 +121,9 @@ class WideSteps:
         B, N = ti.static(self.B, self.N)
         for b, k, j in ti.ndrange(B, self.body.rings, self.body.sectors):
             self.body.actuator_cell(b, k, j, dt)
+        if ti.static(self.body.bend_circle):
+            for b, k in ti.ndrange(B, self.body.rings):
+                self.body.ring_circumference(b, k)
         for b, c in ti.ndrange(B, self.nsoft):
             rest = self.body.rest_length(b, c)
             self.body.rest_now[b, c] = rest

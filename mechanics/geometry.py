@@ -173,6 +173,25 @@ def build(p: BodyParams) -> BodyGeometry:
                         tail_nodes=np.arange((R - 1) * n, R * n, dtype=np.int32), cap_chords=rows[:, 5] == 1)
 
 
+def ring_arcs(g: BodyGeometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The rings' arcs, for ``BodyParams.ring_bend_rest = "circle"``: (rings, strands)
+    the ring spring from node (k, j) to (k, j + 1); per spring, the node j its arc
+    starts at and how many ring springs it spans going on around (a ring bending spring
+    or an end cap's chord, from its first end to its second; 0 for the other kinds)."""
+    n = g.params.strands
+    a, b = g.springs[:, 0].astype(np.int64), g.springs[:, 1].astype(np.int64)
+    ring_seg = np.full((g.params.rings, n), -1, np.int32)
+    ring = np.flatnonzero(g.kinds == RING)
+    assert np.all(b[ring] == a[ring] // n * n + (a[ring] % n + 1) % n), "a ring spring joins (k, j) to (k, j + 1)"
+    ring_seg[a[ring] // n, a[ring] % n] = ring
+    assert np.all(ring_seg >= 0), "every ring has a spring a segment"
+    bend = g.kinds == RING_BEND
+    start = np.where(bend, a % n, 0).astype(np.int32)
+    span = np.where(bend, (b % n - a % n) % n, 0).astype(np.int32)
+    assert np.all(span[bend] >= 1) and np.all(2 * span[bend] < n), "a bending spring spans less than half a ring"
+    return ring_seg, start, span
+
+
 def fiber_colours(fibers: np.ndarray, n_nodes: int) -> np.ndarray:
     """A colour per fiber (``fibers`` (F, 2) node indices, in the solve order) such that
     no two fibers of a colour share a node: greedy in the solve order, each fiber the

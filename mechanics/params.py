@@ -55,6 +55,14 @@ SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: 
 # (each with its Chebyshev weight), the sweeps are a loop
 SOFT_PASSES_MAX = {"jacobi": 8, "shape": 8, "gauss_seidel": 64, "xpbd": 64}
 DEFAULT_SOLVER = "xpbd"
+# the ring bending springs' rest lengths under a squeeze that varies around a ring (the
+# turn's weaker side): "local", each spring's scaled by the squeeze at its own angle, as
+# if each stretch of the ring sat on a circle of its own radius, a shape that does not
+# close when the squeeze varies as the cosine of the angle; "circle", each the chord of
+# its arc on the circle the ring's squeezed circumference closes on (the arc's own
+# squeezed length around it), a shape the ring can take (mechanics/CALIBRATION.md, "The
+# ring's bending rest shape under an uneven squeeze")
+RING_BEND_RESTS = ("local", "circle")
 SUBSTEP = SOLVER_SUBSTEP[DEFAULT_SOLVER]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
@@ -120,6 +128,7 @@ class BodyParams:
     # (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")
     actuator_tau: float = 0.05
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
+    ring_bend_rest: str = "local"  # RING_BEND_RESTS
     contract_max: float = 0.3  # longitudinal actuators
 
     def __post_init__(self) -> None:
@@ -146,6 +155,9 @@ class BodyParams:
         if self.end_cap_chords not in END_CAP_CHORDS:
             raise ConfigError(f"body.end_cap_chords = {self.end_cap_chords!r}: must be one of "
                              f"{', '.join(map(repr, END_CAP_CHORDS))}")
+        if self.ring_bend_rest not in RING_BEND_RESTS:
+            raise ConfigError(f"body.ring_bend_rest = {self.ring_bend_rest!r}: must be one of "
+                              f"{', '.join(map(repr, RING_BEND_RESTS))}")
         if self.solver not in SOLVERS:
             raise ConfigError(f"body.solver = {self.solver!r}: must be one of {', '.join(map(repr, SOLVERS))}")
         if self.soft_passes is None:  # the solver's own count, as a config without the key gets

@@ -27,8 +27,8 @@ from typing import Any, ClassVar
 import tomllib
 
 from wormfield.fields.params import SIMULATION_GRID, FieldParams
-from wormfield.mechanics.params import (END_CAP_CHORDS, SERIAL_SOLVERS, SOFT_BODY, SOFT_SUBSTEP, SOLVER_PASSES,
-                                        SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams)
+from wormfield.mechanics.params import (END_CAP_CHORDS, RING_BEND_RESTS, SERIAL_SOLVERS, SOFT_BODY, SOFT_SUBSTEP,
+                                        SOLVER_PASSES, SOLVER_SUBSTEP, SOLVERS, SUBSTEP, BodyParams, ContactParams)
 from wormfield.sensors.params import AROUND, CONTACT_READINGS, CONTACT_SENSORS, SensorParams
 
 from .errors import ConfigError
@@ -317,6 +317,7 @@ CHOICES = {
     "descending.interpolation": ("step", "linear"), "descending.turn_frame": ("body", "ground"),
     "sensors.around": AROUND, "sensors.contact_reading": CONTACT_READINGS,
     "sensors.contact_sensors": CONTACT_SENSORS, "body.end_cap_chords": END_CAP_CHORDS, "body.solver": SOLVERS,
+    "body.ring_bend_rest": RING_BEND_RESTS,
     "terrain.kind": ("flat", "slope", "bumps", "step", "rough", "channel", "bend", "patch"),
 }
 SCHEDULE_KEYS = ("t", "w_iae", "w_ipe", "turn", "pitch")
@@ -416,8 +417,10 @@ def _build_section(name: str, data: dict):
             kw[key] = _schedule(value)
         else:
             kw[key] = _coerce(f"{name}.{key}", value, getattr(base, key))
+    # a section's own ``replace`` where it has one (BodyParams': a new solver brings its passes)
+    replace = getattr(base, "replace", None) or (lambda **changes: dataclasses.replace(base, **changes))
     try:
-        return dataclasses.replace(base, **kw)
+        return replace(**kw)
     except ConfigError:
         raise
     except ValueError as e:  # the numerical packages' own validation names the field
@@ -439,8 +442,6 @@ def from_dict(data: dict) -> Config:
         # the substep follows the solver unless given (one key picks a solver)
         simulation = sections.get("simulation") or SECTIONS["simulation"]()
         sections["simulation"] = dataclasses.replace(simulation, substep=SOLVER_SUBSTEP[body.solver])
-    if body is not None and "soft_passes" not in data["body"]:  # and so do its passes
-        sections["body"] = dataclasses.replace(body, soft_passes=SOLVER_PASSES[body.solver])
     return Config(**sections)
 
 

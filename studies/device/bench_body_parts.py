@@ -7,7 +7,8 @@ The parts: the per-spring velocity damping, the actuators' work, the soft spring
 Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
 rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sweeps
 (with xpbd the fibers are in its sweeps, and counted with them), the ground contact
-(the nodes', and the rings' arcs). A part's cost is the full substep's time less the time without it (the bodies without a
+(the nodes', and the rings' arcs); and the ring bending springs' rest lengths by the
+local rule (``body.ring_bend_rest = "local"``), against the default's circle. A part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
 
@@ -95,16 +96,18 @@ def main() -> int:
     if a.solver == "xpbd":
         parts.append(("without the restart", NoRestart))
     g = build(BodyParams(solver=a.solver, soft_passes=SOLVER_PASSES[a.solver]))  # as a config gives it
+    local = build(g.params.replace(ring_bend_rest="local"))
+    parts.append(("with the local ring bending rule", Body, local))
     full = None
     print(f"default body, {a.solver} solver ({g.params.soft_passes} soft passes), {a.precision}: us per substep (and the part's share)")
-    for name, cls in parts:
-        body = cls(g, dt=SOLVER_SUBSTEP[a.solver])
+    for name, cls, *geometry in parts:
+        body = cls(geometry[0] if geometry else g, dt=SOLVER_SUBSTEP[a.solver])
         body.reset(placed(g, terrain.flat()))
         body.set_activation(0.5, 0.3)
         body.step(1)  # compile
         us = 1e6 / rate(body.step, 8, 1.0)
         full = us if full is None else full
-        share = "" if cls is Body else f"  ({100 * (full - us) / full:4.1f} %)"
+        share = "" if cls is Body and not geometry else f"  ({100 * (full - us) / full:4.1f} %)"
         print(f"  {name:>31} {us:6.1f}{share}")
     return 0
 

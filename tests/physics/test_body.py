@@ -274,7 +274,7 @@ def test_momentum_is_conserved_without_gravity_and_contact(payload_share):
     assert np.abs(momentum(b, g) - p0).max() < 1e-10
 
 
-def elastic_energy(b, g, x, squeeze=0.0):
+def elastic_energy(b, g, x, squeeze=0.0, rest=None):
     """Potential energy of the springs as the integrator sees them: one XPBD projection
     per substep acts as a spring of stiffness omega / (alpha + (w_i + w_j) dt^2) (omega the
     Jacobi relaxation of the soft springs, 1 for the fibers' Gauss-Seidel); the xpbd
@@ -283,14 +283,16 @@ def elastic_energy(b, g, x, squeeze=0.0):
     with them and far from converged (their stretch at 1 / compliance would count a
     thousand times the tension the sweeps apply), hold the energy of the tension their
     multipliers carry, compliance (lambda / dt^2)^2 / 2, the tension ``Body.spring_work``
-    reads. Rest lengths under a uniform circumferential activation ``squeeze``."""
+    reads. Rest lengths under a uniform circumferential activation ``squeeze``, or
+    ``rest`` (S,) as given."""
     p = g.params
-    rest = g.rest_lengths.copy()
-    rings = (g.kinds == RING) | (g.kinds == RING_BEND)
-    rest[rings] *= 1 - p.squeeze_max * squeeze
-    rho = 1 - p.squeeze_max * squeeze  # the fiber bending springs follow the braid's shape
-    dz = math.sqrt(max(b.fiber_len ** 2 - (rho * b.fiber_chord) ** 2, 0.0))
-    rest[g.kinds == FIBER_BEND] = math.sqrt(4 * dz * dz + (rho * b.bend_chord) ** 2)
+    if rest is None:
+        rest = g.rest_lengths.copy()
+        rings = (g.kinds == RING) | (g.kinds == RING_BEND)
+        rest[rings] *= 1 - p.squeeze_max * squeeze
+        rho = 1 - p.squeeze_max * squeeze  # the fiber bending springs follow the braid's shape
+        dz = math.sqrt(max(b.fiber_len ** 2 - (rho * b.fiber_chord) ** 2, 0.0))
+        rest[g.kinds == FIBER_BEND] = math.sqrt(4 * dz * dz + (rho * b.bend_chord) ** 2)
     stretch = observe.spring_lengths(g, x)[0] - rest
     comp = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                      p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
@@ -341,6 +343,49 @@ def test_actuator_work_of_a_slow_squeeze_is_the_energy_it_stores(solver, dt):
         ratio[ramp] = b.actuator_work()[0] / stored
     assert ratio[5] == pytest.approx(1.0, abs=0.01 if solver == "jacobi" else 0.03), ratio
     assert ratio[2] == pytest.approx(ratio[5], abs=0.005), ratio
+
+
+def test_under_an_even_squeeze_the_circle_rule_gives_the_local_rule_rest_lengths_and_work():
+    """``ring_bend_rest = "circle"`` puts each ring bending spring on the chord of its arc
+    on the circle the squeezed ring closes on; under the same squeeze all round, that
+    circle is the ring's rest circle scaled, as under the local rule: the rest lengths
+    and the actuators' work the same to rounding (f64)."""
+    runs = {}
+    for rule in ("local", "circle"):
+        b = Body(build(P.replace(ring_bend_rest=rule)), gravity=(0, 0, 0))
+        b.reset(ALOFT)
+        b.set_activation(circumferential=0.6, longitudinal=0.2)
+        settle(b, 0.05)
+        runs[rule] = b.rest_now.to_numpy()[0], b.actuator_work()[0], b.positions()
+    (rest_l, work_l, x_l), (rest_c, work_c, x_c) = runs["local"], runs["circle"]
+    assert work_l > 0.01 and work_c == pytest.approx(work_l, rel=1e-9)
+    assert np.abs(rest_c - rest_l).max() < 1e-12 and np.abs(x_c - x_l).max() < 1e-9
+
+
+def test_an_uneven_squeeze_leaves_the_rings_in_a_shape_they_can_take():
+    """``ring_bend_rest = "circle"``, free-floating, no drag or damping: the command 0.4 (1
+    + cos theta) on every ring (full at +y, none at -y: the turn's uneven squeeze, made
+    large) ramped over 2 s, then 1 s held. The rest shape is one the ring can take: the
+    ring springs and their bending springs end within 2 % of their rest lengths
+    (measured 0.83 % and 0.14 %; under the local rule, whose stretches of ring each sit
+    on a circle of their own radius, a shape that does not close, 21.6 % and 18.6 %:
+    ``python studies/body/probe_bend_rest.py``). The actuators' positive work is at least
+    the energy the tube then holds (measured 2.4x: the motors take no energy back, and
+    some are driven back here)."""
+    g = build(P.replace(drag=0.0, damping=0.0, ring_bend_rest="circle"))
+    b = Body(g, gravity=(0, 0, 0))
+    b.reset(ALOFT)
+    theta = 2 * np.pi * (np.arange(P.strands) + 0.5) / P.strands  # the sectors' angles from +y
+    for k in range(200):
+        b.set_activation(circumferential=0.4 * (1 + np.cos(theta)) * (k + 1) / 200)
+        settle(b, 0.01)
+    settle(b, 1.0)
+    x, rest = b.positions(), b.rest_now.to_numpy()[0]
+    stretch = observe.spring_lengths(g, x)[0] / rest - 1
+    for kind in (RING, RING_BEND):
+        assert np.abs(stretch[g.kinds == kind]).max() < 0.02, kind
+    stored = elastic_energy(b, g, x, rest=rest) + kinetic_energy(g, b.velocities())
+    assert stored > 0.1 and b.actuator_work()[0] > stored  # J: a real load
 
 
 def test_energy_never_increases_with_damping_and_no_actuation():

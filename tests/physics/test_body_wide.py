@@ -15,17 +15,19 @@ from wormfield.mechanics.params import SOLVER_SUBSTEP, BodyParams
 G = build(BodyParams(solver="jacobi"))  # the Jacobi body here; the xpbd sweeps: their own test below
 
 
-def _crawl(schedule: str, seconds: float, g=G, dt=SOLVER_SUBSTEP["jacobi"]) -> Body:
+def _crawl(schedule: str, seconds: float, g=G, dt=SOLVER_SUBSTEP["jacobi"], uneven=False) -> Body:
     """Two worms under prescribed waves of different phase and amplitude (so that a stage
-    that mixed up the worms would show), on flat ground."""
+    that mixed up the worms would show), on flat ground; ``uneven``: the second worm's
+    squeeze weakened toward -y, to none at its middle (the turn's uneven squeeze)."""
     ground = terrain.flat()
     body = Body(g, terrain=ground, batch=2, schedule=schedule, dt=dt)
     body.reset(placed(G, ground))
     rings, sectors = G.grid
+    around = 0.5 * (1 + np.cos(2 * np.pi * (np.arange(sectors) + 0.5) / sectors)) if uneven else np.ones(sectors)
     for k in range(int(round(seconds / 0.01))):
         waves = [prescribed.wave(rings, sectors, 0.01 * k + phase, amp, 0.67, 0.5, 0.0)
                  for phase, amp in ((0.0, 1.0), (0.4, 0.8))]
-        body.set_activation(np.stack([w[0] for w in waves]), np.stack([w[1] for w in waves]))
+        body.set_activation(np.stack([waves[0][0], waves[1][0] * around]), np.stack([w[1] for w in waves]))
         body.step(int(round(0.01 / body.dt)))
     return body
 
@@ -59,9 +61,11 @@ def test_the_wide_schedule_computes_what_the_fused_one_does():
 
 def test_the_xpbd_sweeps_run_colour_by_colour_as_the_fused_schedule_runs_them():
     """The xpbd solver (its sweeps a parallel loop a colour in the wide schedule), 0.5 s
-    at its 1 ms: within the bounds of the test above (the same terms in the same order)."""
-    g = build(BodyParams(solver="xpbd", soft_passes=4))
-    fused, wide = (_crawl(s, 0.5, g, SOLVER_SUBSTEP["xpbd"]) for s in ("fused", "wide"))
+    at its 1 ms, with the ring bending springs on their ring's circle (``ring_bend_rest =
+    "circle"``, a thread a ring for the circle) and the second worm squeezed unevenly:
+    within the bounds of the test above (the same terms in the same order)."""
+    g = build(BodyParams(solver="xpbd", soft_passes=4, ring_bend_rest="circle"))
+    fused, wide = (_crawl(s, 0.5, g, SOLVER_SUBSTEP["xpbd"], uneven=True) for s in ("fused", "wide"))
     assert np.abs(fused.positions()[:, :, 0].mean(axis=1) - placed(g, terrain.flat())[:, 0].mean()).min() > 5e-3
     assert np.abs(wide.positions() - fused.positions()).max() < 1e-8
     assert np.abs(wide.velocities() - fused.velocities()).max() < 2e-6
