@@ -56,13 +56,13 @@ SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: 
 SOFT_PASSES_MAX = {"jacobi": 8, "shape": 8, "gauss_seidel": 64, "xpbd": 64}
 DEFAULT_SOLVER = "xpbd"
 # the ring bending springs' rest lengths under a squeeze that varies around a ring (the
-# turn's weaker side): "local", each spring's scaled by the squeeze at its own angle, as
-# if each stretch of the ring sat on a circle of its own radius, a shape that does not
-# close when the squeeze varies as the cosine of the angle; "circle", each the chord of
-# its arc on the circle the ring's squeezed circumference closes on (the arc's own
-# squeezed length around it), a shape the ring can take (mechanics/CALIBRATION.md, "The
-# ring's bending rest shape under an uneven squeeze")
-RING_BEND_RESTS = ("local", "circle")
+# turn's weaker side): "circle", each the chord of its arc on the circle the ring's
+# squeezed circumference closes on (the arc's own squeezed length around it), a shape
+# the ring can take; "local", each scaled by the squeeze at its own angle, as if each
+# stretch of the ring sat on a circle of its own radius, a shape that does not close
+# when the squeeze varies as the cosine of the angle, and the ring's springs fight
+# (mechanics/CALIBRATION.md, "The ring's bending rest shape under an uneven squeeze")
+RING_BEND_RESTS = ("circle", "local")
 SUBSTEP = SOLVER_SUBSTEP[DEFAULT_SOLVER]  # s, the default solver's: the default run's substep
 
 # The soft body, for comparison: the same mesh with the ring and bending compliances that
@@ -128,7 +128,7 @@ class BodyParams:
     # (mechanics/CALIBRATION.md, "End caps, one touch a ring, the actuators' lag")
     actuator_tau: float = 0.05
     squeeze_max: float = 0.45  # circumferential actuators (ring chord)
-    ring_bend_rest: str = "local"  # RING_BEND_RESTS
+    ring_bend_rest: str = "circle"  # RING_BEND_RESTS
     contract_max: float = 0.3  # longitudinal actuators
 
     def __post_init__(self) -> None:

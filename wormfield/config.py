@@ -96,14 +96,16 @@ class Descending:
     # how far a full turn or pitch command scales one side's inhibition: on the Jacobi
     # body 0.2 and 0.25 shrank the radius with the command by more than the seeds' spread
     # (studies/sensors/sweeps/turning_symmetric.toml; 0.45 and up at 0.9 stop the wave);
-    # 0.25 on the xpbd body, which turns less (studies/sensors/sweeps/turning_reach_xpbd*.toml)
-    turn_gain: float = 0.25
+    # 0.35 on the xpbd body with its rings' bending on their circle, which turn less
+    # (studies/sensors/sweeps/turning_reach_circle.toml; sensors/CALIBRATION.md, "On the
+    # ring's circle")
+    turn_gain: float = 0.35
     turn_circ: float = 0.0  # the circumferential group's share of it (1: as the longitudinal; -1: mirrored)
     # how far a full turn weakens its side's squeeze at the readout (< 0: the far side's)
     # on the rings within turn_reach body lengths of the head, and, times the command's
     # size, behind them: ahead of the body's first anchor the weaker side swings the
     # head toward it, behind it the tail, which turns the body the other way
-    # (studies/sensors/sweeps/turning_reach_xpbd*.toml; sensors/CALIBRATION.md, "The turn's mapping")
+    # (studies/sensors/sweeps/turning_reach_*.toml; sensors/CALIBRATION.md, "The turn's mapping")
     turn_squeeze: float = 1.0
     turn_squeeze_behind: float = -0.9
     turn_reach: float = 0.34
