@@ -530,8 +530,10 @@ class Body:
     @ti.func
     def rest_length(self, b, c):
         """Rest length under the activations: the rings (and their bending springs) shrink
-        with the circumferential activation, the longitudinal springs with theirs, and
-        the fiber bending springs follow the braid's shape at the commanded radius."""
+        with the circumferential activation (the bending springs, with ``ring_bend_rest =
+        "circle"``, onto their ring's circle: ``_bend_rest``), the longitudinal springs
+        with theirs, and the fiber bending springs follow the braid's shape at the
+        commanded radius."""
         r = self.rest[c]
         k = self.kind[c]
         if k == RING or k == RING_BEND:
@@ -786,8 +788,9 @@ class Body:
     @ti.func
     def spring_work(self, b, c, rest):
         """Positive work of this substep's rest-length change of spring c, if actuated
-        (rings and their bending springs, longitudinal springs): the change times the
-        tension the spring closed the last substep with. Jacobi and ring matching: its
+        (rings and their bending springs, longitudinal springs): the change (a bending
+        spring's on its ring's circle, ``_bend_rest`` before the change less after) times
+        the tension the spring closed the last substep with. Jacobi and ring matching: its
         stretch at the substep's start positions from the rest length before the change,
         at the stiffness one Jacobi projection per substep gives a soft spring, omega /
         (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py). xpbd: its

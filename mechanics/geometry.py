@@ -15,7 +15,9 @@ Springs (every one a distance constraint, see ``Spring`` kinds):
   braid's shape at the commanded local radius, so it resists kinks and sagging, not the
   squeeze itself;
 - RING: circumferential actuator between neighbours of one ring;
-- RING_BEND: over two ring neighbours (roundness), rest length scaled with the squeeze;
+- RING_BEND: over two ring neighbours (roundness), rest length following the squeeze
+  (``ring_bend_rest``: the chord of its arc on the squeezed ring's circle, or scaled by
+  the squeeze at its own angle);
   with ``end_caps`` also chords across the two end rings, over a quarter turn or, as a
   disc, over a quarter to just under half a turn (``end_cap_chords``; their compliance
   ``end_cap_compliance``): the robot's end caps, which hold the mesh's ends round

@@ -391,14 +391,14 @@ def test_turn_command_turns_toward_the_named_side_and_keeps_crawling(crawls, tur
 
 
 def test_the_turn_grows_with_the_command_on_both_sides(crawls):
-    """The turn's calibration (descending.turn_gain 0.25, the squeeze 1 within 0.34 body
+    """The turn's calibration (descending.turn_gain 0.35, the squeeze 1 within 0.34 body
     lengths of the head and -0.9 behind, with the blurred readout and the field margin;
-    studies/sensors/sweeps/turning_reach_xpbd*.toml): a command of 0.9 turns the worm further
-    than 0.45, to the left and to the right (in 12 s, noise off, 7.2 and 22.6 degrees). Body,
+    studies/sensors/sweeps/turning_reach_circle.toml): a command of 0.9 turns the worm further
+    than 0.45, to the left and to the right (in 12 s, noise off, 6.9 and 23.6 degrees). Body,
     field and readout are mirror-symmetric, so without noise a right turn is a left
     one's mirror image: the headings' sum is rounding (f64; mechanics/CALIBRATION.md,
     "Left and right"), which the contacts' stick and slip over the run's 12,000 substeps
-    can grow by jumps: 3.4e-14 and 2.7e-12 degrees here, up to 6.8e-3 with the squeeze
+    can grow by jumps: 7.8e-13 and 1.5e-12 degrees here, up to 6.8e-3 with the squeeze
     over the whole body (turn_reach 1); bound 0.03, 4 times that and 0.5 % of the smaller turn (the
     asymmetries of mechanics/CALIBRATION.md's "Left and right" were degrees)."""
     change = {t: crawls[(1.25, 0.55, t)][0].summary()["heading_change_deg"] for t in (0.45, 0.9, -0.45, -0.9)}
@@ -412,7 +412,8 @@ def test_an_uneven_squeeze_ahead_of_the_first_anchor_turns_the_body_and_behind_i
     the head's third alone (``control.bias_reach`` 0.34, about half the wave's length)
     the left side elongating less swings the head to the left; over the whole body the
     same bias behind the first anchor swings the tail and turns the body back, and the
-    two nearly cancel: 18.2 degrees against 1.0 (f64). This is why the readout's squeeze
+    two nearly cancel: 15.4 degrees against 0.2 (f64; 18.2 against 1.0 with the ring
+    bending springs' local rule, ``body.ring_bend_rest = "local"``). This is why the readout's squeeze
     steers with the turn's side near the head only (``descending.turn_reach``). Bounds:
     12 degrees (two thirds) and 4 times the whole body's turn."""
     front, whole = (final_positions(cfg('control.mode="prescribed"', 'control.pattern="turn"', "control.bias=0.9",
@@ -443,11 +444,11 @@ def rolled_turns():
 @pytest.mark.parametrize("frame", ["ground", "body"])
 def test_a_body_put_down_rolled_rights_itself_and_turns_as_told(crawls, rolled_turns, frame):
     """Started rolled by 90 degrees (three strand spacings: the mesh maps onto itself),
-    the payload on the belly rolls the body back upright within a second (4 degrees at
-    1 s), so a left turn of 0.9 turns it left in either frame: in 12 s 23.2 degrees in
-    the ground's frame, 22.6 in the body's (which steers the top while it is rolled),
-    against 22.6 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled turn's). Bounds:
-    from half the unrolled turn to 1.6 times it."""
+    the payload on the belly rolls the body back toward upright within a second (13 and
+    10 degrees left at 1 s), so a left turn of 0.9 turns it left in either frame: in 12 s
+    25.4 degrees in the ground's frame, 22.9 in the body's (which steers the top while it
+    is rolled), against 23.6 unrolled (the crawls' drive, 1.25 / 0.55, the unrolled
+    turn's). Bounds: from half the unrolled turn to 1.6 times it."""
     unrolled = crawls[(1.25, 0.55, 0.9)][0].summary()["heading_change_deg"]
     assert 0.5 * unrolled < rolled_turns[frame] < 1.6 * unrolled, (rolled_turns, unrolled)
 
