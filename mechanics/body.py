@@ -777,7 +777,11 @@ class Body:
     def _rest_lengths_and_work(self, b):
         """The soft springs' rest lengths under this substep's activations, kept in
         ``rest_now`` for the Jacobi pass (computed once a substep, not twice); returns the
-        actuators' positive work of the substep (``spring_work``)."""
+        actuators' positive work of the substep (``spring_work``). With ``ring_bend_rest =
+        "circle"`` the rings' circles first (``ring_circumference``)."""
+        if ti.static(self.bend_circle):
+            for k in range(self.rings):
+                self.ring_circumference(b, k)
         w = ti.cast(0.0, ti.f64)
         for c in range(self.S - self.n_fibers):
             rest = self.rest_length(b, c)
@@ -1044,9 +1048,6 @@ class Body:
         for sub in range(n):
             for k, j in ti.ndrange(self.rings, self.sectors):
                 self.actuator_cell(b, k, j, dt)
-            if ti.static(self.bend_circle):
-                for k in range(self.rings):
-                    self.ring_circumference(b, k)
             work += self._rest_lengths_and_work(b)
             for i in range(self.N):
                 self.predict_node(b, i, dt)
