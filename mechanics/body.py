@@ -196,6 +196,7 @@ class Body:
         self.dact_c = mem.field(float, (B, self.rings, self.sectors))
         self.dact_l = mem.field(float, (B, self.rings, self.sectors))
         self.gravity = mem.field(float, (), n=3)
+        self.zero = mem.field(ti.i32, ())  # a zero the compiler cannot see (``worm``)
 
         self.ends = mem.field(ti.i32, self.S, n=2, fill=g.springs.astype(np.int32))
         self.mass = self._const(self.node_mass)  # per node: BodyParams.payload_share makes the belly heavier
@@ -242,8 +243,12 @@ class Body:
             self.arc_half_angle = self._const(half_angle)
             self.arc_sin = self._const(np.where(arc_span > 0, np.sin(half_angle), 1.0))
         # the squeezed rings' circumferences as fractions of the rest one, after and before
-        # the substep's change of the activations (``ring_circumference``)
-        self.ring_f = mem.field(float, (B, self.rings if self.bend_circle else 1, 2))
+        # the substep's change of the activations (``ring_circumference``), and each ring
+        # spring's squeezed length as a fraction of its rest one, the same two (``seg_f``:
+        # each bending spring sums those of its arc, read once a substep, not recomputed)
+        circle_rings, circle_sectors = (self.rings, self.sectors) if self.bend_circle else (1, 1)
+        self.ring_f = mem.field(float, (B, circle_rings, 2))
+        self.seg_f = mem.field(float, (B, circle_rings, circle_sectors, 2))
         t = self.terrain
         self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self.dtype))
         # friction multiplier, on the same grid
@@ -428,7 +433,7 @@ class Body:
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now, self.lam,
-                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.ring_f, self.work]
+                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.ring_f, self.seg_f, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
     # --- kernels ----------------------------------------------------------------------
@@ -498,13 +503,18 @@ class Body:
     def ring_circumference(self, b, k):
         """Ring k's squeezed circumference as a fraction of its rest one, its ring springs'
         mean factor, after (``ring_f[b, k, 0]``) and before (``[1]``) the substep's change
-        of the activations: the circle ``_bend_rest`` puts the ring on."""
+        of the activations: the circle ``_bend_rest`` puts the ring on; each spring's own
+        factor in ``seg_f``, the arcs'."""
         after, before = 0.0, 0.0
         for j in range(self.sectors):
             c = self.ring_seg[k, j]
             a = self._at_spring(self.act_c, b, c)
-            after += 1.0 - self.squeeze * a
-            before += 1.0 - self.squeeze * (a - self._at_spring(self.dact_c, b, c))
+            f_after = 1.0 - self.squeeze * a
+            f_before = 1.0 - self.squeeze * (a - self._at_spring(self.dact_c, b, c))
+            self.seg_f[b, k, j, 0] = f_after
+            self.seg_f[b, k, j, 1] = f_before
+            after += f_after
+            before += f_before
         self.ring_f[b, k, 0] = after / self.sectors
         self.ring_f[b, k, 1] = before / self.sectors
 
@@ -520,9 +530,7 @@ class Body:
         k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
         f_arc = 0.0
         for t in range(span):
-            s = self.ring_seg[k, (start + t) % self.sectors]
-            a = self._at_spring(self.act_c, b, s) - before * self._at_spring(self.dact_c, b, s)
-            f_arc += 1.0 - self.squeeze * a
+            f_arc += self.seg_f[b, k, (start + t) % self.sectors, before]
         f_arc /= span
         f_ring = self.ring_f[b, k, before]
         return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
@@ -1030,9 +1038,24 @@ class Body:
         CPU task (wormfield/device.py)."""
         for t in range(self.batch * self.stride):
             if t % self.stride == 0:
-                for b in range(self.batch):  # an index of known range (see fields/field.py)
+                for b in range(self.batch):
                     if b == t // self.stride:
-                        self.advance_worm(b, n, dt, mu_s, mu_k, fwd, bwd, side)
+                        self.advance_worm(self.worm(b), n, dt, mu_s, mu_k, fwd, bwd, side)
+
+    @ti.func
+    def worm(self, b):
+        """Worm index ``b`` as the fused schedule hands it to ``advance_worm``: plus a zero
+        read from memory, so that the compiler cannot take it for a constant. In a batch
+        of one b is 0, and under Taichi's fast math LLVM then folds and contracts the
+        substep's arithmetic otherwise than for a batch of two or more: in f32 the xpbd
+        body's worm alone ended 1.9e-4 m from the same worm in a batch after 300
+        substeps, and a sweep's row depended on which runs shared its unit
+        (``python studies/device/bench_batch_index.py``, its runs in
+        studies/device/results/bench_batch_index.txt: the distance both ways, 0 with this
+        index, and the cost, 2 to 5 % of a substep in the best blocks and within this
+        machine's spread in the medians). The field keeps an index of known range: it
+        vectorises on it (fields/field.py)."""
+        return b + self.zero[None]
 
     @ti.func
     def advance_worm(self, b, n, dt, mu_s, mu_k, fwd, bwd, side):

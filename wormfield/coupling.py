@@ -195,7 +195,7 @@ class FieldToBody:
                                 self._readout_worm(b, (field_at + k) % QUEUE, True)
                             if body_task and k < body_count:
                                 self._take_commands(b, (body_at + k) % QUEUE)
-                                self.body.advance_worm(b, substeps, dt, mu_s, mu_k, fwd, bwd, side)
+                                self.body.advance_worm(self.body.worm(b), substeps, dt, mu_s, mu_k, fwd, bwd, side)
 
     @ti.func
     def _hold_worm(self, b):

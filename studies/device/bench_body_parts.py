@@ -1,14 +1,16 @@
 """Where a body substep's time goes: the default body with one part of its solver
 removed at a time (an empty replacement), microseconds per substep.
 
-    python studies/device/bench_body_parts.py [--precision f32] [--solver shape|xpbd]
+    python studies/device/bench_body_parts.py [--precision f32] [--solver shape|xpbd] [--windows 8] [--seconds 1]
 
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
 Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
 rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sweeps
 (with xpbd the fibers are in its sweeps, and counted with them), the ground contact
 (the nodes', and the rings' arcs); and the ring bending springs' rest lengths by the
-local rule (``body.ring_bend_rest = "local"``), against the default's circle. A part's cost is the full substep's time less the time without it (the bodies without a
+local rule (``body.ring_bend_rest = "local"``), against the default's circle, and the circle's
+arcs summed from the activations for each bending spring (not read from the rings'
+``seg_f``). A part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
 
@@ -20,6 +22,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     ap.add_argument("--solver", choices=["jacobi", "shape", "xpbd"], default="jacobi")
+    ap.add_argument("--windows", type=int, default=8, help="timings of each part, taken in turn")
+    ap.add_argument("--seconds", type=float, default=1.0, help="each part's timing in all, s")
     a = ap.parse_args()
 
     from wormfield import runtime
@@ -27,7 +31,7 @@ def main() -> int:
     runtime.init("cpu", a.precision)
     import taichi as ti
 
-    from wormfield.experiments.perf import rate
+    from wormfield.experiments.perf import rates
     from wormfield.mechanics import terrain
     from wormfield.mechanics.body import Body
     from wormfield.mechanics.geometry import build, placed
@@ -75,6 +79,20 @@ def main() -> int:
         def contact_ring_arcs(self, b, k, dt, mu_s, mu_k, fwd, bwd, side):
             pass
 
+    @ti.data_oriented
+    class ArcsFromActivations(Body):  # each bending spring's arc summed anew from the activations
+        @ti.func
+        def _bend_rest(self, b, c, before):
+            k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
+            f_arc = 0.0
+            for t in range(span):
+                s = self.ring_seg[k, (start + t) % self.sectors]
+                act = self._at_spring(self.act_c, b, s) - before * self._at_spring(self.dact_c, b, s)
+                f_arc += 1.0 - self.squeeze * act
+            f_arc /= span
+            f_ring = self.ring_f[b, k, before]
+            return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
+
     parts = [("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
              ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
              ("without node contact", NoContact), ("without arc contact", NoArcContact)]
@@ -98,17 +116,23 @@ def main() -> int:
     g = build(BodyParams(solver=a.solver, soft_passes=SOLVER_PASSES[a.solver]))  # as a config gives it
     local = build(g.params.replace(ring_bend_rest="local"))
     parts.append(("with the local ring bending rule", Body, local))
-    full = None
-    print(f"default body, {a.solver} solver ({g.params.soft_passes} soft passes), {a.precision}: us per substep (and the part's share)")
+    parts.append(("arcs summed from the activations", ArcsFromActivations))
+    bodies = []
     for name, cls, *geometry in parts:
         body = cls(geometry[0] if geometry else g, dt=SOLVER_SUBSTEP[a.solver])
         body.reset(placed(g, terrain.flat()))
         body.set_activation(0.5, 0.3)
         body.step(1)  # compile
-        us = 1e6 / rate(body.step, 8, 1.0)
-        full = us if full is None else full
-        share = "" if cls is Body and not geometry else f"  ({100 * (full - us) / full:4.1f} %)"
-        print(f"  {name:>31} {us:6.1f}{share}")
+        bodies.append(body)
+    # all timed in turn, the best of each's windows: this machine's spells of slowness
+    # (a third of a substep's time, for seconds) fall on every part alike
+    per_substep = [1e6 / r for r in rates([b.step for b in bodies], [8] * len(bodies), a.seconds, a.windows)]
+    full = per_substep[0]
+    print(f"default body, {a.solver} solver ({g.params.soft_passes} soft passes), {a.precision}: us per substep "
+          f"(and the part's share), the best of {a.windows} windows each, taken in turn")
+    for (name, *_), us in zip(parts, per_substep):
+        share = "" if us is full else f"  ({100 * (full - us) / full:4.1f} %)"
+        print(f"  {name:>32} {us:6.1f}{share}")
     return 0
 
 
