@@ -201,6 +201,11 @@ class Body:
         self.ends = mem.field(ti.i32, self.S, n=2, fill=g.springs.astype(np.int32))
         self.mass = self._const(self.node_mass)  # per node: BodyParams.payload_share makes the belly heavier
         self.inv_mass = self._const(1.0 / self.node_mass)
+        # per spring, the reduced mass of its ends, 1 / (w_i + w_j): the damping's impulse
+        # per unit of relative velocity (``damping_impulse``), a multiplication a spring and
+        # substep rather than a division
+        self.reduced_mass = self._const(1.0 / (1.0 / self.node_mass[g.springs[:, 0]]
+                                               + 1.0 / self.node_mass[g.springs[:, 1]]))
         compliance = np.array([p.fiber_compliance, p.fiber_bending_compliance, p.ring_compliance,
                                p.ring_bending_compliance, p.longitudinal_compliance])[g.kinds]
         compliance[g.cap_chords] = p.end_cap_compliance
@@ -218,6 +223,9 @@ class Body:
         # realises (``spring_work``), computed once (``_dt_constants``) rather than with
         # two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.n_solved)
+        # its reciprocal, for the xpbd sweeps' steps: a multiplication where each of a
+        # substep's four sweeps divided a spring's step by it (``xpbd_step``)
+        self.inverse_denominator = mem.field(float, self.n_solved)
         self.work_stiffness = mem.field(float, self.n_solved)
         self.alpha = mem.field(float, self.n_solved)  # compliance / dt^2
         self.rest = self._const(g.rest_lengths)
@@ -595,9 +603,8 @@ class Body:
         n = ti.Vector([0.0, 0.0, 0.0])
         dv = 0.0
         if length > 1e-12:
-            n = d / length
-            dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) / (
-                self.inv_mass[i] + self.inv_mass[j])
+            n = d * (1.0 / length)
+            dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) * self.reduced_mass[c]
         return dv, n
 
     @ti.func
@@ -776,6 +783,7 @@ class Body:
             w = self.inv_mass[self.ends[c][0]] + self.inv_mass[self.ends[c][1]]
             self.alpha[c] = alpha
             self.jacobi_denominator[c] = w + alpha
+            self.inverse_denominator[c] = 1.0 / (w + alpha)
             if ti.static(self.xpbd):  # the sweeps converge to the springs' own stiffness
                 self.work_stiffness[c] = 1.0 / self.compliance[c]
             else:
@@ -946,7 +954,7 @@ class Body:
         length = d.norm()
         corr = ti.Vector([0.0, 0.0, 0.0])
         if length > 1e-12:
-            dlam = -(length - self.rest_now[b, c] + self.alpha[c] * self.lam[b, c]) / self.jacobi_denominator[c]
+            dlam = -(length - self.rest_now[b, c] + self.alpha[c] * self.lam[b, c]) * self.inverse_denominator[c]
             self.lam[b, c] = self.lam[b, c] + dlam
             corr = (dlam / length) * d
         return corr

@@ -10,7 +10,8 @@ rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sw
 (the nodes', and the rings' arcs); and the ring bending springs' rest lengths by the
 local rule (``body.ring_bend_rest = "local"``), against the default's circle, and the circle's
 arcs summed from the activations for each bending spring (not read from the rings'
-``seg_f``). A part's cost is the full substep's time less the time without it (the bodies without a
+``seg_f``), and the xpbd steps and the damping dividing by a spring's denominator and
+reduced mass where they multiply by its reciprocal. A part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
 
@@ -93,6 +94,33 @@ def main() -> int:
             f_ring = self.ring_f[b, k, before]
             return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
 
+    @ti.data_oriented
+    class Divisions(Body):  # the xpbd steps and the damping dividing, not multiplying by a reciprocal
+        @ti.func
+        def xpbd_step(self, b, c):
+            i, j = self.ends[c][0], self.ends[c][1]
+            d = self.x[b, i] - self.x[b, j]
+            length = d.norm()
+            corr = ti.Vector([0.0, 0.0, 0.0])
+            if length > 1e-12:
+                dlam = -(length - self.rest_now[b, c] + self.alpha[c] * self.lam[b, c]) / self.jacobi_denominator[c]
+                self.lam[b, c] = self.lam[b, c] + dlam
+                corr = (dlam / length) * d
+            return corr
+
+        @ti.func
+        def damping_impulse(self, b, c, keep):
+            i, j = self.ends[c][0], self.ends[c][1]
+            d = self.x[b, i] - self.x[b, j]
+            length = d.norm()
+            n = ti.Vector([0.0, 0.0, 0.0])
+            dv = 0.0
+            if length > 1e-12:
+                n = d / length
+                dv = (1.0 - keep) * (self.v_undamped[b, i] - self.v_undamped[b, j]).dot(n) / (
+                    self.inv_mass[i] + self.inv_mass[j])
+            return dv, n
+
     parts = [("full substep", Body), ("without damping", NoDamping), ("without actuator work", NoWork),
              ("without soft springs", NoSoftSprings), ("without fibers", NoFibers),
              ("without node contact", NoContact), ("without arc contact", NoArcContact)]
@@ -117,6 +145,7 @@ def main() -> int:
     local = build(g.params.replace(ring_bend_rest="local"))
     parts.append(("with the local ring bending rule", Body, local))
     parts.append(("arcs summed from the activations", ArcsFromActivations))
+    parts.append(("divisions in steps and damping", Divisions))
     bodies = []
     for name, cls, *geometry in parts:
         body = cls(geometry[0] if geometry else g, dt=SOLVER_SUBSTEP[a.solver])
