@@ -250,13 +250,13 @@ class Body:
             half_angle = np.pi * arc_span / self.sectors  # half the arc's angle at rest
             self.arc_half_angle = self._const(half_angle)
             self.arc_sin = self._const(np.where(arc_span > 0, np.sin(half_angle), 1.0))
-        # the squeezed rings' circumferences as fractions of the rest one, after and before
-        # the substep's change of the activations (``ring_circumference``), and each ring
-        # spring's squeezed length as a fraction of its rest one, the same two (``seg_f``:
-        # each bending spring sums those of its arc, read once a substep, not recomputed)
+        # the squeezed rings' circumferences as fractions of the rest one
+        # (``ring_circumference``), and each ring spring's squeezed length as a fraction of
+        # its rest one (``seg_f``: each bending spring sums those of its arc, computed once
+        # a substep, not once an arc)
         circle_rings, circle_sectors = (self.rings, self.sectors) if self.bend_circle else (1, 1)
-        self.ring_f = mem.field(float, (B, circle_rings, 2))
-        self.seg_f = mem.field(float, (B, circle_rings, circle_sectors, 2))
+        self.ring_f = mem.field(float, (B, circle_rings))
+        self.seg_f = mem.field(float, (B, circle_rings, circle_sectors))
         t = self.terrain
         self.hf = mem.field(float, t.heights.shape, fill=t.heights.astype(self.dtype))
         # friction multiplier, on the same grid
@@ -316,6 +316,7 @@ class Body:
         if not np.all(np.isfinite(x)):
             raise ValueError("positions hold non-finite values")
         self._reset_state(x, x, *[0] * (len(self._reset_state.fields) - 2))
+        self._rest_lengths_now()
         self.time = 0.0
 
     def set_gravity(self, g) -> None:
@@ -509,38 +510,30 @@ class Body:
 
     @ti.func
     def ring_circumference(self, b, k):
-        """Ring k's squeezed circumference as a fraction of its rest one, its ring springs'
-        mean factor, after (``ring_f[b, k, 0]``) and before (``[1]``) the substep's change
-        of the activations: the circle ``_bend_rest`` puts the ring on; each spring's own
-        factor in ``seg_f``, the arcs'."""
-        after, before = 0.0, 0.0
+        """Ring k's squeezed circumference as a fraction of its rest one under the
+        activations now, its ring springs' mean factor (``ring_f[b, k]``): the circle
+        ``_bend_rest`` puts the ring on; each spring's own factor in ``seg_f``, the arcs'."""
+        total = 0.0
         for j in range(self.sectors):
-            c = self.ring_seg[k, j]
-            a = self._at_spring(self.act_c, b, c)
-            f_after = 1.0 - self.squeeze * a
-            f_before = 1.0 - self.squeeze * (a - self._at_spring(self.dact_c, b, c))
-            self.seg_f[b, k, j, 0] = f_after
-            self.seg_f[b, k, j, 1] = f_before
-            after += f_after
-            before += f_before
-        self.ring_f[b, k, 0] = after / self.sectors
-        self.ring_f[b, k, 1] = before / self.sectors
+            f = 1.0 - self.squeeze * self._at_spring(self.act_c, b, self.ring_seg[k, j])
+            self.seg_f[b, k, j] = f
+            total += f
+        self.ring_f[b, k] = total / self.sectors
 
     @ti.func
-    def _bend_rest(self, b, c, before):
+    def _bend_rest(self, b, c):
         """Ring bending spring (or end cap chord) c's rest length with ``ring_bend_rest =
         "circle"``: the chord of its arc on the circle of the ring's squeezed circumference,
-        the arc as long as its ring springs' squeezed rest lengths together (``before``
-        = 1: at the activations before the substep's change). The arc's half angle at
+        the arc as long as its ring springs' squeezed rest lengths together. The arc's half angle at
         rest phi0 grows to phi0 f_arc / f_ring and the circle's radius shrinks by f_ring,
         so the chord is rest f_ring sin(phi0 f_arc / f_ring) / sin(phi0); under an even
         squeeze f_arc = f_ring and the chord is rest f_ring, as the local rule gives."""
         k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
         f_arc = 0.0
         for t in range(span):
-            f_arc += self.seg_f[b, k, (start + t) % self.sectors, before]
+            f_arc += self.seg_f[b, k, (start + t) % self.sectors]
         f_arc /= span
-        f_ring = self.ring_f[b, k, before]
+        f_ring = self.ring_f[b, k]
         return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
 
     @ti.func
@@ -556,7 +549,7 @@ class Body:
             r *= 1.0 - self.squeeze * self._at_spring(self.act_c, b, c)
             if ti.static(self.bend_circle):
                 if k == RING_BEND:
-                    r = self._bend_rest(b, c, 0)
+                    r = self._bend_rest(b, c)
         elif k == LONG:
             r *= 1.0 - self.contract * self._at_spring(self.act_l, b, c)
         elif k == FIBER_BEND:
@@ -792,25 +785,38 @@ class Body:
     @ti.func
     def _rest_lengths_and_work(self, b):
         """The soft springs' rest lengths under this substep's activations, kept in
-        ``rest_now`` for the Jacobi pass (computed once a substep, not twice); returns the
-        actuators' positive work of the substep (``spring_work``). With ``ring_bend_rest =
-        "circle"`` the rings' circles first (``ring_circumference``)."""
+        ``rest_now`` for the solve (computed once a substep, not twice), where they replace
+        the last substep's; returns the actuators' positive work of the substep
+        (``spring_work``: each rest length's change is the last one less this one). With
+        ``ring_bend_rest = "circle"`` the rings' circles first (``ring_circumference``)."""
         if ti.static(self.bend_circle):
             for k in range(self.rings):
                 self.ring_circumference(b, k)
         w = ti.cast(0.0, ti.f64)
         for c in range(self.S - self.n_fibers):
             rest = self.rest_length(b, c)
+            w += self.spring_work(b, c, self.rest_now[b, c], rest)
             self.rest_now[b, c] = rest
-            w += self.spring_work(b, c, rest)
         return w
 
+    @ti.kernel
+    def _rest_lengths_now(self):
+        """``rest_now`` under the activations as they stand (``reset``: the first
+        substep's work takes each rest length's change from it)."""
+        for b in range(self.batch):
+            if ti.static(self.bend_circle):
+                for k in range(self.rings):
+                    self.ring_circumference(b, k)
+            for c in range(self.S - self.n_fibers):
+                self.rest_now[b, c] = self.rest_length(b, c)
+
     @ti.func
-    def spring_work(self, b, c, rest):
+    def spring_work(self, b, c, before, rest):
         """Positive work of this substep's rest-length change of spring c, if actuated
-        (rings and their bending springs, longitudinal springs): the change (a bending
-        spring's on its ring's circle, ``_bend_rest`` before the change less after) times
-        the tension the spring closed the last substep with. Jacobi and ring matching: its
+        (rings and their bending springs, longitudinal springs): the change, the rest
+        length ``before`` it (the last substep's) less the one after (``rest``; a bending
+        spring's on its ring's circle), times the tension the spring closed the last
+        substep with. Jacobi and ring matching: its
         stretch at the substep's start positions from the rest length before the change,
         at the stiffness one Jacobi projection per substep gives a soft spring, omega /
         (compliance + (w_i + w_j) dt^2) (tests/physics/test_body.py). xpbd: its
@@ -825,19 +831,12 @@ class Body:
         k = self.kind[c]
         if k == RING or k == RING_BEND or k == LONG:
             i, j = self.ends[c][0], self.ends[c][1]
-            shrink = 0.0  # how much the rest length fell this substep
-            if k == LONG:
-                shrink = self.rest[c] * self.contract * self._at_spring(self.dact_l, b, c)
-            else:
-                shrink = self.rest[c] * self.squeeze * self._at_spring(self.dact_c, b, c)
-                if ti.static(self.bend_circle):
-                    if k == RING_BEND:
-                        shrink = self._bend_rest(b, c, 1) - rest
+            shrink = before - rest  # how much the rest length fell this substep
             tension = 0.0
             if ti.static(self.xpbd):  # -lambda / dt^2, with alpha = compliance / dt^2
                 tension = -self.lam[b, c] * self.alpha[c] * self.work_stiffness[c]
             else:
-                tension = ((self.x[b, i] - self.x[b, j]).norm() - (rest + shrink)) * self.work_stiffness[c]
+                tension = ((self.x[b, i] - self.x[b, j]).norm() - before) * self.work_stiffness[c]
             w = ti.cast(ti.max(tension * shrink, 0.0), ti.f64)
         return w
 

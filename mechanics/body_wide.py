@@ -126,8 +126,8 @@ class WideSteps:
                 self.body.ring_circumference(b, k)
         for b, c in ti.ndrange(B, self.nsoft):
             rest = self.body.rest_length(b, c)
+            self.spring_work[b, c] = ti.cast(self.body.spring_work(b, c, self.body.rest_now[b, c], rest), float)
             self.body.rest_now[b, c] = rest
-            self.spring_work[b, c] = ti.cast(self.body.spring_work(b, c, rest), float)
         for b in range(B):  # the substep's work, summed as Body._rest_lengths_and_work sums it
             w = ti.cast(0.0, ti.f64)
             for c in range(self.nsoft):

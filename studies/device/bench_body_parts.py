@@ -47,7 +47,7 @@ def main() -> int:
     @ti.data_oriented
     class NoWork(Body):
         @ti.func
-        def spring_work(self, b, c, rest):
+        def spring_work(self, b, c, before, rest):
             return ti.cast(0.0, ti.f64)
 
     @ti.data_oriented
@@ -83,15 +83,13 @@ def main() -> int:
     @ti.data_oriented
     class ArcsFromActivations(Body):  # each bending spring's arc summed anew from the activations
         @ti.func
-        def _bend_rest(self, b, c, before):
+        def _bend_rest(self, b, c):
             k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
             f_arc = 0.0
             for t in range(span):
-                s = self.ring_seg[k, (start + t) % self.sectors]
-                act = self._at_spring(self.act_c, b, s) - before * self._at_spring(self.dact_c, b, s)
-                f_arc += 1.0 - self.squeeze * act
+                f_arc += 1.0 - self.squeeze * self._at_spring(self.act_c, b, self.ring_seg[k, (start + t) % self.sectors])
             f_arc /= span
-            f_ring = self.ring_f[b, k, before]
+            f_ring = self.ring_f[b, k]
             return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
 
     @ti.data_oriented
