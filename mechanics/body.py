@@ -192,9 +192,9 @@ class Body:
         self.act_c = mem.field(float, (B, self.rings, self.sectors))
         self.act_l = mem.field(float, (B, self.rings, self.sectors))
         self.actuator_tau = p.actuator_tau
-        # the change of the activations over the current substep
+        # the change of the circumferential activation over the current substep (the ring
+        # matching's work, mechanics/ring_shape.py)
         self.dact_c = mem.field(float, (B, self.rings, self.sectors))
-        self.dact_l = mem.field(float, (B, self.rings, self.sectors))
         self.gravity = mem.field(float, (), n=3)
         self.zero = mem.field(ti.i32, ())  # a zero the compiler cannot see (``worm``)
 
@@ -270,7 +270,7 @@ class Body:
         # what reset sets: the positions (twice), all else zero (one kernel: wormfield/device.py)
         self._reset_state = device.Writer(self.x, self.x_prev, self.v, self.f_normal, self.f_friction,
                                           self.in_contact, self.contact_share, self.cmd_c, self.cmd_l, self.act_c,
-                                          self.act_l, self.dact_c, self.dact_l, self.work)
+                                          self.act_l, self.dact_c, self.work)
         self._dt_constants(self.dt)
         self._gravity = tuple(float(c) for c in gravity)
         self.set_gravity(self._gravity)
@@ -442,7 +442,7 @@ class Body:
         of the geometry and terrain left out)."""
         per_worm = [self.x, self.x_prev, self.x_alt, self.x_cheb, self.v, self.v_undamped, self.f_normal, self.f_friction,
                     self.in_contact, self.contact_share, self.axis, self.ring_centre, self.corr, self.rest_now, self.lam,
-                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.dact_l, self.ring_f, self.seg_f, self.work]
+                    self.cmd_c, self.cmd_l, self.act_c, self.act_l, self.dact_c, self.ring_f, self.seg_f, self.work]
         return sum(int(np.prod(f.shape)) * _bytes(f) for f in per_worm) + (self._wide.state_bytes if self._wide else 0)
 
     # --- kernels ----------------------------------------------------------------------
@@ -524,8 +524,9 @@ class Body:
     def _bend_rest(self, b, c):
         """Ring bending spring (or end cap chord) c's rest length with ``ring_bend_rest =
         "circle"``: the chord of its arc on the circle of the ring's squeezed circumference,
-        the arc as long as its ring springs' squeezed rest lengths together. The arc's half angle at
-        rest phi0 grows to phi0 f_arc / f_ring and the circle's radius shrinks by f_ring,
+        the arc as long as its ring springs' squeezed rest lengths together (``seg_f``).
+        The arc's half angle at rest phi0 grows to phi0 f_arc / f_ring and the circle's
+        radius shrinks by f_ring,
         so the chord is rest f_ring sin(phi0 f_arc / f_ring) / sin(phi0); under an even
         squeeze f_arc = f_ring and the chord is rest f_ring, as the local rule gives."""
         k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
@@ -1143,7 +1144,6 @@ class Body:
         self.act_c[b, k, j] = ac + dc
         self.act_l[b, k, j] = al + dl
         self.dact_c[b, k, j] = dc
-        self.dact_l[b, k, j] = dl
 
     @ti.func
     def predict_node(self, b, i, dt):
