@@ -107,13 +107,14 @@ class Body:
         self.rings, self.sectors = g.grid
         self.node_mass = np.asarray(g.node_mass, np.float64)  # (N,) kg
         self.node_radius = p.node_radius
-        # with arc_contact, contact on the rings' arcs between the nodes as well (never on a
-        # body whose nodes are not rings: geometry.block, the friction tests' body)
-        self.arcs = p.arc_contact and g.n_nodes == self.rings * self.sectors
+        # what only a body whose nodes are rings has (not geometry.block, the friction
+        # tests' body): with arc_contact, contact on the rings' arcs between the nodes as
+        # well; the ring bending springs' rest lengths from the circle the squeezed ring
+        # closes on (BodyParams.ring_bend_rest)
+        ring_nodes = g.n_nodes == self.rings * self.sectors
+        self.arcs = p.arc_contact and ring_nodes
+        self.bend_circle = p.ring_bend_rest == "circle" and ring_nodes
         self.squeeze, self.contract = p.squeeze_max, p.contract_max
-        # the ring bending springs' rest lengths from the circle the squeezed ring closes
-        # on (BodyParams.ring_bend_rest; on a body whose nodes are rings)
-        self.bend_circle = p.ring_bend_rest == "circle" and g.n_nodes == self.rings * self.sectors
         self.fiber_passes = p.fiber_passes
         self.soft_passes = p.soft_passes
         # Chebyshev's weights of the passes after the first (Wang 2015): omega_1 = 1,
@@ -526,9 +527,9 @@ class Body:
         "circle"``: the chord of its arc on the circle of the ring's squeezed circumference,
         the arc as long as its ring springs' squeezed rest lengths together (``seg_f``).
         The arc's half angle at rest phi0 grows to phi0 f_arc / f_ring and the circle's
-        radius shrinks by f_ring,
-        so the chord is rest f_ring sin(phi0 f_arc / f_ring) / sin(phi0); under an even
-        squeeze f_arc = f_ring and the chord is rest f_ring, as the local rule gives."""
+        radius shrinks by f_ring, so the chord is rest f_ring sin(phi0 f_arc / f_ring) /
+        sin(phi0); under an even squeeze f_arc = f_ring and the chord is rest f_ring, as
+        the local rule gives."""
         k, start, span = self.ring_of[c], self.arc_start[c], self.arc_span[c]
         f_arc = 0.0
         for t in range(span):
@@ -802,14 +803,11 @@ class Body:
 
     @ti.kernel
     def _rest_lengths_now(self):
-        """``rest_now`` under the activations as they stand (``reset``: the first
-        substep's work takes each rest length's change from it)."""
+        """``rest_now`` under the activations as they stand, as a substep sets it
+        (``reset``: the first substep's work takes each rest length's change from it);
+        the work the pass returns belongs to no substep and is dropped."""
         for b in range(self.batch):
-            if ti.static(self.bend_circle):
-                for k in range(self.rings):
-                    self.ring_circumference(b, k)
-            for c in range(self.S - self.n_fibers):
-                self.rest_now[b, c] = self.rest_length(b, c)
+            self._rest_lengths_and_work(b)
 
     @ti.func
     def spring_work(self, b, c, before, rest):
