@@ -1,6 +1,6 @@
 """Why the neural worm slides back on a slope up: two probes of the suite's scenario.
 
-    python studies/sensors/probe_slope.py [--scenario slope_up@20] [--duration 20]
+    python studies/sensors/probe_slope.py [--scenario slope_up@20] [--duration 20] [--set KEY=VALUE ...]
 
 1. The longitudinal group's share: the open-loop neural run with its longitudinal
    commands scaled by 1, 0.5 and 0 (field and body otherwise as in the suite), on flat
@@ -27,6 +27,8 @@ def main() -> int:
     ap.add_argument("--scenario", default="slope_up@20")
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--dead-rings", type=int, default=3, help="part 4: rings at each end left off")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a config key for every run, as `wormfield run --set` takes it")
     a = ap.parse_args()
 
     import numpy as np
@@ -41,7 +43,7 @@ def main() -> int:
     scenarios = load_scenarios("all")
     if a.scenario not in scenarios:
         ap.error(f"--scenario {a.scenario!r}: the scenarios are {', '.join(sorted(scenarios))}")
-    same = ['simulation.precision="f32"', f"simulation.duration={a.duration}"]
+    same = ['simulation.precision="f32"', f"simulation.duration={a.duration}", *a.set]
 
     def sim_of(name, controller, *extra):
         return Simulation(config.load(None, overrides_of(scenarios[name], controller) + same + list(extra)))

@@ -10,6 +10,8 @@ ring's mean x (m) and its lowest node's height (m, the node's centre: its surfac
 ``sensors.head_pitch``); the centre of mass's x. A head that stays behind x = 0.75
 while its lowest node rises to the step's height and falls back each wave is pressed
 against the face; one that passes 0.75 with its lowest node above 0.05 is on the step.
+The last two columns: the highest the lowest node rose within the half second (read
+every control step) and the head ring's x then; the last line, the run's highest.
 """
 
 import argparse
@@ -28,12 +30,19 @@ def main() -> int:
                            "sensors.feedback=true", "fields.noise_std=0.005", f"simulation.seed={a.seed}", *a.set])
     sim = simulation.Simulation(c)
     n, every = sim.geometry.grid[1], round(0.5 / c.simulation.control_dt)
-    print(f"{'t s':>6} {'head x m':>9} {'lowest m':>9} {'pitch':>6} {'centre x m':>10}")
+    print(f"{'t s':>6} {'head x m':>9} {'lowest m':>9} {'pitch':>6} {'centre x m':>10} {'highest m':>9} {'at x m':>7}")
+    top = (-1.0, 0.0, 0.0)  # the run's highest lowest node: height, time, head x
     while sim.t < a.duration - 1e-9:
-        sim.advance(every)
-        x = sim.body.positions()[0]
+        high = (-1.0, 0.0)
+        for _ in range(every):
+            sim.advance(1)
+            x = sim.body.positions()[0]
+            high = max(high, (x[:n, 2].min(), x[:n, 0].mean()))
+        top = max(top, (high[0], sim.t, high[1]))
         print(f"{sim.t:6.1f} {x[:n, 0].mean():9.4f} {x[:n, 2].min():9.4f} {sim.observe().descending[0]['pitch']:6.2f} "
-              f"{x[:, 0].mean():10.4f}")
+              f"{x[:, 0].mean():10.4f} {high[0]:9.4f} {high[1]:7.3f}")
+    print(f"the head ring's lowest node at its highest: {top[0]:.4f} m, in the half second to {top[1]:.1f} s, "
+          f"the head ring at x = {top[2]:.3f} m")
     return 0
 
 
