@@ -9,8 +9,8 @@ then where the wall time of a record interval goes, timed without a profiler.
 2. The default run with logging, record by record (``log.every`` control steps): the
    milliseconds of the launch that advances them (``Simulation.advance``) and of the
    record's parts: copying the state (``observe``), the soundness checks, the metrics,
-   the MCAP record. Then, from the state the run ended in (crawling), the kernel's two
-   halves launched alone: the body's substeps and the field's steps of one control step.
+   the MCAP record. The launch against its body's and field's halves launched alone,
+   in turn, is ``bench_overlap.py``'s.
 """
 
 import argparse
@@ -60,7 +60,6 @@ def record_split(cfg, sim) -> None:
 
     import taichi as ti
 
-    from wormfield.experiments.perf import rate
     from wormfield.run import Recording
     from wormfield.metrics import Metrics
 
@@ -89,15 +88,6 @@ def record_split(cfg, sim) -> None:
         rec.close(sim)
     print(f"per record ({every} control steps), ms: " + ", ".join(f"{k} {v:.2f}" for k, v in parts.items())
           + f"; in all {sum(parts.values()):.2f}")
-
-    def ms(step):
-        """Milliseconds a call of ``step``, timed as perf's rows are (``rate``)."""
-        step()
-        return 1e3 / rate(lambda n: [step() for _ in range(n)], 8, 0.5)
-
-    print(f"one control step's kernel halves launched alone, from the final state, ms: "
-          f"body ({sim.substeps_per_step} substeps) {ms(lambda: sim.body.step(sim.substeps_per_step)):.3f}, "
-          f"field ({sim.field_steps_per_step} steps) {ms(lambda: sim.field.step(sim.field_steps_per_step)):.3f}")
 
 
 if __name__ == "__main__":
