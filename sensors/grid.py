@@ -1,12 +1,13 @@
 """Resampling between the body grid (rings x sectors) and the field grid
 (n_axial x n_circ): linear along the body, periodic linear around it.
 
-Positions: along the body, field cell i sits at (i + 0.5 - margin) / (n_axial - 2 margin)
+Positions: along the body, field cell i sits at (i + 0.5 - head) / (n_axial - head - tail)
 of the body from the head, ring k at k / (rings - 1); around it, column j at angle
 2 pi (j + 0.5) / n, the same convention for sectors and for field columns (from +y, the
-left side). ``margin``: field cells beyond each end of the body, where the field's
-boundary (its ramp, and the birth of each wave at the head) lies off the body; they
-drive no ring, and take the sensors' readings of the nearest end ring.
+left side). ``head``, ``tail``: field cells beyond the head end and the tail end of the
+body (row 0 is at the head), where the field's boundary (its ramp, and the birth of each
+wave at the head) lies off the body; they drive no ring, and take the sensors' readings
+of the nearest end ring.
 """
 
 from __future__ import annotations
@@ -14,15 +15,15 @@ from __future__ import annotations
 import numpy as np
 
 
-def _axial_weights(n_from: int, n_to: int, from_cells: bool, margin: int = 0):
+def _axial_weights(n_from: int, n_to: int, from_cells: bool, head: int = 0, tail: int = 0):
     """Interpolation matrix (n_to, n_from) along the body; positions beyond the source's
-    ends take its end value."""
+    ends take its end value. ``head``, ``tail``: the field's cells beyond each end."""
     if from_cells:  # field cells -> rings
-        src = (np.arange(n_from) + 0.5 - margin) / (n_from - 2 * margin)
+        src = (np.arange(n_from) + 0.5 - head) / (n_from - head - tail)
         dst = np.arange(n_to) / (n_to - 1)
     else:  # rings -> field cells
         src = np.arange(n_from) / (n_from - 1)
-        dst = (np.arange(n_to) + 0.5 - margin) / (n_to - 2 * margin)
+        dst = (np.arange(n_to) + 0.5 - head) / (n_to - head - tail)
     W = np.zeros((n_to, n_from))
     pos = np.interp(dst, src, np.arange(n_from))
     lo = np.clip(np.floor(pos).astype(int), 0, n_from - 1)
@@ -63,12 +64,17 @@ def mirror_weights(n: int) -> np.ndarray:
 class GridMap:
     """Linear maps field grid <-> body grid, built once."""
 
-    def __init__(self, n_axial: int, n_circ: int, rings: int, sectors: int, margin: int = 0):
-        if not 0 <= margin < (n_axial - 1) / 2:
-            raise ValueError(f"margin = {margin!r}: must be in [0, (n_axial - 1) / 2) = [0, {(n_axial - 1) / 2:g})")
-        self.margin, self.n_circ = margin, n_circ
-        self.to_body_axial = _axial_weights(n_axial, rings, from_cells=True, margin=margin)
-        self.to_field_axial = _axial_weights(rings, n_axial, from_cells=False, margin=margin)
+    def __init__(self, n_axial: int, n_circ: int, rings: int, sectors: int, margin: int = 0,
+                 margin_tail: int | None = None):
+        """``margin``: the field's cells beyond the head end of the body, and beyond the
+        tail end unless ``margin_tail`` gives those."""
+        tail = margin if margin_tail is None else margin_tail
+        if not (margin >= 0 and tail >= 0 and margin + tail < n_axial - 1):
+            raise ValueError(f"margin = {margin!r}, margin_tail = {tail!r}: each must be >= 0, and together "
+                             f"leave at least two of the n_axial = {n_axial} cells on the body")
+        self.margin, self.margin_tail, self.n_circ = margin, tail, n_circ
+        self.to_body_axial = _axial_weights(n_axial, rings, from_cells=True, head=margin, tail=tail)
+        self.to_field_axial = _axial_weights(rings, n_axial, from_cells=False, head=margin, tail=tail)
         self.to_body_circ = _circ_weights(n_circ, sectors)
         # averaging sectors into columns when there are fewer columns than sectors
         self.to_field_circ = _circ_weights(sectors, n_circ)

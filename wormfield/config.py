@@ -73,10 +73,12 @@ class Control:
     # square; graded commands let the worm climb slopes and crawl at a seventh of the cost
     # (sensors/CALIBRATION.md, "The readout blur")
     readout_blur: float = 10.0
-    # neural: field cells beyond each end of the body (fields.n_axial counts them), so
-    # that the field's edges, where its ramp stills it and each wave is born weak, lie off
-    # the body and the end rings are squeezed as fully as the rest (sensors/grid.py)
-    field_margin: int = 30
+    # neural: field cells beyond the head end and the tail end of the body (fields.n_axial
+    # counts them), so that the field's edges, where its ramp stills it and each wave is
+    # born weak, lie off the body and the end rings are squeezed as fully as the rest
+    # (sensors/grid.py; sensors/CALIBRATION.md, "The field's margin beyond the body")
+    field_margin_head: int = 30
+    field_margin_tail: int = 30
 
     def __post_init__(self):
         check_section(self)
@@ -218,7 +220,7 @@ class Config:
 
     PRESCRIBED_ONLY: ClassVar[tuple] = ("pattern", "amplitude", "wavelength", "frequency", "bias", "bias_reach",
                                         "longitudinal")
-    NEURAL_ONLY: ClassVar[tuple] = ("readout_blur", "field_margin")
+    NEURAL_ONLY: ClassVar[tuple] = ("readout_blur", "field_margin_head", "field_margin_tail")
     # the terrain's keys each kind reads (``simulation.make_terrain``); the seed aside,
     # which the suite sets for every run
     TERRAIN_READS: ClassVar[dict] = {
@@ -296,7 +298,7 @@ RANGES = {
     "control.frequency": (-100, 100, False), "control.bias": (-1, 1, False),
     "control.bias_reach": (0, 1, False),
     "control.longitudinal": (0, 1, False), "control.readout_blur": (0, 100, False),
-    "control.field_margin": (0, 10 ** 6, False),
+    "control.field_margin_head": (0, 10 ** 6, False), "control.field_margin_tail": (0, 10 ** 6, False),
     "descending.w_iae": (0, 10, False), "descending.w_ipe": (0, 10, False),
     "descending.turn": (-1, 1, False), "descending.pitch": (-1, 1, False),
     "descending.turn_gain": (0, 1, False), "descending.turn_circ": (-1, 1, False),
@@ -478,10 +480,11 @@ def _check_consistency(cfg: Config) -> None:
     if t.kind == "bend" and t.radius <= t.width / 2:
         raise ConfigError(f"terrain.radius = {t.radius}: a bend's radius must exceed half its width "
                           f"(terrain.width / 2 = {t.width / 2:g} m)")
-    m, n = cfg.control.field_margin, cfg.fields.n_axial
-    if 2 * m >= n - 1:
-        raise ConfigError(f"control.field_margin = {m}: must leave at least two of fields.n_axial = {n} "
-                          f"cells on the body (at most {max(0, (n - 2) // 2)})")
+    head, tail, n = cfg.control.field_margin_head, cfg.control.field_margin_tail, cfg.fields.n_axial
+    if head + tail >= n - 1:
+        raise ConfigError(f"control.field_margin_head = {head} and control.field_margin_tail = {tail}: together "
+                          f"must leave at least two of fields.n_axial = {n} cells on the body (at most "
+                          f"{max(0, n - 2)} in all)")
 
 
 def read_toml(path: str, what: str) -> dict:

@@ -270,7 +270,7 @@ class Simulation:
         self._substeps = int(round(s.control_dt / s.substep))
         self._field_steps = int(round(s.control_dt / (cfg.fields.dt * s.tau_e)))
         self.grid = GridMap(cfg.fields.n_axial, cfg.fields.n_circ, self._rings, self._sectors,
-                            margin=cfg.control.field_margin)
+                            margin=cfg.control.field_margin_head, margin_tail=cfg.control.field_margin_tail)
         self.body, self.field, self.coupling = self._parts(cfg, batch)
         self.sensors = SensorFeedback(cfg.sensors, self.grid, batch, s.control_dt, seed=self._seeds)
         self._reflex = (PitchReflex(cfg.sensors.head_pitch, cfg.sensors.head_hold, batch, s.control_dt)
@@ -312,7 +312,8 @@ class Simulation:
         gravity = (0.0, 0.0, -cfg.world.gravity)
         fields = cfg.fields if self._neural else None
         self._parts_key = _parts_key(self.geometry, cfg.contact, self.ground, batch, s.substep, gravity,
-                                     s.kernel_schedule, fields, cfg.control.field_margin, cfg.control.readout_blur,
+                                     s.kernel_schedule, fields, cfg.control.field_margin_head,
+                                     cfg.control.field_margin_tail, cfg.control.readout_blur,
                                      str(device.np_float()))
         spare = _SPARE_PARTS.get(self._parts_key)
         if spare:

@@ -20,7 +20,7 @@ from wormfield import config
 def test_config_defaults_are_the_embedded_default():
     """One source of defaults: what ``Config()`` holds is what ``wormfield run`` runs."""
     assert wormfield.Config() == config.load()
-    assert config.load().fields.n_axial == 210 and config.Config().control.field_margin == 30
+    assert config.load().fields.n_axial == 210 and (config.Config().control.field_margin_head, config.Config().control.field_margin_tail) == (30, 30)
 
 
 @pytest.mark.slow
@@ -29,7 +29,7 @@ def test_config_defaults_are_the_embedded_default():
     (lambda: config.Simulation(arch="tpu"), "simulation.arch"),
     (lambda: config.Descending(turn=2.0), "descending.turn"),
     (lambda: config.Log(every=0), "log.every"),
-    (lambda: config.Config(control=config.Control(field_margin=200)), "control.field_margin"),
+    (lambda: config.Config(control=config.Control(field_margin_tail=200)), "control.field_margin_tail"),
     (lambda: config.Config(simulation=config.Simulation(substep=0.0003)), "simulation.control_dt"),
     (lambda: config.Config(simulation=config.Simulation(substep=0.005)), "simulation.substep"),
 ])

@@ -43,7 +43,7 @@ CASES = {
         (["check", "--set", 'sensors.feedback="yes"'], "sensors.feedback = 'yes': must be true or false"),
         (["check", "--set", 'terrain.kind="lava"'], "terrain.kind = 'lava': must be one of"),
         (["check", "--set", "body.rings=3"], "body.rings = 3: must be an integer >= 8"),
-        (["check", "--set", "control.field_margin=1000"], "control.field_margin = 1000: must leave"),
+        (["check", "--set", "control.field_margin_head=1000"], "control.field_margin_head = 1000 and"),
         (["check", "--set", "simulation.control_dt=0.0033"], "must be a whole number of simulation.substep"),
         (["check", "--set", "world.start_jitter_m=5"], "world.start_jitter_m = 5.0: must be >= 0 and <= 0.1"),
         (["check", "--set", 'terrain.kind="bend"', "--set", "terrain.angle_deg=0"], "a bend must turn"),

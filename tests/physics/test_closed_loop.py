@@ -480,7 +480,8 @@ def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
     from wormfield.fields import FieldParams, NeuralField
     from wormfield.sensors import GridMap
 
-    c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin={margin}"])
+    c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin_head={margin}",
+                              f"control.field_margin_tail={margin}"])
     f = NeuralField(FieldParams(n_axial=n_axial, n_circ=1))
     f.set_descending(c.descending.w_iae, c.descending.w_ipe)
     grid = GridMap(n_axial, 1, 28, 12, margin=margin)

@@ -234,27 +234,34 @@ def test_grid_maps_preserve_constants_and_agree_with_the_device_coupling():
         assert np.abs(b.cmd_l.to_numpy() - expect_l).max() < 1e-12
 
 
-def test_a_field_margin_puts_the_body_between_the_margins():
-    """control.field_margin m: field cell i sits at (i + 0.5 - m) / (n - 2 m) of the body,
-    so a field linear in its cell index reaches ring k as m - 0.5 + k (n - 2 m) / (rings - 1)
-    exactly (linear interpolation of a linear profile); rings to field: linear inside the
-    body, the end rings' values over the margins; m = 0 is the plain map."""
+@pytest.mark.parametrize("head, tail", [(20, 20), (30, 12)])
+def test_a_field_margin_puts_the_body_between_the_margins(head, tail):
+    """control.field_margin_head h and _tail t: field cell i sits at (i + 0.5 - h) / (n - h
+    - t) of the body, so a field linear in its cell index reaches ring k as h - 0.5 + k (n
+    - h - t) / (rings - 1) exactly (linear interpolation of a linear profile); rings to
+    field: linear inside the body, the end rings' values over the margins; no margin is
+    the plain map."""
     from wormfield.sensors import GridMap
 
-    n, m, rings = 190, 20, 28
-    grid = GridMap(n, 1, rings, 12, margin=m)
+    n, rings = 190, 28
+    grid = GridMap(n, 1, rings, 12, margin=head, margin_tail=tail)
+    on_body = n - head - tail
     ring_pos = grid.to_body_axial @ np.arange(n, dtype=float)
-    assert np.allclose(ring_pos, m - 0.5 + np.arange(rings) * (n - 2 * m) / (rings - 1), atol=1e-12)
-    assert np.allclose(grid.to_body_axial[:, :m - 1], 0) and np.allclose(grid.to_body_axial[:, n - m + 1:], 0)
+    assert np.allclose(ring_pos, head - 0.5 + np.arange(rings) * on_body / (rings - 1), atol=1e-12)
+    assert np.allclose(grid.to_body_axial[:, :head - 1], 0) and np.allclose(grid.to_body_axial[:, n - tail + 1:], 0)
     cells = grid.to_field_axial @ np.arange(rings, dtype=float)  # ring index at each cell
-    body = slice(m, n - m)
-    expect = np.clip((np.arange(n) + 0.5 - m) / (n - 2 * m) * (rings - 1), 0, rings - 1)
+    body = slice(head, n - tail)
+    expect = np.clip((np.arange(n) + 0.5 - head) / on_body * (rings - 1), 0, rings - 1)
     assert np.allclose(cells, expect, atol=1e-12)
-    assert np.all(cells[:m] == 0) and np.all(cells[n - m:] == rings - 1) and np.all(np.diff(cells[body]) > 0)
+    assert np.all(cells[:head] == 0) and np.all(cells[n - tail:] == rings - 1) and np.all(np.diff(cells[body]) > 0)
     plain = GridMap(150, 8, rings, 12)
     assert np.array_equal(GridMap(150, 8, rings, 12, margin=0).to_body_axial, plain.to_body_axial)
+    assert np.array_equal(GridMap(n, 8, rings, 12, margin=20).to_body_axial,
+                          GridMap(n, 8, rings, 12, margin=20, margin_tail=20).to_body_axial)
     with pytest.raises(ValueError, match="margin = 75"):
         GridMap(150, 8, rings, 12, margin=75)
+    with pytest.raises(ValueError, match="margin_tail = 100"):
+        GridMap(150, 8, rings, 12, margin=49, margin_tail=100)
 
 
 @pytest.mark.parametrize("n_circ", [8, 12, 7])
