@@ -22,5 +22,5 @@ while True:
     sim.advance(cfg.log.every)                    # control steps of 10 ms
 recording.close(sim)
 print(obs.positions.shape)                        # (2, 336, 3): worm, node, xyz in m, z up
-pops, sensors = sim.logged_maps(obs, worm=1)      # field grid maps, (210, 8), row 0 at the head
+pops, sensors = sim.logged_maps(obs, worm=1)      # field grid maps, (229, 8), row 0 at the head
 print([m.summary()["heading_change_deg"] for m in metrics])

@@ -54,7 +54,7 @@ FUSED_MIN_BATCH = 2  # ...or the batch alone can keep the cores busy (off the CP
 LANES = 4
 # cells of one update chunk (_update_chunk). 16 ran 150 x 32 at 2,866 / 2,841 steps/s
 # against 4,018 / 4,006 with 8, and 512 x 64 at 311 / 381 against 417 / 410; 1-D and the
-# default 210 x 8 alike (``python studies/field/bench_schedules.py --grids 150x1 210x8 150x32
+# 210 x 8 alike (``python studies/field/bench_schedules.py --grids 150x1 210x8 150x32
 # 512x64 --update-lanes 16``, fused column; two runs each)
 UPDATE_LANES = 8
 UNROLL_MAX_TAPS = 64  # widest one-sided kernel whose taps are unrolled

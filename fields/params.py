@@ -22,11 +22,12 @@ POPULATIONS = ("E", "Ia", "Ip")
 
 
 # The simulation's field (``Config().fields``): 150 cells on the body, as the seed's,
-# and ``control.field_margin`` = 30 beyond either end (the wave enters and leaves the
-# body whole), 8 around the body for the turns and pitches. ``FieldParams()`` itself is
+# and ``control.field_margin_head`` = 45 and ``field_margin_tail`` = 34 beyond its ends
+# (the wave enters and leaves the body whole), 8 around the body for the turns and
+# pitches. ``FieldParams()`` itself is
 # the seed's 1-D field (150 x 1): the paper's claims and figures are made on it
 # (tests/physics/test_field_claims.py, ``wormfield figure``).
-SIMULATION_GRID = dict(n_axial=210, n_circ=8)
+SIMULATION_GRID = dict(n_axial=229, n_circ=8)
 
 
 @dataclass(frozen=True)

@@ -132,7 +132,7 @@ def blueprint(centre=(0.0, 0.0, 0.1), extent: float = 1.0, sensors=(), angles=No
                 ),
                 row_shares=[3, 2],
             ),
-            # the maps' row as tall as two plots: a 210-cell map drawn in a sixth of the
+            # the maps' row as tall as two plots: a map of 229 cells drawn in a sixth of the
             # column's height was a few pixels wide
             rrb.Vertical(rrb.Horizontal(*maps), *_plots(angles=angles), row_shares=[2, 1, 1, 1, 1, 1]),
             column_shares=[3, 2],

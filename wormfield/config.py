@@ -76,9 +76,11 @@ class Control:
     # neural: field cells beyond the head end and the tail end of the body (fields.n_axial
     # counts them), so that the field's edges, where its ramp stills it and each wave is
     # born weak, lie off the body and the end rings are squeezed as fully as the rest
-    # (sensors/grid.py; sensors/CALIBRATION.md, "The field's margin beyond the body")
-    field_margin_head: int = 30
-    field_margin_tail: int = 30
+    # (sensors/grid.py). The tail's margin climbs (its anchors hold up a slope) and
+    # widens the turn; the head's tightens the turn; both roll the body more in it
+    # (sensors/CALIBRATION.md, "The field's margin beyond the body")
+    field_margin_head: int = 45
+    field_margin_tail: int = 34
 
     def __post_init__(self):
         check_section(self)
@@ -107,9 +109,12 @@ class Descending:
     # on the rings within turn_reach body lengths of the head, and, times the command's
     # size, behind them: ahead of the body's first anchor the weaker side swings the
     # head toward it, behind it the tail, which turns the body the other way
-    # (studies/sensors/sweeps/turning_reach_*.toml; sensors/CALIBRATION.md, "The turn's mapping")
+    # (studies/sensors/sweeps/turning_reach_*.toml; sensors/CALIBRATION.md, "The turn's
+    # mapping"); behind at the end of its range on the field's margins of 45 and 34
+    # cells, which turn the body less tightly with -0.9 (2.0 body lengths at 0.9 against
+    # 1.9; "The field's margin beyond the body")
     turn_squeeze: float = 1.0
-    turn_squeeze_behind: float = -0.9
+    turn_squeeze_behind: float = -1.0
     turn_reach: float = 0.34
     # how far a full pitch weakens the squeeze on its side (head up: the top) over the
     # whole body; the head's pitch reflex climbs the step through it (sensors/

@@ -20,7 +20,8 @@ from wormfield import config
 def test_config_defaults_are_the_embedded_default():
     """One source of defaults: what ``Config()`` holds is what ``wormfield run`` runs."""
     assert wormfield.Config() == config.load()
-    assert config.load().fields.n_axial == 210 and (config.Config().control.field_margin_head, config.Config().control.field_margin_tail) == (30, 30)
+    c = config.Config().control
+    assert config.load().fields.n_axial == 229 and (c.field_margin_head, c.field_margin_tail) == (45, 34)
 
 
 @pytest.mark.slow

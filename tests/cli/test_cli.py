@@ -34,8 +34,8 @@ def test_run_default_prints_a_summary():
     (["--set", "descending.turn=3"], "descending.turn = 3.0: must be >= -1 and <= 1"),
     (["--set", "fields.sigma_e=-1"], "fields.sigma_e = -1.0"),
     (["--set", "body.strands=5"], "body.strands = 5"),
-    (["--set", "control.field_margin_head=105", "--set", "control.field_margin_tail=104"],
-     "control.field_margin_head = 105 and control.field_margin_tail = 104: together must leave at least two"),
+    (["--set", "control.field_margin_head=120", "--set", "control.field_margin_tail=108"],
+     "control.field_margin_head = 120 and control.field_margin_tail = 108: together must leave at least two"),
     (["--set", "sensors.around=\"left\""], "sensors.around = 'left': must be one of 'local', 'mean', 'mirror'"),
     (["--set", "nonsense"], "must be section.key=value"),
     (["/nonexistent.toml"], "not found"),
@@ -79,7 +79,7 @@ def test_check_prints_the_resolved_config(tmp_path):
     p.write_text("[descending]\nturn = 0.5\n[terrain]\nkind = \"slope\"\nslope_deg = 10.0\n")
     r = wormfield("check", str(p))
     assert r.returncode == 0, r.stderr
-    assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 210" in r.stdout
+    assert "turn = 0.5" in r.stdout and 'kind = "slope"' in r.stdout and "n_axial = 229" in r.stdout
     # each key with its unit, from the comment beside its field
     assert "\nduration = 20.0  # s, simulated\n" in r.stdout and "\nlength = 0.7  # rest length of the tube, m" in r.stdout
     keys = [line for line in r.stdout.splitlines() if " = " in line]

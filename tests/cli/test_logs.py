@@ -46,7 +46,7 @@ def test_a_run_follows_the_recording_contract(recorded):
     pc = run.messages["/body/nodes"][0][1]
     assert [f.name for f in pc.fields][:3] == ["x", "y", "z"] and pc.frame_id == "world"
     im = run.messages["/fields/circumferential/E"][0][1]
-    assert (im.height, im.width, im.encoding) == (210, 8, "32FC1")
+    assert (im.height, im.width, im.encoding) == (229, 8, "32FC1")
     assert {"config", "run"} <= set(run.metadata)
     assert config.from_dict(__import__("tomllib").loads(run.metadata["config"]["toml"])).simulation.duration == 2.0
     topo = json.loads(run.attachments["mesh_topology.json"])
@@ -110,7 +110,7 @@ def test_what_is_logged_equals_what_the_simulation_held(tmp_path):
         assert np.array_equal(logged, x.astype(np.float32))  # float32 by the contract: exact
         assert m.speed == v
     last_E = run.messages["/fields/longitudinal/Ip"][-1][1]
-    assert np.array_equal(np.frombuffer(last_E.data, np.float32).reshape(210, 8),
+    assert np.array_equal(np.frombuffer(last_E.data, np.float32).reshape(229, 8),
                           held[-1][2][("longitudinal", "Ip")].astype(np.float32))
 
 

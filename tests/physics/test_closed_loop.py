@@ -203,11 +203,14 @@ def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
     50 ms in some: sensors/CALIBRATION.md, "The head's pitch reflex"); with it the
     face's push raises the pitch and the head rides onto the step (0.92 m measured): the
     bounds are half-way. On level ground nothing faces back, so the reflex never acts
-    and the run is the run without it, bit for bit. The Jacobi body, on which the reflex
-    was found: the default xpbd body's head gets onto this step without it too (0.918 m
-    against 0.922 with it, measured)."""
+    and the run is the run without it, bit for bit. The Jacobi body and the field's
+    margins of 30 cells at each end, on which the reflex was found: the default xpbd
+    body's head gets onto this step without it too (0.918 m against 0.922 with it,
+    measured), and so does the Jacobi body's on the default margins of 45 and 34 cells
+    (0.902 against 0.911)."""
     step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true",
-            "body.actuator_tau=0.035", 'body.solver="jacobi"')
+            "body.actuator_tau=0.035", 'body.solver="jacobi"', "fields.n_axial=210", "control.field_margin_head=30",
+            "control.field_margin_tail=30")
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
         seen = []
@@ -350,9 +353,14 @@ def test_the_neural_crawl_outruns_eq_3_where_its_end_rings_slide_forward_under_l
     descending.w_iae=1.25 --set descending.w_ipe=0.55`` (the same run, f64): 1.25 x eq. 3;
     the rings' velocity weighted by their share of the weight +6.5 mm/s, of which the
     head ring +3.6 and the tail ring +2.8, the rings between +0.2 mm/s; the end rings
-    move at +35 and +58 mm/s while they carry more than 5 % of it. Asserted: at least
-    10 % faster than eq. 3, each end ring forward at more than 10 mm/s while loaded, and
-    the rings between within 1 mm/s of standing still (3 % of the speed)."""
+    move at +35 and +58 mm/s while they carry more than 5 % of it. That was on the
+    field's margins of 30 cells at each end; on the default 45 and 34, which squeeze the
+    end rings as fully as the rest, the rings between creep: the same command, 1.20 x
+    eq. 3, the head ring +2.1, the tail ring +2.7 and the rings between +1.5 mm/s (-0.15
+    on 30 and 30; sensors/CALIBRATION.md, "The field's margin beyond the body").
+    Asserted: at least 10 % faster than eq. 3, each end ring forward at more than 10 mm/s
+    while loaded, and the rings between within 2.5 mm/s of standing still (5 % of the
+    speed; 1.8 in this run)."""
     from wormfield.mechanics import observe, theory
 
     m, x, normal = crawls[(1.25, 0.55, 0.0)]
@@ -371,7 +379,7 @@ def test_the_neural_crawl_outruns_eq_3_where_its_end_rings_slide_forward_under_l
         loaded = share[:, end] > 0.05
         assert loaded.mean() > 0.1 and velocity[loaded, end].mean() > 0.01
     between = (share[:, 1:-1] * velocity[:, 1:-1]).sum(axis=1).mean()
-    assert abs(between) < 1e-3, between
+    assert abs(between) < 2.5e-3, between
 
 
 @pytest.mark.slow
@@ -467,29 +475,30 @@ def test_descending_schedule_switches_direction():
     assert signals_at(d, 0.3)["turn"] == c.descending.turn  # keys left out keep the constant
 
 
-@pytest.mark.parametrize("n_axial, margin", [(150, 0), (210, 30)])
-def test_the_field_margin_squeezes_the_end_rings(n_axial, margin):
-    """With the field's edges on the body's ends (margin 0) its ramp and each wave's weak
-    birth at the head never command the head ring above 0.5; with the default margin of
-    30 cells beyond each end the head ring is squeezed as the waves pass (the readout of
-    the default run, blurred E of the 1-D field at the default signals, through the grid
-    map): at most 0.21 without the margin, above 0.5 for 21 % of the time with it (21 %
-    in the coupled run too, sensors/CALIBRATION.md, "The field's margin beyond the body"). Bounds: never
-    against more than 10 % of the time."""
+@pytest.mark.parametrize("n_axial, head, tail", [(150, 0, 0), (210, 30, 30), (229, 45, 34)])
+def test_the_field_margin_squeezes_the_end_rings(n_axial, head, tail):
+    """With the field's edges on the body's ends (no margin) its ramp and each wave's weak
+    birth at the head never command the head ring above 0.5; with 30 cells beyond each
+    end, or the default 45 beyond the head and 34 beyond the tail, the head ring is
+    squeezed as the waves pass (the readout of the default run, blurred E of the 1-D field
+    at the default signals, through the grid map): at most 0.21 without the margin, above
+    0.5 for 21 % of the time with 30 (21 % in the coupled run too, sensors/CALIBRATION.md,
+    "The field's margin beyond the body"). Bounds: never against more than 10 % of the
+    time."""
     from wormfield.coupling import blur_rows
     from wormfield.fields import FieldParams, NeuralField
     from wormfield.sensors import GridMap
 
-    c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin_head={margin}",
-                              f"control.field_margin_tail={margin}"])
+    c = config.load(None, [f"fields.n_axial={n_axial}", f"control.field_margin_head={head}",
+                           f"control.field_margin_tail={tail}"])
     f = NeuralField(FieldParams(n_axial=n_axial, n_circ=1))
     f.set_descending(c.descending.w_iae, c.descending.w_ipe)
-    grid = GridMap(n_axial, 1, 28, 12, margin=margin)
+    grid = GridMap(n_axial, 1, 28, 12, margin=head, margin_tail=tail)
     readout = blur_rows(grid.to_body_axial, c.control.readout_blur)
     f.step(2000)  # 400 tau_e: the pattern formed
-    head = []
+    head_ring = []
     for _ in range(400):  # 400 samples over 800 tau_e: about four waves past the head
         f.step(10)
-        head.append((readout @ f.read("circumferential", "E")[0, :, 0])[0])
-    above = np.mean(np.array(head) > 0.5)
-    assert (above == 0.0) if margin == 0 else (above > 0.1), above
+        head_ring.append((readout @ f.read("circumferential", "E")[0, :, 0])[0])
+    above = np.mean(np.array(head_ring) > 0.5)
+    assert (above == 0.0) if head == 0 else (above > 0.1), above
