@@ -86,6 +86,10 @@ class Body:
     # passes after the soft springs' solve, as the other solvers (a study's setting:
     # studies/body/probe_split.py)
     fibers_in_sweeps = True
+    # True: the arcs' contact takes the angle of every node of a ring, not only of the
+    # ends of the arcs that cross the way down (the same contact, in more time: a study's
+    # setting, studies/device/bench_body_parts.py)
+    arc_angles_everywhere = False
 
     def __init__(self, geometry: BodyGeometry, contact: ContactParams = ContactParams(),
                  terrain: Terrain | None = None, batch: int = 1, dt: float = SUBSTEP,
@@ -225,7 +229,7 @@ class Body:
         # two divisions a spring every substep
         self.jacobi_denominator = mem.field(float, self.n_solved)
         # its reciprocal, for the xpbd sweeps' steps: a multiplication where each of a
-        # substep's four sweeps divided a spring's step by it (``xpbd_step``)
+        # substep's sweeps divided a spring's step by it (``xpbd_step``)
         self.inverse_denominator = mem.field(float, self.n_solved)
         self.work_stiffness = mem.field(float, self.n_solved)
         self.alpha = mem.field(float, self.n_solved)  # compliance / dt^2
@@ -642,15 +646,22 @@ class Body:
             e = a.cross(u)
             first = k * self.sectors
             ri = self._across(b, first, c, a)
-            ai = ti.atan2(ri.dot(e), ri.dot(u))
+            yi, xi = ri.dot(e), ri.dot(u)
             for j in range(self.sectors):
                 i = first + j
                 rj = self._across(b, self._next_in_ring(i), c, a)
-                aj = ti.atan2(rj.dot(e), rj.dot(u))
-                found, wi, wj, p, n, depth = self._arc_bottom(ri, rj, ai, aj, c, u)
-                if found and depth > best_depth:
-                    best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
-                ri, ai = rj, aj
+                yj, xj = rj.dot(e), rj.dot(u)
+                # an arc holds the bottom only where its ends' angles from u differ in sign
+                # (or one is 0), and they can only where their sides of u do: the angles
+                # of the two or so arcs of a ring that cross u alone, as they were for
+                # every arc (the same motion to rounding: 2e-14 m after a 3 s crawl in
+                # f64), 2 to 5 % sooner a substep (studies/device/results/
+                # bench_body_parts_xpbd.txt, "arcs' angles at every node")
+                if ti.static(self.arc_angles_everywhere) or yi * yj <= 0.0:
+                    found, wi, wj, p, n, depth = self._arc_bottom(ri, rj, ti.atan2(yi, xi), ti.atan2(yj, xj), c, u)
+                    if found and depth > best_depth:
+                        best_i, best_depth, best_wi, best_wj, best_p, best_n = i, depth, wi, wj, p, n
+                ri, yi, xi = rj, yj, xj
         if best_i >= 0:
             self._arc_contact(b, best_i, self._next_in_ring(best_i), best_wi, best_wj, best_p, best_n, best_depth,
                               dt, mu_s, mu_k, fwd, bwd, side)
@@ -898,7 +909,7 @@ class Body:
         (``sweep_items``; a sweep is its own mirror image), each spring's multiplier
         carried from sweep to sweep, from 0 each substep, and half-way through them
         (before sweep ``soft_passes // 2``) one primal restart (``restart_positions``):
-        with four sweeps at 1 ms the crawl's fidelity figures are met
+        with three sweeps at 1 ms (the default) the crawl's fidelity figures are met, as with four
         (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"). Sweeps alone converge
         to the substep's implicit solution only in the linear regime: they move the
         nodes along each spring's direction of the moment, and in the crawl the body's
@@ -960,13 +971,28 @@ class Body:
     @ti.func
     def sweep_item(self, b, item):
         """One item of the xpbd sweep: a spring alone, or a spring and its mirror image
-        that share a node, both steps taken from the same positions."""
+        that share a node, both steps taken from the same positions. A spring alone (nine
+        items in ten) in one piece, each end and position read once: the arithmetic of
+        ``xpbd_step`` and ``_move_item``, which a pair takes, to the bit (the compiler
+        cannot tell that the multiplier's store leaves the ends and the positions as they
+        were, and reads them again), 2 % sooner a substep (``python
+        studies/device/bench_body_parts.py --solver xpbd``, "singles as pairs", the
+        steadier of the two runs in studies/device/results/bench_body_parts_xpbd.txt)."""
         c, m = self.sweep_items[item][0], self.sweep_items[item][1]
-        ci = self.xpbd_step(b, c)
-        cm = ti.Vector([0.0, 0.0, 0.0])
-        if m >= 0:
-            cm = self.xpbd_step(b, m)
-        self._move_item(b, c, m, ci, cm)
+        if m < 0:
+            i, j = self.ends[c][0], self.ends[c][1]
+            xi, xj = self.x[b, i], self.x[b, j]
+            d = xi - xj
+            length = d.norm()
+            if length > 1e-12:
+                lam = self.lam[b, c]
+                dlam = -(length - self.rest_now[b, c] + self.alpha[c] * lam) * self.inverse_denominator[c]
+                self.lam[b, c] = lam + dlam
+                corr = (dlam / length) * d
+                self.x[b, i] = xi + self.inv_mass[i] * corr
+                self.x[b, j] = xj - self.inv_mass[j] * corr
+        else:
+            self._move_item(b, c, m, self.xpbd_step(b, c), self.xpbd_step(b, m))
 
     @ti.func
     def restart_item(self, b, item):

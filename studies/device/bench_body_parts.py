@@ -10,8 +10,11 @@ rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sw
 (the nodes', and the rings' arcs); and the ring bending springs' rest lengths by the
 local rule (``body.ring_bend_rest = "local"``), against the default's circle, and the circle's
 arcs summed from the activations for each bending spring (not read from the rings'
-``seg_f``), and the xpbd steps and the damping dividing by a spring's denominator and
-reduced mass where they multiply by its reciprocal. A part's cost is the full substep's time less the time without it (the bodies without a
+``seg_f``), and the arcs' contact taking the angle of every node of a ring (not only of
+the nodes of the arcs that cross the way down), and (``--solver xpbd``) the sweep's springs alone taken as its pairs are
+(``xpbd_step`` and ``_move_item``), and on top of that the xpbd steps and the damping
+dividing by a spring's denominator and reduced mass where they multiply by its
+reciprocal. A part's cost is the full substep's time less the time without it (the bodies without a
 part do not move right; only their time is of interest).
 """
 
@@ -93,7 +96,22 @@ def main() -> int:
             return self.rest[c] * f_ring * ti.sin(self.arc_half_angle[c] * f_arc / f_ring) / self.arc_sin[c]
 
     @ti.data_oriented
-    class Divisions(Body):  # the xpbd steps and the damping dividing, not multiplying by a reciprocal
+    class AnglesAtEveryNode(Body):  # the arcs' search taking every node's angle, not only where an arc crosses
+        arc_angles_everywhere = True
+
+    @ti.data_oriented
+    class SinglesAsPairs(Body):  # every xpbd item through xpbd_step and _move_item, as a pair
+        @ti.func
+        def sweep_item(self, b, item):
+            c, m = self.sweep_items[item][0], self.sweep_items[item][1]
+            ci = self.xpbd_step(b, c)
+            cm = ti.Vector([0.0, 0.0, 0.0])
+            if m >= 0:
+                cm = self.xpbd_step(b, m)
+            self._move_item(b, c, m, ci, cm)
+
+    @ti.data_oriented
+    class Divisions(SinglesAsPairs):  # the xpbd steps (every item's) and the damping dividing, not multiplying by a reciprocal
         @ti.func
         def xpbd_step(self, b, c):
             i, j = self.ends[c][0], self.ends[c][1]
@@ -139,10 +157,12 @@ def main() -> int:
         parts.append(("without ring matching", NoRingShape))
     if a.solver == "xpbd":
         parts.append(("without the restart", NoRestart))
+        parts.append(("singles as pairs", SinglesAsPairs))
     g = build(BodyParams(solver=a.solver, soft_passes=SOLVER_PASSES[a.solver]))  # as a config gives it
     local = build(g.params.replace(ring_bend_rest="local"))
     parts.append(("with the local ring bending rule", Body, local))
     parts.append(("arcs summed from the activations", ArcsFromActivations))
+    parts.append(("arcs' angles at every node", AnglesAtEveryNode))
     parts.append(("divisions in steps and damping", Divisions))
     bodies = []
     for name, cls, *geometry in parts:
