@@ -142,6 +142,7 @@ def format_field_rows(rows, machine_gmac: float) -> str:
 # each (name, BodyParams keys, substep or None for the solver's)
 BODY_CASES = [("12 x 28, jacobi", dict(solver="jacobi"), None), ("12 x 28, shape", dict(solver="shape"), None),
               ("12 x 28, xpbd (the default)", dict(solver="xpbd"), None),
+              ("12 x 28, xpbd, 4 sweeps", dict(solver="xpbd", soft_passes=4), None),
               ("12 x 28, shape at 0.5 ms", dict(solver="shape"), 5e-4),
               ("4x finer 24 x 56, shape", dict(solver="shape", strands=24, rings=56), None)]
 
@@ -224,7 +225,8 @@ def format_body_rows(rows) -> str:
 def coupled_rows(quick: bool = False) -> list[dict]:
     """The default run, with and without logging, side by side: simulated seconds per
     wall second, the logging overhead, and the file size per simulated second; and the
-    default run with the solver the body was calibrated on (``body.solver = "jacobi"``)
+    default run with four sweeps a substep (the default's three and one more), with the
+    solver the body was calibrated on (``body.solver = "jacobi"``)
     and with the ring-matching one (``"shape"``), each at its substep, logging on."""
     import os
     import tempfile
@@ -238,6 +240,7 @@ def coupled_rows(quick: bool = False) -> list[dict]:
     same = [f'simulation.precision="{rt.precision}"', f'simulation.arch="{rt.arch}"']
     rows = []
     for name, logging, sets in (("default run, logging off", False, []), ("default run, logging on", True, []),
+                                ("4 sweeps, logging on", True, ["body.soft_passes=4"]),
                                 ("jacobi solver, logging on", True, ['body.solver="jacobi"']),
                                 ("ring-matching solver, logging on", True, ['body.solver="shape"'])):
         cfg = config.load(None, [f"simulation.duration={duration}", *same, *sets])

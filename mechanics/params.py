@@ -37,7 +37,7 @@ END_CAP_CHORDS = ("quarter", "disc")
 # - "xpbd" (the default): the calibrated body solved toward backward Euler, to run it at
 #   1 ms: each soft spring given the stiffness one "jacobi" pass gives it at that
 #   solver's substep, omega / (compliance + w dt^2), as a compliance of its own, then
-#   ``soft_passes`` Gauss-Seidel sweeps over them and the fibers (at the fibers' own
+#   ``soft_passes`` (3) Gauss-Seidel sweeps over them and the fibers (at the fibers' own
 #   compliance) that carry each spring's multiplier from sweep to sweep (XPBD, Macklin et
 #   al. 2016), the positions restarted half-way through them from the predicted ones and
 #   the multipliers (backward Euler's primal equation), which brings the soft springs to
@@ -48,8 +48,10 @@ END_CAP_CHORDS = ("quarter", "disc")
 SOLVERS = ("jacobi", "shape", "gauss_seidel", "xpbd")
 SOLVER_SUBSTEP = {"jacobi": 2.5e-4, "shape": 1e-3, "gauss_seidel": 1e-3, "xpbd": 1e-3}  # s
 # the soft springs' passes or sweeps a config gets with its solver unless it gives
-# body.soft_passes: "xpbd", 4 (mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"); the others, 1
-SOLVER_PASSES = {"jacobi": 1, "shape": 1, "gauss_seidel": 1, "xpbd": 4}
+# body.soft_passes: "xpbd", 3, the fewest that keep the crawl's figures (two let the loaded
+# rings creep; three run a substep 16 % sooner than four at the same figures:
+# mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"); the others, 1
+SOLVER_PASSES = {"jacobi": 1, "shape": 1, "gauss_seidel": 1, "xpbd": 3}
 SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: the fused schedule only
 # the most soft passes a substep: the Jacobi passes are unrolled when the kernels compile
 # (each with its Chebyshev weight), the sweeps are a loop

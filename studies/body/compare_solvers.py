@@ -43,6 +43,7 @@ VARIANTS = [
     (dict(solver="shape", ring_shape_stiffness=1e7), 1e-3),
     (dict(solver="xpbd", soft_passes=4), 1e-3),
     (dict(solver="xpbd", soft_passes=4), 2.5e-4),
+    (dict(solver="xpbd", soft_passes=3), 1e-3),
 ]
 
 

@@ -51,6 +51,10 @@ VARIANTS = [
     (dict(solver="xpbd", soft_passes=4), 2e-3),
     (dict(solver="xpbd", soft_passes=6), 2e-3),
     (dict(solver="xpbd", soft_passes=8), 2e-3),
+    (dict(solver="xpbd", soft_passes=3), 1e-3),
+    (dict(solver="xpbd", soft_passes=3), 1.25e-3),
+    (dict(solver="xpbd", soft_passes=4), 1.25e-3),
+    (dict(solver="xpbd", soft_passes=5), 1.25e-3),
 ]
 
 

@@ -372,7 +372,8 @@ def test_a_weightless_worm_runs_to_its_summary():
     result = wormfield.simulate(cfg)
     summary = result.metrics.summary()
     assert result.error is None and summary["simulated_s"] == pytest.approx(0.2)
-    assert summary["distance_m"] > 1e-3 and math.isnan(summary["cost_of_transport"])  # work / (weight x distance)
+    # work / (weight x distance): the body moves (under a millimetre in the air), so the NaN is the weight's
+    assert summary["distance_m"] > 0.0 and math.isnan(summary["cost_of_transport"])
     result.sim.close()
 
 
