@@ -303,9 +303,9 @@ def format_coupled_rows(rows) -> str:
     for r in rows:
         size = f"{r['bytes_per_sim_s'] / 1024:.0f} KiB" if r["bytes_per_sim_s"] else "-"
         out.append(f"| {r['case']} | {r['simulated_s']:.0f} | {r['wall_s']:.2f} | {r['realtime']:.2f} | {size} |")
-    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; the Jacobi "
-               f"solver runs the default run at {rows[2]['vs_default']:.2f}x its speed, the ring-matching one at "
-               f"{rows[3]['vs_default']:.2f}x")
+    others = "; ".join(f"{r['case'].split(',')[0]} {r['vs_default']:.2f}x" for r in rows[2:])
+    out.append(f"\nlogging overhead: {100 * rows[1]['overhead']:.1f} % of the run's wall time; against the "
+               f"default run with logging: {others}")
     return "\n".join(out)
 
 

@@ -49,7 +49,8 @@ SOLVERS = ("jacobi", "shape", "gauss_seidel", "xpbd")
 SOLVER_SUBSTEP = {"jacobi": 2.5e-4, "shape": 1e-3, "gauss_seidel": 1e-3, "xpbd": 1e-3}  # s
 # the soft springs' passes or sweeps a config gets with its solver unless it gives
 # body.soft_passes: "xpbd", 3, the fewest that keep the crawl's figures (two let the loaded
-# rings creep; three run a substep 16 % sooner than four at the same figures:
+# rings creep; three run the body alone at 1.12 to 1.13 times the substeps a second of four,
+# within a percent of its figures, and climb 25 degrees 2 to 3 % slower:
 # mechanics/CALIBRATION.md, "A whole-body solve at 1 ms"); the others, 1
 SOLVER_PASSES = {"jacobi": 1, "shape": 1, "gauss_seidel": 1, "xpbd": 3}
 SERIAL_SOLVERS = ("gauss_seidel",)  # a sweep in series over every soft spring: the fused schedule only
