@@ -651,13 +651,13 @@ class Body:
                 i = first + j
                 rj = self._across(b, self._next_in_ring(i), c, a)
                 yj, xj = rj.dot(e), rj.dot(u)
-                # an arc holds the bottom only where its ends' angles from u differ in sign
-                # (or one is 0), and they can only where their sides of u do: the angles
-                # of the two or so arcs of a ring that cross u alone, as they were for
-                # every arc (the same motion to rounding: the fidelity figures to the digit
-                # in f64, studies/body/results/probe_substep_fidelity_sweeps3.txt), 2 to 5 %
-                # sooner a substep (studies/device/results/bench_body_parts_xpbd.txt,
-                # "arcs' angles at every node")
+                # an arc can hold the bottom only where its ends' angles from u differ in
+                # sign (or one is 0), which needs their sides of u (y) to differ too: so the
+                # angles are taken for the two or so arcs of a ring that cross u, not for
+                # every arc (the same touches: tests/unit/test_mechanics_units.py; the
+                # fidelity figures to the digit in f64, studies/body/results/
+                # probe_substep_fidelity_sweeps3.txt), 2 to 5 % sooner a substep
+                # (studies/device/results/bench_body_parts_xpbd.txt, "arcs' angles at every node")
                 if ti.static(self.arc_angles_everywhere) or yi * yj <= 0.0:
                     found, wi, wj, p, n, depth = self._arc_bottom(ri, rj, ti.atan2(yi, xi), ti.atan2(yj, xj), c, u)
                     if found and depth > best_depth:

@@ -11,11 +11,12 @@ rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sw
 local rule (``body.ring_bend_rest = "local"``), against the default's circle, and the circle's
 arcs summed from the activations for each bending spring (not read from the rings'
 ``seg_f``), and the arcs' contact taking the angle of every node of a ring (not only of
-the nodes of the arcs that cross the way down), and (``--solver xpbd``) the sweep's springs alone taken as its pairs are
-(``xpbd_step`` and ``_move_item``), and on top of that the xpbd steps and the damping
-dividing by a spring's denominator and reduced mass where they multiply by its
-reciprocal. A part's cost is the full substep's time less the time without it (the bodies without a
-part do not move right; only their time is of interest).
+the nodes of the arcs that cross the way down), and (``--solver xpbd``) the sweep's
+springs alone taken as its pairs are (``xpbd_step`` and ``_move_item``), and on top of
+that the xpbd steps and the damping dividing by a spring's denominator and reduced mass
+where they multiply by its reciprocal. A part's cost is the full substep's time less
+the time without it (the bodies without a part do not move right; only their time is of
+interest).
 """
 
 import argparse

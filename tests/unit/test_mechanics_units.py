@@ -493,6 +493,40 @@ def test_a_ring_sliding_with_its_lowest_point_beside_a_node_touches_the_ground_o
             assert abs(ring.sum() - 1.0) < 1e-12, (case, ring.sum())
 
 
+def test_the_arcs_search_at_the_crossing_arcs_moves_as_the_search_at_every_arc():
+    """Body.contact_ring_arcs takes the angles from the way down of the nodes of the arcs
+    whose ends lie on either side of it (or on it) only; the search that takes every
+    node's angle (``arc_angles_everywhere``, a second implementation) must find the same
+    touches. Rough ground (2 cm rms) and a turn's uneven squeeze, one worm rolled by 7
+    degrees, 0.5 s: the two bodies' nodes within 1e-9 m (f64: the angles are the same
+    numbers, and the arcs crossing the way down the same arcs; what is left is
+    compiled arithmetic that may round otherwise, 1e-14 m, grown by an unchaotic
+    crawl's factor of ten or so a second)."""
+    from wormfield.mechanics.body import Body
+
+    class EveryArc(Body):
+        arc_angles_everywhere = True
+
+    p = BodyParams()
+    g = build(p)
+    ground = terrain.rough(rms=0.02, seed=4)
+    r = math.radians(7.0)
+    rolled = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    x0 = placed(g, ground)
+    c = x0.mean(axis=0)
+    start = np.stack([x0, (x0 - c) @ rolled.T + c + np.array([0.0, 0.0, 0.002])])
+    bodies = [cls(g, terrain=ground, batch=2) for cls in (Body, EveryArc)]
+    for b in bodies:
+        b.reset(start)
+    for k in range(50):
+        cmd = prescribed.turn(p.rings, p.strands, 0.01 * k, 1.0, 0.67, 1.0, bias=0.6, reach=0.34)
+        for b in bodies:
+            b.set_activation(*cmd)
+            b.step(10)
+    assert bodies[0].contacts()[0].any()
+    assert np.abs(bodies[0].positions() - bodies[1].positions()).max() < 1e-9
+
+
 def test_a_reset_puts_the_body_at_rest_where_told():
     """After a run has moved, squeezed and touched, ``reset(positions)``: the positions
     given, every velocity, force, contact, command, activation and the work zero."""
