@@ -954,18 +954,18 @@ class Body:
         return move
 
     @ti.func
-    def xpbd_step(self, b, c):
-        """Soft spring c's XPBD step on the positions as they stand: its correction along
-        the spring (node ``ends[c][0]`` moves by its inverse mass times it, the other by
-        its own times the negative), the multiplier updated. The step is
+    def xpbd_step(self, b, c, xi, xj):
+        """Soft spring c's XPBD step from its ends' positions ``xi`` (node ``ends[c][0]``)
+        and ``xj``: its correction along the spring (end 0 moves by its inverse mass times
+        it, the other by its own times the negative), the multiplier updated. The step is
         -(C + alpha lambda) / (w_i + w_j + alpha) (Macklin et al. 2016)."""
-        i, j = self.ends[c][0], self.ends[c][1]
-        d = self.x[b, i] - self.x[b, j]
+        d = xi - xj
         length = d.norm()
         corr = ti.Vector([0.0, 0.0, 0.0])
         if length > 1e-12:
-            dlam = -(length - self.rest_now[b, c] + self.alpha[c] * self.lam[b, c]) * self.inverse_denominator[c]
-            self.lam[b, c] = self.lam[b, c] + dlam
+            lam = self.lam[b, c]
+            dlam = -(length - self.rest_now[b, c] + self.alpha[c] * lam) * self.inverse_denominator[c]
+            self.lam[b, c] = lam + dlam
             corr = (dlam / length) * d
         return corr
 
@@ -973,27 +973,22 @@ class Body:
     def sweep_item(self, b, item):
         """One item of the xpbd sweep: a spring alone, or a spring and its mirror image
         that share a node, both steps taken from the same positions. A spring alone (nine
-        items in ten) in one piece, each end and position read once: the arithmetic of
-        ``xpbd_step`` and ``_move_item``, which a pair takes, to the bit (the compiler
+        items in ten) moves its ends from the positions its step read: the compiler
         cannot tell that the multiplier's store leaves the ends and the positions as they
-        were, and reads them again), 2 % sooner a substep (``python
-        studies/device/bench_body_parts.py --solver xpbd``, "singles as pairs", the
-        steadier of the two runs in studies/device/results/bench_body_parts_xpbd.txt)."""
+        were, and reading them again (``_move_item``, as a pair does) cost 2 % of a
+        substep (``python studies/device/bench_body_parts.py --solver xpbd``, "singles as
+        pairs", the steadier of the two runs in
+        studies/device/results/bench_body_parts_xpbd.txt); the same arithmetic, to the bit."""
         c, m = self.sweep_items[item][0], self.sweep_items[item][1]
+        i, j = self.ends[c][0], self.ends[c][1]
+        xi, xj = self.x[b, i], self.x[b, j]
+        ci = self.xpbd_step(b, c, xi, xj)
         if m < 0:
-            i, j = self.ends[c][0], self.ends[c][1]
-            xi, xj = self.x[b, i], self.x[b, j]
-            d = xi - xj
-            length = d.norm()
-            if length > 1e-12:
-                lam = self.lam[b, c]
-                dlam = -(length - self.rest_now[b, c] + self.alpha[c] * lam) * self.inverse_denominator[c]
-                self.lam[b, c] = lam + dlam
-                corr = (dlam / length) * d
-                self.x[b, i] = xi + self.inv_mass[i] * corr
-                self.x[b, j] = xj - self.inv_mass[j] * corr
+            self.x[b, i] = xi + self.inv_mass[i] * ci
+            self.x[b, j] = xj - self.inv_mass[j] * ci
         else:
-            self._move_item(b, c, m, self.xpbd_step(b, c), self.xpbd_step(b, m))
+            k, l_ = self.ends[m][0], self.ends[m][1]
+            self._move_item(b, c, m, ci, self.xpbd_step(b, m, self.x[b, k], self.x[b, l_]))
 
     @ti.func
     def restart_item(self, b, item):

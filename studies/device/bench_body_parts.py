@@ -12,9 +12,9 @@ local rule (``body.ring_bend_rest = "local"``), against the default's circle, an
 arcs summed from the activations for each bending spring (not read from the rings'
 ``seg_f``), and the arcs' contact taking the angle of every node of a ring (not only of
 the nodes of the arcs that cross the way down), and (``--solver xpbd``) the sweep's
-springs alone taken as its pairs are (``xpbd_step`` and ``_move_item``), and on top of
-that the xpbd steps and the damping dividing by a spring's denominator and reduced mass
-where they multiply by its reciprocal. A part's cost is the full substep's time less
+springs alone taken as its pairs are (``_move_item`` reading the positions again), and
+the xpbd steps and the damping dividing by a spring's denominator and reduced mass where
+they multiply by its reciprocal. A part's cost is the full substep's time less
 the time without it (the bodies without a part do not move right; only their time is of
 interest).
 """
@@ -105,18 +105,17 @@ def main() -> int:
         @ti.func
         def sweep_item(self, b, item):
             c, m = self.sweep_items[item][0], self.sweep_items[item][1]
-            ci = self.xpbd_step(b, c)
+            ci = self.xpbd_step(b, c, self.x[b, self.ends[c][0]], self.x[b, self.ends[c][1]])
             cm = ti.Vector([0.0, 0.0, 0.0])
             if m >= 0:
-                cm = self.xpbd_step(b, m)
+                cm = self.xpbd_step(b, m, self.x[b, self.ends[m][0]], self.x[b, self.ends[m][1]])
             self._move_item(b, c, m, ci, cm)
 
     @ti.data_oriented
-    class Divisions(SinglesAsPairs):  # the xpbd steps (every item's) and the damping dividing, not multiplying by a reciprocal
+    class Divisions(Body):  # the xpbd steps and the damping dividing, not multiplying by a reciprocal
         @ti.func
-        def xpbd_step(self, b, c):
-            i, j = self.ends[c][0], self.ends[c][1]
-            d = self.x[b, i] - self.x[b, j]
+        def xpbd_step(self, b, c, xi, xj):
+            d = xi - xj
             length = d.norm()
             corr = ti.Vector([0.0, 0.0, 0.0])
             if length > 1e-12:
