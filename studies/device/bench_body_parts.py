@@ -5,18 +5,15 @@ removed at a time (an empty replacement), microseconds per substep.
 
 The parts: the per-spring velocity damping, the actuators' work, the soft springs'
 Jacobi projection (or ``--solver xpbd``'s sweeps, and their primal restart alone), the
-rings' shape matching (``--solver shape``), the fibers' mirrored Gauss-Seidel sweeps
-(with xpbd the fibers are in its sweeps, and counted with them), the ground contact
-(the nodes', and the rings' arcs); and the ring bending springs' rest lengths by the
-local rule (``body.ring_bend_rest = "local"``), against the default's circle, and the circle's
-arcs summed from the activations for each bending spring (not read from the rings'
-``seg_f``), and the arcs' contact taking the angle of every node of a ring (not only of
-the nodes of the arcs that cross the way down), and (``--solver xpbd``) the sweep's
-springs alone taken as its pairs are (``_move_item`` reading the positions again), and
-the xpbd steps and the damping dividing by a spring's denominator and reduced mass where
-they multiply by its reciprocal. A part's cost is the full substep's time less
-the time without it (the bodies without a part do not move right; only their time is of
-interest).
+rings' shape matching (``--solver shape``), the fibers' mirrored sweeps (with xpbd, in
+its sweeps), the ground contact (the nodes', the rings' arcs). Then ways of doing the
+same: the ring bending rest lengths by the local rule against the circle, the circle's
+arcs summed from the activations (not read from ``seg_f``), the arcs' contact taking
+every node's angle (not only the crossing arcs'), the xpbd sweep's lone springs moved as
+its pairs are (``_move_item``, reading the positions again), and the xpbd steps and the
+damping dividing where they multiply by a reciprocal. A part's cost is the full
+substep's time less the time without it (the bodies without a part do not move right;
+only their time is of interest).
 """
 
 import argparse

@@ -7,10 +7,10 @@ up 25 degrees, level ground and the turn at its largest command, by margin pair.
 Each pair HEAD:TAIL (or HEAD:TAIL:BEHIND, with ``descending.turn_squeeze_behind`` for
 that pair) runs the suite's ``flat``, ``slope_up@25`` and ``turn_left_09`` as ``wormfield
 bench`` runs them (its held-out seeds from 100, their start jitter and field noise,
-f32), with ``fields.n_axial`` set so that the body keeps the default field's cells on
-it (150). Printed, a
-row a pair and seed: level speed, the climb's speed and its share of the level one, the
-turn's heading change, radius and largest roll. ``--set`` applies to every run.
+f32), with ``fields.n_axial`` set so that the body keeps the default field's 150 cells
+on it. Printed, a row a pair and seed: level speed, the climb's speed and its share of
+the level one, the turn's heading change, radius and largest roll. ``--set`` applies
+to every run.
 """
 
 import argparse
