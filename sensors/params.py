@@ -34,9 +34,11 @@ class SensorParams:
     contact_Ip: float = 1.83
     # the head's pitch reflex (sensors/head.py): a surface facing back against the axis
     # (a step's face) pushing on the head ring adds head_pitch times its share of the
-    # ring's contact force to the descending pitch, held head_hold s after
-    # (sensors/CALIBRATION.md, "The head's pitch reflex"); 0: no reflex
-    head_pitch: float = 0.5
+    # ring's contact force to the descending pitch (the sum clipped to 1), held head_hold
+    # s after; 0: no reflex. Above 1 the pitch is full before the face carries all of the
+    # head's force: 2 climbs the 10 cm step, 1 and below do not at the default
+    # descending.pitch_squeeze (sensors/CALIBRATION.md, "The head's pitch reflex")
+    head_pitch: float = 2.0
     head_hold: float = 1.0
     delay: float = 0.0  # s, from reading to injection (rounded to control steps)
     noise: float = 0.0  # std of normal noise on every reading

@@ -317,7 +317,7 @@ RANGES = {
     "simulation.seed": (0, 2 ** 32 - 1, False), "terrain.seed": (0, 2 ** 32 - 1, False),  # NumPy's seeds
     "world.gravity": (0, 100, False), "world.start_jitter_m": (0, 0.1, False),
     "world.start_jitter_deg": (0, 30, False), "sensors.delay": (0, 10, False), "sensors.noise": (0, 10, False),
-    "sensors.head_pitch": (0, 1, False), "sensors.head_hold": (0, 100, False),
+    "sensors.head_pitch": (0, 10, False), "sensors.head_hold": (0, 100, False),
     "log.every": (1, 10 ** 9, False),
 }
 CHOICES = {

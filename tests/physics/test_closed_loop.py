@@ -195,34 +195,28 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
 
 
 @pytest.mark.slow
-def test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step():
-    """The 5 cm step 5 cm ahead of the head, the feedback worm for 5 s, the actuators'
-    lag at 35 ms. Without the reflex its squeezed head lifts its lowest point about as
-    high as the step and stays pressed to the face (measured: the head ring at x =
-    0.747 m, the face at 0.75; at this lag in every seed of the suite's, at the default
-    50 ms in some: sensors/CALIBRATION.md, "The head's pitch reflex"); with it the
-    face's push raises the pitch and the head rides onto the step (0.92 m measured): the
-    bounds are half-way. On level ground nothing faces back, so the reflex never acts
-    and the run is the run without it, bit for bit. The Jacobi body and the field's
-    margins of 30 cells at each end, on which the reflex was found: the default xpbd
-    body's head gets onto this step without it too (0.918 m against 0.922 with it,
-    measured), and so does the Jacobi body's on the default margins of 45 and 34 cells
-    (0.902 against 0.911)."""
-    step = ('terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75", "sensors.feedback=true",
-            "body.actuator_tau=0.035", 'body.solver="jacobi"', "fields.n_axial=210", "control.field_margin_head=30",
-            "control.field_margin_tail=30")
+def test_the_head_pitch_reflex_gets_the_feedback_worm_onto_the_10_cm_step():
+    """The 10 cm step (half the body's diameter) 5 cm ahead of the head, the feedback
+    worm for 5 s. Without the reflex its squeezed head lifts its lowest point about half
+    as high as the step and stays pressed to the face (measured: the head ring at x =
+    0.740 to 0.745 m over 16 s, the face at 0.75; at the reflex's former gain of 1 too,
+    though its pitch reaches 1: sensors/CALIBRATION.md, "The head's pitch reflex"); with
+    it at its default the face's push raises the pitch to 1 within a second and the head
+    rides onto the step (0.863 m measured at 5 s, the whole ring past the face): the bound
+    is half-way. On level ground nothing faces back, so the reflex never acts and the run
+    is the run without it, bit for bit."""
+    step = ('terrain.kind="step"', "terrain.height=0.1", "terrain.at_x=0.75", "sensors.feedback=true")
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
         seen = []
         sim, _, _, error = simulate(cfg(*step, *extra, duration=5.0), lambda sim, row: seen.append(sim.last_observation.descending[0]["pitch"]))
         assert error is None
-        x = sim.body.positions()[0, :sim.geometry.grid[1]]
-        heads.append((x[:, 0].mean(), x[:, 2].min()))
+        heads.append(sim.body.positions()[0, :sim.geometry.grid[1], 0].mean())
         pitches.append(max(seen))
         sim.close()
-    (x_reflex, z_reflex), (x_without, _) = heads
-    assert x_reflex > 0.83 and z_reflex > 0.05 and x_without < 0.75, heads
-    assert pitches[0] > 0.0 and pitches[1] == 0.0, pitches
+    x_reflex, x_without = heads
+    assert x_reflex > 0.80 and x_without < 0.75, heads
+    assert pitches[0] == 1.0 and pitches[1] == 0.0, pitches
     flat, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
     flat_without, _ = final_positions(cfg("sensors.feedback=true", "sensors.head_pitch=0.0", duration=2.0))
     assert np.array_equal(flat, flat_without)
