@@ -20,6 +20,14 @@ import numpy as np
 # a 20 degree slope up (its normal leans back by 20 degrees)
 FACING_BACK = math.sin(math.radians(45.0))
 
+# a push counts as a ledge's only on the ring's bottom, its nodes more than this share of
+# its radius below its centre (within 37 degrees of its lowest point): a ledge to climb
+# meets the head's underside, a wall its flank. In the suite's step runs all of the
+# facing-back force lay there, in its bends' channel walls 0 to 8 %
+# (``python studies/sensors/probe_head_touch.py``), where the reflex, reading them as
+# steps, pitched the head up for 40 % of the time and rolled the body over
+LEDGE_DEPTH = 0.8
+
 # a held reading under this counts as faded out: the pitch returns exactly to the
 # descending command (about 7 hold times after the last touch) instead of creeping
 # towards it for ever
@@ -27,19 +35,32 @@ FADED = 1e-3
 
 
 def obstacle_ahead(g, x: np.ndarray, f_normal: np.ndarray) -> np.ndarray:
-    """(batch,) in [0, 1]: the share of the head ring's contact force that comes from
-    surfaces facing back against the body's axis (tail -> head), from positions ``x``
-    and the ground's normal forces ``f_normal`` (both (batch, N, 3)); 0 where the head
-    touches nothing. A share of the force, not of the nodes: a step's face pushes on the
-    one or two nodes of the ring that meet it."""
-    axis = x[:, g.head_nodes].mean(axis=1) - x[:, g.tail_nodes].mean(axis=1)
+    """(batch,) in [0, 1]: the share of the head ring's contact force that a ledge ahead
+    gives: from surfaces facing back against the body's axis (``head_touch``) on the
+    ring's bottom (``LEDGE_DEPTH``), from positions ``x`` and the ground's normal forces
+    ``f_normal`` (both (batch, N, 3)); 0 where the head touches nothing. A share of the
+    force, not of the nodes: a step's face pushes on the one or two nodes that meet it."""
+    facing, depth, size = head_touch(g, x, f_normal)
+    total = size.sum(axis=1)
+    ledge = np.where(depth > LEDGE_DEPTH, facing, 0.0).sum(axis=1)
+    return np.where(total > 0, ledge / np.maximum(total, 1e-300), 0.0)
+
+
+def head_touch(g, x: np.ndarray, f_normal: np.ndarray):
+    """Per head node, (batch, h) each: its contact force's size where the surface faces
+    back against the body's axis (tail -> head) by more than 45 degrees from the
+    vertical, else 0; the node's depth below the ring's centre in radii (1 at a round
+    ring's bottom, -1 at its top); its contact force's size."""
+    ring = x[:, g.head_nodes]
+    axis = ring.mean(axis=1) - x[:, g.tail_nodes].mean(axis=1)
     axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
+    centre = ring.mean(axis=1, keepdims=True)
+    radius = np.linalg.norm(ring - centre, axis=2).mean(axis=1, keepdims=True)
+    depth = (centre[..., 2] - ring[..., 2]) / np.maximum(radius, 1e-12)
     f = f_normal[:, g.head_nodes]
     size = np.linalg.norm(f, axis=2)
     along = np.einsum("bnk,bk->bn", f, axis)
-    facing = np.where(along < -FACING_BACK * size, size, 0.0).sum(axis=1)
-    total = size.sum(axis=1)
-    return np.where(total > 0, facing / np.maximum(total, 1e-300), 0.0)
+    return np.where(along < -FACING_BACK * size, size, 0.0), depth, size
 
 
 class PitchReflex:

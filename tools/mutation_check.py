@@ -55,7 +55,7 @@ MUTATIONS = {
     "the head's reflex pitching the head down": (
         "sensors/head.py", "pitch=float(np.clip(s[\"pitch\"] + e, -1.0, 1.0))",
         "pitch=float(np.clip(s[\"pitch\"] - e, -1.0, 1.0))",
-        ["tests/unit/test_head_reflex.py", "tests/physics/test_closed_loop.py::test_the_head_pitch_reflex_gets_the_feedback_worm_up_the_step"]),
+        ["tests/unit/test_head_reflex.py", "tests/physics/test_closed_loop.py::test_the_head_pitch_reflex_gets_the_feedback_worm_onto_the_10_cm_step"]),
     "a fiber colour left out of the wide schedule's sweep": (
         "mechanics/body_wide.py", "for colour in ti.static(range(len(self.colour_spans))):",
         "for colour in ti.static(range(len(self.colour_spans) - 1)):", ["tests/physics/test_body_wide.py"]),

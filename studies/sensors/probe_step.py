@@ -1,10 +1,10 @@
 """The head at the step: where the head ring is, how high its lowest node is and the
 pitch in force, every half second of the suite's step scenario with feedback.
 
-    python studies/sensors/probe_step.py [--duration 20] [--seed 0] [--set KEY=VALUE ...]
+    python studies/sensors/probe_step.py [--duration 20] [--seed 0] [--precision f32] [--set KEY=VALUE ...]
 
 The suite's step (5 cm high, its face at x = 0.75 m, 5 cm ahead of the head), the
-feedback controller and the suite's field noise, f32. Each line: the time; the head
+feedback controller and the suite's field noise. Each line: the time; the head
 ring's mean x (m) and its lowest node's height (m, the node's centre: its surface is
 ``body.node_radius`` lower); the descending pitch in force (the head's reflex's, with
 ``sensors.head_pitch``); the centre of mass's x. A head that stays behind x = 0.75
@@ -21,13 +21,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--precision", choices=["f32", "f64"], default="f32")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()
     from wormfield import config, runtime, simulation
 
-    runtime.init("cpu", "f32")
-    c = config.load(None, ['terrain.kind="step"', "terrain.height=0.05", "terrain.at_x=0.75",
-                           "sensors.feedback=true", "fields.noise_std=0.005", f"simulation.seed={a.seed}", *a.set])
+    runtime.init("cpu", a.precision)
+    c = config.load(None, [f'simulation.precision="{a.precision}"', 'terrain.kind="step"', "terrain.height=0.05",
+                           "terrain.at_x=0.75", "sensors.feedback=true", "fields.noise_std=0.005", f"simulation.seed={a.seed}", *a.set])
     sim = simulation.Simulation(c)
     n, every = sim.geometry.grid[1], round(0.5 / c.simulation.control_dt)
     print(f"{'t s':>6} {'head x m':>9} {'lowest m':>9} {'pitch':>6} {'centre x m':>10} {'highest m':>9} {'at x m':>7}")

@@ -8,7 +8,7 @@ import pytest
 
 from wormfield.mechanics.geometry import build
 from wormfield.mechanics.params import BodyParams
-from wormfield.sensors.head import FACING_BACK, FADED, PitchReflex, obstacle_ahead
+from wormfield.sensors.head import FACING_BACK, FADED, LEDGE_DEPTH, PitchReflex, obstacle_ahead
 
 
 def body_turned(heading_deg):
@@ -22,25 +22,34 @@ def body_turned(heading_deg):
 
 
 @pytest.mark.parametrize("heading_deg", [0.0, 70.0, -150.0])
-def test_the_head_reads_the_share_of_its_contact_force_from_a_face_ahead(heading_deg):
-    """Two head nodes on the ground (1 N each, vertical) and one pushed back along the
-    axis by a step's face (2 N): the face's share is 2 / 4, whichever way the body
-    points. A slope's normal (leaning back by 20 degrees) and forces on the rings behind
-    the head count for nothing; a normal leaning back by just more than 45 degrees
-    counts, just less does not."""
+def test_the_head_reads_the_share_of_its_contact_force_from_a_ledge_ahead(heading_deg):
+    """Two head nodes on the ground (1 N each, vertical) and the ring's bottom node
+    pushed back along the axis by a step's face (2 N): the face's share is 2 / 4,
+    whichever way the body points. A slope's normal (leaning back by 20 degrees) and
+    forces on the rings behind the head count for nothing; a normal leaning back by just
+    more than 45 degrees counts, just less does not. The same push on the ring's flank
+    (a wall) counts for nothing: node j of the head ring lies at 2 pi j / 12 from +y
+    through +z, so node 9 is its bottom and node 8 (depth sin 60 deg = 0.87 radii)
+    counts, node 7 (0.5) and node 0 (at the centre's height) do not."""
     g, x, axis = body_turned(heading_deg)
     n = g.grid[1]
+    assert n == 12
     f = np.zeros_like(x)
-    f[0, [0, 1], 2] = 1.0
-    f[0, 2] = -2.0 * axis
-    f[0, n + 3] = -5.0 * axis  # the second ring: not the head's
+    f[0, [8, 10], 2] = 1.0
+    f[0, 9] = -2.0 * axis
+    f[0, n + 9] = -5.0 * axis  # the second ring: not the head's
     assert obstacle_ahead(g, x, f)[0] == pytest.approx(0.5, abs=1e-12)
+    for node, counts in ((8, True), (7, False), (0, False)):
+        moved = f.copy()
+        moved[0, [node, 9]] = moved[0, [9, node]]
+        assert (obstacle_ahead(g, x, moved)[0] > 0) == counts, node
+    assert -math.sin(2 * math.pi * 7 / n) < LEDGE_DEPTH < -math.sin(2 * math.pi * 8 / n)
     slope = math.radians(20.0)
-    f[0, 2] = 2.0 * (-math.sin(slope) * axis + [0, 0, math.cos(slope)])
+    f[0, 9] = 2.0 * (-math.sin(slope) * axis + [0, 0, math.cos(slope)])
     assert obstacle_ahead(g, x, f)[0] == 0.0
     for lean, counts in ((46.0, True), (44.0, False)):
         a = math.radians(lean)
-        f[0, 2] = 2.0 * (-math.sin(a) * axis + [0, 0, math.cos(a)])
+        f[0, 9] = 2.0 * (-math.sin(a) * axis + [0, 0, math.cos(a)])
         assert (obstacle_ahead(g, x, f)[0] > 0) == counts, lean
     assert math.sin(math.radians(45.0)) == FACING_BACK
     assert obstacle_ahead(g, x, np.zeros_like(x))[0] == 0.0  # touching nothing
