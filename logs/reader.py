@@ -18,6 +18,7 @@ import re
 import stat
 from dataclasses import dataclass, field
 
+import numpy as np
 import zstandard
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
@@ -58,6 +59,18 @@ class RunFile:
     def duration(self) -> float:
         times = [m[-1][0] for m in self.messages.values() if m]
         return max(times) / 1e9 if times else 0.0
+
+    def nodes(self) -> list:
+        """Each record's node positions: (log_time ns, (N, 3) float32 m), ring by ring
+        from the head (logs/SCHEMA.md)."""
+        return [(t, np.frombuffer(pc.data, dtype=np.float32).reshape(-1, pc.point_stride // 4)[:, :3])
+                for t, pc in self.messages.get("/body/nodes", [])]
+
+    def normal_forces(self) -> list:
+        """Each record's normal contact force on every node: (log_time ns, (N, 3)
+        float32 N, world frame), its control step's mean."""
+        return [(t, np.asarray(c.normal_force, np.float32).reshape(-1, 3))
+                for t, c in self.messages.get("/body/contacts", [])]
 
 
 class _Records:

@@ -55,13 +55,8 @@ def _range(frames) -> tuple[float, float]:
     return (float(values.min()), float(values.max())) if values.size else (0.0, 1.0)
 
 
-def _nodes(run: RunFile) -> list:
-    return [(t, np.frombuffer(pc.data, dtype=np.float32).reshape(-1, pc.point_stride // 4)[:, :3])
-            for t, pc in run.messages["/body/nodes"]]
-
-
 def _com(nodes: list) -> np.ndarray:
-    """(records, 3) m: the centre of mass at each record of ``_nodes``."""
+    """(records, 3) m: the centre of mass at each record of ``RunFile.nodes``."""
     return np.array([pts.mean(axis=0) for _, pts in nodes])
 
 
@@ -162,7 +157,7 @@ def log_run(run: RunFile, prefix: str = "") -> dict:
     counts of what was logged."""
     cfg = config_of(run)
     scene = Scene(_topology(run), cfg.body.radius, prefix)
-    nodes = _nodes(run)
+    nodes = run.nodes()
     com = _com(nodes)
     scene.terrain(ground_of_run(run, cfg), com[:, :2])
     scene.com_path(com)
@@ -219,7 +214,7 @@ def _sensor_names(run: RunFile) -> list[str]:
 
 
 def _framing(run: RunFile) -> tuple[tuple, float]:
-    com = _com(_nodes(run))
+    com = _com(run.nodes())
     return tuple(com.mean(axis=0)), float(np.ptp(com[:, :2], axis=0).max()) + config_of(run).body.length
 
 

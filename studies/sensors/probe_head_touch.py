@@ -1,15 +1,8 @@
-"""Where on the head ring the pushes from surfaces facing back land, run by run: the
-share of that force by the node's depth below the ring's centre.
+"""Where on the head ring the facing-back pushes land (``sensors.head.head_touch``), run by
+run: their force's share by depth below the ring's centre (tenths of its radius; above
+it), and the records' share pitched above 0.1 (sensors/CALIBRATION.md, "At the 10 cm step").
 
     python studies/sensors/probe_head_touch.py RUN.mcap [RUN.mcap ...]
-
-From a recording's nodes and contact forces (each record's forces its control step's
-mean; the default body's head ring), the force that ``sensors.head.head_touch`` reads
-as facing back, summed over the run in bins of a tenth of the ring's radius from its
-centre's height (0) to its bottom (1), as shares; above the centre, its share in all;
-last, the share of the records whose pitch in force is above 0.1 (the reflex acting).
-The head's reflex counts only what lies deeper than ``LEDGE_DEPTH``: a step's face
-meets the head's underside, a channel's wall its flank.
 """
 
 import argparse
@@ -22,18 +15,16 @@ def main() -> int:
     ap.add_argument("runs", nargs="+", metavar="RUN.mcap")
     a = ap.parse_args()
     from wormfield.logs.reader import read_run
-    from wormfield.mechanics.geometry import build
-    from wormfield.mechanics.params import BodyParams
+    from wormfield.mechanics import geometry, params
     from wormfield.sensors.head import LEDGE_DEPTH, head_touch
 
-    g = build(BodyParams())
-    print(f"facing-back force on the head ring by depth below its centre (radii; the reflex counts > {LEDGE_DEPTH}):")
-    print(f"{'run':>44} {'above':>6} " + " ".join(f"{k / 10:4.1f}-" for k in range(10)) + "  pitched")
+    g = geometry.build(params.BodyParams())
+    print(f"facing-back force on the head ring by depth below its centre (radii; the reflex counts > {LEDGE_DEPTH}):\n"
+          f"{'run':>44} {'above':>6} " + " ".join(f"{k / 10:4.1f}-" for k in range(10)) + "  pitched")
     for path in a.runs:
         run = read_run(path)
-        x = np.stack([np.frombuffer(m.data, np.float32).reshape(-1, 3) for _, m in run.messages["/body/nodes"]])
-        f = np.stack([np.asarray(m.normal_force, np.float64).reshape(-1, 3) for _, m in run.messages["/body/contacts"]])
-        facing, depth, _ = head_touch(g, x.astype(np.float64), f)
+        x, f = (np.stack([a for _, a in records]).astype(np.float64) for records in (run.nodes(), run.normal_forces()))
+        facing, depth, _ = head_touch(g, x, f)
         bins = np.histogram(np.clip(depth, 0.0, 1.0), bins=10, range=(0.0, 1.0), weights=facing * (depth >= 0))[0]
         share = np.append((facing * (depth < 0)).sum(), bins) / max(facing.sum(), 1e-300)
         pitched = np.mean([m.pitch > 0.1 for _, m in run.messages["/control/descending"]])

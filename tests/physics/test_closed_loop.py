@@ -197,14 +197,11 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
 @pytest.mark.slow
 def test_the_head_pitch_reflex_gets_the_feedback_worm_onto_the_10_cm_step():
     """The 10 cm step (half the body's diameter) 5 cm ahead of the head, the feedback
-    worm for 5 s. Without the reflex its squeezed head lifts its lowest point about half
-    as high as the step and stays pressed to the face (the head ring at x = 0.733 to
-    0.745 m over 16 s, the face at 0.75; at the reflex's former gain of 1, 0.722 to
-    0.742, though its pitch reaches 1); with it at its default the face's push raises the
-    pitch to 1 within a second and the head rides onto the step (0.872 m at 5 s, the
-    whole ring past the face; studies/sensors/results/probe_step_10cm_reflex.txt): the
-    bound is half-way. On level ground nothing faces back, so the reflex never acts and
-    the run is the run without it, bit for bit."""
+    worm for 5 s. Without the reflex the head stays pressed to the face (x = 0.733 to
+    0.745 m over 16 s, the face at 0.75; at the former gain of 1, 0.722 to 0.742); with
+    it the pitch is 1 within a second and the head rides onto the step (0.872 m at 5 s:
+    studies/sensors/results/probe_step_10cm_reflex.txt): the bound is half-way. On level
+    ground nothing faces back, so the run is the run without the reflex, bit for bit."""
     step = ('terrain.kind="step"', "terrain.height=0.1", "terrain.at_x=0.75", "sensors.feedback=true")
     heads, pitches = [], []
     for extra in ((), ("sensors.head_pitch=0.0",)):
@@ -214,8 +211,7 @@ def test_the_head_pitch_reflex_gets_the_feedback_worm_onto_the_10_cm_step():
         heads.append(sim.body.positions()[0, :sim.geometry.grid[1], 0].mean())
         pitches.append(max(seen))
         sim.close()
-    x_reflex, x_without = heads
-    assert x_reflex > 0.80 and x_without < 0.75, heads
+    assert heads[0] > 0.80 and heads[1] < 0.75, heads  # with the reflex, without
     assert pitches[0] == 1.0 and pitches[1] == 0.0, pitches
     flat, _ = final_positions(cfg("sensors.feedback=true", duration=2.0))
     flat_without, _ = final_positions(cfg("sensors.feedback=true", "sensors.head_pitch=0.0", duration=2.0))

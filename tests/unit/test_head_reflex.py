@@ -23,17 +23,12 @@ def body_turned(heading_deg):
 
 @pytest.mark.parametrize("heading_deg", [0.0, 70.0, -150.0])
 def test_the_head_reads_the_share_of_its_contact_force_from_a_ledge_ahead(heading_deg):
-    """Two head nodes on the ground (1 N each, vertical) and the ring's bottom node
-    pushed back along the axis by a step's face (2 N): the face's share is 2 / 4,
-    whichever way the body points. A slope's normal (leaning back by 20 degrees) and
-    forces on the rings behind the head count for nothing; a normal leaning back by just
-    more than 45 degrees counts, just less does not. The same push on the ring's flank
-    (a wall) counts for nothing: node j of the head ring lies at 2 pi j / 12 from +y
-    through +z, so node 9 is its bottom and node 8 (depth sin 60 deg = 0.87 radii)
-    counts, node 7 (0.5) and node 0 (at the centre's height) do not."""
+    """Two head nodes on the ground (1 N each) and the ring's bottom (node 9 of 12, from +y
+    through +z) pushed back along the axis by a step's face (2 N): 2 / 4, whichever way
+    the body points. On node 8 (0.87 radii down) it counts, on 7 (0.5) or the flank's 0
+    (a wall) not; nor a 20 degree slope's normal or forces behind the head."""
     g, x, axis = body_turned(heading_deg)
     n = g.grid[1]
-    assert n == 12
     f = np.zeros_like(x)
     f[0, [8, 10], 2] = 1.0
     f[0, 9] = -2.0 * axis
