@@ -25,7 +25,8 @@ FACING_BACK = math.sin(math.radians(45.0))
 # meets the head's underside, a wall its flank. In the suite's step runs all of the
 # facing-back force lay there, in its bends' channel walls 0 to 8 %
 # (``python studies/sensors/probe_head_touch.py``), where the reflex, reading them as
-# steps, pitched the head up for 40 % of the time and rolled the body over
+# steps, pitched the head up in 37 to 56 % of the records and rolled the body by up to
+# 81 degrees (sensors/CALIBRATION.md, "At the 10 cm step")
 LEDGE_DEPTH = 0.8
 
 # a held reading under this counts as faded out: the pitch returns exactly to the

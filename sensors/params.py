@@ -36,7 +36,7 @@ class SensorParams:
     # (a step's face) pushing on the head ring adds head_pitch times its share of the
     # ring's contact force to the descending pitch (the sum clipped to 1), held head_hold
     # s after; 0: no reflex. Above 1 the pitch is full before the face carries all of the
-    # head's force: 2 climbs the 10 cm step, 1 and below do not at the default
+    # head's force: 2 climbs the 10 cm step, 1.5 and below do not at the default
     # descending.pitch_squeeze (sensors/CALIBRATION.md, "The head's pitch reflex")
     head_pitch: float = 2.0
     head_hold: float = 1.0

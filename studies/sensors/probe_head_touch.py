@@ -23,7 +23,7 @@ def main() -> int:
           f"{'run':>44} {'above':>6} " + " ".join(f"{k / 10:4.1f}-" for k in range(10)) + "  pitched")
     for path in a.runs:
         run = read_run(path)
-        x, f = (np.stack([a for _, a in records]).astype(np.float64) for records in (run.nodes(), run.normal_forces()))
+        x, f = (np.stack([v for _, v in records]).astype(np.float64) for records in (run.nodes(), run.normal_forces()))
         facing, depth, _ = head_touch(g, x, f)
         bins = np.histogram(np.clip(depth, 0.0, 1.0), bins=10, range=(0.0, 1.0), weights=facing * (depth >= 0))[0]
         share = np.append((facing * (depth < 0)).sum(), bins) / max(facing.sum(), 1e-300)

@@ -198,7 +198,7 @@ def test_feedback_on_alone_injects_the_calibrated_gains():
 def test_the_head_pitch_reflex_gets_the_feedback_worm_onto_the_10_cm_step():
     """The 10 cm step (half the body's diameter) 5 cm ahead of the head, the feedback
     worm for 5 s. Without the reflex the head stays pressed to the face (x = 0.733 to
-    0.745 m over 16 s, the face at 0.75; at the former gain of 1, 0.722 to 0.742); with
+    0.745 m over 16 s, the face at 0.75; at a gain of 1, 0.722 to 0.742); with
     it the pitch is 1 within a second and the head rides onto the step (0.872 m at 5 s:
     studies/sensors/results/probe_step_10cm_reflex.txt): the bound is half-way. On level
     ground nothing faces back, so the run is the run without the reflex, bit for bit."""
