@@ -53,9 +53,9 @@ def head_touch(g, x: np.ndarray, f_normal: np.ndarray):
     vertical, else 0; the node's depth below the ring's centre in radii (1 at a round
     ring's bottom, -1 at its top); its contact force's size."""
     ring = x[:, g.head_nodes]
-    axis = ring.mean(axis=1) - x[:, g.tail_nodes].mean(axis=1)
-    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
     centre = ring.mean(axis=1, keepdims=True)
+    axis = centre[:, 0] - x[:, g.tail_nodes].mean(axis=1)
+    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
     radius = np.linalg.norm(ring - centre, axis=2).mean(axis=1, keepdims=True)
     depth = (centre[..., 2] - ring[..., 2]) / np.maximum(radius, 1e-12)
     f = f_normal[:, g.head_nodes]
